@@ -1,0 +1,85 @@
+cmake_minimum_required(VERSION 3.25)
+project(head_recon VERSION 0.1.0 LANGUAGES CXX)
+
+# head_recon: native core (library), Python module for Blender, CLI, tests, benchmarks.
+# Every stage is one header in native/include/head_recon/ and one source in native/src/;
+# new stages are picked up by the globs below.
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(HEAD_RECON_BUILD_TESTS "Build the GoogleTest tests" ON)
+option(HEAD_RECON_BUILD_PYTHON "Build the Python module loaded by the Blender add-on" ON)
+option(HEAD_RECON_BUILD_BENCHMARKS "Build the benchmark programs" ON)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(OpenMesh REQUIRED)
+find_package(embree 3 REQUIRED)
+find_package(Open3D REQUIRED)
+
+set(HEAD_RECON_WARNINGS -Wall -Wextra -Wpedantic)
+
+# --- core library ---------------------------------------------------------------------
+file(GLOB HEAD_RECON_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/native/src/*.cpp)
+add_library(head_recon STATIC ${HEAD_RECON_SOURCES})
+target_include_directories(head_recon PUBLIC ${CMAKE_SOURCE_DIR}/native/include)
+target_compile_options(head_recon PRIVATE ${HEAD_RECON_WARNINGS})
+target_compile_definitions(head_recon PUBLIC
+  HEAD_RECON_VERSION="${PROJECT_VERSION}"
+  _USE_MATH_DEFINES)
+target_link_libraries(head_recon PUBLIC Eigen3::Eigen PRIVATE OpenMeshCore OpenMeshTools embree Open3D::Open3D)
+find_package(Threads REQUIRED)
+target_link_libraries(head_recon PUBLIC Threads::Threads)
+
+# --- command-line tool ----------------------------------------------------------------
+file(GLOB HEAD_RECON_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/native/cli/*.cpp)
+add_executable(head-recon ${HEAD_RECON_CLI_SOURCES})
+target_compile_options(head-recon PRIVATE ${HEAD_RECON_WARNINGS})
+target_link_libraries(head-recon PRIVATE head_recon)
+
+# --- Python module (imported by Debian's Blender, system Python 3) ---------------------
+if(HEAD_RECON_BUILD_PYTHON)
+  find_package(Python3 REQUIRED COMPONENTS Interpreter Development.Module NumPy)
+  find_package(pybind11 CONFIG REQUIRED)
+  file(GLOB HEAD_RECON_PY_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/native/python/*.cpp)
+  pybind11_add_module(_native ${HEAD_RECON_PY_SOURCES})
+  target_compile_options(_native PRIVATE ${HEAD_RECON_WARNINGS})
+  target_link_libraries(_native PRIVATE head_recon)
+  # The add-on loads the module from its own folder (as a bundled extension would).
+  add_custom_command(TARGET _native POST_BUILD
+    COMMAND ${CMAKE_COMMAND} -E copy $<TARGET_FILE:_native> ${CMAKE_SOURCE_DIR}/addon/head_recon/
+    COMMENT "Copying the native module into addon/head_recon/")
+endif()
+
+# --- tests ------------------------------------------------------------------------------
+if(HEAD_RECON_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  file(GLOB HEAD_RECON_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/cpp/*_test.cpp)
+  file(GLOB HEAD_RECON_TEST_HELPERS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/cpp/helpers/*.cpp)
+  add_executable(head_recon_tests ${HEAD_RECON_TEST_SOURCES} ${HEAD_RECON_TEST_HELPERS})
+  target_include_directories(head_recon_tests PRIVATE ${CMAKE_SOURCE_DIR}/tests/cpp)
+  target_compile_options(head_recon_tests PRIVATE ${HEAD_RECON_WARNINGS})
+  target_compile_definitions(head_recon_tests PRIVATE
+    HEAD_RECON_CLI="$<TARGET_FILE:head-recon>"
+    HEAD_RECON_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  target_link_libraries(head_recon_tests PRIVATE head_recon GTest::gtest GTest::gtest_main)
+  add_dependencies(head_recon_tests head-recon)
+  gtest_discover_tests(head_recon_tests DISCOVERY_TIMEOUT 60)
+endif()
+
+# --- benchmarks (programs that print figures; never run as tests) ------------------------
+if(HEAD_RECON_BUILD_BENCHMARKS)
+  file(GLOB HEAD_RECON_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/benchmarks/*.cpp)
+  foreach(src ${HEAD_RECON_BENCH_SOURCES})
+    get_filename_component(name ${src} NAME_WE)
+    add_executable(${name} ${src})
+    target_compile_options(${name} PRIVATE ${HEAD_RECON_WARNINGS})
+    target_link_libraries(${name} PRIVATE head_recon)
+  endforeach()
+endif()

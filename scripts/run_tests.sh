@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# Builds everything (via setup.sh) and runs every test: the C++ tests through CTest, then
+# the Python tests inside Debian's Blender (pytest, run by tests/blender/run_tests.py).
+# Exits non-zero if any test fails.
+set -euo pipefail
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+build_dir="${HEAD_RECON_BUILD_DIR:-$here/build}"
+
+bash "$here/scripts/setup.sh"
+
+echo "== C++ tests (CTest) =="
+ctest --test-dir "$build_dir" --output-on-failure -j "$(nproc)"
+
+echo "== Python tests inside Blender =="
+HEAD_RECON_BUILD_DIR="$build_dir" blender -b --factory-startup --python-exit-code 1 \
+  -P "$here/tests/blender/run_tests.py" -- "$@"

@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Installs every Debian 12 package head_recon needs (as root, idempotent), then configures
+# and builds the native core, the Python module, the CLI and the tests with CMake.
+#   bash scripts/setup.sh            install what is missing, configure, build
+#   HEAD_RECON_SKIP_APT=1 ...        build only (no package check)
+set -euo pipefail
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+build_dir="${HEAD_RECON_BUILD_DIR:-$here/build}"
+
+packages=(
+  build-essential cmake ninja-build pkg-config
+  libeigen3-dev libopenmesh-dev libembree-dev libopen3d-dev libtbb-dev
+  pybind11-dev python3-dev python3-numpy python3-pytest
+  nlohmann-json3-dev libgtest-dev libbenchmark-dev
+  blender xvfb xauth imagemagick
+)
+
+if [ "${HEAD_RECON_SKIP_APT:-0}" != "1" ]; then
+  missing=()
+  for p in "${packages[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+  if [ ${#missing[@]} -gt 0 ]; then
+    echo "setup: installing Debian packages: ${missing[*]}"
+    sudo_cmd=()
+    if [ "$(id -u)" != "0" ]; then
+      command -v sudo >/dev/null || { echo "setup: run as root (or install sudo) to install: ${missing[*]}" >&2; exit 1; }
+      sudo_cmd=(sudo)
+    fi
+    export DEBIAN_FRONTEND=noninteractive
+    "${sudo_cmd[@]}" apt-get update -q
+    "${sudo_cmd[@]}" apt-get install -y -q "${missing[@]}"
+  else
+    echo "setup: all ${#packages[@]} Debian packages are installed"
+  fi
+fi
+
+echo "setup: configuring and building in $build_dir (Release)"
+cmake -S "$here" -B "$build_dir" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake --build "$build_dir" -j "$(nproc)"
+echo "setup: done — CLI at $build_dir/head-recon, Python module copied into addon/head_recon/"
