@@ -43,7 +43,12 @@ target_link_libraries(head-recon PRIVATE head_recon)
 
 # --- Python module (imported by Debian's Blender, system Python 3) ---------------------
 if(HEAD_RECON_BUILD_PYTHON)
-  find_package(Python3 REQUIRED COMPONENTS Interpreter Development.Module NumPy)
+  # Debian's Blender runs the system Python; build against it, not another interpreter on PATH.
+  if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Python the module is built for")
+  endif()
+  find_package(Python3 REQUIRED COMPONENTS Interpreter Development.Module)
+  set(PYBIND11_FINDPYTHON ON)
   find_package(pybind11 CONFIG REQUIRED)
   file(GLOB HEAD_RECON_PY_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/native/python/*.cpp)
   pybind11_add_module(_native ${HEAD_RECON_PY_SOURCES})

@@ -1,5 +1,6 @@
 #include "head_recon/mesh.h"
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <sstream>
 
