@@ -85,6 +85,7 @@ if(HEAD_RECON_BUILD_BENCHMARKS)
     get_filename_component(name ${src} NAME_WE)
     add_executable(${name} ${src})
     target_compile_options(${name} PRIVATE ${HEAD_RECON_WARNINGS})
-    target_link_libraries(${name} PRIVATE head_recon)
+    # Benchmarks run peers (OpenMesh, Open3D) in the same run, so they see those libraries too.
+    target_link_libraries(${name} PRIVATE head_recon OpenMeshCore OpenMeshTools embree Open3D::Open3D)
   endforeach()
 endif()
