@@ -1,0 +1,55 @@
+"""Head Recon: turn a face scan into a complete head with the generic head's topology.
+
+Layers, dependencies pointing one way: ui/ (panels, operators) -> blender/ (bpy <-> NumPy)
+-> core/ (pipeline over the native core, no bpy). Outside Blender only core/ is loaded,
+so pipeline scripts can `import head_recon.core` from plain Python.
+"""
+
+bl_info = {
+    "name": "Head Recon",
+    "author": "head_recon contributors",
+    "version": (0, 1, 0),
+    "blender": (3, 4, 0),
+    "location": "View3D > Sidebar > Head Recon",
+    "description": "Fit one generic head to a face scan: same topology, UVs and vertex groups for everyone",
+    "category": "Mesh",
+}
+
+# Submodules in dependency order, for Blender's "Reload Scripts".
+_SUBMODULES = (
+    "core.errors", "core.native", "core.mesh_info", "core",
+    "blender.mesh", "blender",
+    "ui.operators", "ui.panel", "ui",
+)
+
+if "bpy" in locals():
+    import importlib
+    import sys
+
+    for _name in _SUBMODULES:
+        _module = sys.modules.get(f"{__name__}.{_name}")
+        if _module is not None:
+            importlib.reload(_module)
+
+try:
+    import bpy
+except ModuleNotFoundError:  # plain Python: only core/ is usable
+    bpy = None
+
+from . import core  # noqa: E402
+
+if bpy is not None:
+    from . import blender, ui  # noqa: E402,F401
+
+
+def register():
+    for cls in ui.classes:
+        bpy.utils.register_class(cls)
+    ok, lines = core.native.status()
+    if not ok:
+        print("Head Recon: " + " | ".join(lines))
+
+
+def unregister():
+    for cls in reversed(ui.classes):
+        bpy.utils.unregister_class(cls)
