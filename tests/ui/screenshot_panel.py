@@ -5,11 +5,12 @@
 
 --missing loads the add-on with HEAD_RECON_NATIVE_DISABLE=1, so the panel shows the
 missing-core message. The default output is out/ui/panel.png (panel_missing.png with
---missing). Blender exits 0 once the screenshot is written, 1 if anything failed.
+--missing); a .json beside it gives the sidebar's rectangle in the image. Blender exits 0 once the screenshot is written, 1 if anything failed.
 --enable-event-simulate lets the script switch the sidebar to the Head Recon tab
 (Ctrl+Wheel over the tabs), since Blender 3.4 has no Python API for the active tab.
 """
 
+import json
 import os
 import sys
 import traceback
@@ -78,6 +79,11 @@ def take_screenshot():
         bpy.ops.screen.screenshot(filepath=OUTPUT)
     if not os.path.isfile(OUTPUT):
         fail(f"no screenshot written to {OUTPUT}")
+    _, _, sidebar = view3d()
+    with open(os.path.splitext(OUTPUT)[0] + ".json", "w") as f:
+        # Window pixels, origin bottom-left (as bpy images store them).
+        json.dump({"sidebar": [sidebar.x, sidebar.y, sidebar.width, sidebar.height],
+                   "window": [window.width, window.height]}, f)
     print(f"screenshot_panel: wrote {OUTPUT}")
 
 

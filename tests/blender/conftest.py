@@ -1,0 +1,44 @@
+"""Fixtures for tests that run inside Blender (see run_tests.py)."""
+
+import os
+import sys
+
+import bpy
+import pytest
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+ADDON_DIR = os.path.join(REPO, "addon")
+if ADDON_DIR not in sys.path:
+    sys.path.insert(0, ADDON_DIR)
+
+import head_recon  # noqa: E402
+
+
+@pytest.fixture
+def native():
+    """head_recon.core.native, loaded afresh and restored to the real module afterwards."""
+    head_recon.core.native.reset()
+    yield head_recon.core.native
+    head_recon.core.native.reset()
+
+
+@pytest.fixture
+def addon(native):
+    """The registered add-on; unregistered afterwards."""
+    head_recon.register()
+    yield head_recon
+    head_recon.unregister()
+
+
+@pytest.fixture
+def clean_scene():
+    """Removes the objects and meshes a test creates and restores the active object."""
+    objects = set(bpy.data.objects)
+    meshes = set(bpy.data.meshes)
+    active = bpy.context.view_layer.objects.active
+    yield bpy.context.scene
+    for obj in set(bpy.data.objects) - objects:
+        bpy.data.objects.remove(obj)
+    for mesh in set(bpy.data.meshes) - meshes:
+        bpy.data.meshes.remove(mesh)
+    bpy.context.view_layer.objects.active = active

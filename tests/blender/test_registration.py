@@ -1,0 +1,88 @@
+"""The add-on registers and unregisters cleanly, with or without the native core."""
+
+import os
+import tomllib
+
+import addon_utils
+import bpy
+
+import head_recon
+from conftest import ADDON_DIR
+
+CLASS_NAMES = ("HEADRECON_PT_main", "HEADRECON_OT_mesh_info", "HEADRECON_OT_check_native")
+OPERATORS = ("mesh_info", "check_native")
+
+
+def operator_exists(name):
+    try:
+        getattr(bpy.ops.head_recon, name).get_rna_type()
+        return True
+    except KeyError:
+        return False
+
+
+def registered():
+    """Which add-on classes Blender knows, by class name (panels by type, operators by bpy.ops)."""
+    state = {cls.__name__: cls.is_registered for cls in head_recon.ui.classes}
+    state["HEADRECON_PT_main"] &= hasattr(bpy.types, "HEADRECON_PT_main")
+    state["HEADRECON_OT_mesh_info"] &= operator_exists("mesh_info")
+    state["HEADRECON_OT_check_native"] &= operator_exists("check_native")
+    return state
+
+
+def test_register_and_unregister_twice(native):
+    assert registered() == {name: False for name in CLASS_NAMES}
+    assert sorted(cls.__name__ for cls in head_recon.ui.classes) == sorted(CLASS_NAMES)
+    for _ in range(2):
+        head_recon.register()
+        try:
+            assert registered() == {name: True for name in CLASS_NAMES}
+        finally:
+            head_recon.unregister()
+        assert registered() == {name: False for name in CLASS_NAMES}
+
+
+def test_panel_lives_in_the_3d_view_sidebar(addon):
+    panel = bpy.types.HEADRECON_PT_main
+    assert (panel.bl_space_type, panel.bl_region_type, panel.bl_category) == ('VIEW_3D', 'UI', "Head Recon")
+    assert panel.is_registered
+
+
+def test_blender_enables_and_disables_it_as_an_add_on(native):
+    module = addon_utils.enable("head_recon", default_set=False, handle_error=None)
+    try:
+        assert module is head_recon
+        assert registered()["HEADRECON_PT_main"]
+    finally:
+        addon_utils.disable("head_recon", default_set=False)
+    assert not registered()["HEADRECON_PT_main"]
+
+
+def test_registers_without_the_native_core(native):
+    native.reset(module_name="_native_not_built")
+    head_recon.register()
+    try:
+        assert registered() == {name: True for name in CLASS_NAMES}
+        assert not native.available()
+    finally:
+        head_recon.unregister()
+
+
+def test_manifest_agrees_with_bl_info():
+    with open(os.path.join(ADDON_DIR, "head_recon", "blender_manifest.toml"), "rb") as f:
+        manifest = tomllib.load(f)
+    info = head_recon.bl_info
+    assert manifest["schema_version"] == "1.0.0"
+    assert manifest["id"] == "head_recon"
+    assert manifest["type"] == "add-on"
+    assert manifest["name"] == info["name"] == "Head Recon"
+    assert manifest["version"] == ".".join(map(str, info["version"]))
+    assert tuple(int(x) for x in manifest["blender_version_min"].split(".")) >= (4, 2, 0)
+    assert manifest["license"] == ["SPDX:GPL-3.0-or-later"]
+    assert manifest["permissions"]["files"]
+    assert info["blender"] == (3, 4, 0) and info["category"] == "Mesh"
+    assert info["location"] == "View3D > Sidebar > Head Recon"
+
+
+def test_version_matches_the_native_core(native):
+    assert native.module().version() == ".".join(map(str, head_recon.bl_info["version"]))
