@@ -1,6 +1,7 @@
 """The add-on registers and unregisters cleanly, with or without the native core."""
 
 import os
+import subprocess
 import tomllib
 
 import addon_utils
@@ -86,3 +87,26 @@ def test_manifest_agrees_with_bl_info():
 
 def test_version_matches_the_native_core(native):
     assert native.module().version() == ".".join(map(str, head_recon.bl_info["version"]))
+
+
+def test_reload_scripts_picks_up_every_layer():
+    # In a separate Blender: reloading replaces the project's classes, which would confuse later tests here.
+    code = (
+        "import importlib, sys, bpy\n"
+        f"sys.path.insert(0, {ADDON_DIR!r})\n"
+        "import head_recon\n"
+        "head_recon.register(); head_recon.unregister()\n"
+        "old_panel, old_error = head_recon.ui.HEADRECON_PT_main, head_recon.core.errors.InputError\n"
+        "importlib.reload(head_recon)\n"
+        "head_recon.register()\n"
+        "assert head_recon.ui.HEADRECON_PT_main is not old_panel\n"
+        "assert head_recon.core.errors.InputError is not old_error\n"
+        "assert head_recon.blender.mesh.InputError is head_recon.core.errors.InputError\n"
+        "assert bpy.types.HEADRECON_PT_main.is_registered\n"
+        "head_recon.unregister()\n"
+        "print('reloaded')\n"
+    )
+    result = subprocess.run([bpy.app.binary_path, "-b", "--factory-startup", "--python-exit-code", "1",
+                             "--python-expr", code], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "reloaded" in result.stdout
