@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <mutex>
 #include <sstream>
 #include <utility>
@@ -158,6 +159,39 @@ bool visit_triangle(RTCPointQueryFunctionArguments* args) {
     return true;
   }
   return false;
+}
+
+// Spreads the low 10 bits of x to every third bit.
+std::uint64_t spread_bits(std::uint64_t x) {
+  x &= 0x3ff;
+  x = (x | (x << 16)) & 0x30000ff;
+  x = (x | (x << 8)) & 0x300f00f;
+  x = (x | (x << 4)) & 0x30c30c3;
+  x = (x | (x << 2)) & 0x9249249;
+  return x;
+}
+
+// Query indices along a Morton (Z-order) curve over the queries' bounding box, so that
+// consecutive queries are near each other: the BVH nodes they visit stay in cache and each
+// query can start from the previous one's closest triangle.
+std::vector<std::uint32_t> spatial_order(const Eigen::MatrixXd& Q) {
+  const Eigen::RowVector3d lo = Q.colwise().minCoeff(), hi = Q.colwise().maxCoeff();
+  const double extent = (hi - lo).maxCoeff();
+  const double scale = extent > 0 ? 1023.0 / extent : 0.0;
+  std::vector<std::uint64_t> keys(static_cast<std::size_t>(Q.rows()));
+  parallel_for(Q.rows(), [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
+    for (std::ptrdiff_t q = begin; q < end; ++q) {
+      std::uint64_t code = 0;
+      for (int k = 0; k < 3; ++k) {
+        code |= spread_bits(static_cast<std::uint64_t>((Q(q, k) - lo[k]) * scale)) << k;
+      }
+      keys[static_cast<std::size_t>(q)] = (code << 32) | static_cast<std::uint64_t>(q);
+    }
+  });
+  std::sort(keys.begin(), keys.end());
+  std::vector<std::uint32_t> order(keys.size());
+  for (std::size_t i = 0; i < keys.size(); ++i) order[i] = static_cast<std::uint32_t>(keys[i]);
+  return order;
 }
 
 void require_rows3(const Eigen::MatrixXd& M, const char* what) {
@@ -406,25 +440,44 @@ ClosestPoints ScanSurface::closest_points(const Eigen::MatrixXd& queries,
   // radius by their rounding so no triangle is culled that is closer in double precision.
   const double extent = (bounds_.max() - centre_).cwiseAbs().maxCoeff();
   const double max_d2 = max_distance * max_distance;
+  const std::vector<std::uint32_t> order = spatial_order(queries);
   const RTCScene scene = scene_.get();
   parallel_for(n, [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
     RTCPointQueryContext context;
     rtcInitPointQueryContext(&context);
     PointQueryState state;
     state.corners = corners_.data();
-    for (std::ptrdiff_t q = begin; q < end; ++q) {
+    int previous = -1;  // closest triangle of the previous query along the curve
+    for (std::ptrdiff_t i = begin; i < end; ++i) {
+      const Eigen::Index q = order[static_cast<std::size_t>(i)];
       state.query = queries.row(q).transpose();
       state.pad = std::ldexp(std::max(extent, (state.query - centre_).cwiseAbs().maxCoeff()), -21);
       state.best_d2 = max_d2;
       state.best = -1;
+      float radius = radius_for(max_distance, state.pad);
+      if (previous >= 0) {
+        // The previous query's triangle bounds this query's distance: start the search there.
+        const double* t = corners_.data() + 9 * static_cast<std::size_t>(previous);
+        const TrianglePoint guess = closest_on_triangle(
+            state.query, Eigen::Map<const Eigen::Vector3d>(t),
+            Eigen::Map<const Eigen::Vector3d>(t + 3), Eigen::Map<const Eigen::Vector3d>(t + 6));
+        const double d2 = (guess.point - state.query).squaredNorm();
+        if (d2 <= max_d2) {
+          state.best_d2 = d2;
+          state.best = previous;
+          state.best_point = guess;
+          radius = radius_for(std::sqrt(d2), state.pad);
+        }
+      }
       RTCPointQuery query;
       query.x = static_cast<float>(state.query.x() - centre_.x());
       query.y = static_cast<float>(state.query.y() - centre_.y());
       query.z = static_cast<float>(state.query.z() - centre_.z());
       query.time = 0.0f;
-      query.radius = radius_for(max_distance, state.pad);
+      query.radius = radius;
       rtcPointQuery(scene, &query, &context, &visit_triangle, &state);
       if (state.best < 0) continue;
+      previous = state.best;
       out.points.row(q) = state.best_point.point.transpose();
       out.distances[q] = std::sqrt(state.best_d2);
       out.triangles[q] = state.best;
