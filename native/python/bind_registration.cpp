@@ -8,7 +8,8 @@ HEAD_RECON_BINDINGS(registration) {
   namespace py = pybind11;
   using namespace head_recon;
 
-  py::class_<Similarity>(m, "Similarity", "x -> scale * rotation @ x + translation (no reflection).")
+  py::class_<Similarity>(m, "Similarity",
+                         "x -> scale * rotation @ x + translation (no reflection).")
       .def(py::init<>())
       .def_readwrite("scale", &Similarity::scale, "uniform scale (> 0)")
       .def_readwrite("rotation", &Similarity::rotation, "3 by 3 rotation matrix (det +1)")
@@ -25,7 +26,8 @@ HEAD_RECON_BINDINGS(registration) {
         "Decompose a 4 by 4 matrix into a Similarity; raises InvalidInput if it is not one.");
 
   py::class_<RegisterResult>(m, "RegisterResult", "Result of register_similarity.")
-      .def_readonly("transform", &RegisterResult::transform, "Similarity mapping source onto target")
+      .def_readonly("transform", &RegisterResult::transform,
+                    "Similarity mapping source onto target")
       .def_readonly("rms_residual", &RegisterResult::rms_residual,
                     "root mean square of the residuals, in target units")
       .def_readonly("residuals", &RegisterResult::residuals,

@@ -29,7 +29,8 @@ void check_points(const Eigen::MatrixXd& points, const std::string& what) {
 }
 
 // Rejects point sets that cannot determine a rotation: all points equal, or all on a line.
-void check_spread(const Eigen::MatrixXd& points, const std::string& what, double collinear_tolerance) {
+void check_spread(const Eigen::MatrixXd& points, const std::string& what,
+                  double collinear_tolerance) {
   const Eigen::RowVector3d centroid = points.colwise().mean();
   const Eigen::MatrixXd centred = points.rowwise() - centroid;
   const Eigen::Vector3d sigma = Eigen::JacobiSVD<Eigen::MatrixXd>(centred).singularValues();

@@ -167,7 +167,8 @@ TEST(Registration, RejectsBadInput) {
   EXPECT_THROW(register_similarity(points, same), InvalidInput);
   // Collinear points.
   Eigen::MatrixXd line(5, 3);
-  for (int i = 0; i < 5; ++i) line.row(i) = Eigen::RowVector3d(1, 2, 3) + i * Eigen::RowVector3d(0.5, -1, 2);
+  for (int i = 0; i < 5; ++i)
+    line.row(i) = Eigen::RowVector3d(1, 2, 3) + i * Eigen::RowVector3d(0.5, -1, 2);
   EXPECT_THROW(register_similarity(line, points), InvalidInput);
   EXPECT_THROW(register_similarity(points, line), InvalidInput);
   // Target points uncorrelated with the source (each pair of opposite source points maps

@@ -8,8 +8,8 @@ namespace head_recon {
 
 /// A similarity transform x -> scale * rotation * x + translation (no reflection).
 struct Similarity {
-  double scale = 1.0;                                            ///< > 0
-  Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();        ///< orthonormal, det +1
+  double scale = 1.0;                                      ///< > 0
+  Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();  ///< orthonormal, det +1
   Eigen::Vector3d translation = Eigen::Vector3d::Zero();
 
   /// The 4 by 4 homogeneous matrix [scale * rotation, translation; 0 0 0 1].
