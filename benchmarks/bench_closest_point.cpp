@@ -14,6 +14,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <random>
 #include <vector>
 
@@ -29,6 +30,10 @@ using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
+
+// Processor seconds of all threads of the process: on a busy machine a steadier figure
+// than wall-clock time.
+double cpu_seconds() { return static_cast<double>(std::clock()) / CLOCKS_PER_SEC; }
 
 // A head-sized bumpy ellipsoid (units: mm): `rings` latitude rings of 2*rings vertices,
 // about 4 * rings^2 triangles, with a smooth bump field so no two triangles are alike.
@@ -94,8 +99,10 @@ int main(int argc, char** argv) {
   const head_recon::ScanSurface surface(mesh.V, mesh.F);
   const double ours_build = seconds_since(start);
   start = Clock::now();
+  double cpu_start = cpu_seconds();
   const head_recon::ClosestPoints ours = surface.closest_points(Q);
   const double ours_query = seconds_since(start);
+  const double ours_cpu = cpu_seconds() - cpu_start;
 
   // --- Open3D RaycastingScene (float32, Embree underneath) ---
   namespace core = open3d::core;
@@ -122,11 +129,15 @@ int main(int argc, char** argv) {
   scene.ComputeDistance(one_point);  // the scene is committed on its first query
   const double peer_build = seconds_since(start);
   start = Clock::now();
+  cpu_start = cpu_seconds();
   const core::Tensor peer_distance = scene.ComputeDistance(peer_points);
   const double peer_query = seconds_since(start);
+  const double peer_cpu = cpu_seconds() - cpu_start;
   start = Clock::now();
+  cpu_start = cpu_seconds();
   const auto peer_closest = scene.ComputeClosestPoints(peer_points);
   const double peer_closest_query = seconds_since(start);
+  const double peer_closest_cpu = cpu_seconds() - cpu_start;
 
   const float* peer_d = peer_distance.GetDataPtr<float>();
   double max_disagreement = 0;
@@ -135,16 +146,17 @@ int main(int argc, char** argv) {
   }
 
   const double n = static_cast<double>(n_queries);
-  std::printf("%-44s %10s %10s %14s\n", "", "build s", "query s", "queries/s");
-  std::printf("%-44s %10.3f %10.3f %14.0f\n", "head_recon ScanSurface::closest_points", ours_build,
-              ours_query, n / ours_query);
-  std::printf("%-44s %10.3f %10.3f %14.0f\n", "Open3D RaycastingScene::ComputeDistance",
-              peer_build, peer_query, n / peer_query);
-  std::printf("%-44s %10s %10.3f %14.0f\n", "Open3D RaycastingScene::ComputeClosestPoints", "",
-              peer_closest_query, n / peer_closest_query);
+  std::printf("%-44s %8s %8s %8s %12s\n", "", "build s", "query s", "cpu s", "queries/s");
+  std::printf("%-44s %8.3f %8.3f %8.3f %12.0f\n", "head_recon ScanSurface::closest_points",
+              ours_build, ours_query, ours_cpu, n / ours_query);
+  std::printf("%-44s %8.3f %8.3f %8.3f %12.0f\n", "Open3D RaycastingScene::ComputeDistance",
+              peer_build, peer_query, peer_cpu, n / peer_query);
+  std::printf("%-44s %8s %8.3f %8.3f %12.0f\n", "Open3D RaycastingScene::ComputeClosestPoints",
+              "", peer_closest_query, peer_closest_cpu, n / peer_closest_query);
   std::printf("query time ratio head_recon / Open3D: %.2f (ComputeDistance), %.2f "
-              "(ComputeClosestPoints); build ratio %.2f\n",
-              ours_query / peer_query, ours_query / peer_closest_query, ours_build / peer_build);
+              "(ComputeClosestPoints); cpu ratio %.2f; build ratio %.2f\n",
+              ours_query / peer_query, ours_query / peer_closest_query, ours_cpu / peer_cpu,
+              ours_build / peer_build);
   std::printf("largest |distance difference|: %.3g (Open3D works in float32)\n",
               max_disagreement);
   std::printf("mean distance %.4f, misses %lld\n", ours.distances.mean(),

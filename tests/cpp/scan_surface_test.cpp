@@ -226,6 +226,21 @@ TEST(ScanSurface, MaxDistanceLeavesFarQueriesUnmatched) {
   EXPECT_EQ(closest.distances[1], kInf);
   EXPECT_TRUE(closest.points.row(1).array().isNaN().all());
   EXPECT_TRUE(closest.barycentric.row(1).array().isNaN().all());
+
+  // Enough queries for the parallel, spatially ordered path: near and far ones interleaved.
+  std::mt19937 rng(13);
+  std::uniform_real_distribution<double> unit(0, 1), height(-1, 1);
+  Eigen::MatrixXd many(5000, 3);
+  for (Eigen::Index q = 0; q < many.rows(); ++q) many.row(q) << unit(rng), unit(rng), height(rng);
+  const ClosestPoints within = surface.closest_points(many, 0.5);
+  for (Eigen::Index q = 0; q < many.rows(); ++q) {
+    if (std::abs(many(q, 2)) <= 0.5) {
+      EXPECT_NEAR(within.distances[q], std::abs(many(q, 2)), 1e-12);
+    } else {
+      EXPECT_EQ(within.triangles[q], -1);
+      EXPECT_EQ(within.distances[q], kInf);
+    }
+  }
 }
 
 TEST(ScanSurface, RejectsBadInput) {
