@@ -336,6 +336,19 @@ TEST(Subdivision, RejectsBadInput) {
   fin.F.resize(3, 3);
   fin.F << 0, 1, 2, 1, 0, 3, 0, 1, 4;
   EXPECT_THROW(subdivide(fin, 1), InvalidInput);
+  // Two triangles touching at one vertex only (a bowtie).
+  Mesh bowtie;
+  bowtie.V.resize(5, 3);
+  bowtie.V << 0, 0, 0, 1, 0, 0, 1, 1, 0, -1, 0, 0, -1, -1, 0;
+  bowtie.F.resize(2, 3);
+  bowtie.F << 0, 1, 2, 0, 3, 4;
+  EXPECT_THROW(subdivide(bowtie, 1), InvalidInput);
+  // Neighbours with opposite orientations.
+  Mesh flipped = test::make_grid(1, 1, false);
+  flipped.F.row(1) << flipped.F(1, 0), flipped.F(1, 2), flipped.F(1, 1);
+  flipped.FUV.resize(0, 3);
+  flipped.UV.resize(0, 2);
+  EXPECT_THROW(subdivide(flipped, 1), InvalidInput);
   Mesh bad_uv = test::make_grid(2, 2, false);
   bad_uv.FUV(0, 1) = int(bad_uv.UV.rows());
   EXPECT_THROW(subdivide(bad_uv, 1), InvalidInput);
