@@ -22,7 +22,6 @@
 #include <filesystem>
 #include <limits>
 #include <memory>
-#include <numeric>
 #include <string>
 #include <string_view>
 #include <system_error>
@@ -822,7 +821,7 @@ Soup read_ply(const std::string& file, std::string_view data) {
 // --- STL ------------------------------------------------------------------------------
 
 // Turns 3 positions per triangle into an indexed mesh: exactly equal positions become one
-// vertex, numbered in order of first occurrence.
+// vertex, numbered in order of first occurrence (an open-addressing hash of positions).
 void index_stl(const std::vector<double>& corners, bool merge, Soup& soup) {
   const size_t n = corners.size() / 3;
   if (!merge) {
@@ -833,36 +832,41 @@ void index_stl(const std::vector<double>& corners, bool merge, Soup& soup) {
     }
     return;
   }
-  std::vector<std::uint32_t> order(n);
-  std::iota(order.begin(), order.end(), 0u);
-  auto position = [&](std::uint32_t c) { return corners.data() + 3 * static_cast<size_t>(c); };
-  std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
-    const double *pa = position(a), *pb = position(b);
-    if (pa[0] != pb[0]) return pa[0] < pb[0];
-    if (pa[1] != pb[1]) return pa[1] < pb[1];
-    if (pa[2] != pb[2]) return pa[2] < pb[2];
-    return a < b;
-  });
-  std::vector<std::uint32_t> group(n);
-  std::uint32_t groups = 0;
-  for (size_t k = 0; k < n; ++k) {
-    if (k > 0) {
-      const double *p = position(order[k]), *q = position(order[k - 1]);
-      if (p[0] != q[0] || p[1] != q[1] || p[2] != q[2]) ++groups;
+  size_t capacity = 16;
+  while (capacity < 2 * n) capacity *= 2;
+  std::vector<int> slots(capacity, -1);
+  auto hash = [](const double* p) {
+    std::uint64_t h = 0x9e3779b97f4a7c15ull;
+    for (int k = 0; k < 3; ++k) {
+      std::uint64_t bits = 0;
+      const double x = p[k] + 0.0;  // -0.0 and 0.0 are equal positions
+      std::memcpy(&bits, &x, sizeof(bits));
+      h ^= bits + 0x9e3779b97f4a7c15ull + (h << 6) + (h >> 2);
+      h *= 0xff51afd7ed558ccdull;
+      h ^= h >> 33;
     }
-    group[order[k]] = groups;
-  }
-  std::vector<int> vertex_of(n == 0 ? 0 : groups + 1, -1);
+    return h;
+  };
+  soup.positions.reserve(corners.size() / 4);
   soup.faces.reserve(4 * (n / 3));
-  int next = 0;
   for (size_t c = 0; c < n; ++c) {
-    int& v = vertex_of[group[c]];
-    if (v < 0) {
-      v = next++;
-      soup.positions.insert(soup.positions.end(), position(static_cast<std::uint32_t>(c)),
-                            position(static_cast<std::uint32_t>(c)) + 3);
+    const double* p = &corners[3 * c];
+    size_t slot = static_cast<size_t>(hash(p)) & (capacity - 1);
+    int vertex = -1;
+    while (slots[slot] >= 0) {
+      const double* q = &soup.positions[3 * static_cast<size_t>(slots[slot])];
+      if (p[0] == q[0] && p[1] == q[1] && p[2] == q[2]) {
+        vertex = slots[slot];
+        break;
+      }
+      slot = (slot + 1) & (capacity - 1);
     }
-    soup.faces.push_back(v);
+    if (vertex < 0) {
+      vertex = static_cast<int>(soup.vertex_count());
+      slots[slot] = vertex;
+      soup.positions.insert(soup.positions.end(), p, p + 3);
+    }
+    soup.faces.push_back(vertex);
     if (c % 3 == 2) soup.faces.push_back(-1);
   }
 }

@@ -1,6 +1,7 @@
 #include "head_recon/mesh_info.h"
 
 #include <algorithm>
+#include <cstddef>
 #include <cstdint>
 #include <numeric>
 #include <vector>
@@ -75,8 +76,22 @@ MeshInfo mesh_info(const Mesh& mesh) {
     }
     if (degenerate) ++info.degenerate_faces;
   }
-  std::sort(half_edges.begin(), half_edges.end(),
-            [](const HalfEdge& x, const HalfEdge& y) { return x.key < y.key; });
+  // Group equal keys: bucket by the smaller vertex (counting sort), then order each small
+  // bucket by the key.
+  {
+    std::vector<size_t> start(nv + 1, 0);
+    for (const HalfEdge& h : half_edges) ++start[(h.key >> 32) + 1];
+    std::partial_sum(start.begin(), start.end(), start.begin());
+    std::vector<HalfEdge> sorted(half_edges.size());
+    std::vector<size_t> next(start.begin(), start.end() - 1);
+    for (const HalfEdge& h : half_edges) sorted[next[h.key >> 32]++] = h;
+    for (size_t v = 0; v < nv; ++v) {
+      std::sort(sorted.begin() + static_cast<std::ptrdiff_t>(start[v]),
+                sorted.begin() + static_cast<std::ptrdiff_t>(start[v + 1]),
+                [](const HalfEdge& x, const HalfEdge& y) { return x.key < y.key; });
+    }
+    half_edges.swap(sorted);
+  }
 
   // Corners around a vertex that share a manifold edge belong to one fan.
   DisjointSets fans(4 * nf);

@@ -175,12 +175,12 @@ TEST(Io, StlSplitsQuadsIntoTriangles) {
   EXPECT_EQ(r.F.cols(), 3);
 }
 
-TEST(Io, AsciiStlWithSharedEdgeIsIndexed) {
+TEST(Io, AsciiStlWithSharedEdgeIsIndexed) {  // -0 and 0 are the same position
   const std::string text =
       "solid square\n"
       "  facet normal 0 0 1\n    outer loop\n      vertex 0 0 0\n      vertex 1 0 0\n"
       "      vertex 1 1 0\n    endloop\n  endfacet\n"
-      "  facet normal 0 0 1\n    outer loop\n      vertex 0 0 0\n      vertex 1 1 0\n"
+      "  facet normal 0 0 1\n    outer loop\n      vertex -0 0 0\n      vertex 1 1 0\n"
       "      vertex 0 1 0\n    endloop\n  endfacet\n"
       "endsolid square\n";
   const Mesh m = load_mesh(test::write_text(".stl", text));
@@ -267,6 +267,13 @@ TEST(Io, ObjIndexFormsNegativeIndicesAndPolygons) {
   EXPECT_FALSE(flat.has_normals());
   EXPECT_FALSE(flat.has_uvs());
   EXPECT_EQ(flat.F.rows(), 2);
+
+  LoadOptions geometry_only;
+  geometry_only.read_attributes = false;
+  const Mesh bare = load_mesh(test::write_text(".obj", text), geometry_only);
+  EXPECT_FALSE(bare.has_normals());
+  EXPECT_FALSE(bare.has_colors());
+  EXPECT_TRUE(bare.has_uvs());
 }
 
 TEST(Io, ObjMixedTrianglesAndQuadsUseMinusOnePadding) {

@@ -34,7 +34,7 @@ struct MeshInfo {
 
 /// Counts vertices, faces, edges, boundaries, non-manifold elements and components of a
 /// triangle or quad-dominant mesh (F #F by 3, or #F by 4 with -1 padding triangles) or of a
-/// point cloud (F empty). Sorts edge keys, so it is O(#F log #F).
+/// point cloud (F empty). Groups edge keys by a counting sort on the smaller vertex.
 /// Throws InvalidInput if the mesh is invalid (see validate_mesh).
 MeshInfo mesh_info(const Mesh& mesh);
 
