@@ -16,12 +16,9 @@ echo "== the scan =="
 "$cli" info "$out/scan.ply"
 echo "== registration (Procrustes on 9 landmarks) =="
 "$cli" register --source "$out/scan.ply" --target "$out/generic.obj" --pairs "$out/pairs.json" \
-  --out "$out/scan_registered.ply" --json > "$out/registration.json"
-"$cli" register --source "$out/scan.ply" --target "$out/generic.obj" --pairs "$out/pairs.json" \
-  --out "$out/scan_registered.ply"
+  --out "$out/scan_registered.ply" --report "$out/registration.json"
 echo "== Loop subdivision of the reference head =="
 "$cli" subdivide "$out/generic.obj" "$out/generic_subdivided.obj" --levels 1
 echo "== distances: registered scan <-> subdivided head (metres) =="
-"$cli" distance "$out/scan_registered.ply" "$out/generic_subdivided.obj" --json > "$out/distances.json"
-"$cli" distance "$out/scan_registered.ply" "$out/generic_subdivided.obj"
+"$cli" distance "$out/scan_registered.ply" "$out/generic_subdivided.obj" --report "$out/distances.json"
 echo "wrote $out/{scan_registered.ply, generic_subdivided.obj, registration.json, distances.json}"

@@ -1,33 +1,372 @@
 // head-recon: the command-line tool. Exit codes: 0 success, 2 bad input (one line naming
 // the file and the problem), 1 internal error. Never a stack trace or an abort.
+#include <chrono>
+#include <cstdio>
 #include <exception>
+#include <fstream>
+#include <iomanip>
 #include <iostream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
 #include <vector>
 
+#include "head_recon/distance.h"
 #include "head_recon/exceptions.h"
+#include "head_recon/io.h"
+#include "head_recon/mesh_info.h"
+#include "head_recon/registration.h"
+#include "head_recon/subdivision.h"
 #include "head_recon/version.h"
 
 namespace {
+
+using head_recon::InvalidInput;
+using Json = nlohmann::json;
 
 const char* kUsage =
     "usage: head-recon <command> [options]\n"
     "\n"
     "commands:\n"
-    "  version                      print the version and the library versions\n"
-    "  --help                       this text\n";
+    "  version                       print the version and the library versions\n"
+    "  info FILE [--json]            vertex/face counts, bounds, boundary loops and\n"
+    "                                non-manifold edges of a mesh or point cloud\n"
+    "  register --source A --target B --pairs P.json --out OUT [--no-scale] [--json]\n"
+    "                                similarity transform (scale, rotation, translation)\n"
+    "                                from point pairs; writes A transformed onto B\n"
+    "  distance A B [--samples N] [--json]\n"
+    "                                A->B and B->A surface distances: mean, RMS, P95, max\n"
+    "  subdivide IN OUT [--levels N] Loop subdivision, N levels (default 1)\n"
+    "\n"
+    "--json prints the result as JSON instead of text; --report R.json also writes it.\n"
+    "\n"
+    "Files: .obj, .ply (ASCII or binary), .stl, .off, .xyz (points).\n"
+    "P.json: {\"source\": [[x,y,z], ...], \"target\": [[x,y,z], ...]}, or both as\n"
+    "        {\"name\": [x,y,z], ...} objects matched by name (head_recon landmark names).\n"
+    "Exit status: 0 success, 2 bad input (the message says what to fix), 1 internal error.\n";
+
+/// Command-line options of one sub-command: --key value pairs, flags and positionals.
+struct Args {
+  std::vector<std::string> positional;
+  std::map<std::string, std::string> values;
+  std::map<std::string, bool> flags;
+
+  static Args parse(const std::vector<std::string>& argv, const std::vector<std::string>& value_keys,
+                    const std::vector<std::string>& flag_keys) {
+    Args args;
+    for (size_t i = 0; i < argv.size(); ++i) {
+      const std::string& a = argv[i];
+      if (a.rfind("--", 0) == 0) {
+        bool known = false;
+        for (const auto& k : value_keys) {
+          if (a == "--" + k) {
+            if (i + 1 >= argv.size()) throw InvalidInput("option " + a + " needs a value");
+            args.values[k] = argv[++i];
+            known = true;
+          }
+        }
+        for (const auto& k : flag_keys) {
+          if (a == "--" + k) {
+            args.flags[k] = true;
+            known = true;
+          }
+        }
+        if (!known) throw InvalidInput("unknown option " + a + " (see head-recon --help)");
+      } else {
+        args.positional.push_back(a);
+      }
+    }
+    return args;
+  }
+  const std::string& require(const std::string& key) const {
+    auto it = values.find(key);
+    if (it == values.end()) throw InvalidInput("missing option --" + key + " (see head-recon --help)");
+    return it->second;
+  }
+  bool flag(const std::string& key) const { return flags.count(key) > 0; }
+};
+
+void write_report(const Args& args, const Json& j) {
+  auto it = args.values.find("report");
+  if (it == args.values.end()) return;
+  std::ofstream out(it->second);
+  if (!out) throw InvalidInput(it->second + ": cannot write the report file");
+  out << j.dump(2) << '\n';
+}
+
+Json vec_json(const Eigen::Vector3d& v) { return Json::array({v.x(), v.y(), v.z()}); }
+
+Json stats_json(const head_recon::DistanceStats& s) {
+  return {{"count", s.count}, {"mean", s.mean}, {"rms", s.rms}, {"p95", s.p95}, {"max", s.max}};
+}
+
+void print_json(const Json& j) { std::cout << j.dump(2) << '\n'; }
+
+int cmd_info(const std::vector<std::string>& argv) {
+  const Args args = Args::parse(argv, {"report"}, {"json"});
+  if (args.positional.size() != 1) throw InvalidInput("info takes one file (head-recon info FILE)");
+  const std::string& path = args.positional[0];
+  const auto start = std::chrono::steady_clock::now();
+  const head_recon::Mesh mesh = head_recon::load_mesh(path);
+  const head_recon::MeshInfo info = head_recon::mesh_info(mesh);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  Json j = {{"file", path},
+            {"kind", info.is_point_cloud ? "point cloud" : "mesh"},
+            {"vertices", info.n_vertices},
+            {"faces", info.n_faces},
+            {"triangles", info.n_triangles},
+            {"quads", info.n_quads},
+            {"edges", info.n_edges},
+            {"bounds_min", vec_json(info.bbox_min)},
+            {"bounds_max", vec_json(info.bbox_max)},
+            {"size", vec_json(info.bbox_max - info.bbox_min)},
+            {"boundary_edges", info.boundary_edges},
+            {"boundary_loops", info.boundary_loops},
+            {"non_manifold_edges", info.non_manifold_edges},
+            {"isolated_vertices", info.isolated_vertices},
+            {"euler_characteristic", info.euler_characteristic},
+            {"normals", mesh.has_normals()},
+            {"colors", mesh.has_colors()},
+            {"uvs", mesh.has_uvs()},
+            {"seconds", seconds}};
+  write_report(args, j);
+  if (args.flag("json")) {
+    print_json(j);
+    return 0;
+  }
+  const Eigen::Vector3d size = info.bbox_max - info.bbox_min;
+  std::cout << path << ": " << j["kind"].get<std::string>() << '\n'
+            << "  vertices            " << info.n_vertices << '\n'
+            << "  faces               " << info.n_faces << " (" << info.n_triangles << " triangles, "
+            << info.n_quads << " quads)\n"
+            << "  edges               " << info.n_edges << '\n'
+            << std::setprecision(6) << "  bounds              [" << info.bbox_min.transpose() << "] .. ["
+            << info.bbox_max.transpose() << "]\n"
+            << "  size                " << size.transpose() << '\n'
+            << "  boundary loops      " << info.boundary_loops << " (" << info.boundary_edges
+            << " boundary edges)\n"
+            << "  non-manifold edges  " << info.non_manifold_edges << '\n'
+            << "  isolated vertices   " << info.isolated_vertices << '\n'
+            << "  attributes          " << (mesh.has_normals() ? "normals " : "")
+            << (mesh.has_colors() ? "colours " : "") << (mesh.has_uvs() ? "uvs" : "") << '\n'
+            << std::setprecision(3) << "  read in             " << seconds << " s\n";
+  return 0;
+}
+
+/// Reads a JSON file; the error names the file.
+Json read_json(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InvalidInput(path + ": cannot open file");
+  try {
+    return Json::parse(in);
+  } catch (const Json::exception& e) {
+    throw InvalidInput(path + ": not valid JSON (" + std::string(e.what()) + ")");
+  }
+}
+
+Eigen::RowVector3d point_from_json(const Json& p, const std::string& path, const std::string& where) {
+  if (!p.is_array() || p.size() != 3 || !p[0].is_number() || !p[1].is_number() || !p[2].is_number())
+    throw InvalidInput(path + ": " + where + " must be a list of three numbers [x, y, z]");
+  return {p[0].get<double>(), p[1].get<double>(), p[2].get<double>()};
+}
+
+/// Point pairs from a pairs file: lists matched by position, or named points matched by name.
+std::pair<Eigen::MatrixXd, Eigen::MatrixXd> read_pairs(const std::string& path) {
+  const Json j = read_json(path);
+  if (!j.is_object() || !j.contains("source") || !j.contains("target"))
+    throw InvalidInput(path + ": expected an object with \"source\" and \"target\" point sets");
+  const Json& s = j["source"];
+  const Json& t = j["target"];
+  std::vector<Eigen::RowVector3d> src, dst;
+  if (s.is_array() && t.is_array()) {
+    if (s.size() != t.size())
+      throw InvalidInput(path + ": \"source\" has " + std::to_string(s.size()) + " points but \"target\" has " +
+                         std::to_string(t.size()));
+    for (size_t i = 0; i < s.size(); ++i) {
+      src.push_back(point_from_json(s[i], path, "source[" + std::to_string(i) + "]"));
+      dst.push_back(point_from_json(t[i], path, "target[" + std::to_string(i) + "]"));
+    }
+  } else if (s.is_object() && t.is_object()) {
+    for (const auto& [name, p] : s.items()) {
+      if (!t.contains(name)) continue;
+      src.push_back(point_from_json(p, path, "source." + name));
+      dst.push_back(point_from_json(t[name], path, "target." + name));
+    }
+  } else {
+    throw InvalidInput(path + ": \"source\" and \"target\" must both be lists or both be name->point objects");
+  }
+  Eigen::MatrixXd A(static_cast<Eigen::Index>(src.size()), 3), B(static_cast<Eigen::Index>(dst.size()), 3);
+  for (size_t i = 0; i < src.size(); ++i) {
+    A.row(static_cast<Eigen::Index>(i)) = src[i];
+    B.row(static_cast<Eigen::Index>(i)) = dst[i];
+  }
+  if (A.rows() < 3)
+    throw InvalidInput(path + ": " + std::to_string(A.rows()) +
+                       " matching point pairs; registration needs at least 3 that are not collinear");
+  return {A, B};
+}
+
+int cmd_register(const std::vector<std::string>& argv) {
+  const Args args = Args::parse(argv, {"source", "target", "pairs", "out", "report"}, {"no-scale", "json"});
+  if (!args.positional.empty()) throw InvalidInput("register takes no positional arguments: " + args.positional[0]);
+  const std::string& source_path = args.require("source");
+  const std::string& target_path = args.require("target");
+  const std::string& pairs_path = args.require("pairs");
+  const std::string& out_path = args.require("out");
+  head_recon::Mesh source = head_recon::load_mesh(source_path);
+  const head_recon::Mesh target = head_recon::load_mesh(target_path);
+  const auto [A, B] = read_pairs(pairs_path);
+  head_recon::RegisterOptions options;
+  options.allow_scale = !args.flag("no-scale");
+  head_recon::RegisterResult result;
+  try {
+    result = head_recon::register_similarity(A, B, options);
+  } catch (const InvalidInput& e) {
+    throw InvalidInput(pairs_path + ": " + e.what());
+  }
+  source.V = result.transform.apply(source.V);
+  if (source.has_normals()) source.N = (source.N * result.transform.rotation.transpose()).eval();
+  head_recon::save_mesh(out_path, source);
+
+  Json j = {{"source", source_path},
+            {"target", target_path},
+            {"pairs", A.rows()},
+            {"scale", result.transform.scale},
+            {"rotation", Json::array()},
+            {"translation", vec_json(result.transform.translation)},
+            {"rms_residual", result.rms_residual},
+            {"out", out_path}};
+  for (int r = 0; r < 3; ++r) j["rotation"].push_back(vec_json(result.transform.rotation.row(r).transpose()));
+  if (!target.is_point_cloud()) {
+    head_recon::DistanceOptions d;
+    const head_recon::TwoWayDistance dist = head_recon::two_way_distance(source, target, d);
+    j["distance_source_to_target"] = stats_json(dist.a_to_b);
+  }
+  write_report(args, j);
+  if (args.flag("json")) {
+    print_json(j);
+    return 0;
+  }
+  std::cout << std::setprecision(9) << "registered " << source_path << " onto " << target_path << " from "
+            << A.rows() << " point pairs\n"
+            << "  scale        " << result.transform.scale << '\n'
+            << "  rotation     " << result.transform.rotation.row(0) << "\n               "
+            << result.transform.rotation.row(1) << "\n               " << result.transform.rotation.row(2) << '\n'
+            << "  translation  " << result.transform.translation.transpose() << '\n'
+            << "  RMS residual " << result.rms_residual << '\n';
+  if (j.contains("distance_source_to_target"))
+    std::cout << "  mean distance to target after registration " << j["distance_source_to_target"]["mean"].get<double>()
+              << '\n';
+  std::cout << "wrote " << out_path << '\n';
+  return 0;
+}
+
+int cmd_distance(const std::vector<std::string>& argv) {
+  const Args args = Args::parse(argv, {"samples", "seed", "report"}, {"json"});
+  if (args.positional.size() != 2) throw InvalidInput("distance takes two files (head-recon distance A B)");
+  head_recon::DistanceOptions options;
+  if (args.values.count("samples")) {
+    try {
+      options.samples = std::stoll(args.values.at("samples"));
+    } catch (const std::exception&) {
+      throw InvalidInput("--samples must be a whole number, got '" + args.values.at("samples") + "'");
+    }
+    if (options.samples < 0) throw InvalidInput("--samples must be 0 (use vertices) or positive");
+  }
+  const std::string& a_path = args.positional[0];
+  const std::string& b_path = args.positional[1];
+  const head_recon::Mesh a = head_recon::load_mesh(a_path);
+  const head_recon::Mesh b = head_recon::load_mesh(b_path);
+  if (a.is_point_cloud() && b.is_point_cloud())
+    throw InvalidInput(a_path + " and " + b_path + ": both are point clouds; at least one must be a mesh");
+  Json j = {{"a", a_path}, {"b", b_path}};
+  head_recon::TwoWayDistance dist{};
+  if (!a.is_point_cloud() && !b.is_point_cloud()) {
+    dist = head_recon::two_way_distance(a, b, options);
+    j["a_to_b"] = stats_json(dist.a_to_b);
+    j["b_to_a"] = stats_json(dist.b_to_a);
+  } else {
+    // A point cloud has no surface to measure against: only cloud -> mesh is defined.
+    const head_recon::Mesh& cloud = a.is_point_cloud() ? a : b;
+    const head_recon::Mesh& mesh = a.is_point_cloud() ? b : a;
+    head_recon::ScanSurface surface(mesh.V, mesh.F);
+    head_recon::DistanceOptions vertices = options;
+    vertices.samples = 0;
+    j[a.is_point_cloud() ? "a_to_b" : "b_to_a"] = stats_json(head_recon::one_way_distance(cloud, surface, vertices));
+  }
+  write_report(args, j);
+  if (args.flag("json")) {
+    print_json(j);
+    return 0;
+  }
+  auto line = [](const std::string& label, const Json& s) {
+    std::cout << std::setprecision(6) << "  " << label << "  mean " << s["mean"].get<double>() << "  rms "
+              << s["rms"].get<double>() << "  p95 " << s["p95"].get<double>() << "  max " << s["max"].get<double>()
+              << "  (" << s["count"].get<long long>() << " points)\n";
+  };
+  std::cout << "distances between " << a_path << " (A) and " << b_path << " (B), in the files' units\n";
+  if (j.contains("a_to_b")) line("A->B", j["a_to_b"]);
+  if (j.contains("b_to_a")) line("B->A", j["b_to_a"]);
+  return 0;
+}
+
+int cmd_subdivide(const std::vector<std::string>& argv) {
+  const Args args = Args::parse(argv, {"levels", "report"}, {"json"});
+  if (args.positional.size() != 2) throw InvalidInput("subdivide takes two files (head-recon subdivide IN OUT)");
+  head_recon::SubdivideOptions options;
+  if (args.values.count("levels")) {
+    try {
+      options.levels = std::stoi(args.values.at("levels"));
+    } catch (const std::exception&) {
+      throw InvalidInput("--levels must be a whole number, got '" + args.values.at("levels") + "'");
+    }
+  }
+  const std::string& in_path = args.positional[0];
+  const std::string& out_path = args.positional[1];
+  const head_recon::Mesh mesh = head_recon::load_mesh(in_path);
+  head_recon::SubdivisionResult result;
+  try {
+    result = head_recon::loop_subdivide(mesh, options);
+  } catch (const InvalidInput& e) {
+    throw InvalidInput(in_path + ": " + e.what());
+  }
+  head_recon::save_mesh(out_path, result.mesh);
+  Json j = {{"in", in_path},     {"out", out_path},
+            {"levels", options.levels},
+            {"vertices_in", mesh.V.rows()}, {"faces_in", mesh.F.rows()},
+            {"vertices_out", result.mesh.V.rows()}, {"faces_out", result.mesh.F.rows()}};
+  write_report(args, j);
+  if (args.flag("json")) {
+    print_json(j);
+    return 0;
+  }
+  std::cout << "subdivided " << in_path << " (" << mesh.V.rows() << " vertices, " << mesh.F.rows() << " faces) "
+            << options.levels << (options.levels == 1 ? " level" : " levels") << " -> " << result.mesh.V.rows()
+            << " vertices, " << result.mesh.F.rows() << " faces\nwrote " << out_path << '\n';
+  return 0;
+}
 
 int run(const std::vector<std::string>& args) {
-  if (args.empty() || args[0] == "--help" || args[0] == "-h" || args[0] == "help") {
-    std::cout << kUsage;
-    return args.empty() ? 2 : 0;
+  if (args.empty()) {
+    std::cerr << kUsage;
+    return 2;
   }
   const std::string& command = args[0];
+  const std::vector<std::string> rest(args.begin() + 1, args.end());
+  if (command == "--help" || command == "-h" || command == "help") {
+    std::cout << kUsage;
+    return 0;
+  }
   if (command == "version" || command == "--version") {
     std::cout << "head-recon " << head_recon::version() << " (" << head_recon::library_versions() << ")\n";
     return 0;
   }
-  throw head_recon::InvalidInput("unknown command '" + command + "' (see head-recon --help)");
+  if (command == "info") return cmd_info(rest);
+  if (command == "register") return cmd_register(rest);
+  if (command == "distance") return cmd_distance(rest);
+  if (command == "subdivide") return cmd_subdivide(rest);
+  throw InvalidInput("unknown command '" + command + "' (see head-recon --help)");
 }
 
 }  // namespace
@@ -37,6 +376,9 @@ int main(int argc, char** argv) {
     return run(std::vector<std::string>(argv + 1, argv + argc));
   } catch (const head_recon::InvalidInput& e) {
     std::cerr << "head-recon: error: " << e.what() << '\n';
+    return 2;
+  } catch (const std::bad_alloc&) {
+    std::cerr << "head-recon: error: out of memory (the input is too large for this machine)\n";
     return 2;
   } catch (const std::exception& e) {
     std::cerr << "head-recon: internal error: " << e.what() << '\n';

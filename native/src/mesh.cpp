@@ -32,6 +32,10 @@ Eigen::MatrixXi triangulate(const Eigen::MatrixXi& F, Eigen::VectorXi* face_of_t
 }
 
 Eigen::MatrixXd vertex_normals(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
+  Mesh check;
+  check.V = V;
+  check.F = F;
+  validate_mesh(check, "vertex_normals");
   const Eigen::MatrixXi T = triangulate(F);
   Eigen::MatrixXd N = Eigen::MatrixXd::Zero(V.rows(), 3);
   for (Eigen::Index t = 0; t < T.rows(); ++t) {

@@ -29,6 +29,12 @@ TEST(Mesh, VertexNormalsOfSpherePointOutwards) {
   }
 }
 
+TEST(Mesh, VertexNormalsRejectOutOfRangeFaces) {
+  Mesh mesh = test::make_tetrahedron();
+  mesh.F(0, 1) = 99;
+  EXPECT_THROW(vertex_normals(mesh.V, mesh.F), InvalidInput);
+}
+
 TEST(Mesh, ValidateRejectsNonFiniteEmptyAndOutOfRange) {
   Mesh mesh = test::make_tetrahedron();
   EXPECT_NO_THROW(validate_mesh(mesh, "tet"));

@@ -38,7 +38,8 @@ inline int face_size(const Eigen::MatrixXi& F, Eigen::Index f) {
 Eigen::MatrixXi triangulate(const Eigen::MatrixXi& F, Eigen::VectorXi* face_of_triangle = nullptr);
 
 /// Per-vertex area-weighted normals of a triangle mesh (#V by 3, unit length; zero for
-/// isolated vertices). F may be quad-dominant.
+/// isolated vertices). F may be quad-dominant. Throws InvalidInput for the problems
+/// validate_mesh rejects.
 Eigen::MatrixXd vertex_normals(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F);
 
 /// Throws InvalidInput (naming `what`) if V is empty, not #V by 3, holds NaN/Inf, or F
