@@ -188,7 +188,20 @@ std::vector<std::uint32_t> spatial_order(const Eigen::MatrixXd& Q) {
       keys[static_cast<std::size_t>(q)] = (code << 32) | static_cast<std::uint64_t>(q);
     }
   });
-  std::sort(keys.begin(), keys.end());
+  // Sort one slice per worker in parallel, then merge the sorted slices.
+  const std::ptrdiff_t slices = std::min<std::ptrdiff_t>(worker_count(), Q.rows());
+  std::vector<std::size_t> edges(static_cast<std::size_t>(slices) + 1);
+  for (std::ptrdiff_t i = 0; i <= slices; ++i) {
+    edges[static_cast<std::size_t>(i)] = keys.size() * static_cast<std::size_t>(i) / slices;
+  }
+  parallel_for(slices, [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
+    for (std::ptrdiff_t i = begin; i < end; ++i) {
+      std::sort(keys.begin() + edges[i], keys.begin() + edges[i + 1]);
+    }
+  }, 1);
+  for (std::ptrdiff_t i = 1; i < slices; ++i) {
+    std::inplace_merge(keys.begin(), keys.begin() + edges[i], keys.begin() + edges[i + 1]);
+  }
   std::vector<std::uint32_t> order(keys.size());
   for (std::size_t i = 0; i < keys.size(); ++i) order[i] = static_cast<std::uint32_t>(keys[i]);
   return order;
