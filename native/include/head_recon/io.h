@@ -57,8 +57,8 @@ Mesh load_mesh(const std::string& path, const LoadOptions& options = {});
 /// - .off: OFF, NOFF, COFF or CNOFF depending on normals and colours.
 /// - .stl: binary, float32; quads are split into two triangles. Not for point clouds.
 /// - .xyz: x y z per point, plus nx ny nz when N is present.
-/// Text is written with the shortest representation that reads back to the same double,
-/// so a text round trip is exact.
+/// Texture coordinates are written to OBJ only. Text is written with the shortest
+/// representation that reads back to the same double, so a text round trip is exact.
 /// Throws InvalidInput (naming the path) for an invalid mesh (see validate_mesh),
 /// attribute matrices of the wrong shape, an unsupported extension, a point cloud saved
 /// as STL, or a path that cannot be written.
