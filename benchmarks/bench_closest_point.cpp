@@ -151,14 +151,14 @@ int main(int argc, char** argv) {
               ours_build, ours_query, ours_cpu, n / ours_query);
   std::printf("%-44s %8.3f %8.3f %8.3f %12.0f\n", "Open3D RaycastingScene::ComputeDistance",
               peer_build, peer_query, peer_cpu, n / peer_query);
-  std::printf("%-44s %8s %8.3f %8.3f %12.0f\n", "Open3D RaycastingScene::ComputeClosestPoints",
-              "", peer_closest_query, peer_closest_cpu, n / peer_closest_query);
-  std::printf("query time ratio head_recon / Open3D: %.2f (ComputeDistance), %.2f "
-              "(ComputeClosestPoints); cpu ratio %.2f; build ratio %.2f\n",
-              ours_query / peer_query, ours_query / peer_closest_query, ours_cpu / peer_cpu,
-              ours_build / peer_build);
-  std::printf("largest |distance difference|: %.3g (Open3D works in float32)\n",
-              max_disagreement);
+  std::printf("%-44s %8s %8.3f %8.3f %12.0f\n", "Open3D RaycastingScene::ComputeClosestPoints", "",
+              peer_closest_query, peer_closest_cpu, n / peer_closest_query);
+  std::printf(
+      "query time ratio head_recon / Open3D: %.2f (ComputeDistance), %.2f "
+      "(ComputeClosestPoints); cpu ratio %.2f; build ratio %.2f\n",
+      ours_query / peer_query, ours_query / peer_closest_query, ours_cpu / peer_cpu,
+      ours_build / peer_build);
+  std::printf("largest |distance difference|: %.3g (Open3D works in float32)\n", max_disagreement);
   std::printf("mean distance %.4f, misses %lld\n", ours.distances.mean(),
               static_cast<long long>((ours.triangles.array() < 0).count()));
   return peer_closest.count("points") == 1 ? 0 : 1;

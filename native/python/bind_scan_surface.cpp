@@ -42,8 +42,8 @@ HEAD_RECON_BINDINGS(scan_surface) {
            py::call_guard<py::gil_scoped_release>(),
            "Build from V (#V by 3) and F (#F by 3 or 4; -1 pads triangles). Raises InvalidInput "
            "for empty input, NaN/Inf, bad indices, or a point cloud (no faces).")
-      .def(py::init([](const Mesh& mesh) { return ScanSurface(mesh.V, mesh.F); }),
-           py::arg("mesh"), py::call_guard<py::gil_scoped_release>(), "Build from a Mesh.")
+      .def(py::init([](const Mesh& mesh) { return ScanSurface(mesh.V, mesh.F); }), py::arg("mesh"),
+           py::call_guard<py::gil_scoped_release>(), "Build from a Mesh.")
       .def(
           "cast_rays",
           [](const ScanSurface& s, const Eigen::MatrixXd& origins,

@@ -68,8 +68,7 @@ Eigen::MatrixXd sample_surface(const Mesh& mesh, Eigen::Index count, unsigned se
   std::vector<double> cumulative(static_cast<std::size_t>(T.rows()));
   double total = 0;
   for (Eigen::Index t = 0; t < T.rows(); ++t) {
-    const Eigen::Vector3d a = mesh.V.row(T(t, 0)), b = mesh.V.row(T(t, 1)),
-                          c = mesh.V.row(T(t, 2));
+    const Eigen::Vector3d a = mesh.V.row(T(t, 0)), b = mesh.V.row(T(t, 1)), c = mesh.V.row(T(t, 2));
     total += 0.5 * (b - a).cross(c - a).norm();
     cumulative[static_cast<std::size_t>(t)] = total;
   }

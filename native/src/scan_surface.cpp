@@ -22,13 +22,20 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 const char* error_name(RTCError code) {
   switch (code) {
-    case RTC_ERROR_NONE: return "no error";
-    case RTC_ERROR_UNKNOWN: return "unknown error";
-    case RTC_ERROR_INVALID_ARGUMENT: return "invalid argument";
-    case RTC_ERROR_INVALID_OPERATION: return "invalid operation";
-    case RTC_ERROR_OUT_OF_MEMORY: return "out of memory";
-    case RTC_ERROR_UNSUPPORTED_CPU: return "unsupported CPU";
-    case RTC_ERROR_CANCELLED: return "cancelled";
+    case RTC_ERROR_NONE:
+      return "no error";
+    case RTC_ERROR_UNKNOWN:
+      return "unknown error";
+    case RTC_ERROR_INVALID_ARGUMENT:
+      return "invalid argument";
+    case RTC_ERROR_INVALID_OPERATION:
+      return "invalid operation";
+    case RTC_ERROR_OUT_OF_MEMORY:
+      return "out of memory";
+    case RTC_ERROR_UNSUPPORTED_CPU:
+      return "unsupported CPU";
+    case RTC_ERROR_CANCELLED:
+      return "cancelled";
   }
   return "unrecognised error";
 }
@@ -194,11 +201,14 @@ std::vector<std::uint32_t> spatial_order(const Eigen::MatrixXd& Q) {
   for (std::ptrdiff_t i = 0; i <= slices; ++i) {
     edges[static_cast<std::size_t>(i)] = keys.size() * static_cast<std::size_t>(i) / slices;
   }
-  parallel_for(slices, [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
-    for (std::ptrdiff_t i = begin; i < end; ++i) {
-      std::sort(keys.begin() + edges[i], keys.begin() + edges[i + 1]);
-    }
-  }, 1);
+  parallel_for(
+      slices,
+      [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
+        for (std::ptrdiff_t i = begin; i < end; ++i) {
+          std::sort(keys.begin() + edges[i], keys.begin() + edges[i + 1]);
+        }
+      },
+      1);
   for (std::ptrdiff_t i = 1; i < slices; ++i) {
     std::inplace_merge(keys.begin(), keys.begin() + edges[i], keys.begin() + edges[i + 1]);
   }
@@ -268,8 +278,8 @@ ScanSurface::ScanSurface(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
   V_ = std::move(mesh.V);
   T_ = triangulate(F, &face_of_triangle_);
 
-  bounds_ = Eigen::AlignedBox3d(V_.colwise().minCoeff().transpose(),
-                                V_.colwise().maxCoeff().transpose());
+  bounds_ =
+      Eigen::AlignedBox3d(V_.colwise().minCoeff().transpose(), V_.colwise().maxCoeff().transpose());
   centre_ = bounds_.center();
   const Eigen::Index n_v = V_.rows(), n_t = T_.rows();
 
@@ -335,8 +345,7 @@ RayHits ScanSurface::cast_rays(const Eigen::MatrixXd& origins, const Eigen::Matr
   require_rows3(directions, "cast_rays: directions");
   if (origins.rows() != directions.rows()) {
     std::ostringstream msg;
-    msg << "cast_rays: " << origins.rows() << " origins but " << directions.rows()
-        << " directions";
+    msg << "cast_rays: " << origins.rows() << " origins but " << directions.rows() << " directions";
     throw InvalidInput(msg.str());
   }
   if (!(t_min >= 0) || !(t_max >= t_min)) {
@@ -351,8 +360,7 @@ RayHits ScanSurface::cast_rays(const Eigen::MatrixXd& origins, const Eigen::Matr
     }
     const double len = directions.row(r).norm();
     if (!(len > 0) || !std::isfinite(len)) {
-      throw InvalidInput("cast_rays: direction " + std::to_string(r) +
-                         " is zero or not finite");
+      throw InvalidInput("cast_rays: direction " + std::to_string(r) + " is zero or not finite");
     }
   }
 

@@ -90,7 +90,8 @@ TEST(Distance, SamplesAreUniformByArea) {
   EXPECT_NEAR(small, 0.25, 0.01);  // standard deviation 0.0022
   // Within the big triangle, uniform: half of its area lies below y = 3 (1 - 1/sqrt(2)).
   const Eigen::ArrayXd y = P.col(1).array();
-  const double low = static_cast<double>(((P.col(0).array() > 5) && (y < 3 * (1 - std::sqrt(0.5)))).count()) / n;
+  const double low =
+      static_cast<double>(((P.col(0).array() > 5) && (y < 3 * (1 - std::sqrt(0.5)))).count()) / n;
   EXPECT_NEAR(low, 0.375, 0.01);
 }
 

@@ -105,8 +105,9 @@ TEST(ScanSurface, RaysFromSphereCentreHitAtRadius) {
     const Eigen::Vector2d uv = hits.barycentric.row(r).transpose();
     EXPECT_GE(uv.minCoeff(), 0.0);
     EXPECT_LE(uv.sum(), 1.0);
-    EXPECT_NEAR((from_barycentric(surface, hits.triangles[r], uv) -
-                 hits.points.row(r).transpose()).norm(), 0, 1e-9);
+    EXPECT_NEAR(
+        (from_barycentric(surface, hits.triangles[r], uv) - hits.points.row(r).transpose()).norm(),
+        0, 1e-9);
     EXPECT_GT(hits.normals.row(r).dot(dir.transpose()), 0.99);  // outward, ray goes outward
   }
 }
@@ -157,11 +158,12 @@ TEST(ScanSurface, ClosestPointsOnPlaneAreProjections) {
   const ClosestPoints closest = surface.closest_points(Q);
   for (int q = 0; q < n; ++q) {
     EXPECT_NEAR(closest.distances[q], std::abs(Q(q, 2)), 1e-12);
-    EXPECT_NEAR((closest.points.row(q) - Eigen::RowVector3d(Q(q, 0), Q(q, 1), 0)).norm(), 0,
-                1e-12);
-    EXPECT_NEAR((from_barycentric(surface, closest.triangles[q],
-                                  closest.barycentric.row(q).transpose()) -
-                 closest.points.row(q).transpose()).norm(), 0, 1e-12);
+    EXPECT_NEAR((closest.points.row(q) - Eigen::RowVector3d(Q(q, 0), Q(q, 1), 0)).norm(), 0, 1e-12);
+    EXPECT_NEAR(
+        (from_barycentric(surface, closest.triangles[q], closest.barycentric.row(q).transpose()) -
+         closest.points.row(q).transpose())
+            .norm(),
+        0, 1e-12);
   }
   EXPECT_NEAR(closest.distances[n], 0.5, 1e-12);
   EXPECT_NEAR((closest.points.row(n) - Eigen::RowVector3d(1, 0.5, 0)).norm(), 0, 1e-12);

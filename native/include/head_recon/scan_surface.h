@@ -44,7 +44,7 @@ class EmbreeDevice {
 /// First hit of one ray. On a miss: hit false, triangle -1, distance +inf, the vectors NaN.
 struct RayHit {
   bool hit = false;
-  int triangle = -1;                                         ///< index into triangles()
+  int triangle = -1;                                          ///< index into triangles()
   double distance = std::numeric_limits<double>::infinity();  ///< along the unit direction
   Eigen::Vector3d point = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
   /// (u, v): point = (1-u-v) a + u b + v c for the triangle's corners (a, b, c).
@@ -94,8 +94,7 @@ class ScanSurface {
   /// Throws InvalidInput for a zero or non-finite direction, a non-finite origin, or
   /// t_min < 0, t_min > t_max or NaN bounds.
   RayHit cast_ray(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
-                  double t_min = 0.0,
-                  double t_max = std::numeric_limits<double>::infinity()) const;
+                  double t_min = 0.0, double t_max = std::numeric_limits<double>::infinity()) const;
 
   /// cast_ray for #R rays (origins and directions #R by 3), in parallel. Throws InvalidInput
   /// for mismatched shapes or any ray cast_ray rejects (the message names the row).
@@ -106,9 +105,8 @@ class ScanSurface {
   /// Exact closest surface point of each query (#Q by 3) among the triangles within
   /// max_distance, in parallel. Throws InvalidInput if queries is not #Q by 3, holds
   /// NaN/Inf, or max_distance is negative or NaN.
-  ClosestPoints closest_points(
-      const Eigen::MatrixXd& queries,
-      double max_distance = std::numeric_limits<double>::infinity()) const;
+  ClosestPoints closest_points(const Eigen::MatrixXd& queries,
+                               double max_distance = std::numeric_limits<double>::infinity()) const;
 
   Eigen::Index n_vertices() const { return V_.rows(); }
   Eigen::Index n_triangles() const { return T_.rows(); }
