@@ -32,8 +32,8 @@ std::string centre_name(const std::vector<Index>* ids, Index i) {
 
 void require_rows_of_3(const MatrixXd& m, const std::string& where, const std::string& what) {
   if (m.cols() != 3)
-    throw InvalidInput(where + ": " + what + " must be #n by 3 (got " +
-                       std::to_string(m.rows()) + " by " + std::to_string(m.cols()) + ")");
+    throw InvalidInput(where + ": " + what + " must be #n by 3 (got " + std::to_string(m.rows()) +
+                       " by " + std::to_string(m.cols()) + ")");
 }
 
 void require_finite(const MatrixXd& m, const std::string& where, const std::string& what,
@@ -140,11 +140,10 @@ void RbfDeformer::fit(const MatrixXd& centres, const MatrixXd& displacements,
   const MatrixXd weights = lu.solve(rhs);
   const double residual = (system * weights - rhs).cwiseAbs().maxCoeff();
   const double tolerance = kResidualTolerance * displacements.cwiseAbs().maxCoeff();
-  if (!weights.allFinite() || !(residual <= tolerance))
-  {
+  if (!weights.allFinite() || !(residual <= tolerance)) {
     std::ostringstream message;
-    message << where << ": the RBF system is numerically singular (largest residual "
-            << residual << ", allowed " << tolerance
+    message << where << ": the RBF system is numerically singular (largest residual " << residual
+            << ", allowed " << tolerance
             << "); the centres may be nearly coplanar or nearly coincident, or k2 too large "
                "(a flat kernel)";
     throw SolverError(message.str());
@@ -217,9 +216,9 @@ MatrixXd deform_by_regions(const MatrixXd& vertices, const Eigen::VectorXi& vert
                        std::to_string(displacements.rows()) +
                        " displacements; give one displacement per centre");
 
-  static const char* const field_names[3] = {
-      "lower-lip field (all centres but the upper lip's)",
-      "upper-lip field (all centres but the lower lip's)", "field of all centres"};
+  static const char* const field_names[3] = {"lower-lip field (all centres but the upper lip's)",
+                                             "upper-lip field (all centres but the lower lip's)",
+                                             "field of all centres"};
 
   MatrixXd deformed = vertices;
   std::vector<std::vector<Index>> fitted_ids;  // centre subsets already fitted ...

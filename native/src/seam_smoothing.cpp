@@ -23,8 +23,8 @@ void validate(const Eigen::MatrixXi& F, const MatrixXd& V_before, const MatrixXd
               const Eigen::VectorXi& refined, const SeamSmoothingOptions& options) {
   if (V_before.cols() != 3 || V_before.rows() == 0)
     throw InvalidInput(kWhere + ": V_before must be #V by 3 with #V > 0 (got " +
-                       std::to_string(V_before.rows()) + " by " +
-                       std::to_string(V_before.cols()) + ")");
+                       std::to_string(V_before.rows()) + " by " + std::to_string(V_before.cols()) +
+                       ")");
   if (V_after.rows() != V_before.rows() || V_after.cols() != 3)
     throw InvalidInput(kWhere + ": V_after must have the shape of V_before (" +
                        std::to_string(V_before.rows()) + " by 3, got " +
@@ -40,8 +40,8 @@ void validate(const Eigen::MatrixXi& F, const MatrixXd& V_before, const MatrixXd
       throw InvalidInput(kWhere + ": refined(" + std::to_string(v) + ") is " +
                          std::to_string(refined(v)) + "; use 0 (un-refined) or 1 (refined)");
   if (F.cols() != 3 && F.cols() != 4)
-    throw InvalidInput(kWhere + ": F must be #F by 3 or #F by 4 (got " +
-                       std::to_string(F.cols()) + " columns)");
+    throw InvalidInput(kWhere + ": F must be #F by 3 or #F by 4 (got " + std::to_string(F.cols()) +
+                       " columns)");
   for (Index f = 0; f < F.rows(); ++f)
     for (int k = 0; k < face_size(F, f); ++k)
       if (F(f, k) < 0 || F(f, k) >= V_before.rows())
@@ -51,8 +51,9 @@ void validate(const Eigen::MatrixXi& F, const MatrixXd& V_before, const MatrixXd
   if (options.rings < 0) throw InvalidInput(kWhere + ": rings must be >= 0");
   if (options.iterations < 0) throw InvalidInput(kWhere + ": iterations must be >= 0");
   if (options.max_centres < 4)
-    throw InvalidInput(kWhere + ": max_centres must be >= 4 (the RBF's linear polynomial "
-                                "needs 4 centres)");
+    throw InvalidInput(kWhere +
+                       ": max_centres must be >= 4 (the RBF's linear polynomial "
+                       "needs 4 centres)");
 }
 
 // Vertex neighbours along face sides (sorted, unique); a quad's diagonals are no edges.
@@ -172,16 +173,16 @@ SeamSmoothingResult smooth_seam(const Eigen::MatrixXi& F, const MatrixXd& V_befo
   for (const auto& members : rings) {
     MatrixXd averaged(static_cast<Index>(members.size()), 3);
     for (int pass = 0; pass < options.iterations; ++pass) {
-      parallel_for(static_cast<std::ptrdiff_t>(members.size()),
-                   [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
-                     for (std::ptrdiff_t k = begin; k < end; ++k) {
-                       const auto& around = neighbours[static_cast<std::size_t>(
-                           members[static_cast<std::size_t>(k)])];
-                       Eigen::RowVector3d sum = Eigen::RowVector3d::Zero();
-                       for (const Index n : around) sum += result.V.row(n);
-                       averaged.row(k) = sum / static_cast<double>(around.size());
-                     }
-                   });
+      parallel_for(static_cast<std::ptrdiff_t>(members.size()), [&](std::ptrdiff_t begin,
+                                                                    std::ptrdiff_t end) {
+        for (std::ptrdiff_t k = begin; k < end; ++k) {
+          const auto& around =
+              neighbours[static_cast<std::size_t>(members[static_cast<std::size_t>(k)])];
+          Eigen::RowVector3d sum = Eigen::RowVector3d::Zero();
+          for (const Index n : around) sum += result.V.row(n);
+          averaged.row(k) = sum / static_cast<double>(around.size());
+        }
+      });
       for (std::size_t k = 0; k < members.size(); ++k)
         result.V.row(members[k]) = averaged.row(static_cast<Index>(k));
     }

@@ -304,10 +304,10 @@ TEST(Rbf, LipsAreNotPulledByTheOtherLipsCentres) {
   double plain_upper_change = 0.0;
   for (Eigen::Index v = 0; v < layout.vertices.rows(); ++v)
     if (layout.vertex_region(v) == kUpperLip)
-      plain_upper_change =
-          std::max(plain_upper_change, (plain.evaluate(layout.vertices.row(v)) -
-                                        plain_closed.evaluate(layout.vertices.row(v)))
-                                           .norm());
+      plain_upper_change = std::max(
+          plain_upper_change,
+          (plain.evaluate(layout.vertices.row(v)) - plain_closed.evaluate(layout.vertices.row(v)))
+              .norm());
   EXPECT_GT(plain_upper_change, 0.02);
 
   // Vertices elsewhere follow the field of all centres; vertices on a centre of their own
@@ -373,8 +373,8 @@ TEST(Rbf, DeformByRegionsRejectsBadLabelsAndNamesTheField) {
 
 TEST(Rbf, RegionsFromPolygonsOnKnownLayout) {
   // Lower lip: a rectangle below v = 0; upper lip: an L shape above it (not convex).
-  const std::vector<Eigen::Vector2d> lower_uv = {{-0.3, -0.2}, {0.3, -0.2}, {0.3, -0.05},
-                                                 {-0.3, -0.05}};
+  const std::vector<Eigen::Vector2d> lower_uv = {
+      {-0.3, -0.2}, {0.3, -0.2}, {0.3, -0.05}, {-0.3, -0.05}};
   const std::vector<Eigen::Vector2d> upper_uv = {{-0.3, 0.05}, {0.3, 0.05}, {0.3, 0.15},
                                                  {0.0, 0.15},  {0.0, 0.3},  {-0.3, 0.3}};
   struct Probe {
@@ -382,11 +382,18 @@ TEST(Rbf, RegionsFromPolygonsOnKnownLayout) {
     int label;
   };
   const std::vector<Probe> probes = {
-      {0.0, -0.1, kLowerLip},   {0.25, -0.18, kLowerLip}, {-0.29, -0.06, kLowerLip},
-      {0.0, 0.1, kUpperLip},    {-0.2, 0.25, kUpperLip},  {0.2, 0.1, kUpperLip},
+      {0.0, -0.1, kLowerLip},
+      {0.25, -0.18, kLowerLip},
+      {-0.29, -0.06, kLowerLip},
+      {0.0, 0.1, kUpperLip},
+      {-0.2, 0.25, kUpperLip},
+      {0.2, 0.1, kUpperLip},
       {0.2, 0.25, kElsewhere},  // the notch of the L
-      {0.0, 0.0, kElsewhere},   {0.4, -0.1, kElsewhere},  {-0.4, 0.1, kElsewhere},
-      {0.0, -0.3, kElsewhere},  {0.0, 0.4, kElsewhere},
+      {0.0, 0.0, kElsewhere},
+      {0.4, -0.1, kElsewhere},
+      {-0.4, 0.1, kElsewhere},
+      {0.0, -0.3, kElsewhere},
+      {0.0, 0.4, kElsewhere},
       {M_PI, -0.1, kElsewhere},  // behind the head at the lower lip's height
   };
   Eigen::MatrixXd points(static_cast<Eigen::Index>(probes.size()), 3);
@@ -412,8 +419,8 @@ TEST(Rbf, RegionsFromPolygonsOnKnownLayout) {
 
 TEST(Rbf, RegionsFromPolygonsAcrossTheBackSeamAndBadPolygons) {
   // A polygon straddling u = +-pi (behind the head).
-  const std::vector<Eigen::Vector2d> back_uv = {{M_PI - 0.2, -0.1}, {-M_PI + 0.2, -0.1},
-                                                {-M_PI + 0.2, 0.1}, {M_PI - 0.2, 0.1}};
+  const std::vector<Eigen::Vector2d> back_uv = {
+      {M_PI - 0.2, -0.1}, {-M_PI + 0.2, -0.1}, {-M_PI + 0.2, 0.1}, {M_PI - 0.2, 0.1}};
   const Eigen::MatrixXd back = cylindrical_polygon(back_uv, 1.0);
   const Eigen::MatrixXd front = cylindrical_polygon({{-0.1, 0.5}, {0.1, 0.5}, {0.0, 0.6}}, 1.0);
   Eigen::MatrixXd points(4, 3);

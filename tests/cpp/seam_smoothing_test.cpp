@@ -55,8 +55,8 @@ double seam_jump(const Eigen::MatrixXi& F, const Seam& seam, const Eigen::Matrix
     for (int k = 0; k < n; ++k) {
       const Eigen::Index a = F(f, k), b = F(f, (k + 1) % n);
       if (seam.refined(a) == seam.refined(b)) continue;
-      jump = std::max(jump, ((V.row(a) - seam.before.row(a)) - (V.row(b) - seam.before.row(b)))
-                                .norm());
+      jump = std::max(jump,
+                      ((V.row(a) - seam.before.row(a)) - (V.row(b) - seam.before.row(b))).norm());
     }
   }
   return jump;
@@ -93,8 +93,8 @@ TEST(SeamSmoothing, RingsFollowQuadSidesOnAGrid) {
     });
     SeamSmoothingOptions options;
     options.rings = rings;
-    const SeamSmoothingResult result = smooth_seam(grid.F, seam.before, seam.after, seam.refined,
-                                                   options);
+    const SeamSmoothingResult result =
+        smooth_seam(grid.F, seam.before, seam.after, seam.refined, options);
 
     std::vector<int> expected_border;
     for (int j = 0; j <= block; ++j)
@@ -126,9 +126,8 @@ TEST(SeamSmoothing, RingsFollowQuadSidesOnAGrid) {
 TEST(SeamSmoothing, UnrefinedPartFollowsTheFaceContinuously) {
   const Mesh sphere = test::make_icosphere(4);
   // A face-like cap whose border is not planar.
-  const Seam seam = make_seam(sphere.V, [](const Eigen::RowVector3d& p) {
-    return p.z() + 0.6 * p.x() * p.x() > 0.3;
-  });
+  const Seam seam = make_seam(
+      sphere.V, [](const Eigen::RowVector3d& p) { return p.z() + 0.6 * p.x() * p.x() > 0.3; });
   const Eigen::Index refined_count = seam.refined.sum();
   ASSERT_GT(refined_count, 300);
   ASSERT_LT(refined_count, sphere.V.rows() - 300);
@@ -139,8 +138,8 @@ TEST(SeamSmoothing, UnrefinedPartFollowsTheFaceContinuously) {
 
   SeamSmoothingOptions rbf_only;
   rbf_only.rings = 0;
-  const SeamSmoothingResult field = smooth_seam(sphere.F, seam.before, seam.after, seam.refined,
-                                                rbf_only);
+  const SeamSmoothingResult field =
+      smooth_seam(sphere.F, seam.before, seam.after, seam.refined, rbf_only);
   const SeamSmoothingResult full = smooth_seam(sphere.F, seam.before, seam.after, seam.refined);
   EXPECT_TRUE(full.V.allFinite());
 
@@ -179,13 +178,12 @@ TEST(SeamSmoothing, UnrefinedPartFollowsTheFaceContinuously) {
 
 TEST(SeamSmoothing, RbfOnlyMatchesAFieldFittedOnTheBorder) {
   const Mesh sphere = test::make_icosphere(3);
-  const Seam seam = make_seam(sphere.V, [](const Eigen::RowVector3d& p) {
-    return p.z() + 0.6 * p.x() * p.x() > 0.3;
-  });
+  const Seam seam = make_seam(
+      sphere.V, [](const Eigen::RowVector3d& p) { return p.z() + 0.6 * p.x() * p.x() > 0.3; });
   SeamSmoothingOptions options;
   options.rings = 0;
-  const SeamSmoothingResult result = smooth_seam(sphere.F, seam.before, seam.after, seam.refined,
-                                                 options);
+  const SeamSmoothingResult result =
+      smooth_seam(sphere.F, seam.before, seam.after, seam.refined, options);
   Eigen::MatrixXd centres(result.border.size(), 3), displacements(result.border.size(), 3);
   for (Eigen::Index k = 0; k < result.border.size(); ++k) {
     centres.row(k) = seam.before.row(result.border(k));
@@ -202,14 +200,13 @@ TEST(SeamSmoothing, RbfOnlyMatchesAFieldFittedOnTheBorder) {
 
 TEST(SeamSmoothing, LongBorderIsSubsampledAndStillFollows) {
   const Mesh sphere = test::make_icosphere(4);
-  const Seam seam = make_seam(sphere.V, [](const Eigen::RowVector3d& p) {
-    return p.z() + 0.6 * p.x() * p.x() > 0.3;
-  });
+  const Seam seam = make_seam(
+      sphere.V, [](const Eigen::RowVector3d& p) { return p.z() + 0.6 * p.x() * p.x() > 0.3; });
   SeamSmoothingOptions few;
   few.max_centres = 24;
   few.rings = 0;
-  const SeamSmoothingResult result = smooth_seam(sphere.F, seam.before, seam.after, seam.refined,
-                                                 few);
+  const SeamSmoothingResult result =
+      smooth_seam(sphere.F, seam.before, seam.after, seam.refined, few);
   ASSERT_GT(result.border.size(), 4 * few.max_centres);
   const double unsmoothed = seam_jump(sphere.F, seam, seam.after);
   EXPECT_LT(seam_jump(sphere.F, seam, result.V), 0.2 * unsmoothed);
@@ -221,9 +218,8 @@ TEST(SeamSmoothing, LongBorderIsSubsampledAndStillFollows) {
 
 TEST(SeamSmoothing, RejectsBadInput) {
   const Mesh grid = make_bent_grid(6, true);
-  const Seam seam = make_seam(grid.V, [](const Eigen::RowVector3d& p) {
-    return p.x() < 0.5 && p.y() < 0.5;
-  });
+  const Seam seam =
+      make_seam(grid.V, [](const Eigen::RowVector3d& p) { return p.x() < 0.5 && p.y() < 0.5; });
   const auto call = [&](const Eigen::MatrixXi& F, const Eigen::MatrixXd& before,
                         const Eigen::MatrixXd& after, const Eigen::VectorXi& refined,
                         const SeamSmoothingOptions& options = {}) {
@@ -247,9 +243,8 @@ TEST(SeamSmoothing, RejectsBadInput) {
   Eigen::MatrixXi bad_faces = grid.F;
   bad_faces(2, 1) = static_cast<int>(grid.V.rows());
   expect_invalid([&] { call(bad_faces, seam.before, seam.after, seam.refined); }, "face 2");
-  expect_invalid(
-      [&] { call(Eigen::MatrixXi::Zero(3, 5), seam.before, seam.after, seam.refined); },
-      "columns");
+  expect_invalid([&] { call(Eigen::MatrixXi::Zero(3, 5), seam.before, seam.after, seam.refined); },
+                 "columns");
   Eigen::MatrixXd nan_after = seam.after;
   nan_after(4, 1) = std::numeric_limits<double>::quiet_NaN();
   expect_invalid([&] { call(grid.F, seam.before, nan_after, seam.refined); }, "NaN");
@@ -264,9 +259,8 @@ TEST(SeamSmoothing, RejectsBadInput) {
   // The border of a block on a flat grid lies in one plane, a straight border on one
   // line: the RBF's linear polynomial is undetermined on either.
   const Mesh flat = test::make_grid(6, 6, false);
-  const Seam corner = make_seam(flat.V, [](const Eigen::RowVector3d& p) {
-    return p.x() < 0.5 && p.y() < 0.5;
-  });
+  const Seam corner =
+      make_seam(flat.V, [](const Eigen::RowVector3d& p) { return p.x() < 0.5 && p.y() < 0.5; });
   expect_invalid([&] { call(flat.F, corner.before, corner.after, corner.refined); }, "coplanar");
   const Seam half = make_seam(flat.V, [](const Eigen::RowVector3d& p) { return p.x() < 0.5; });
   expect_invalid([&] { call(flat.F, half.before, half.after, half.refined); }, "collinear");

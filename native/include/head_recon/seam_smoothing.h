@@ -25,9 +25,12 @@ struct SeamSmoothingOptions {
 };
 
 struct SeamSmoothingResult {
-  Eigen::MatrixXd V;       ///< #V by 3 smoothed positions
-  Eigen::VectorXi border;  ///< ids of the border vertices (refined with an un-refined neighbour), ascending
-  Eigen::VectorXi ring;    ///< #V: 0 on the border, r >= 1 on the r-th ring of un-refined vertices, -1 elsewhere
+  /// #V by 3 smoothed positions.
+  Eigen::MatrixXd V;
+  /// Ids of the border vertices (refined, with an un-refined neighbour), ascending.
+  Eigen::VectorXi border;
+  /// #V: 0 on the border, r >= 1 on the r-th ring of un-refined vertices, -1 elsewhere.
+  Eigen::VectorXi ring;
 };
 
 /// Smooths the seam between the refined and un-refined parts of a mesh after the fine fit.
