@@ -1,0 +1,126 @@
+#pragma once
+// Surface construction (thesis 3.3): a point cloud becomes a triangle mesh by screened
+// Poisson reconstruction (Open3D), and the small holes of a scanned mesh (eyes, nostrils,
+// under the chin, scanner drop-outs) are closed by patches that continue the surface. The
+// open border of a front-only scan is not a hole and stays open.
+
+#include <Eigen/Core>
+#include <limits>
+#include <vector>
+
+#include "head_recon/mesh.h"
+
+namespace head_recon {
+
+/// How estimated normals are given a sign (normals passed in are used as given).
+enum class NormalOrientation {
+  /// Every normal points towards ReconstructOptions::viewpoint: right for a scan seen from
+  /// one side (a front-only face scan), wrong for a scan that surrounds the head.
+  towards_viewpoint,
+  /// Signs propagated over a minimum spanning tree of tangent planes, then flipped as a
+  /// whole so the normals point away from the centroid: for scans seen from all sides.
+  consistent,
+};
+
+struct ReconstructOptions {
+  /// Poisson octree depth; 0 chooses it from target_resolution (see reconstruct_surface).
+  int depth = 0;
+  /// Desired edge length in the scan's units; 0: 1/400 of the bounding-box diagonal.
+  double target_resolution = 0.0;
+  /// Deepest octree ever used; the thesis found 10 sufficient for head scans.
+  int max_depth = 10;
+  /// Vertices whose Poisson density (samples supporting them) is in this lowest quantile
+  /// are removed; 0 keeps them all. In [0, 1).
+  double density_trim_quantile = 0.02;
+  /// Vertices farther than this from every input point are removed (Poisson closes the
+  /// surface behind a front-only scan). 0: 3 times the larger of target_resolution and the
+  /// mean spacing of the points.
+  double trim_distance = 0.0;
+  /// Connected pieces with fewer triangles than this fraction of the largest piece are
+  /// removed. In [0, 1].
+  double min_component_fraction = 0.01;
+  /// Where the scanner stood; NaN: in front of the cloud along +z, 10 bounding-box diagonals
+  /// beyond its bounds (nearly parallel projection: every point facing +z faces it).
+  Eigen::Vector3d viewpoint = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  NormalOrientation orientation = NormalOrientation::towards_viewpoint;
+  /// Neighbours used to estimate a normal by a local plane fit (>= 3).
+  int normal_neighbours = 30;
+  /// Threads for the Poisson solve; 0: all hardware threads.
+  int threads = 0;
+};
+
+struct ReconstructResult {
+  Mesh mesh;                                ///< triangles (#F by 3), vertex normals N
+  int depth = 0;                            ///< octree depth used
+  double seconds_normals = 0.0;             ///< normal estimation and orientation
+  double seconds_poisson = 0.0;             ///< Poisson solve and surface extraction
+  double seconds_trim = 0.0;                ///< density, distance and component trimming
+  Eigen::Index removed_low_density = 0;     ///< vertices removed by the density quantile
+  Eigen::Index removed_far = 0;             ///< vertices removed as far from every point
+  Eigen::Index removed_small_components = 0;///< triangles removed in small pieces
+};
+
+/// Octree depth for a cloud of bounding-box largest side `extent`: the smallest depth d whose
+/// finest cell, extent * 1.1 / 2^d (Poisson's cube is 1.1 times the bounding cube), is at
+/// most target_resolution, clamped to [5, max_depth] (to max_depth if that is below 5).
+/// Throws InvalidInput unless extent and target_resolution are finite and > 0 and
+/// max_depth >= 1.
+int poisson_depth_for_resolution(double extent, double target_resolution, int max_depth);
+
+/// Triangle mesh through the points (#P by 3) by screened Poisson reconstruction.
+/// normals: #P by 3 oriented normals, or empty to estimate them (a plane fit over
+/// normal_neighbours points, oriented as options.orientation says). The Poisson surface is
+/// closed; the parts with low sample density and the parts far from every input point are
+/// removed, then small disconnected pieces. Throws InvalidInput for fewer than 100 points,
+/// NaN/Inf, a normals matrix of another shape or with zero rows, points that are all
+/// collinear or coplanar, or options out of range (depth > max_depth, negative values);
+/// SolverError if Open3D fails or nothing is left after trimming.
+ReconstructResult reconstruct_surface(const Eigen::MatrixXd& points,
+                                      const Eigen::MatrixXd& normals = Eigen::MatrixXd(),
+                                      const ReconstructOptions& options = {});
+
+struct FillHolesOptions {
+  /// Boundary loops with more edges than this are left open (the scan's outer border).
+  Eigen::Index max_hole_edges = 200;
+  /// Leave the longest boundary loop open whatever its size: the outer border of a
+  /// front-only scan. Set false for a closed scan with holes.
+  bool keep_longest_loop_open = true;
+  /// Move the new vertices so the patch continues the surrounding surface smoothly
+  /// (bi-Laplacian fairing with the hole's border and the ring around it fixed).
+  bool fair = true;
+  /// 0: only the triangulation of the border (no new vertices); k >= 1: new vertices until
+  /// the patch's edges are about 1/k of the surrounding edge length.
+  int refine = 1;
+};
+
+struct FilledHole {
+  Eigen::Index boundary_edges = 0;   ///< edges of the loop that was closed
+  Eigen::Index added_vertices = 0;
+  Eigen::Index added_triangles = 0;
+  double area = 0.0;                 ///< area of the patch, in the scan's units squared
+};
+
+struct FillHolesResult {
+  /// The input with patches added: original vertices and faces unchanged and in order, new
+  /// vertices appended to V (and to N, C when present), new triangles appended to F
+  /// (padded with -1 when F has 4 columns) and, when the input has UVs, to UV and FUV.
+  Mesh mesh;
+  std::vector<FilledHole> filled;  ///< one entry per closed hole
+  Eigen::Index loops_left_open = 0;///< the outer border, loops too long, non-manifold loops
+};
+
+/// Closes the small holes of a triangle or quad-dominant mesh. Each boundary loop of at most
+/// max_hole_edges edges (except the longest one when keep_longest_loop_open) is triangulated
+/// by a minimum-weight triangulation (largest dihedral angle first, then area), refined to
+/// the surrounding edge length and faired. Loops through a vertex on more than one loop
+/// (non-manifold boundary) are left open. Throws InvalidInput if the mesh fails
+/// validate_mesh, has no faces, or options are out of range; SolverError if a fairing solve
+/// fails.
+FillHolesResult fill_holes(const Mesh& mesh, const FillHolesOptions& options = {});
+
+/// Boundary loops of a triangle or quad-dominant mesh: each a list of vertex indices in the
+/// order of its faces' edges. Loops through a non-manifold boundary vertex are included as
+/// traced. Throws InvalidInput as fill_holes does.
+std::vector<std::vector<int>> boundary_loops(const Mesh& mesh);
+
+}  // namespace head_recon

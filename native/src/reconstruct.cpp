@@ -1,0 +1,772 @@
+// OpenMesh default-constructs a new vertex's Vec3d position uninitialised
+// (PropertyT::push_back) before assigning it; GCC's -Wmaybe-uninitialized reports the copy
+// inside libstdc++, first included through Eigen, so the diagnostic is set before any include.
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+
+#include "head_recon/reconstruct.h"
+
+#include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
+#include <open3d/geometry/KDTreeSearchParam.h>
+#include <open3d/geometry/PointCloud.h>
+#include <open3d/geometry/TriangleMesh.h>
+#include <open3d/utility/Logging.h>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+#include <Eigen/SparseCholesky>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <sstream>
+#include <unordered_map>
+#include <utility>
+
+#include "head_recon/exceptions.h"
+
+namespace head_recon {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+// Open3D prints to stdout at its default verbosity; while one of our calls runs it may only
+// report errors (which it throws, and we rethrow as SolverError).
+class QuietOpen3D {
+ public:
+  QuietOpen3D() : previous_(open3d::utility::GetVerbosityLevel()) {
+    open3d::utility::SetVerbosityLevel(open3d::utility::VerbosityLevel::Error);
+  }
+  ~QuietOpen3D() { open3d::utility::SetVerbosityLevel(previous_); }
+  QuietOpen3D(const QuietOpen3D&) = delete;
+  QuietOpen3D& operator=(const QuietOpen3D&) = delete;
+
+ private:
+  open3d::utility::VerbosityLevel previous_;
+};
+
+void check_finite(const Eigen::MatrixXd& M, const char* what) {
+  if (!M.allFinite()) {
+    throw InvalidInput(std::string("reconstruct_surface: ") + what + " hold NaN or Inf");
+  }
+}
+
+void validate_reconstruct(const Eigen::MatrixXd& points, const Eigen::MatrixXd& normals,
+                          const ReconstructOptions& options) {
+  if (points.cols() != 3) {
+    std::ostringstream msg;
+    msg << "reconstruct_surface: points must be #P by 3, got " << points.rows() << " by "
+        << points.cols();
+    throw InvalidInput(msg.str());
+  }
+  if (points.rows() < 100) {
+    std::ostringstream msg;
+    msg << "reconstruct_surface: too few points to reconstruct a surface (" << points.rows()
+        << ", need at least 100)";
+    throw InvalidInput(msg.str());
+  }
+  check_finite(points, "points");
+  if (normals.size() > 0) {
+    if (normals.rows() != points.rows() || normals.cols() != 3) {
+      std::ostringstream msg;
+      msg << "reconstruct_surface: normals must be empty or " << points.rows() << " by 3, got "
+          << normals.rows() << " by " << normals.cols();
+      throw InvalidInput(msg.str());
+    }
+    check_finite(normals, "normals");
+    if ((normals.rowwise().norm().array() <= 0.0).any()) {
+      throw InvalidInput("reconstruct_surface: normals include a zero vector");
+    }
+  }
+  if (options.max_depth < 1 || options.max_depth > 16) {
+    throw InvalidInput("reconstruct_surface: max_depth must be in [1, 16]");
+  }
+  if (options.depth < 0 || options.depth > options.max_depth) {
+    throw InvalidInput("reconstruct_surface: depth must be 0 (automatic) or in [1, max_depth]");
+  }
+  if (!(options.target_resolution >= 0.0) || !std::isfinite(options.target_resolution)) {
+    throw InvalidInput("reconstruct_surface: target_resolution must be finite and >= 0");
+  }
+  if (!(options.trim_distance >= 0.0) || !std::isfinite(options.trim_distance)) {
+    throw InvalidInput("reconstruct_surface: trim_distance must be finite and >= 0");
+  }
+  if (!(options.density_trim_quantile >= 0.0 && options.density_trim_quantile < 1.0)) {
+    throw InvalidInput("reconstruct_surface: density_trim_quantile must be in [0, 1)");
+  }
+  if (!(options.min_component_fraction >= 0.0 && options.min_component_fraction <= 1.0)) {
+    throw InvalidInput("reconstruct_surface: min_component_fraction must be in [0, 1]");
+  }
+  if (options.normal_neighbours < 3) {
+    throw InvalidInput("reconstruct_surface: normal_neighbours must be >= 3");
+  }
+  if (options.threads < 0) throw InvalidInput("reconstruct_surface: threads must be >= 0");
+  const bool viewpoint_nan = options.viewpoint.array().isNaN().all();
+  if (!viewpoint_nan && !options.viewpoint.allFinite()) {
+    throw InvalidInput("reconstruct_surface: viewpoint must be finite (or all NaN for the default)");
+  }
+
+  // Poisson needs a volume: a cloud on one line or one plane has no inside.
+  const Eigen::RowVector3d mean = points.colwise().mean();
+  const Eigen::MatrixXd centred = points.rowwise() - mean;
+  const Eigen::Matrix3d covariance = centred.transpose() * centred / double(points.rows());
+  const Eigen::Vector3d spread = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(covariance).eigenvalues();
+  constexpr double degenerate = 1e-12;  // variance ratio: exact collinearity/coplanarity only
+  if (!(spread(2) > 0.0) || spread(1) <= degenerate * spread(2)) {
+    throw InvalidInput("reconstruct_surface: the points are all collinear (or coincide)");
+  }
+  if (spread(0) <= degenerate * spread(2)) {
+    throw InvalidInput("reconstruct_surface: the points are all coplanar");
+  }
+}
+
+// Normals of the cloud: the given ones, or estimated and oriented as the options say.
+void set_normals(open3d::geometry::PointCloud& cloud, const Eigen::MatrixXd& normals,
+                 const Eigen::Vector3d& viewpoint, const ReconstructOptions& options) {
+  if (normals.size() > 0) {
+    cloud.normals_.resize(cloud.points_.size());
+    for (Eigen::Index i = 0; i < normals.rows(); ++i) {
+      cloud.normals_[i] = normals.row(i).transpose().normalized();
+    }
+    return;
+  }
+  cloud.EstimateNormals(open3d::geometry::KDTreeSearchParamKNN(options.normal_neighbours));
+  if (options.orientation == NormalOrientation::towards_viewpoint) {
+    cloud.OrientNormalsTowardsCameraLocation(viewpoint);
+    return;
+  }
+  cloud.OrientNormalsConsistentTangentPlane(static_cast<size_t>(options.normal_neighbours));
+  const Eigen::Vector3d centroid = cloud.GetCenter();
+  double outward = 0.0;
+  for (size_t i = 0; i < cloud.points_.size(); ++i) {
+    outward += cloud.normals_[i].dot(cloud.points_[i] - centroid);
+  }
+  if (outward < 0.0) {
+    for (auto& n : cloud.normals_) n = -n;
+  }
+}
+
+}  // namespace
+
+int poisson_depth_for_resolution(double extent, double target_resolution, int max_depth) {
+  if (!(extent > 0.0) || !std::isfinite(extent)) {
+    throw InvalidInput("poisson_depth_for_resolution: extent must be finite and > 0");
+  }
+  if (!(target_resolution > 0.0) || !std::isfinite(target_resolution)) {
+    throw InvalidInput("poisson_depth_for_resolution: target_resolution must be finite and > 0");
+  }
+  if (max_depth < 1) throw InvalidInput("poisson_depth_for_resolution: max_depth must be >= 1");
+  constexpr int min_depth = 5;
+  const double cube = extent * 1.1;
+  int depth = 1;
+  while (depth < max_depth && cube / std::ldexp(1.0, depth) > target_resolution) ++depth;
+  return std::min(std::max(depth, min_depth), max_depth);
+}
+
+ReconstructResult reconstruct_surface(const Eigen::MatrixXd& points, const Eigen::MatrixXd& normals,
+                                      const ReconstructOptions& options) {
+  validate_reconstruct(points, normals, options);
+  QuietOpen3D quiet;
+  ReconstructResult result;
+
+  const Eigen::Vector3d lo = points.colwise().minCoeff().transpose();
+  const Eigen::Vector3d hi = points.colwise().maxCoeff().transpose();
+  const double diagonal = (hi - lo).norm();
+  const double extent = (hi - lo).maxCoeff();
+  const double resolution =
+      options.target_resolution > 0.0 ? options.target_resolution : diagonal / 400.0;
+  result.depth = options.depth > 0 ? options.depth
+                                   : poisson_depth_for_resolution(extent, resolution, options.max_depth);
+  Eigen::Vector3d viewpoint = options.viewpoint;
+  if (viewpoint.array().isNaN().all()) {
+    viewpoint = 0.5 * (lo + hi);
+    viewpoint.z() = hi.z() + 10.0 * diagonal;
+  }
+
+  open3d::geometry::PointCloud cloud;
+  cloud.points_.resize(static_cast<size_t>(points.rows()));
+  for (Eigen::Index i = 0; i < points.rows(); ++i) cloud.points_[i] = points.row(i).transpose();
+
+  std::shared_ptr<open3d::geometry::TriangleMesh> surface;
+  std::vector<double> density;
+  auto start = Clock::now();
+  try {
+    set_normals(cloud, normals, viewpoint, options);
+    result.seconds_normals = seconds_since(start);
+    start = Clock::now();
+    std::tie(surface, density) = open3d::geometry::TriangleMesh::CreateFromPointCloudPoisson(
+        cloud, static_cast<size_t>(result.depth), 0.0f, 1.1f, false,
+        options.threads > 0 ? options.threads : -1);
+  } catch (const std::exception& error) {
+    throw SolverError(std::string("reconstruct_surface: Open3D failed: ") + error.what());
+  }
+  result.seconds_poisson = seconds_since(start);
+  if (!surface || surface->triangles_.empty()) {
+    throw SolverError("reconstruct_surface: Poisson reconstruction returned an empty mesh");
+  }
+
+  start = Clock::now();
+  try {
+    if (options.density_trim_quantile > 0.0 && density.size() == surface->vertices_.size()) {
+      std::vector<double> sorted = density;
+      const size_t k = static_cast<size_t>(options.density_trim_quantile * double(sorted.size() - 1));
+      std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(k), sorted.end());
+      const double threshold = sorted[k];
+      std::vector<bool> low(density.size());
+      for (size_t v = 0; v < density.size(); ++v) low[v] = density[v] < threshold;
+      result.removed_low_density = std::count(low.begin(), low.end(), true);
+      surface->RemoveVerticesByMask(low);
+    }
+
+    double trim = options.trim_distance;
+    if (trim <= 0.0) {
+      const std::vector<double> spacing = cloud.ComputeNearestNeighborDistance();
+      double mean_spacing = 0.0;
+      for (double d : spacing) mean_spacing += d;
+      mean_spacing /= double(spacing.size());
+      trim = 3.0 * std::max(resolution, mean_spacing);
+    }
+    open3d::geometry::PointCloud surface_points;
+    surface_points.points_ = surface->vertices_;
+    const std::vector<double> distance = surface_points.ComputePointCloudDistance(cloud);
+    std::vector<bool> far(distance.size());
+    for (size_t v = 0; v < distance.size(); ++v) far[v] = distance[v] > trim;
+    result.removed_far = std::count(far.begin(), far.end(), true);
+    surface->RemoveVerticesByMask(far);
+
+    if (!surface->triangles_.empty() && options.min_component_fraction > 0.0) {
+      const auto [cluster, cluster_size, cluster_area] = surface->ClusterConnectedTriangles();
+      const size_t largest = *std::max_element(cluster_size.begin(), cluster_size.end());
+      const double keep = options.min_component_fraction * double(largest);
+      std::vector<bool> small(cluster.size());
+      for (size_t t = 0; t < cluster.size(); ++t) small[t] = double(cluster_size[cluster[t]]) < keep;
+      result.removed_small_components = std::count(small.begin(), small.end(), true);
+      surface->RemoveTrianglesByMask(small);
+    }
+    surface->RemoveUnreferencedVertices();
+  } catch (const std::exception& error) {
+    throw SolverError(std::string("reconstruct_surface: Open3D failed while trimming: ") + error.what());
+  }
+  result.seconds_trim = seconds_since(start);
+  if (surface->triangles_.empty()) {
+    throw SolverError("reconstruct_surface: nothing is left after trimming the Poisson surface");
+  }
+
+  Mesh& mesh = result.mesh;
+  mesh.V.resize(static_cast<Eigen::Index>(surface->vertices_.size()), 3);
+  for (size_t v = 0; v < surface->vertices_.size(); ++v) mesh.V.row(v) = surface->vertices_[v].transpose();
+  mesh.F.resize(static_cast<Eigen::Index>(surface->triangles_.size()), 3);
+  for (size_t t = 0; t < surface->triangles_.size(); ++t) mesh.F.row(t) = surface->triangles_[t].transpose();
+  mesh.N = vertex_normals(mesh.V, mesh.F);
+  return result;
+}
+
+// ---------------------------------------------------------------------------------------
+// Hole filling
+
+namespace {
+
+struct PatchTraits : public OpenMesh::DefaultTraits {
+  using Point = OpenMesh::Vec3d;
+  using Normal = OpenMesh::Vec3d;
+};
+using PatchMesh = OpenMesh::TriMesh_ArrayKernelT<PatchTraits>;
+
+OpenMesh::Vec3d to_om(const Eigen::Vector3d& p) { return OpenMesh::Vec3d(p.x(), p.y(), p.z()); }
+Eigen::Vector3d to_eigen(const OpenMesh::Vec3d& p) { return Eigen::Vector3d(p[0], p[1], p[2]); }
+
+using Edge = std::pair<int, int>;
+Edge undirected(int a, int b) { return a < b ? Edge{a, b} : Edge{b, a}; }
+
+// Connectivity of the input triangles needed around the holes: boundary loops, the
+// undirected edge set (so a patch never duplicates an existing edge), vertex neighbours.
+struct Boundary {
+  struct Loop {
+    std::vector<int> vertices;  // v_k -> v_{k+1} is an edge of triangle faces[k]
+    std::vector<int> faces;     // index into the triangle list
+    bool manifold = true;
+    double length = 0.0;
+  };
+  std::vector<Loop> loops;
+  std::vector<Edge> edges;  // sorted, undirected
+  std::vector<std::vector<int>> neighbours;
+
+  bool has_edge(int a, int b) const {
+    return std::binary_search(edges.begin(), edges.end(), undirected(a, b));
+  }
+};
+
+Boundary find_boundary(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T) {
+  Boundary boundary;
+  struct Directed {
+    int from, to, triangle;
+    bool operator<(const Directed& o) const { return from != o.from ? from < o.from : to < o.to; }
+  };
+  std::vector<Directed> directed;
+  directed.reserve(static_cast<size_t>(3 * T.rows()));
+  for (Eigen::Index t = 0; t < T.rows(); ++t) {
+    for (int k = 0; k < 3; ++k) directed.push_back({T(t, k), T(t, (k + 1) % 3), int(t)});
+  }
+  std::sort(directed.begin(), directed.end());
+  auto count = [&](int a, int b) {
+    const auto range = std::equal_range(directed.begin(), directed.end(), Directed{a, b, 0});
+    return range.second - range.first;
+  };
+
+  boundary.neighbours.resize(static_cast<size_t>(V.rows()));
+  boundary.edges.reserve(directed.size());
+  std::vector<Directed> open;  // edges with exactly one face and no face on the other side
+  for (const Directed& e : directed) {
+    boundary.edges.push_back(undirected(e.from, e.to));
+    boundary.neighbours[e.from].push_back(e.to);
+    boundary.neighbours[e.to].push_back(e.from);
+    if (count(e.from, e.to) == 1 && count(e.to, e.from) == 0) open.push_back(e);
+  }
+  std::sort(boundary.edges.begin(), boundary.edges.end());
+  boundary.edges.erase(std::unique(boundary.edges.begin(), boundary.edges.end()), boundary.edges.end());
+  for (auto& n : boundary.neighbours) {
+    std::sort(n.begin(), n.end());
+    n.erase(std::unique(n.begin(), n.end()), n.end());
+  }
+
+  std::unordered_map<int, std::vector<size_t>> outgoing, incoming;
+  for (size_t e = 0; e < open.size(); ++e) {
+    outgoing[open[e].from].push_back(e);
+    incoming[open[e].to].push_back(e);
+  }
+  std::vector<bool> used(open.size(), false);
+  for (size_t first = 0; first < open.size(); ++first) {
+    if (used[first]) continue;
+    Boundary::Loop loop;
+    size_t e = first;
+    for (;;) {
+      used[e] = true;
+      loop.vertices.push_back(open[e].from);
+      loop.faces.push_back(open[e].triangle);
+      loop.length += (V.row(open[e].to) - V.row(open[e].from)).norm();
+      const int v = open[e].to;
+      const auto& out = outgoing[v];
+      if (out.size() != 1 || incoming[v].size() != 1) loop.manifold = false;
+      if (v == open[first].from && std::find(out.begin(), out.end(), first) != out.end()) break;
+      const auto next = std::find_if(out.begin(), out.end(), [&](size_t o) { return !used[o]; });
+      if (next == out.end()) {
+        loop.manifold = false;  // does not close: a chain through a non-manifold vertex
+        break;
+      }
+      e = *next;
+    }
+    boundary.loops.push_back(std::move(loop));
+  }
+  return boundary;
+}
+
+// Minimum-weight triangulation of a boundary loop (Liepa 2003): weights compare the largest
+// dihedral angle first, then the area. Returns triangles as loop positions, oriented
+// against the loop (so they match the faces around it); empty if every triangulation
+// would duplicate an existing edge.
+struct Weight {
+  double angle = std::numeric_limits<double>::infinity();
+  double area = std::numeric_limits<double>::infinity();
+  bool operator<(const Weight& o) const { return angle != o.angle ? angle < o.angle : area < o.area; }
+  bool finite() const { return std::isfinite(angle); }
+};
+
+double dihedral(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  const double la = a.norm(), lb = b.norm();
+  if (la <= 0.0 || lb <= 0.0) return M_PI;
+  return std::acos(std::clamp(a.dot(b) / (la * lb), -1.0, 1.0));
+}
+
+std::vector<Eigen::Vector3i> triangulate_loop(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T,
+                                              const Boundary& boundary, const Boundary::Loop& loop) {
+  const int n = static_cast<int>(loop.vertices.size());
+  std::vector<Eigen::Vector3d> p(n), outside(n);
+  for (int k = 0; k < n; ++k) {
+    p[k] = V.row(loop.vertices[k]).transpose();
+    const Eigen::Vector3d a = V.row(T(loop.faces[k], 0)), b = V.row(T(loop.faces[k], 1)),
+                          c = V.row(T(loop.faces[k], 2));
+    outside[k] = (b - a).cross(c - a);
+  }
+  std::vector<Weight> W(static_cast<size_t>(n) * n);
+  std::vector<int> split(static_cast<size_t>(n) * n, -1);
+  auto at = [n](int i, int j) { return static_cast<size_t>(i) * n + j; };
+  auto normal = [&](int i, int j, int m) { return Eigen::Vector3d((p[j] - p[i]).cross(p[m] - p[i])); };
+  // Normal of the face on the other side of chord (i, j), i < j.
+  auto across = [&](int i, int j) {
+    return j == i + 1 ? outside[i] : normal(i, j, split[at(i, j)]);
+  };
+  for (int i = 0; i + 1 < n; ++i) W[at(i, i + 1)] = Weight{0.0, 0.0};
+  for (int span = 2; span < n; ++span) {
+    for (int i = 0; i + span < n; ++i) {
+      const int j = i + span;
+      const bool closing = (i == 0 && j == n - 1);
+      if (!closing && boundary.has_edge(loop.vertices[i], loop.vertices[j])) continue;
+      Weight best;
+      for (int m = i + 1; m < j; ++m) {
+        const Weight& left = W[at(i, m)];
+        const Weight& right = W[at(m, j)];
+        if (!left.finite() || !right.finite()) continue;
+        const Eigen::Vector3d nt = normal(i, j, m);
+        double angle = std::max({left.angle, right.angle, dihedral(nt, across(i, m)),
+                                 dihedral(nt, across(m, j))});
+        if (closing) angle = std::max(angle, dihedral(nt, outside[n - 1]));
+        const Weight w{angle, left.area + right.area + 0.5 * nt.norm()};
+        if (w < best) {
+          best = w;
+          split[at(i, j)] = m;
+        }
+      }
+      W[at(i, j)] = best;
+    }
+  }
+  std::vector<Eigen::Vector3i> triangles;
+  if (!W[at(0, n - 1)].finite()) return triangles;
+  std::vector<std::pair<int, int>> stack{{0, n - 1}};
+  while (!stack.empty()) {
+    const auto [i, j] = stack.back();
+    stack.pop_back();
+    if (j - i < 2) continue;
+    const int m = split[at(i, j)];
+    triangles.emplace_back(i, j, m);
+    stack.emplace_back(i, m);
+    stack.emplace_back(m, j);
+  }
+  return triangles;
+}
+
+double corner_angle(const OpenMesh::Vec3d& at, const OpenMesh::Vec3d& a, const OpenMesh::Vec3d& b) {
+  const Eigen::Vector3d u = to_eigen(a - at), v = to_eigen(b - at);
+  return std::atan2(u.cross(v).norm(), u.dot(v));
+}
+
+// Liepa's refinement: split triangles whose centroid is farther (times sqrt 2) from each
+// corner than the local edge-length scale sigma, then flip edges to Delaunay, until no
+// triangle is split. The first `fixed` vertices are the loop (sigma from the mesh around).
+void refine_patch(PatchMesh& patch, std::vector<double>& sigma, int fixed, const Boundary& boundary,
+                  const std::vector<int>& loop_vertices) {
+  const double alpha = std::sqrt(2.0);
+  auto relax = [&]() {
+    for (int pass = 0; pass < 50; ++pass) {
+      bool flipped = false;
+      for (auto e : patch.edges()) {
+        if (patch.is_boundary(e)) continue;
+        const auto h0 = patch.halfedge_handle(e, 0), h1 = patch.halfedge_handle(e, 1);
+        const auto a = patch.from_vertex_handle(h0), b = patch.to_vertex_handle(h0);
+        const auto c = patch.to_vertex_handle(patch.next_halfedge_handle(h0));
+        const auto d = patch.to_vertex_handle(patch.next_halfedge_handle(h1));
+        const double opposite = corner_angle(patch.point(c), patch.point(a), patch.point(b)) +
+                                corner_angle(patch.point(d), patch.point(a), patch.point(b));
+        if (opposite <= M_PI + 1e-9 || !patch.is_flip_ok(e)) continue;
+        if (c.idx() < fixed && d.idx() < fixed &&
+            boundary.has_edge(loop_vertices[c.idx()], loop_vertices[d.idx()])) {
+          continue;
+        }
+        patch.flip(e);
+        flipped = true;
+      }
+      if (!flipped) return;
+    }
+  };
+  relax();
+  const size_t max_vertices = 200000;
+  for (int round = 0; round < 100 && patch.n_vertices() < max_vertices; ++round) {
+    std::vector<std::pair<PatchMesh::FaceHandle, OpenMesh::Vec3d>> splits;
+    for (auto f : patch.faces()) {
+      OpenMesh::Vec3d centroid(0, 0, 0);
+      double scale = 0.0;
+      for (auto v : patch.fv_range(f)) {
+        centroid += patch.point(v);
+        scale += sigma[v.idx()];
+      }
+      centroid /= 3.0;
+      scale /= 3.0;
+      bool split = true;
+      for (auto v : patch.fv_range(f)) {
+        const double reach = alpha * (centroid - patch.point(v)).norm();
+        if (reach <= scale || reach <= sigma[v.idx()]) split = false;
+      }
+      if (split) splits.emplace_back(f, centroid);
+    }
+    if (splits.empty()) return;
+    for (const auto& [f, centroid] : splits) {
+      double scale = 0.0;
+      for (auto v : patch.fv_range(f)) scale += sigma[v.idx()];
+      patch.split(f, centroid);
+      sigma.push_back(scale / 3.0);
+    }
+    relax();
+  }
+}
+
+}  // namespace
+
+std::vector<std::vector<int>> boundary_loops(const Mesh& mesh) {
+  validate_mesh(mesh, "boundary_loops");
+  if (mesh.F.rows() == 0) throw InvalidInput("boundary_loops: the mesh has no faces");
+  const Boundary boundary = find_boundary(mesh.V, triangulate(mesh.F));
+  std::vector<std::vector<int>> loops;
+  for (const auto& loop : boundary.loops) loops.push_back(loop.vertices);
+  return loops;
+}
+
+FillHolesResult fill_holes(const Mesh& mesh, const FillHolesOptions& options) {
+  validate_mesh(mesh, "fill_holes");
+  if (mesh.F.rows() == 0) throw InvalidInput("fill_holes: the mesh has no faces (a point cloud)");
+  if (options.max_hole_edges < 3) throw InvalidInput("fill_holes: max_hole_edges must be >= 3");
+  if (options.refine < 0 || options.refine > 16) throw InvalidInput("fill_holes: refine must be in [0, 16]");
+  if (mesh.has_normals() && mesh.N.rows() != mesh.V.rows()) {
+    throw InvalidInput("fill_holes: N must have one row per vertex");
+  }
+  if (mesh.has_colors() && mesh.C.rows() != mesh.V.rows()) {
+    throw InvalidInput("fill_holes: C must have one row per vertex");
+  }
+  const bool with_uvs = mesh.has_uvs();
+  if (with_uvs && (mesh.FUV.rows() != mesh.F.rows() || mesh.FUV.cols() != mesh.F.cols() ||
+                   mesh.UV.cols() != 2)) {
+    throw InvalidInput("fill_holes: UV must be #T by 2 and FUV shaped like F");
+  }
+
+  Eigen::VectorXi face_of_triangle;
+  const Eigen::MatrixXi T = triangulate(mesh.F, &face_of_triangle);
+  const Eigen::MatrixXd& V = mesh.V;
+  const Boundary boundary = find_boundary(V, T);
+  std::vector<std::vector<int>> triangles_of(static_cast<size_t>(V.rows()));
+  for (Eigen::Index t = 0; t < T.rows(); ++t)
+    for (int k = 0; k < 3; ++k) triangles_of[T(t, k)].push_back(int(t));
+
+  // Edge-length scale per vertex: the mean length of the edges around it.
+  auto sigma_of = [&](int v) {
+    double sum = 0.0;
+    for (int u : boundary.neighbours[v]) sum += (V.row(u) - V.row(v)).norm();
+    return boundary.neighbours[v].empty() ? 0.0 : sum / double(boundary.neighbours[v].size());
+  };
+
+  int longest = -1;
+  for (size_t l = 0; l < boundary.loops.size(); ++l) {
+    if (longest < 0 || boundary.loops[l].length > boundary.loops[longest].length) longest = int(l);
+  }
+
+  FillHolesResult result;
+  std::vector<Eigen::Vector3d> new_points;
+  std::vector<Eigen::Vector3i> new_triangles;  // global vertex indices
+  std::vector<Eigen::RowVectorXd> new_colors;
+  std::vector<Eigen::RowVector2d> new_uvs;      // one per new face corner
+  const int base = static_cast<int>(V.rows());
+
+  for (size_t l = 0; l < boundary.loops.size(); ++l) {
+    const Boundary::Loop& loop = boundary.loops[l];
+    const Eigen::Index edges = static_cast<Eigen::Index>(loop.vertices.size());
+    if ((options.keep_longest_loop_open && int(l) == longest) || !loop.manifold ||
+        edges > options.max_hole_edges || edges < 3) {
+      ++result.loops_left_open;
+      continue;
+    }
+    const std::vector<Eigen::Vector3i> triangles = triangulate_loop(V, T, boundary, loop);
+    if (triangles.empty()) {
+      ++result.loops_left_open;
+      continue;
+    }
+
+    const int n = static_cast<int>(edges);
+    PatchMesh patch;
+    std::vector<PatchMesh::VertexHandle> handles;
+    std::vector<double> sigma;
+    for (int k = 0; k < n; ++k) {
+      handles.push_back(patch.add_vertex(to_om(V.row(loop.vertices[k]).transpose())));
+      sigma.push_back(sigma_of(loop.vertices[k]) / std::max(options.refine, 1));
+    }
+    bool added = true;
+    for (const auto& t : triangles) {
+      added = added && patch.add_face(handles[t(0)], handles[t(1)], handles[t(2)]).is_valid();
+    }
+    if (!added) {
+      ++result.loops_left_open;
+      continue;
+    }
+    if (options.refine > 0) refine_patch(patch, sigma, n, boundary, loop.vertices);
+
+    const int count = static_cast<int>(patch.n_vertices());
+    const int interior = count - n;
+    // Patch vertex -> global index: loop vertices keep theirs, new ones are appended.
+    std::vector<int> global(count);
+    for (int k = 0; k < n; ++k) global[k] = loop.vertices[k];
+    const int first_new = base + static_cast<int>(new_points.size());
+    for (int k = n; k < count; ++k) global[k] = first_new + (k - n);
+
+    Eigen::MatrixXd X(interior, 3);
+    for (int k = n; k < count; ++k) X.row(k - n) = to_eigen(patch.point(patch.vertex_handle(k))).transpose();
+
+    if (options.fair && interior > 0) {
+      // Bi-Laplacian fairing: minimise sum_r |(C x)_r|^2 / A_r over the patch's vertices r
+      // (loop and new), C the cotangent matrix and A_r the barycentric area, both measured
+      // on the unfaired patch and the mesh around the loop. The loop and the ring of mesh
+      // vertices around it stay fixed, so the patch meets the surface tangentially.
+      std::unordered_map<int, int> column_of;  // global vertex outside the patch -> column
+      for (int k = 0; k < n; ++k) column_of.emplace(loop.vertices[k], k);
+      std::vector<int> outer;
+      auto column = [&](int g) {
+        auto [it, inserted] = column_of.emplace(g, count + int(outer.size()));
+        if (inserted) outer.push_back(g);
+        return it->second;
+      };
+      std::vector<Eigen::Vector3i> local;
+      for (auto f : patch.faces()) {
+        Eigen::Vector3i t;
+        int c = 0;
+        for (auto v : patch.fv_range(f)) t(c++) = v.idx();
+        local.push_back(t);
+      }
+      std::vector<int> around;
+      for (int k = 0; k < n; ++k) {
+        const auto& incident = triangles_of[loop.vertices[k]];
+        around.insert(around.end(), incident.begin(), incident.end());
+      }
+      std::sort(around.begin(), around.end());
+      around.erase(std::unique(around.begin(), around.end()), around.end());
+      for (int t : around) local.emplace_back(column(T(t, 0)), column(T(t, 1)), column(T(t, 2)));
+
+      const int columns = count + int(outer.size());
+      // The weights are measured on the unfaired patch first, then once more on the faired one.
+      for (int pass = 0; pass < 2; ++pass) {
+      Eigen::MatrixXd P(columns, 3);
+      for (int k = 0; k < n; ++k) P.row(k) = V.row(loop.vertices[k]);
+      P.middleRows(n, interior) = X;
+      for (size_t o = 0; o < outer.size(); ++o) P.row(count + int(o)) = V.row(outer[o]);
+      std::vector<Eigen::Triplet<double>> entries;
+      Eigen::VectorXd area = Eigen::VectorXd::Zero(count);
+      for (const auto& t : local) {
+        for (int c = 0; c < 3; ++c) {
+          const int i = t(c), j = t((c + 1) % 3), o = t((c + 2) % 3);
+          const Eigen::Vector3d u = (P.row(i) - P.row(o)).transpose(), w = (P.row(j) - P.row(o)).transpose();
+          const double sine = u.cross(w).norm();
+          if (sine <= 0.0) continue;
+          const double weight = 0.5 * u.dot(w) / sine;  // half the cotangent at o
+          if (i < count) entries.insert(entries.end(), {{i, j, weight}, {i, i, -weight}});
+          if (j < count) entries.insert(entries.end(), {{j, i, weight}, {j, j, -weight}});
+          if (t(c) < count) {
+            const Eigen::Vector3d e1 = (P.row(t(1)) - P.row(t(0))).transpose();
+            const Eigen::Vector3d e2 = (P.row(t(2)) - P.row(t(0))).transpose();
+            const double triangle = 0.5 * e1.cross(e2).norm();
+            area(t(c)) += triangle / 3.0;
+          }
+        }
+      }
+      Eigen::SparseMatrix<double> C(count, columns);
+      C.setFromTriplets(entries.begin(), entries.end());
+      Eigen::VectorXd inverse_area(count);
+      for (int r = 0; r < count; ++r) inverse_area(r) = area(r) > 0.0 ? 1.0 / area(r) : 0.0;
+      const Eigen::SparseMatrix<double> Cu = C.middleCols(n, interior);
+      const Eigen::SparseMatrix<double> CuT_W = Cu.transpose() * inverse_area.asDiagonal();
+      Eigen::MatrixXd known = P;
+      known.middleRows(n, interior).setZero();
+      const Eigen::MatrixXd rhs = -(CuT_W * (C * known));
+      const Eigen::SparseMatrix<double> A = CuT_W * Cu;
+      Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(A);
+      if (solver.info() != Eigen::Success) throw SolverError("fill_holes: fairing factorisation failed");
+      X = solver.solve(rhs);
+      if (solver.info() != Eigen::Success || !X.allFinite()) {
+        throw SolverError("fill_holes: fairing solve failed");
+      }
+      }
+    }
+
+    // Colours and UVs of new vertices: harmonic interpolation of the loop's values.
+    Eigen::MatrixXd loop_colors, loop_uvs;
+    if (mesh.has_colors()) {
+      loop_colors.resize(n, mesh.C.cols());
+      for (int k = 0; k < n; ++k) loop_colors.row(k) = mesh.C.row(loop.vertices[k]);
+    }
+    if (with_uvs) {
+      loop_uvs.resize(n, 2);
+      for (int k = 0; k < n; ++k) {
+        const int f = face_of_triangle[loop.faces[k]];
+        for (int c = 0; c < face_size(mesh.F, f); ++c) {
+          if (mesh.F(f, c) == loop.vertices[k]) loop_uvs.row(k) = mesh.UV.row(mesh.FUV(f, c));
+        }
+      }
+    }
+    Eigen::MatrixXd inner_colors, inner_uvs;
+    if (interior > 0 && (mesh.has_colors() || with_uvs)) {
+      std::vector<Eigen::Triplet<double>> uu, uk;
+      for (int r = n; r < count; ++r) {
+        int degree = 0;
+        for (auto u : patch.vv_range(patch.vertex_handle(r))) {
+          ++degree;
+          if (u.idx() >= n) uu.emplace_back(r - n, u.idx() - n, -1.0);
+          else uk.emplace_back(r - n, u.idx(), -1.0);
+        }
+        uu.emplace_back(r - n, r - n, double(degree));
+      }
+      Eigen::SparseMatrix<double> Luu(interior, interior), Luk(interior, n);
+      Luu.setFromTriplets(uu.begin(), uu.end());
+      Luk.setFromTriplets(uk.begin(), uk.end());
+      Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> harmonic(Luu);
+      if (harmonic.info() != Eigen::Success) throw SolverError("fill_holes: interpolation factorisation failed");
+      if (mesh.has_colors()) inner_colors = harmonic.solve(-(Luk * loop_colors));
+      if (with_uvs) inner_uvs = harmonic.solve(-(Luk * loop_uvs));
+    }
+
+    FilledHole filled;
+    filled.boundary_edges = edges;
+    filled.added_vertices = interior;
+    auto position = [&](int k) -> Eigen::Vector3d {
+      return k < n ? Eigen::Vector3d(V.row(loop.vertices[k]).transpose()) : Eigen::Vector3d(X.row(k - n).transpose());
+    };
+    for (auto f : patch.faces()) {
+      Eigen::Vector3i t;
+      int c = 0;
+      for (auto v : patch.fv_range(f)) t(c++) = v.idx();
+      filled.area += 0.5 * (position(t(1)) - position(t(0))).cross(position(t(2)) - position(t(0))).norm();
+      new_triangles.emplace_back(global[t(0)], global[t(1)], global[t(2)]);
+      if (with_uvs) {
+        for (int k = 0; k < 3; ++k) {
+          new_uvs.push_back(t(k) < n ? Eigen::RowVector2d(loop_uvs.row(t(k)))
+                                     : Eigen::RowVector2d(inner_uvs.row(t(k) - n)));
+        }
+      }
+    }
+    filled.added_triangles = static_cast<Eigen::Index>(patch.n_faces());
+    for (int k = 0; k < interior; ++k) {
+      new_points.push_back(X.row(k).transpose());
+      if (mesh.has_colors()) new_colors.push_back(inner_colors.row(k));
+    }
+    result.filled.push_back(filled);
+  }
+
+  Mesh& out = result.mesh;
+  out = mesh;
+  const Eigen::Index added_v = static_cast<Eigen::Index>(new_points.size());
+  const Eigen::Index added_f = static_cast<Eigen::Index>(new_triangles.size());
+  out.V.conservativeResize(V.rows() + added_v, 3);
+  for (Eigen::Index k = 0; k < added_v; ++k) out.V.row(V.rows() + k) = new_points[k].transpose();
+  out.F.conservativeResize(mesh.F.rows() + added_f, mesh.F.cols());
+  for (Eigen::Index k = 0; k < added_f; ++k) {
+    out.F.row(mesh.F.rows() + k).head<3>() = new_triangles[k].transpose();
+    if (mesh.F.cols() == 4) out.F(mesh.F.rows() + k, 3) = -1;
+  }
+  if (mesh.has_colors()) {
+    out.C.conservativeResize(out.V.rows(), mesh.C.cols());
+    for (Eigen::Index k = 0; k < added_v; ++k) out.C.row(V.rows() + k) = new_colors[k];
+  }
+  if (with_uvs) {
+    const Eigen::Index uv_base = mesh.UV.rows();
+    out.UV.conservativeResize(uv_base + Eigen::Index(new_uvs.size()), 2);
+    for (size_t k = 0; k < new_uvs.size(); ++k) out.UV.row(uv_base + Eigen::Index(k)) = new_uvs[k];
+    out.FUV.conservativeResize(out.F.rows(), mesh.FUV.cols());
+    for (Eigen::Index k = 0; k < added_f; ++k) {
+      for (int c = 0; c < 3; ++c) out.FUV(mesh.F.rows() + k, c) = int(uv_base + 3 * k + c);
+      if (mesh.FUV.cols() == 4) out.FUV(mesh.F.rows() + k, 3) = -1;
+    }
+  }
+  if (mesh.has_normals()) {
+    const Eigen::MatrixXd normals = vertex_normals(out.V, out.F);
+    out.N.conservativeResize(out.V.rows(), 3);
+    out.N.bottomRows(added_v) = normals.bottomRows(added_v);
+  }
+  return result;
+}
+
+}  // namespace head_recon
