@@ -51,7 +51,8 @@ DistanceStats distance_stats(const Eigen::VectorXd& distances) {
   stats.mean = sum / n;
   stats.rms = std::sqrt(sum2 / n);
   stats.max = max;
-  const auto rank = static_cast<std::size_t>(std::ceil(0.95 * n)) - 1;
+  // Nearest rank ceil(0.95 n), in integers so that no rounding moves it.
+  const std::size_t rank = (95 * finite.size() + 99) / 100 - 1;
   std::nth_element(finite.begin(), finite.begin() + static_cast<std::ptrdiff_t>(rank),
                    finite.end());
   stats.p95 = finite[rank];

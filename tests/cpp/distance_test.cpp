@@ -40,6 +40,18 @@ TEST(Distance, StatsOfOneToHundred) {
   EXPECT_DOUBLE_EQ(stats.max, 100.0);
 }
 
+TEST(Distance, P95IsTheNearestRank) {
+  for (const int n : {1, 2, 19, 20, 21, 40, 60, 1000}) {
+    std::vector<double> values(static_cast<std::size_t>(n));
+    std::iota(values.begin(), values.end(), 1.0);
+    std::shuffle(values.begin(), values.end(), std::mt19937(n));
+    const Eigen::VectorXd d = Eigen::Map<Eigen::VectorXd>(values.data(), n);
+    // The value of rank ceil(0.95 n) among 1..n is that rank itself.
+    EXPECT_EQ(distance_stats(d).p95, static_cast<double>((95 * n + 99) / 100)) << "n = " << n;
+  }
+  EXPECT_EQ(distance_stats(Eigen::VectorXd::LinSpaced(20, 1, 20)).p95, 19.0);
+}
+
 TEST(Distance, StatsLeaveOutUnmatchedAndRejectBadValues) {
   Eigen::VectorXd d(4);
   d << 2.0, kInf, 4.0, kInf;
