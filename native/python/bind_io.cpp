@@ -32,8 +32,8 @@ HEAD_RECON_BINDINGS(io) {
         options.single_precision = single_precision;
         save_mesh(path, mesh, options);
       },
-      py::arg("path"), py::arg("mesh"), py::arg("binary") = true, py::arg("single_precision") = false,
-      Release(),
+      py::arg("path"), py::arg("mesh"), py::arg("binary") = true,
+      py::arg("single_precision") = false, Release(),
       "Write a mesh or point cloud as .obj, .ply (binary little-endian unless binary=False;\n"
       "float64 unless single_precision=True), .off, .stl (binary) or .xyz. Text formats\n"
       "round-trip exactly. Raises InvalidInput for an invalid mesh, an unsupported\n"

@@ -105,7 +105,9 @@ bool host_is_little_endian() {
 
 // --- text -----------------------------------------------------------------------------
 
-bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\f' || c == '\v'; }
+bool is_space(char c) {
+  return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\f' || c == '\v';
+}
 
 // Lines of a text buffer, numbered from 1; "\r\n" endings are handled.
 class LineCursor {
@@ -222,7 +224,8 @@ void append_double(std::string& out, double x, bool force_point = false) {
   char buffer[32];
   const auto result = std::to_chars(buffer, buffer + sizeof(buffer), x);
   out.append(buffer, result.ptr);
-  if (force_point && !looks_like_float(std::string_view(buffer, static_cast<size_t>(result.ptr - buffer)))) {
+  if (force_point &&
+      !looks_like_float(std::string_view(buffer, static_cast<size_t>(result.ptr - buffer)))) {
     out += ".0";
   }
 }
@@ -298,17 +301,21 @@ Mesh to_mesh(const Soup& soup, const LoadOptions& options) {
 int obj_index(std::string_view token, size_t count, const char* what, const std::string& file,
               long line) {
   const long long i = integer_at(token, file, line);
-  if (i == 0) fail_line(file, line, std::string("face refers to ") + what + " 0 (OBJ indices start at 1)");
+  if (i == 0)
+    fail_line(file, line, std::string("face refers to ") + what + " 0 (OBJ indices start at 1)");
   if (i < 0) {
     const long long resolved = static_cast<long long>(count) + i;
     if (resolved < 0) {
-      fail_line(file, line, std::string("face refers to ") + what + " " + std::to_string(i) +
-                                ", but only " + std::to_string(count) + " precede it");
+      fail_line(file, line,
+                std::string("face refers to ") + what + " " + std::to_string(i) + ", but only " +
+                    std::to_string(count) + " precede it");
     }
     return static_cast<int>(resolved);
   }
   if (i > std::numeric_limits<int>::max()) {
-    fail_line(file, line, std::string("face refers to ") + what + " " + std::to_string(i) + ", which is too large");
+    fail_line(
+        file, line,
+        std::string("face refers to ") + what + " " + std::to_string(i) + ", which is too large");
   }
   return static_cast<int>(i - 1);
 }
@@ -327,9 +334,9 @@ void check_obj_range(const std::vector<int>& indices, const std::vector<long>& f
 
 Soup read_obj(const std::string& file, std::string_view text) {
   Soup soup;
-  std::vector<double> normals;       // every vn, 3 each
-  std::vector<int> face_normals;     // 4 per face (normal indices), while every corner has one
-  std::vector<long> face_lines;      // source line of every face, for messages
+  std::vector<double> normals;    // every vn, 3 each
+  std::vector<int> face_normals;  // 4 per face (normal indices), while every corner has one
+  std::vector<long> face_lines;   // source line of every face, for messages
   bool all_colored = true, every_corner_uv = true, every_corner_normal = true;
   std::vector<std::string_view> tokens;
   std::vector<int> corners, corner_uvs, corner_normals;
@@ -343,36 +350,42 @@ Soup read_obj(const std::string& file, std::string_view text) {
     const size_t values = tokens.size() - 1;
     if (key == "v") {
       if (values != 3 && values != 4 && values != 6) {
-        fail_line(file, n, "vertex has " + std::to_string(values) +
-                               " values (expected x y z, x y z w or x y z r g b)");
+        fail_line(file, n,
+                  "vertex has " + std::to_string(values) +
+                      " values (expected x y z, x y z w or x y z r g b)");
       }
       for (size_t k = 1; k <= 3; ++k) {
         const double x = number_at(tokens[k], file, n);
         if (!std::isfinite(x)) {
-          fail_line(file, n, "vertex " + std::to_string(soup.vertex_count() + 1) +
-                                 " has a non-finite coordinate (" + describe_non_finite(x) + ")");
+          fail_line(file, n,
+                    "vertex " + std::to_string(soup.vertex_count() + 1) +
+                        " has a non-finite coordinate (" + describe_non_finite(x) + ")");
         }
         soup.positions.push_back(x);
       }
       if (values == 6) {
         for (size_t k = 4; k <= 6; ++k) {
           const double c = number_at(tokens[k], file, n);
-          if (!std::isfinite(c)) fail_line(file, n, "vertex colour is not finite (" + describe_non_finite(c) + ")");
+          if (!std::isfinite(c))
+            fail_line(file, n, "vertex colour is not finite (" + describe_non_finite(c) + ")");
           soup.colors.push_back(c);
         }
       } else {
         all_colored = false;
       }
     } else if (key == "vn") {
-      if (values != 3) fail_line(file, n, "normal has " + std::to_string(values) + " values (expected 3)");
+      if (values != 3)
+        fail_line(file, n, "normal has " + std::to_string(values) + " values (expected 3)");
       for (size_t k = 1; k <= 3; ++k) {
         const double x = number_at(tokens[k], file, n);
-        if (!std::isfinite(x)) fail_line(file, n, "normal is not finite (" + describe_non_finite(x) + ")");
+        if (!std::isfinite(x))
+          fail_line(file, n, "normal is not finite (" + describe_non_finite(x) + ")");
         normals.push_back(x);
       }
     } else if (key == "vt") {
       if (values < 1 || values > 3) {
-        fail_line(file, n, "texture coordinate has " + std::to_string(values) + " values (expected 1 to 3)");
+        fail_line(file, n,
+                  "texture coordinate has " + std::to_string(values) + " values (expected 1 to 3)");
       }
       for (size_t k = 1; k <= 2; ++k) {
         const double x = k <= values ? number_at(tokens[k], file, n) : 0.0;
@@ -383,8 +396,9 @@ Soup read_obj(const std::string& file, std::string_view text) {
       }
     } else if (key == "f") {
       if (values < 3) {
-        fail_line(file, n, "face has " + std::to_string(values) + " corner" + (values == 1 ? "" : "s") +
-                               " (needs at least 3)");
+        fail_line(file, n,
+                  "face has " + std::to_string(values) + " corner" + (values == 1 ? "" : "s") +
+                      " (needs at least 3)");
       }
       corners.clear();
       corner_uvs.clear();
@@ -392,17 +406,20 @@ Soup read_obj(const std::string& file, std::string_view text) {
       for (size_t k = 1; k <= values; ++k) {
         const std::string_view corner = tokens[k];
         const size_t slash1 = corner.find('/');
-        corners.push_back(obj_index(corner.substr(0, slash1), soup.vertex_count(), "vertex", file, n));
+        corners.push_back(
+            obj_index(corner.substr(0, slash1), soup.vertex_count(), "vertex", file, n));
         std::string_view uv_part, normal_part;
         if (slash1 != std::string_view::npos) {
           const size_t slash2 = corner.find('/', slash1 + 1);
-          uv_part = corner.substr(slash1 + 1, slash2 == std::string_view::npos ? slash2 : slash2 - slash1 - 1);
+          uv_part = corner.substr(slash1 + 1,
+                                  slash2 == std::string_view::npos ? slash2 : slash2 - slash1 - 1);
           if (slash2 != std::string_view::npos) normal_part = corner.substr(slash2 + 1);
         }
         if (uv_part.empty()) {
           every_corner_uv = false;
         } else {
-          corner_uvs.push_back(obj_index(uv_part, soup.uvs.size() / 2, "texture coordinate", file, n));
+          corner_uvs.push_back(
+              obj_index(uv_part, soup.uvs.size() / 2, "texture coordinate", file, n));
         }
         if (normal_part.empty()) {
           every_corner_normal = false;
@@ -414,7 +431,8 @@ Soup read_obj(const std::string& file, std::string_view text) {
       add_polygon(soup.faces, corners.data(), corners.size());
       for (size_t f = before; f < soup.faces.size(); f += 4) face_lines.push_back(n);
       if (every_corner_uv) add_polygon(soup.face_uvs, corner_uvs.data(), corner_uvs.size());
-      if (every_corner_normal) add_polygon(face_normals, corner_normals.data(), corner_normals.size());
+      if (every_corner_normal)
+        add_polygon(face_normals, corner_normals.data(), corner_normals.size());
     }
     // Other statements (o, g, s, usemtl, mtllib, l, p, vp, ...) carry nothing a Mesh holds.
   }
@@ -448,7 +466,8 @@ Soup read_obj(const std::string& file, std::string_view text) {
     if (one_each) {
       soup.normals.resize(3 * nv);
       for (size_t v = 0; v < nv; ++v) {
-        for (size_t k = 0; k < 3; ++k) soup.normals[3 * v + k] = normals[3 * static_cast<size_t>(normal_of[v]) + k];
+        for (size_t k = 0; k < 3; ++k)
+          soup.normals[3 * v + k] = normals[3 * static_cast<size_t>(normal_of[v]) + k];
       }
     }
   }
@@ -492,13 +511,17 @@ bool ply_type(std::string_view name, PlyType& type) {
 size_t ply_size(PlyType type) {
   switch (type) {
     case PlyType::kInt8:
-    case PlyType::kUint8: return 1;
+    case PlyType::kUint8:
+      return 1;
     case PlyType::kInt16:
-    case PlyType::kUint16: return 2;
+    case PlyType::kUint16:
+      return 2;
     case PlyType::kInt32:
     case PlyType::kUint32:
-    case PlyType::kFloat32: return 4;
-    case PlyType::kFloat64: return 8;
+    case PlyType::kFloat32:
+      return 4;
+    case PlyType::kFloat64:
+      return 8;
   }
   return 0;
 }
@@ -517,33 +540,49 @@ T load_raw(const char* p, bool swap) {
 
 double load_number(const char* p, PlyType type, bool swap) {
   switch (type) {
-    case PlyType::kInt8: return load_raw<std::int8_t>(p, swap);
-    case PlyType::kUint8: return load_raw<std::uint8_t>(p, swap);
-    case PlyType::kInt16: return load_raw<std::int16_t>(p, swap);
-    case PlyType::kUint16: return load_raw<std::uint16_t>(p, swap);
-    case PlyType::kInt32: return load_raw<std::int32_t>(p, swap);
-    case PlyType::kUint32: return load_raw<std::uint32_t>(p, swap);
-    case PlyType::kFloat32: return load_raw<float>(p, swap);
-    case PlyType::kFloat64: return load_raw<double>(p, swap);
+    case PlyType::kInt8:
+      return load_raw<std::int8_t>(p, swap);
+    case PlyType::kUint8:
+      return load_raw<std::uint8_t>(p, swap);
+    case PlyType::kInt16:
+      return load_raw<std::int16_t>(p, swap);
+    case PlyType::kUint16:
+      return load_raw<std::uint16_t>(p, swap);
+    case PlyType::kInt32:
+      return load_raw<std::int32_t>(p, swap);
+    case PlyType::kUint32:
+      return load_raw<std::uint32_t>(p, swap);
+    case PlyType::kFloat32:
+      return load_raw<float>(p, swap);
+    case PlyType::kFloat64:
+      return load_raw<double>(p, swap);
   }
   return 0;
 }
 
 long long load_integer(const char* p, PlyType type, bool swap) {
   switch (type) {
-    case PlyType::kInt8: return load_raw<std::int8_t>(p, swap);
-    case PlyType::kUint8: return load_raw<std::uint8_t>(p, swap);
-    case PlyType::kInt16: return load_raw<std::int16_t>(p, swap);
-    case PlyType::kUint16: return load_raw<std::uint16_t>(p, swap);
-    case PlyType::kInt32: return load_raw<std::int32_t>(p, swap);
-    case PlyType::kUint32: return load_raw<std::uint32_t>(p, swap);
-    default: return 0;  // float types are rejected for counts and indices in the header
+    case PlyType::kInt8:
+      return load_raw<std::int8_t>(p, swap);
+    case PlyType::kUint8:
+      return load_raw<std::uint8_t>(p, swap);
+    case PlyType::kInt16:
+      return load_raw<std::int16_t>(p, swap);
+    case PlyType::kUint16:
+      return load_raw<std::uint16_t>(p, swap);
+    case PlyType::kInt32:
+      return load_raw<std::int32_t>(p, swap);
+    case PlyType::kUint32:
+      return load_raw<std::uint32_t>(p, swap);
+    default:
+      return 0;  // float types are rejected for counts and indices in the header
   }
 }
 
 class BinaryPlySource {
  public:
-  BinaryPlySource(std::string_view data, bool swap) : p_(data.data()), end_(data.data() + data.size()), swap_(swap) {}
+  BinaryPlySource(std::string_view data, bool swap)
+      : p_(data.data()), end_(data.data() + data.size()), swap_(swap) {}
 
   bool number(PlyType type, double& value) {
     const size_t n = ply_size(type);
@@ -604,9 +643,10 @@ std::string plural_of(const PlyElement& element) {
   return "'" + element.name + "' elements";
 }
 
-[[noreturn]] void fail_truncated(const std::string& file, long long done, const PlyElement& element) {
-  fail(file, "file ends after " + std::to_string(done) + " of " + std::to_string(element.count) + " " +
-                 plural_of(element) + " (truncated?)");
+[[noreturn]] void fail_truncated(const std::string& file, long long done,
+                                 const PlyElement& element) {
+  fail(file, "file ends after " + std::to_string(done) + " of " + std::to_string(element.count) +
+                 " " + plural_of(element) + " (truncated?)");
 }
 
 int find_property(const PlyElement& element, std::initializer_list<const char*> names) {
@@ -622,9 +662,12 @@ int find_property(const PlyElement& element, std::initializer_list<const char*> 
 double color_divisor(PlyType type) {
   switch (type) {
     case PlyType::kFloat32:
-    case PlyType::kFloat64: return 1.0;
-    case PlyType::kUint16: return 65535.0;
-    default: return 255.0;
+    case PlyType::kFloat64:
+      return 1.0;
+    case PlyType::kUint16:
+      return 65535.0;
+    default:
+      return 255.0;
   }
 }
 
@@ -635,7 +678,8 @@ void read_ply_body(Source& source, const std::vector<PlyElement>& elements, long
   for (const PlyElement& element : elements) {
     const bool is_vertex = element.name == "vertex", is_face = element.name == "face";
     const std::vector<PlyProperty>& props = element.properties;
-    int x = -1, y = -1, z = -1, nx = -1, ny = -1, nz = -1, red = -1, green = -1, blue = -1, indices = -1;
+    int x = -1, y = -1, z = -1, nx = -1, ny = -1, nz = -1, red = -1, green = -1, blue = -1,
+        indices = -1;
     if (is_vertex) {
       x = find_property(element, {"x"});
       y = find_property(element, {"y"});
@@ -646,16 +690,19 @@ void read_ply_body(Source& source, const std::vector<PlyElement>& elements, long
       red = find_property(element, {"red", "diffuse_red", "r"});
       green = find_property(element, {"green", "diffuse_green", "g"});
       blue = find_property(element, {"blue", "diffuse_blue", "b"});
-      const size_t reserve = std::min<size_t>(static_cast<size_t>(element.count), source.remaining());
+      const size_t reserve =
+          std::min<size_t>(static_cast<size_t>(element.count), source.remaining());
       soup.positions.reserve(3 * reserve);
       if (nx >= 0 && ny >= 0 && nz >= 0) soup.normals.reserve(3 * reserve);
       if (red >= 0 && green >= 0 && blue >= 0) soup.colors.reserve(3 * reserve);
     }
     if (is_face) {
       indices = find_property(element, {"vertex_indices", "vertex_index"});
-      soup.faces.reserve(4 * std::min<size_t>(static_cast<size_t>(element.count), source.remaining()));
+      soup.faces.reserve(4 *
+                         std::min<size_t>(static_cast<size_t>(element.count), source.remaining()));
     }
-    const bool normals = nx >= 0 && ny >= 0 && nz >= 0, colors = red >= 0 && green >= 0 && blue >= 0;
+    const bool normals = nx >= 0 && ny >= 0 && nz >= 0,
+               colors = red >= 0 && green >= 0 && blue >= 0;
     std::vector<double> values(props.size(), 0.0);
     for (long long i = 0; i < element.count; ++i) {
       for (size_t p = 0; p < props.size(); ++p) {
@@ -668,22 +715,25 @@ void read_ply_body(Source& source, const std::vector<PlyElement>& elements, long
         if (!source.integer(prop.count_type, count)) fail_truncated(file, i, element);
         if (static_cast<int>(p) == indices) {
           if (count < 3) {
-            fail(file, source.where() + "face " + std::to_string(i) + " has " + std::to_string(count) +
-                           " corner" + (count == 1 ? "" : "s") + " (needs at least 3)");
+            fail(file, source.where() + "face " + std::to_string(i) + " has " +
+                           std::to_string(count) + " corner" + (count == 1 ? "" : "s") +
+                           " (needs at least 3)");
           }
           corners.clear();
           for (long long k = 0; k < count; ++k) {
             long long v = 0;
             if (!source.integer(prop.type, v)) fail_truncated(file, i, element);
             if (v < 0 || v >= n_vertices) {
-              fail(file, source.where() + "face " + std::to_string(i) + " refers to vertex " + std::to_string(v) +
-                             ", but the file has " + std::to_string(n_vertices) + " vertices");
+              fail(file, source.where() + "face " + std::to_string(i) + " refers to vertex " +
+                             std::to_string(v) + ", but the file has " +
+                             std::to_string(n_vertices) + " vertices");
             }
             corners.push_back(static_cast<int>(v));
           }
           add_polygon(soup.faces, corners.data(), corners.size());
         } else {
-          if (count < 0) fail(file, source.where() + "negative list length in " + plural_of(element));
+          if (count < 0)
+            fail(file, source.where() + "negative list length in " + plural_of(element));
           double ignored = 0;
           for (long long k = 0; k < count; ++k) {
             if (!source.number(prop.type, ignored)) fail_truncated(file, i, element);
@@ -695,7 +745,8 @@ void read_ply_body(Source& source, const std::vector<PlyElement>& elements, long
         for (int axis : xyz) {
           const double value = values[static_cast<size_t>(axis)];
           if (!std::isfinite(value)) {
-            fail(file, "vertex " + std::to_string(i) + " has a non-finite coordinate (" + describe_non_finite(value) + ")");
+            fail(file, "vertex " + std::to_string(i) + " has a non-finite coordinate (" +
+                           describe_non_finite(value) + ")");
           }
           soup.positions.push_back(value);
         }
@@ -704,7 +755,8 @@ void read_ply_body(Source& source, const std::vector<PlyElement>& elements, long
           for (int axis : n3) {
             const double value = values[static_cast<size_t>(axis)];
             if (!std::isfinite(value)) {
-              fail(file, "vertex " + std::to_string(i) + " has a non-finite normal (" + describe_non_finite(value) + ")");
+              fail(file, "vertex " + std::to_string(i) + " has a non-finite normal (" +
+                             describe_non_finite(value) + ")");
             }
             soup.normals.push_back(value);
           }
@@ -712,9 +764,11 @@ void read_ply_body(Source& source, const std::vector<PlyElement>& elements, long
         if (colors) {
           const int c3[3] = {red, green, blue};
           for (int channel : c3) {
-            const double value = values[static_cast<size_t>(channel)] / color_divisor(props[static_cast<size_t>(channel)].type);
+            const double value = values[static_cast<size_t>(channel)] /
+                                 color_divisor(props[static_cast<size_t>(channel)].type);
             if (!std::isfinite(value)) {
-              fail(file, "vertex " + std::to_string(i) + " has a non-finite colour (" + describe_non_finite(value) + ")");
+              fail(file, "vertex " + std::to_string(i) + " has a non-finite colour (" +
+                             describe_non_finite(value) + ")");
             }
             soup.colors.push_back(value);
           }
@@ -728,7 +782,8 @@ Soup read_ply(const std::string& file, std::string_view data) {
   LineCursor lines(data);
   std::string_view line;
   std::vector<std::string_view> tokens;
-  if (!lines.next(line) || line != "ply") fail(file, "not a PLY file (the first line is not 'ply')");
+  if (!lines.next(line) || line != "ply")
+    fail(file, "not a PLY file (the first line is not 'ply')");
   enum class Format { kNone, kAscii, kLittle, kBig } format = Format::kNone;
   std::vector<PlyElement> elements;
   bool ended = false;
@@ -742,10 +797,14 @@ Soup read_ply(const std::string& file, std::string_view data) {
       ended = true;
     } else if (key == "format") {
       if (tokens.size() < 2) fail_line(file, n, "format line without a format");
-      if (tokens[1] == "ascii") format = Format::kAscii;
-      else if (tokens[1] == "binary_little_endian") format = Format::kLittle;
-      else if (tokens[1] == "binary_big_endian") format = Format::kBig;
-      else fail_line(file, n, "unknown PLY format " + quoted(tokens[1]));
+      if (tokens[1] == "ascii")
+        format = Format::kAscii;
+      else if (tokens[1] == "binary_little_endian")
+        format = Format::kLittle;
+      else if (tokens[1] == "binary_big_endian")
+        format = Format::kBig;
+      else
+        fail_line(file, n, "unknown PLY format " + quoted(tokens[1]));
     } else if (key == "element") {
       if (tokens.size() != 3) fail_line(file, n, "element line must be 'element <name> <count>'");
       PlyElement element;
@@ -758,15 +817,21 @@ Soup read_ply(const std::string& file, std::string_view data) {
       PlyProperty prop;
       if (tokens.size() == 5 && tokens[1] == "list") {
         prop.is_list = true;
-        if (!ply_type(tokens[2], prop.count_type)) fail_line(file, n, "unknown property type " + quoted(tokens[2]));
-        if (!ply_type(tokens[3], prop.type)) fail_line(file, n, "unknown property type " + quoted(tokens[3]));
-        if (!ply_is_integer(prop.count_type)) fail_line(file, n, "list length type must be an integer type");
+        if (!ply_type(tokens[2], prop.count_type))
+          fail_line(file, n, "unknown property type " + quoted(tokens[2]));
+        if (!ply_type(tokens[3], prop.type))
+          fail_line(file, n, "unknown property type " + quoted(tokens[3]));
+        if (!ply_is_integer(prop.count_type))
+          fail_line(file, n, "list length type must be an integer type");
         prop.name = std::string(tokens[4]);
       } else if (tokens.size() == 3) {
-        if (!ply_type(tokens[1], prop.type)) fail_line(file, n, "unknown property type " + quoted(tokens[1]));
+        if (!ply_type(tokens[1], prop.type))
+          fail_line(file, n, "unknown property type " + quoted(tokens[1]));
         prop.name = std::string(tokens[2]);
       } else {
-        fail_line(file, n, "property line must be 'property <type> <name>' or 'property list <type> <type> <name>'");
+        fail_line(file, n,
+                  "property line must be 'property <type> <name>' or 'property list <type> <type> "
+                  "<name>'");
       }
       elements.back().properties.push_back(std::move(prop));
     } else {
@@ -786,7 +851,8 @@ Soup read_ply(const std::string& file, std::string_view data) {
       for (const char* axis : {"x", "y", "z"}) {
         const int p = find_property(element, {axis});
         if (p < 0) fail(file, std::string("vertex element has no '") + axis + "' property");
-        if (element.properties[static_cast<size_t>(p)].is_list) fail(file, std::string("vertex property '") + axis + "' is a list");
+        if (element.properties[static_cast<size_t>(p)].is_list)
+          fail(file, std::string("vertex property '") + axis + "' is a list");
       }
       for (const char* name : {"nx", "ny", "nz", "red", "green", "blue"}) {
         const int p = find_property(element, {name});
@@ -803,7 +869,8 @@ Soup read_ply(const std::string& file, std::string_view data) {
     }
   }
   if (n_vertices == 0) fail(file, "no vertices (empty input)");
-  if (n_vertices > std::numeric_limits<int>::max()) fail(file, "too many vertices for 32-bit indices");
+  if (n_vertices > std::numeric_limits<int>::max())
+    fail(file, "too many vertices for 32-bit indices");
 
   Soup soup;
   const std::string_view body = data.substr(std::min(lines.position(), data.size()));
@@ -891,7 +958,8 @@ Soup read_stl(const std::string& file, std::string_view data, const LoadOptions&
       for (size_t k = 0; k < 9; ++k) {
         const double x = load_raw<float>(record + 4 * k, swap);
         if (!std::isfinite(x)) {
-          fail(file, "triangle " + std::to_string(t) + " has a non-finite coordinate (" + describe_non_finite(x) + ")");
+          fail(file, "triangle " + std::to_string(t) + " has a non-finite coordinate (" +
+                         describe_non_finite(x) + ")");
         }
         corners[9 * t + k] = x;
       }
@@ -909,7 +977,8 @@ Soup read_stl(const std::string& file, std::string_view data, const LoadOptions&
       const std::string_view key = tokens[0];
       if (key == "solid" || key == "endsolid" || key == "endfacet") continue;
       if (key == "facet") {
-        if (tokens.size() != 5 || tokens[1] != "normal") fail_line(file, n, "expected 'facet normal nx ny nz'");
+        if (tokens.size() != 5 || tokens[1] != "normal")
+          fail_line(file, n, "expected 'facet normal nx ny nz'");
         for (size_t k = 2; k < 5; ++k) number_at(tokens[k], file, n);
       } else if (key == "outer") {
         if (tokens.size() != 2 || tokens[1] != "loop") fail_line(file, n, "expected 'outer loop'");
@@ -920,7 +989,9 @@ Soup read_stl(const std::string& file, std::string_view data, const LoadOptions&
         if (tokens.size() != 4) fail_line(file, n, "vertex needs 3 coordinates");
         for (size_t k = 1; k < 4; ++k) {
           const double x = number_at(tokens[k], file, n);
-          if (!std::isfinite(x)) fail_line(file, n, "vertex has a non-finite coordinate (" + describe_non_finite(x) + ")");
+          if (!std::isfinite(x))
+            fail_line(file, n,
+                      "vertex has a non-finite coordinate (" + describe_non_finite(x) + ")");
           loop.push_back(x);
         }
       } else if (key == "endloop") {
@@ -931,7 +1002,8 @@ Soup read_stl(const std::string& file, std::string_view data, const LoadOptions&
           fail_line(file, n, "facet has " + std::to_string(count) + " vertices (needs at least 3)");
         }
         for (size_t k = 1; k + 1 < count; ++k) {
-          for (size_t c : {size_t{0}, k, k + 1}) corners.insert(corners.end(), &loop[3 * c], &loop[3 * c] + 3);
+          for (size_t c : {size_t{0}, k, k + 1})
+            corners.insert(corners.end(), &loop[3 * c], &loop[3 * c] + 3);
         }
       } else {
         fail_line(file, n, "unexpected " + quoted(key) + " in ASCII STL");
@@ -942,8 +1014,9 @@ Soup read_stl(const std::string& file, std::string_view data, const LoadOptions&
   } else if (data.size() >= 84) {
     const auto count = load_raw<std::uint32_t>(data.data() + 80, !host_is_little_endian());
     fail(file, "binary STL header says " + std::to_string(count) + " triangles (" +
-                   std::to_string(84 + 50 * static_cast<std::uint64_t>(count)) + " bytes), but the file has " +
-                   std::to_string(data.size()) + " bytes (truncated?)");
+                   std::to_string(84 + 50 * static_cast<std::uint64_t>(count)) +
+                   " bytes), but the file has " + std::to_string(data.size()) +
+                   " bytes (truncated?)");
   } else {
     fail(file, "not an STL file (too short for binary STL and no 'solid' header)");
   }
@@ -969,8 +1042,9 @@ Soup read_off(const std::string& file, std::string_view text) {
   if (!next_tokens()) fail(file, "no vertices (empty input)");
   const std::string_view keyword = tokens[0];
   if (keyword.size() < 3 || keyword.substr(keyword.size() - 3) != "OFF") {
-    fail_line(file, lines.line_number(), "not an OFF file (expected OFF, COFF, NOFF, CNOFF or STOFF, got " +
-                                             quoted(keyword) + ")");
+    fail_line(
+        file, lines.line_number(),
+        "not an OFF file (expected OFF, COFF, NOFF, CNOFF or STOFF, got " + quoted(keyword) + ")");
   }
   bool has_normals = false, has_colors = false, has_texture = false;
   std::string_view prefix = keyword.substr(0, keyword.size() - 3);
@@ -979,9 +1053,12 @@ Soup read_off(const std::string& file, std::string_view text) {
     prefix.remove_prefix(2);
   }
   for (char c : prefix) {
-    if (c == 'C') has_colors = true;
-    else if (c == 'N') has_normals = true;
-    else fail_line(file, lines.line_number(), "unsupported OFF variant " + quoted(keyword));
+    if (c == 'C')
+      has_colors = true;
+    else if (c == 'N')
+      has_normals = true;
+    else
+      fail_line(file, lines.line_number(), "unsupported OFF variant " + quoted(keyword));
   }
   std::vector<std::string_view> counts(tokens.begin() + 1, tokens.end());
   if (!counts.empty() && counts[0] == "BINARY") fail(file, "binary OFF is not supported");
@@ -1002,35 +1079,42 @@ Soup read_off(const std::string& file, std::string_view text) {
   const size_t base = 3 + (has_normals ? 3 : 0);
   for (long long i = 0; i < nv; ++i) {
     if (!next_tokens()) {
-      fail(file, "file ends after " + std::to_string(i) + " of " + std::to_string(nv) + " vertices (truncated?)");
+      fail(file, "file ends after " + std::to_string(i) + " of " + std::to_string(nv) +
+                     " vertices (truncated?)");
     }
     const long n = lines.line_number();
     const size_t needed = base + (has_colors ? 3 : 0) + (has_texture ? 2 : 0);
     if (tokens.size() < needed) {
-      fail_line(file, n, "vertex " + std::to_string(i) + " has " + std::to_string(tokens.size()) +
-                             " values, expected " + std::to_string(needed));
+      fail_line(file, n,
+                "vertex " + std::to_string(i) + " has " + std::to_string(tokens.size()) +
+                    " values, expected " + std::to_string(needed));
     }
     for (size_t k = 0; k < 3; ++k) {
       const double x = number_at(tokens[k], file, n);
       if (!std::isfinite(x)) {
-        fail_line(file, n, "vertex " + std::to_string(i) + " has a non-finite coordinate (" + describe_non_finite(x) + ")");
+        fail_line(file, n,
+                  "vertex " + std::to_string(i) + " has a non-finite coordinate (" +
+                      describe_non_finite(x) + ")");
       }
       soup.positions.push_back(x);
     }
     for (size_t k = 3; k < base; ++k) {
       const double x = number_at(tokens[k], file, n);
-      if (!std::isfinite(x)) fail_line(file, n, "vertex " + std::to_string(i) + " has a non-finite normal");
+      if (!std::isfinite(x))
+        fail_line(file, n, "vertex " + std::to_string(i) + " has a non-finite normal");
       soup.normals.push_back(x);
     }
     size_t next = base;
     if (has_colors) {
       const size_t channels = tokens.size() - (has_texture ? 2 : 0) - base;  // r g b or r g b a
-      if (channels != 3 && channels != 4) fail_line(file, n, "vertex colour must have 3 or 4 channels");
+      if (channels != 3 && channels != 4)
+        fail_line(file, n, "vertex colour must have 3 or 4 channels");
       bool integers = true;
       for (size_t k = base; k < base + 3; ++k) integers = integers && !looks_like_float(tokens[k]);
       for (size_t k = base; k < base + 3; ++k) {
         const double c = number_at(tokens[k], file, n) / (integers ? 255.0 : 1.0);
-        if (!std::isfinite(c)) fail_line(file, n, "vertex " + std::to_string(i) + " has a non-finite colour");
+        if (!std::isfinite(c))
+          fail_line(file, n, "vertex " + std::to_string(i) + " has a non-finite colour");
         soup.colors.push_back(c);
       }
       next = base + channels;
@@ -1038,7 +1122,9 @@ Soup read_off(const std::string& file, std::string_view text) {
     if (has_texture) {
       for (size_t k = next; k < next + 2; ++k) {
         const double u = number_at(tokens[k], file, n);
-        if (!std::isfinite(u)) fail_line(file, n, "vertex " + std::to_string(i) + " has a non-finite texture coordinate");
+        if (!std::isfinite(u))
+          fail_line(file, n,
+                    "vertex " + std::to_string(i) + " has a non-finite texture coordinate");
         soup.uvs.push_back(u);
       }
     }
@@ -1047,24 +1133,28 @@ Soup read_off(const std::string& file, std::string_view text) {
   soup.faces.reserve(4 * std::min<size_t>(static_cast<size_t>(nf), text.size()));
   for (long long f = 0; f < nf; ++f) {
     if (!next_tokens()) {
-      fail(file, "file ends after " + std::to_string(f) + " of " + std::to_string(nf) + " faces (truncated?)");
+      fail(file, "file ends after " + std::to_string(f) + " of " + std::to_string(nf) +
+                     " faces (truncated?)");
     }
     const long n = lines.line_number();
     const long long count = integer_at(tokens[0], file, n);
     if (count < 3) {
-      fail_line(file, n, "face " + std::to_string(f) + " has " + std::to_string(count) + " corner" +
-                             (count == 1 ? "" : "s") + " (needs at least 3)");
+      fail_line(file, n,
+                "face " + std::to_string(f) + " has " + std::to_string(count) + " corner" +
+                    (count == 1 ? "" : "s") + " (needs at least 3)");
     }
     if (tokens.size() < static_cast<size_t>(count) + 1) {
-      fail_line(file, n, "face " + std::to_string(f) + " lists " + std::to_string(tokens.size() - 1) +
-                             " of its " + std::to_string(count) + " corners");
+      fail_line(file, n,
+                "face " + std::to_string(f) + " lists " + std::to_string(tokens.size() - 1) +
+                    " of its " + std::to_string(count) + " corners");
     }
     corners.clear();
     for (long long k = 1; k <= count; ++k) {
       const long long v = integer_at(tokens[static_cast<size_t>(k)], file, n);
       if (v < 0 || v >= nv) {
-        fail_line(file, n, "face " + std::to_string(f) + " refers to vertex " + std::to_string(v) +
-                               ", but the file has " + std::to_string(nv) + " vertices");
+        fail_line(file, n,
+                  "face " + std::to_string(f) + " refers to vertex " + std::to_string(v) +
+                      ", but the file has " + std::to_string(nv) + " vertices");
       }
       corners.push_back(static_cast<int>(v));
     }
@@ -1096,21 +1186,27 @@ Soup read_xyz(const std::string& file, std::string_view text) {
       columns = tokens.size();
       first_line = n;
       if (columns != 3 && columns != 6 && columns != 9) {
-        fail_line(file, n, std::to_string(columns) +
-                               " values (expected 3: x y z, 6: with normals or colours, or 9: with both)");
+        fail_line(file, n,
+                  std::to_string(columns) +
+                      " values (expected 3: x y z, 6: with normals or colours, or 9: with both)");
       }
     } else if (tokens.size() != columns) {
-      fail_line(file, n, std::to_string(tokens.size()) + " values, but line " + std::to_string(first_line) +
-                             " has " + std::to_string(columns));
+      fail_line(file, n,
+                std::to_string(tokens.size()) + " values, but line " + std::to_string(first_line) +
+                    " has " + std::to_string(columns));
     }
     for (size_t k = 0; k < columns; ++k) {
       const double x = number_at(tokens[k], file, n);
       if (!std::isfinite(x)) {
-        fail_line(file, n, std::string(k < 3 ? "point has a non-finite coordinate (" : "non-finite value (") +
-                               describe_non_finite(x) + ")");
+        fail_line(
+            file, n,
+            std::string(k < 3 ? "point has a non-finite coordinate (" : "non-finite value (") +
+                describe_non_finite(x) + ")");
       }
-      if (k < 3) soup.positions.push_back(x);
-      else extra.push_back(x);
+      if (k < 3)
+        soup.positions.push_back(x);
+      else
+        extra.push_back(x);
     }
   }
   if (soup.positions.empty()) fail(file, "no vertices (empty input)");
@@ -1150,15 +1246,17 @@ void check_for_save(const std::string& path, const Mesh& mesh) {
   validate_mesh(mesh, path);
   auto check_rows = [&](const Eigen::MatrixXd& M, const char* name) {
     if (M.rows() > 0 && (M.rows() != mesh.V.rows() || M.cols() != 3)) {
-      fail(path, std::string(name) + " must be #V by 3 (" + std::to_string(mesh.V.rows()) + " by 3), got " +
-                     std::to_string(M.rows()) + " by " + std::to_string(M.cols()));
+      fail(path, std::string(name) + " must be #V by 3 (" + std::to_string(mesh.V.rows()) +
+                     " by 3), got " + std::to_string(M.rows()) + " by " + std::to_string(M.cols()));
     }
     if (!M.allFinite()) fail(path, std::string(name) + " hold NaN or Inf");
   };
   check_rows(mesh.N, "normals");
   check_rows(mesh.C, "colours");
   if (mesh.has_uvs()) {
-    if (mesh.UV.cols() != 2) fail(path, "texture coordinates must be #T by 2, got " + std::to_string(mesh.UV.cols()) + " columns");
+    if (mesh.UV.cols() != 2)
+      fail(path, "texture coordinates must be #T by 2, got " + std::to_string(mesh.UV.cols()) +
+                     " columns");
     if (!mesh.UV.allFinite()) fail(path, "texture coordinates hold NaN or Inf");
     if (mesh.FUV.rows() != mesh.F.rows() || mesh.FUV.cols() != mesh.F.cols()) {
       fail(path, "FUV must have the shape of F");
@@ -1167,7 +1265,8 @@ void check_for_save(const std::string& path, const Mesh& mesh) {
       for (int k = 0; k < face_size(mesh.F, f); ++k) {
         if (mesh.FUV(f, k) < 0 || mesh.FUV(f, k) >= mesh.UV.rows()) {
           fail(path, "FUV of face " + std::to_string(f) + " refers to texture coordinate " +
-                         std::to_string(mesh.FUV(f, k)) + ", outside 0.." + std::to_string(mesh.UV.rows() - 1));
+                         std::to_string(mesh.FUV(f, k)) + ", outside 0.." +
+                         std::to_string(mesh.UV.rows() - 1));
         }
       }
     }
@@ -1240,9 +1339,11 @@ std::string write_ply(const Mesh& mesh, const SaveOptions& options) {
   out += binary ? "format binary_little_endian 1.0\n" : "format ascii 1.0\n";
   out += "comment head_recon\n";
   out += "element vertex " + std::to_string(mesh.V.rows()) + "\n";
-  for (const char* axis : {"x", "y", "z"}) out += std::string("property ") + real + " " + axis + "\n";
+  for (const char* axis : {"x", "y", "z"})
+    out += std::string("property ") + real + " " + axis + "\n";
   if (mesh.has_normals()) {
-    for (const char* axis : {"nx", "ny", "nz"}) out += std::string("property ") + real + " " + axis + "\n";
+    for (const char* axis : {"nx", "ny", "nz"})
+      out += std::string("property ") + real + " " + axis + "\n";
   }
   if (mesh.has_colors()) out += "property uchar red\nproperty uchar green\nproperty uchar blue\n";
   if (!mesh.is_point_cloud()) {
@@ -1251,14 +1352,18 @@ std::string write_ply(const Mesh& mesh, const SaveOptions& options) {
   }
   out += "end_header\n";
   auto put_real = [&](double x) {
-    if (single) put(out, static_cast<float>(x));
-    else put(out, x);
+    if (single)
+      put(out, static_cast<float>(x));
+    else
+      put(out, x);
   };
   for (Eigen::Index v = 0; v < mesh.V.rows(); ++v) {
     if (binary) {
       for (int k = 0; k < 3; ++k) put_real(mesh.V(v, k));
-      if (mesh.has_normals()) for (int k = 0; k < 3; ++k) put_real(mesh.N(v, k));
-      if (mesh.has_colors()) for (int k = 0; k < 3; ++k) put(out, color_byte(mesh.C(v, k)));
+      if (mesh.has_normals())
+        for (int k = 0; k < 3; ++k) put_real(mesh.N(v, k));
+      if (mesh.has_colors())
+        for (int k = 0; k < 3; ++k) put(out, color_byte(mesh.C(v, k)));
     } else {
       for (int k = 0; k < 3; ++k) {
         if (k > 0) out += ' ';
@@ -1292,7 +1397,8 @@ std::string write_ply(const Mesh& mesh, const SaveOptions& options) {
 }
 
 std::string write_off(const Mesh& mesh) {
-  std::string out = std::string(mesh.has_colors() ? "C" : "") + (mesh.has_normals() ? "N" : "") + "OFF\n";
+  std::string out =
+      std::string(mesh.has_colors() ? "C" : "") + (mesh.has_normals() ? "N" : "") + "OFF\n";
   out += std::to_string(mesh.V.rows()) + " " + std::to_string(mesh.F.rows()) + " 0\n";
   for (Eigen::Index v = 0; v < mesh.V.rows(); ++v) {
     for (int k = 0; k < 3; ++k) {
@@ -1322,7 +1428,8 @@ std::string write_off(const Mesh& mesh) {
 }
 
 std::string write_stl(const std::string& path, const Mesh& mesh) {
-  if (mesh.is_point_cloud()) fail(path, "cannot write a point cloud as STL (STL holds triangles only)");
+  if (mesh.is_point_cloud())
+    fail(path, "cannot write a point cloud as STL (STL holds triangles only)");
   const Eigen::MatrixXi T = triangulate(mesh.F);
   std::string out(80, ' ');
   const std::string title = "binary STL written by head_recon";
@@ -1362,7 +1469,9 @@ const char* kSupported = "(use .obj, .ply, .stl, .off or .xyz)";
 Mesh load_mesh(const std::string& path, const LoadOptions& options) {
   const std::string ext = lower_extension(path);
   if (ext != ".obj" && ext != ".ply" && ext != ".stl" && ext != ".off" && ext != ".xyz") {
-    fail(path, (ext.empty() ? std::string("no file extension ") : "unsupported extension '" + ext + "' ") + kSupported);
+    fail(path, (ext.empty() ? std::string("no file extension ")
+                            : "unsupported extension '" + ext + "' ") +
+                   kSupported);
   }
   const std::string data = read_file(path);
   const std::string_view text(data);
@@ -1370,11 +1479,16 @@ Mesh load_mesh(const std::string& path, const LoadOptions& options) {
     fail(path, "no vertices (empty input)");
   }
   Soup soup;
-  if (ext == ".obj") soup = read_obj(path, text);
-  else if (ext == ".ply") soup = read_ply(path, text);
-  else if (ext == ".stl") soup = read_stl(path, text, options);
-  else if (ext == ".off") soup = read_off(path, text);
-  else soup = read_xyz(path, text);
+  if (ext == ".obj")
+    soup = read_obj(path, text);
+  else if (ext == ".ply")
+    soup = read_ply(path, text);
+  else if (ext == ".stl")
+    soup = read_stl(path, text, options);
+  else if (ext == ".off")
+    soup = read_off(path, text);
+  else
+    soup = read_xyz(path, text);
   Mesh mesh = to_mesh(soup, options);
   validate_mesh(mesh, path);
   return mesh;
@@ -1386,12 +1500,20 @@ void save_mesh(const std::string& path, const Mesh& mesh, const SaveOptions& opt
   if (ext == ".obj" || ext == ".ply" || ext == ".stl" || ext == ".off" || ext == ".xyz") {
     check_for_save(path, mesh);
   }
-  if (ext == ".obj") data = write_obj(mesh);
-  else if (ext == ".ply") data = write_ply(mesh, options);
-  else if (ext == ".stl") data = write_stl(path, mesh);
-  else if (ext == ".off") data = write_off(mesh);
-  else if (ext == ".xyz") data = write_xyz(mesh);
-  else fail(path, (ext.empty() ? std::string("no file extension ") : "unsupported extension '" + ext + "' ") + kSupported);
+  if (ext == ".obj")
+    data = write_obj(mesh);
+  else if (ext == ".ply")
+    data = write_ply(mesh, options);
+  else if (ext == ".stl")
+    data = write_stl(path, mesh);
+  else if (ext == ".off")
+    data = write_off(mesh);
+  else if (ext == ".xyz")
+    data = write_xyz(mesh);
+  else
+    fail(path, (ext.empty() ? std::string("no file extension ")
+                            : "unsupported extension '" + ext + "' ") +
+                   kSupported);
   write_file(path, data);
 }
 

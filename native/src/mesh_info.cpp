@@ -13,7 +13,9 @@ namespace {
 // Union-find with path halving over 0..n-1.
 class DisjointSets {
  public:
-  explicit DisjointSets(size_t n) : parent_(n) { std::iota(parent_.begin(), parent_.end(), std::uint32_t{0}); }
+  explicit DisjointSets(size_t n) : parent_(n) {
+    std::iota(parent_.begin(), parent_.end(), std::uint32_t{0});
+  }
 
   std::uint32_t find(std::uint32_t x) {
     while (parent_[x] != x) {
@@ -70,7 +72,8 @@ MeshInfo mesh_info(const Mesh& mesh) {
       for (int j = k + 1; j < n; ++j) degenerate = degenerate || F(row, j) == a;
       face_components.unite(static_cast<std::uint32_t>(a), static_cast<std::uint32_t>(b));
       if (a == b) continue;  // no edge between a vertex and itself
-      const std::uint64_t lo = static_cast<std::uint64_t>(std::min(a, b)), hi = static_cast<std::uint64_t>(std::max(a, b));
+      const std::uint64_t lo = static_cast<std::uint64_t>(std::min(a, b)),
+                          hi = static_cast<std::uint64_t>(std::max(a, b));
       half_edges.push_back({(lo << 32) | hi, static_cast<std::uint32_t>(4 * f + k),
                             static_cast<std::uint32_t>(4 * f + (k + 1) % n)});
     }
@@ -131,8 +134,10 @@ MeshInfo mesh_info(const Mesh& mesh) {
       const auto corner = static_cast<std::uint32_t>(4 * f + k);
       const auto v = static_cast<size_t>(vertex_at(corner));
       const std::uint32_t fan = fans.find(corner);
-      if (fan_of[v] == UINT32_MAX) fan_of[v] = fan;
-      else if (fan_of[v] != fan) pinched[v] = 1;
+      if (fan_of[v] == UINT32_MAX)
+        fan_of[v] = fan;
+      else if (fan_of[v] != fan)
+        pinched[v] = 1;
     }
   }
 

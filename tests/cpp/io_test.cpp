@@ -37,17 +37,20 @@ std::string invalid_input_message(Body body) {
 template <class A, class B>
 ::testing::AssertionResult same(const A& a, const B& b) {
   if (a.rows() != b.rows() || a.cols() != b.cols()) {
-    return ::testing::AssertionFailure() << "shapes differ: " << a.rows() << "x" << a.cols() << " vs "
-                                         << b.rows() << "x" << b.cols();
+    return ::testing::AssertionFailure() << "shapes differ: " << a.rows() << "x" << a.cols()
+                                         << " vs " << b.rows() << "x" << b.cols();
   }
   if (!(a == b)) return ::testing::AssertionFailure() << "entries differ";
   return ::testing::AssertionSuccess();
 }
 
-std::string file_name(const std::string& path) { return std::filesystem::path(path).filename().string(); }
+std::string file_name(const std::string& path) {
+  return std::filesystem::path(path).filename().string();
+}
 
 // Loads `text` saved under `suffix` and returns the error message (the test fails if it loads).
-std::string load_error(const std::string& suffix, const std::string& text, std::string* path_out = nullptr) {
+std::string load_error(const std::string& suffix, const std::string& text,
+                       std::string* path_out = nullptr) {
   const std::string path = test::write_text(suffix, text);
   if (path_out) *path_out = path;
   return invalid_input_message([&] { load_mesh(path); });
@@ -210,7 +213,8 @@ TEST(Io, XyzRoundTripWithAndWithoutNormals) {
 }
 
 TEST(Io, XyzColumnsAndComments) {
-  const Mesh colours = load_mesh(test::write_text(".xyz", "# scan\n0 0 0 255 0 0\n1,2,3,0,255,51\n"));
+  const Mesh colours =
+      load_mesh(test::write_text(".xyz", "# scan\n0 0 0 255 0 0\n1,2,3,0,255,51\n"));
   ASSERT_EQ(colours.V.rows(), 2);
   EXPECT_FALSE(colours.has_normals());
   EXPECT_EQ(colours.C.row(1), Eigen::RowVector3d(0, 1, 0.2));
@@ -235,7 +239,8 @@ TEST(Io, PointCloudsFromObjAndPly) {
     const std::string path = test::temp_path(".ply");
     save_mesh(path, cloud, options);
     std::ifstream in(path, std::ios::binary);
-    const std::string content((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::string content((std::istreambuf_iterator<char>(in)),
+                              std::istreambuf_iterator<char>());
     EXPECT_EQ(content.find("element face"), std::string::npos);
     const Mesh r = load_mesh(path);
     EXPECT_TRUE(r.is_point_cloud());
@@ -262,8 +267,9 @@ TEST(Io, ObjIndexFormsNegativeIndicesAndPolygons) {
   EXPECT_EQ(m.C.row(1), Eigen::RowVector3d(0, 1, 0));
 
   // v//vn with two different normals at one vertex: no per-vertex normals.
-  const Mesh flat = load_mesh(test::write_text(
-      ".obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvn 0 0 1\nvn 0 0 -1\nf 1//1 2//1 3//1\nf 1//2 3//2 4//2\n"));
+  const Mesh flat = load_mesh(test::write_text(".obj",
+                                               "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvn 0 0 1\nvn 0 "
+                                               "0 -1\nf 1//1 2//1 3//1\nf 1//2 3//2 4//2\n"));
   EXPECT_FALSE(flat.has_normals());
   EXPECT_FALSE(flat.has_uvs());
   EXPECT_EQ(flat.F.rows(), 2);
@@ -277,8 +283,9 @@ TEST(Io, ObjIndexFormsNegativeIndicesAndPolygons) {
 }
 
 TEST(Io, ObjMixedTrianglesAndQuadsUseMinusOnePadding) {
-  const Mesh m = load_mesh(test::write_text(".OBJ", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 0 0\n"
-                                                    "f 1 2 3 4\nf 2 5 3\n"));
+  const Mesh m = load_mesh(test::write_text(".OBJ",
+                                            "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 0 0\n"
+                                            "f 1 2 3 4\nf 2 5 3\n"));
   ASSERT_EQ(m.F.cols(), 4);
   EXPECT_EQ(m.F.row(0), Eigen::RowVector4i(0, 1, 2, 3));
   EXPECT_EQ(m.F.row(1), Eigen::RowVector4i(1, 4, 2, -1));
@@ -341,12 +348,14 @@ TEST(Io, AsciiPlyWithVertexIndexAndExtraElement) {
 }
 
 TEST(Io, OffVariantsAndIntegerColours) {
-  const Mesh m = load_mesh(test::write_text(".off", "COFF 3 1 0\n# a comment\n0 0 0 255 0 0 255\n"
-                                                    "1 0 0 0 255 0 255\n0 1 0 0 0 51 255\n3 0 1 2\n"));
+  const Mesh m = load_mesh(test::write_text(".off",
+                                            "COFF 3 1 0\n# a comment\n0 0 0 255 0 0 255\n"
+                                            "1 0 0 0 255 0 255\n0 1 0 0 0 51 255\n3 0 1 2\n"));
   ASSERT_EQ(m.V.rows(), 3);
   EXPECT_EQ(m.C.row(1), Eigen::RowVector3d(0, 1, 0));
   EXPECT_EQ(m.C.row(2), Eigen::RowVector3d(0, 0, 0.2));
-  const Mesh n = load_mesh(test::write_text(".off", "NOFF\n3 1 0\n0 0 0 0 0 1\n1 0 0 0 0 1\n0 1 0 0 0 1\n3 0 1 2\n"));
+  const Mesh n = load_mesh(
+      test::write_text(".off", "NOFF\n3 1 0\n0 0 0 0 0 1\n1 0 0 0 0 1\n0 1 0 0 0 1\n3 0 1 2\n"));
   EXPECT_EQ(n.N.row(0), Eigen::RowVector3d(0, 0, 1));
   EXPECT_FALSE(n.has_colors());
 }
@@ -380,8 +389,11 @@ TEST(Io, MissingFileUnsupportedExtensionAndEmptyInput) {
   put_little_endian(binary_empty, std::uint32_t{0});
   message = load_error(".stl", binary_empty, &path);
   EXPECT_CONTAINS(message, "no triangles");
-  message = load_error(".ply", "ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\n"
-                               "property float z\nend_header\n", &path);
+  message =
+      load_error(".ply",
+                 "ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\n"
+                 "property float z\nend_header\n",
+                 &path);
   EXPECT_CONTAINS(message, "no vertices (empty input)");
 }
 
@@ -394,15 +406,20 @@ TEST(Io, NonFiniteCoordinatesAreRejected) {
   EXPECT_CONTAINS(message, "line 2: point has a non-finite coordinate (inf)");
   message = load_error(".off", "OFF\n3 1 0\n0 0 0\n1 0 -inf\n0 1 0\n3 0 1 2\n", &path);
   EXPECT_CONTAINS(message, "vertex 1 has a non-finite coordinate (-inf)");
-  message = load_error(".ply", "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
-                               "property float z\nend_header\n0 0 0\n1 NaN 2\n", &path);
+  message =
+      load_error(".ply",
+                 "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
+                 "property float z\nend_header\n0 0 0\n1 NaN 2\n",
+                 &path);
   EXPECT_CONTAINS(message, "vertex 1 has a non-finite coordinate (nan)");
 
-  std::string binary = "ply\nformat binary_little_endian 1.0\nelement vertex 6\nproperty double x\n"
-                       "property double y\nproperty double z\nend_header\n";
+  std::string binary =
+      "ply\nformat binary_little_endian 1.0\nelement vertex 6\nproperty double x\n"
+      "property double y\nproperty double z\nend_header\n";
   for (int v = 0; v < 6; ++v) {
     for (int k = 0; k < 3; ++k) {
-      put_little_endian(binary, v == 5 && k == 2 ? std::numeric_limits<double>::quiet_NaN() : double(v));
+      put_little_endian(binary,
+                        v == 5 && k == 2 ? std::numeric_limits<double>::quiet_NaN() : double(v));
     }
   }
   message = load_error(".ply", binary, &path);
@@ -411,7 +428,8 @@ TEST(Io, NonFiniteCoordinatesAreRejected) {
 
   std::string stl(80, ' ');
   put_little_endian(stl, std::uint32_t{1});
-  for (int k = 0; k < 12; ++k) put_little_endian(stl, k == 7 ? std::numeric_limits<float>::infinity() : 0.0f);
+  for (int k = 0; k < 12; ++k)
+    put_little_endian(stl, k == 7 ? std::numeric_limits<float>::infinity() : 0.0f);
   put_little_endian(stl, std::uint16_t{0});
   message = load_error(".stl", stl, &path);
   EXPECT_CONTAINS(message, "triangle 0 has a non-finite coordinate (inf)");
@@ -427,15 +445,21 @@ TEST(Io, FaceIndicesOutOfRangeOrZeroAreRejected) {
   message = load_error(".obj", "v 0 0 0\nv 1 0 0\nf -1 -2 -3\nv 0 1 0\n");
   EXPECT_CONTAINS(message, "line 3: face refers to vertex -3, but only 2 precede it");
   message = load_error(".obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1 3/2\n");
-  EXPECT_CONTAINS(message, "face refers to texture coordinate 2, but the file has 1 texture coordinates");
-  message = load_error(".ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
-                               "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
-                               "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 3\n", &path);
+  EXPECT_CONTAINS(message,
+                  "face refers to texture coordinate 2, but the file has 1 texture coordinates");
+  message =
+      load_error(".ply",
+                 "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                 "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+                 "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 3\n",
+                 &path);
   EXPECT_CONTAINS(message, file_name(path));
   EXPECT_CONTAINS(message, "face 0 refers to vertex 3, but the file has 3 vertices");
-  message = load_error(".ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
-                               "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
-                               "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 -1 2\n");
+  message =
+      load_error(".ply",
+                 "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                 "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+                 "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 -1 2\n");
   EXPECT_CONTAINS(message, "face 0 refers to vertex -1");
   message = load_error(".off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 5\n");
   EXPECT_CONTAINS(message, "face 0 refers to vertex 5, but the file has 3 vertices");
@@ -446,14 +470,17 @@ TEST(Io, FacesWithFewerThanThreeCornersAreRejected) {
   std::string message = load_error(".obj", "v 0 0 0\nv 1 0 0\nf 1 2\n", &path);
   EXPECT_CONTAINS(message, file_name(path));
   EXPECT_CONTAINS(message, "line 3: face has 2 corners (needs at least 3)");
-  message = load_error(".ply", "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
-                               "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
-                               "end_header\n0 0 0\n1 0 0\n2 0 1\n");
+  message =
+      load_error(".ply",
+                 "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
+                 "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+                 "end_header\n0 0 0\n1 0 0\n2 0 1\n");
   EXPECT_CONTAINS(message, "face 0 has 2 corners (needs at least 3)");
   message = load_error(".off", "OFF\n2 1 0\n0 0 0\n1 0 0\n2 0 1\n");
   EXPECT_CONTAINS(message, "face 0 has 2 corners (needs at least 3)");
-  message = load_error(".stl", "solid s\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\n"
-                               "endloop\nendfacet\nendsolid s\n");
+  message = load_error(".stl",
+                       "solid s\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\n"
+                       "endloop\nendfacet\nendsolid s\n");
   EXPECT_CONTAINS(message, "facet has 2 vertices (needs at least 3)");
 }
 
@@ -464,29 +491,34 @@ TEST(Io, MalformedNumbersAreRejected) {
   EXPECT_CONTAINS(message, "line 2: malformed number 'x3'");
   message = load_error(".obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3a\n");
   EXPECT_CONTAINS(message, "line 4: malformed integer '3a'");
-  message = load_error(".ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
-                               "property float z\nend_header\n0 1.5.2 0\n");
+  message =
+      load_error(".ply",
+                 "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
+                 "property float z\nend_header\n0 1.5.2 0\n");
   EXPECT_CONTAINS(message, "line 8: malformed number '1.5.2'");
   message = load_error(".xyz", "0 0 0\n1 0 0,5\n");
   EXPECT_CONTAINS(message, "line 2: 4 values, but line 1 has 3");
-  message = load_error(".stl", "solid s\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\n"
-                               "vertex 0 one 0\nendloop\nendfacet\nendsolid s\n");
+  message = load_error(".stl",
+                       "solid s\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\n"
+                       "vertex 0 one 0\nendloop\nendfacet\nendsolid s\n");
   EXPECT_CONTAINS(message, "line 6: malformed number 'one'");
 }
 
 TEST(Io, TruncatedFilesAreRejected) {
-  std::string ply = "ply\nformat binary_little_endian 1.0\nelement vertex 5000\nproperty float x\n"
-                    "property float y\nproperty float z\nelement face 1\n"
-                    "property list uchar int vertex_indices\nend_header\n";
+  std::string ply =
+      "ply\nformat binary_little_endian 1.0\nelement vertex 5000\nproperty float x\n"
+      "property float y\nproperty float z\nelement face 1\n"
+      "property list uchar int vertex_indices\nend_header\n";
   for (int v = 0; v < 120 * 3 + 2; ++v) put_little_endian(ply, 1.0f);  // 120 vertices and a part
   std::string path;
   std::string message = load_error(".ply", ply, &path);
   EXPECT_CONTAINS(message, file_name(path));
   EXPECT_CONTAINS(message, "file ends after 120 of 5000 vertices (truncated?)");
 
-  std::string faces = "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
-                      "property float y\nproperty float z\nelement face 10\n"
-                      "property list uchar int vertex_indices\nend_header\n";
+  std::string faces =
+      "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
+      "property float y\nproperty float z\nelement face 10\n"
+      "property list uchar int vertex_indices\nend_header\n";
   for (int v = 0; v < 9; ++v) put_little_endian(faces, 0.5f);
   for (int f = 0; f < 4; ++f) {
     put_little_endian(faces, std::uint8_t{3});
@@ -496,8 +528,10 @@ TEST(Io, TruncatedFilesAreRejected) {
   message = load_error(".ply", faces);
   EXPECT_CONTAINS(message, "file ends after 4 of 10 faces (truncated?)");
 
-  message = load_error(".ply", "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
-                               "property float z\nend_header\n0 0 0\n1 0 0\n");
+  message =
+      load_error(".ply",
+                 "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+                 "property float z\nend_header\n0 0 0\n1 0 0\n");
   EXPECT_CONTAINS(message, "file ends after 2 of 4 vertices (truncated?)");
   message = load_error(".ply", "ply\nformat ascii 1.0\nelement vertex 4\n");
   EXPECT_CONTAINS(message, "no end_header");

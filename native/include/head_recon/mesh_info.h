@@ -13,7 +13,7 @@ namespace head_recon {
 /// corners (a quad has 4 edges, not its diagonal).
 struct MeshInfo {
   Eigen::Index n_vertices = 0;
-  Eigen::Index n_faces = 0;      ///< triangles plus quads
+  Eigen::Index n_faces = 0;  ///< triangles plus quads
   Eigen::Index n_triangles = 0;
   Eigen::Index n_quads = 0;
   Eigen::Index n_edges = 0;
@@ -25,9 +25,9 @@ struct MeshInfo {
   /// Vertices whose faces do not form one fan: pinch ("bow-tie") vertices and vertices of
   /// non-manifold edges.
   Eigen::Index non_manifold_vertices = 0;
-  Eigen::Index isolated_vertices = 0;   ///< vertices no face uses (all of a point cloud)
-  Eigen::Index degenerate_faces = 0;    ///< faces that repeat a vertex
-  Eigen::Index components = 0;          ///< connected components of the faces
+  Eigen::Index isolated_vertices = 0;     ///< vertices no face uses (all of a point cloud)
+  Eigen::Index degenerate_faces = 0;      ///< faces that repeat a vertex
+  Eigen::Index components = 0;            ///< connected components of the faces
   Eigen::Index euler_characteristic = 0;  ///< #V - #E + #F (2 for a closed sphere)
   bool is_point_cloud = false;
 };
