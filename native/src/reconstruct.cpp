@@ -5,7 +5,6 @@
 
 #include "head_recon/reconstruct.h"
 
-#include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 #include <open3d/geometry/KDTreeSearchParam.h>
 #include <open3d/geometry/PointCloud.h>
 #include <open3d/geometry/TriangleMesh.h>
@@ -14,6 +13,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <Eigen/SparseCholesky>
+#include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -106,14 +106,16 @@ void validate_reconstruct(const Eigen::MatrixXd& points, const Eigen::MatrixXd& 
   if (options.threads < 0) throw InvalidInput("reconstruct_surface: threads must be >= 0");
   const bool viewpoint_nan = options.viewpoint.array().isNaN().all();
   if (!viewpoint_nan && !options.viewpoint.allFinite()) {
-    throw InvalidInput("reconstruct_surface: viewpoint must be finite (or all NaN for the default)");
+    throw InvalidInput(
+        "reconstruct_surface: viewpoint must be finite (or all NaN for the default)");
   }
 
   // Poisson needs a volume: a cloud on one line or one plane has no inside.
   const Eigen::RowVector3d mean = points.colwise().mean();
   const Eigen::MatrixXd centred = points.rowwise() - mean;
   const Eigen::Matrix3d covariance = centred.transpose() * centred / double(points.rows());
-  const Eigen::Vector3d spread = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(covariance).eigenvalues();
+  const Eigen::Vector3d spread =
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(covariance).eigenvalues();
   constexpr double degenerate = 1e-12;  // variance ratio: exact collinearity/coplanarity only
   if (!(spread(2) > 0.0) || spread(1) <= degenerate * spread(2)) {
     throw InvalidInput("reconstruct_surface: the points are all collinear (or coincide)");
@@ -178,8 +180,9 @@ ReconstructResult reconstruct_surface(const Eigen::MatrixXd& points, const Eigen
   const double extent = (hi - lo).maxCoeff();
   const double resolution =
       options.target_resolution > 0.0 ? options.target_resolution : diagonal / 400.0;
-  result.depth = options.depth > 0 ? options.depth
-                                   : poisson_depth_for_resolution(extent, resolution, options.max_depth);
+  result.depth = options.depth > 0
+                     ? options.depth
+                     : poisson_depth_for_resolution(extent, resolution, options.max_depth);
   Eigen::Vector3d viewpoint = options.viewpoint;
   if (viewpoint.array().isNaN().all()) {
     viewpoint = 0.5 * (lo + hi);
@@ -212,8 +215,10 @@ ReconstructResult reconstruct_surface(const Eigen::MatrixXd& points, const Eigen
   try {
     if (options.density_trim_quantile > 0.0 && density.size() == surface->vertices_.size()) {
       std::vector<double> sorted = density;
-      const size_t k = static_cast<size_t>(options.density_trim_quantile * double(sorted.size() - 1));
-      std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(k), sorted.end());
+      const size_t k =
+          static_cast<size_t>(options.density_trim_quantile * double(sorted.size() - 1));
+      std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(k),
+                       sorted.end());
       const double threshold = sorted[k];
       std::vector<bool> low(density.size());
       for (size_t v = 0; v < density.size(); ++v) low[v] = density[v] < threshold;
@@ -242,13 +247,15 @@ ReconstructResult reconstruct_surface(const Eigen::MatrixXd& points, const Eigen
       const size_t largest = *std::max_element(cluster_size.begin(), cluster_size.end());
       const double keep = options.min_component_fraction * double(largest);
       std::vector<bool> small(cluster.size());
-      for (size_t t = 0; t < cluster.size(); ++t) small[t] = double(cluster_size[cluster[t]]) < keep;
+      for (size_t t = 0; t < cluster.size(); ++t)
+        small[t] = double(cluster_size[cluster[t]]) < keep;
       result.removed_small_components = std::count(small.begin(), small.end(), true);
       surface->RemoveTrianglesByMask(small);
     }
     surface->RemoveUnreferencedVertices();
   } catch (const std::exception& error) {
-    throw SolverError(std::string("reconstruct_surface: Open3D failed while trimming: ") + error.what());
+    throw SolverError(std::string("reconstruct_surface: Open3D failed while trimming: ") +
+                      error.what());
   }
   result.seconds_trim = seconds_since(start);
   if (surface->triangles_.empty()) {
@@ -257,9 +264,11 @@ ReconstructResult reconstruct_surface(const Eigen::MatrixXd& points, const Eigen
 
   Mesh& mesh = result.mesh;
   mesh.V.resize(static_cast<Eigen::Index>(surface->vertices_.size()), 3);
-  for (size_t v = 0; v < surface->vertices_.size(); ++v) mesh.V.row(v) = surface->vertices_[v].transpose();
+  for (size_t v = 0; v < surface->vertices_.size(); ++v)
+    mesh.V.row(v) = surface->vertices_[v].transpose();
   mesh.F.resize(static_cast<Eigen::Index>(surface->triangles_.size()), 3);
-  for (size_t t = 0; t < surface->triangles_.size(); ++t) mesh.F.row(t) = surface->triangles_[t].transpose();
+  for (size_t t = 0; t < surface->triangles_.size(); ++t)
+    mesh.F.row(t) = surface->triangles_[t].transpose();
   mesh.N = vertex_normals(mesh.V, mesh.F);
   return result;
 }
@@ -326,7 +335,8 @@ Boundary find_boundary(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T) {
     if (count(e.from, e.to) == 1 && count(e.to, e.from) == 0) open.push_back(e);
   }
   std::sort(boundary.edges.begin(), boundary.edges.end());
-  boundary.edges.erase(std::unique(boundary.edges.begin(), boundary.edges.end()), boundary.edges.end());
+  boundary.edges.erase(std::unique(boundary.edges.begin(), boundary.edges.end()),
+                       boundary.edges.end());
   for (auto& n : boundary.neighbours) {
     std::sort(n.begin(), n.end());
     n.erase(std::unique(n.begin(), n.end()), n.end());
@@ -370,7 +380,9 @@ Boundary find_boundary(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T) {
 struct Weight {
   double angle = std::numeric_limits<double>::infinity();
   double area = std::numeric_limits<double>::infinity();
-  bool operator<(const Weight& o) const { return angle != o.angle ? angle < o.angle : area < o.area; }
+  bool operator<(const Weight& o) const {
+    return angle != o.angle ? angle < o.angle : area < o.area;
+  }
   bool finite() const { return std::isfinite(angle); }
 };
 
@@ -381,7 +393,8 @@ double dihedral(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
 }
 
 std::vector<Eigen::Vector3i> triangulate_loop(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T,
-                                              const Boundary& boundary, const Boundary::Loop& loop) {
+                                              const Boundary& boundary,
+                                              const Boundary::Loop& loop) {
   const int n = static_cast<int>(loop.vertices.size());
   std::vector<Eigen::Vector3d> p(n), outside(n);
   for (int k = 0; k < n; ++k) {
@@ -393,7 +406,9 @@ std::vector<Eigen::Vector3i> triangulate_loop(const Eigen::MatrixXd& V, const Ei
   std::vector<Weight> W(static_cast<size_t>(n) * n);
   std::vector<int> split(static_cast<size_t>(n) * n, -1);
   auto at = [n](int i, int j) { return static_cast<size_t>(i) * n + j; };
-  auto normal = [&](int i, int j, int m) { return Eigen::Vector3d((p[j] - p[i]).cross(p[m] - p[i])); };
+  auto normal = [&](int i, int j, int m) {
+    return Eigen::Vector3d((p[j] - p[i]).cross(p[m] - p[i]));
+  };
   // Normal of the face on the other side of chord (i, j), i < j.
   auto across = [&](int i, int j) {
     return j == i + 1 ? outside[i] : normal(i, j, split[at(i, j)]);
@@ -410,8 +425,8 @@ std::vector<Eigen::Vector3i> triangulate_loop(const Eigen::MatrixXd& V, const Ei
         const Weight& right = W[at(m, j)];
         if (!left.finite() || !right.finite()) continue;
         const Eigen::Vector3d nt = normal(i, j, m);
-        double angle = std::max({left.angle, right.angle, dihedral(nt, across(i, m)),
-                                 dihedral(nt, across(m, j))});
+        double angle = std::max(
+            {left.angle, right.angle, dihedral(nt, across(i, m)), dihedral(nt, across(m, j))});
         if (closing) angle = std::max(angle, dihedral(nt, outside[n - 1]));
         const Weight w{angle, left.area + right.area + 0.5 * nt.norm()};
         if (w < best) {
@@ -516,7 +531,8 @@ FillHolesResult fill_holes(const Mesh& mesh, const FillHolesOptions& options) {
   validate_mesh(mesh, "fill_holes");
   if (mesh.F.rows() == 0) throw InvalidInput("fill_holes: the mesh has no faces (a point cloud)");
   if (options.max_hole_edges < 3) throw InvalidInput("fill_holes: max_hole_edges must be >= 3");
-  if (options.refine < 0 || options.refine > 16) throw InvalidInput("fill_holes: refine must be in [0, 16]");
+  if (options.refine < 0 || options.refine > 16)
+    throw InvalidInput("fill_holes: refine must be in [0, 16]");
   if (mesh.has_normals() && mesh.N.rows() != mesh.V.rows()) {
     throw InvalidInput("fill_holes: N must have one row per vertex");
   }
@@ -553,7 +569,7 @@ FillHolesResult fill_holes(const Mesh& mesh, const FillHolesOptions& options) {
   std::vector<Eigen::Vector3d> new_points;
   std::vector<Eigen::Vector3i> new_triangles;  // global vertex indices
   std::vector<Eigen::RowVectorXd> new_colors;
-  std::vector<Eigen::RowVector2d> new_uvs;      // one per new face corner
+  std::vector<Eigen::RowVector2d> new_uvs;  // one per new face corner
   const int base = static_cast<int>(V.rows());
 
   for (size_t l = 0; l < boundary.loops.size(); ++l) {
@@ -597,7 +613,8 @@ FillHolesResult fill_holes(const Mesh& mesh, const FillHolesOptions& options) {
     for (int k = n; k < count; ++k) global[k] = first_new + (k - n);
 
     Eigen::MatrixXd X(interior, 3);
-    for (int k = n; k < count; ++k) X.row(k - n) = to_eigen(patch.point(patch.vertex_handle(k))).transpose();
+    for (int k = n; k < count; ++k)
+      X.row(k - n) = to_eigen(patch.point(patch.vertex_handle(k))).transpose();
 
     if (options.fair && interior > 0) {
       // Bi-Laplacian fairing: minimise sum_r |(C x)_r|^2 / A_r over the patch's vertices r
@@ -631,45 +648,47 @@ FillHolesResult fill_holes(const Mesh& mesh, const FillHolesOptions& options) {
       const int columns = count + int(outer.size());
       // The weights are measured on the unfaired patch first, then once more on the faired one.
       for (int pass = 0; pass < 2; ++pass) {
-      Eigen::MatrixXd P(columns, 3);
-      for (int k = 0; k < n; ++k) P.row(k) = V.row(loop.vertices[k]);
-      P.middleRows(n, interior) = X;
-      for (size_t o = 0; o < outer.size(); ++o) P.row(count + int(o)) = V.row(outer[o]);
-      std::vector<Eigen::Triplet<double>> entries;
-      Eigen::VectorXd area = Eigen::VectorXd::Zero(count);
-      for (const auto& t : local) {
-        for (int c = 0; c < 3; ++c) {
-          const int i = t(c), j = t((c + 1) % 3), o = t((c + 2) % 3);
-          const Eigen::Vector3d u = (P.row(i) - P.row(o)).transpose(), w = (P.row(j) - P.row(o)).transpose();
-          const double sine = u.cross(w).norm();
-          if (sine <= 0.0) continue;
-          const double weight = 0.5 * u.dot(w) / sine;  // half the cotangent at o
-          if (i < count) entries.insert(entries.end(), {{i, j, weight}, {i, i, -weight}});
-          if (j < count) entries.insert(entries.end(), {{j, i, weight}, {j, j, -weight}});
-          if (t(c) < count) {
-            const Eigen::Vector3d e1 = (P.row(t(1)) - P.row(t(0))).transpose();
-            const Eigen::Vector3d e2 = (P.row(t(2)) - P.row(t(0))).transpose();
-            const double triangle = 0.5 * e1.cross(e2).norm();
-            area(t(c)) += triangle / 3.0;
+        Eigen::MatrixXd P(columns, 3);
+        for (int k = 0; k < n; ++k) P.row(k) = V.row(loop.vertices[k]);
+        P.middleRows(n, interior) = X;
+        for (size_t o = 0; o < outer.size(); ++o) P.row(count + int(o)) = V.row(outer[o]);
+        std::vector<Eigen::Triplet<double>> entries;
+        Eigen::VectorXd area = Eigen::VectorXd::Zero(count);
+        for (const auto& t : local) {
+          for (int c = 0; c < 3; ++c) {
+            const int i = t(c), j = t((c + 1) % 3), o = t((c + 2) % 3);
+            const Eigen::Vector3d u = (P.row(i) - P.row(o)).transpose(),
+                                  w = (P.row(j) - P.row(o)).transpose();
+            const double sine = u.cross(w).norm();
+            if (sine <= 0.0) continue;
+            const double weight = 0.5 * u.dot(w) / sine;  // half the cotangent at o
+            if (i < count) entries.insert(entries.end(), {{i, j, weight}, {i, i, -weight}});
+            if (j < count) entries.insert(entries.end(), {{j, i, weight}, {j, j, -weight}});
+            if (t(c) < count) {
+              const Eigen::Vector3d e1 = (P.row(t(1)) - P.row(t(0))).transpose();
+              const Eigen::Vector3d e2 = (P.row(t(2)) - P.row(t(0))).transpose();
+              const double triangle = 0.5 * e1.cross(e2).norm();
+              area(t(c)) += triangle / 3.0;
+            }
           }
         }
-      }
-      Eigen::SparseMatrix<double> C(count, columns);
-      C.setFromTriplets(entries.begin(), entries.end());
-      Eigen::VectorXd inverse_area(count);
-      for (int r = 0; r < count; ++r) inverse_area(r) = area(r) > 0.0 ? 1.0 / area(r) : 0.0;
-      const Eigen::SparseMatrix<double> Cu = C.middleCols(n, interior);
-      const Eigen::SparseMatrix<double> CuT_W = Cu.transpose() * inverse_area.asDiagonal();
-      Eigen::MatrixXd known = P;
-      known.middleRows(n, interior).setZero();
-      const Eigen::MatrixXd rhs = -(CuT_W * (C * known));
-      const Eigen::SparseMatrix<double> A = CuT_W * Cu;
-      Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(A);
-      if (solver.info() != Eigen::Success) throw SolverError("fill_holes: fairing factorisation failed");
-      X = solver.solve(rhs);
-      if (solver.info() != Eigen::Success || !X.allFinite()) {
-        throw SolverError("fill_holes: fairing solve failed");
-      }
+        Eigen::SparseMatrix<double> C(count, columns);
+        C.setFromTriplets(entries.begin(), entries.end());
+        Eigen::VectorXd inverse_area(count);
+        for (int r = 0; r < count; ++r) inverse_area(r) = area(r) > 0.0 ? 1.0 / area(r) : 0.0;
+        const Eigen::SparseMatrix<double> Cu = C.middleCols(n, interior);
+        const Eigen::SparseMatrix<double> CuT_W = Cu.transpose() * inverse_area.asDiagonal();
+        Eigen::MatrixXd known = P;
+        known.middleRows(n, interior).setZero();
+        const Eigen::MatrixXd rhs = -(CuT_W * (C * known));
+        const Eigen::SparseMatrix<double> A = CuT_W * Cu;
+        Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(A);
+        if (solver.info() != Eigen::Success)
+          throw SolverError("fill_holes: fairing factorisation failed");
+        X = solver.solve(rhs);
+        if (solver.info() != Eigen::Success || !X.allFinite()) {
+          throw SolverError("fill_holes: fairing solve failed");
+        }
       }
     }
 
@@ -695,8 +714,10 @@ FillHolesResult fill_holes(const Mesh& mesh, const FillHolesOptions& options) {
         int degree = 0;
         for (auto u : patch.vv_range(patch.vertex_handle(r))) {
           ++degree;
-          if (u.idx() >= n) uu.emplace_back(r - n, u.idx() - n, -1.0);
-          else uk.emplace_back(r - n, u.idx(), -1.0);
+          if (u.idx() >= n)
+            uu.emplace_back(r - n, u.idx() - n, -1.0);
+          else
+            uk.emplace_back(r - n, u.idx(), -1.0);
         }
         uu.emplace_back(r - n, r - n, double(degree));
       }
@@ -704,7 +725,8 @@ FillHolesResult fill_holes(const Mesh& mesh, const FillHolesOptions& options) {
       Luu.setFromTriplets(uu.begin(), uu.end());
       Luk.setFromTriplets(uk.begin(), uk.end());
       Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> harmonic(Luu);
-      if (harmonic.info() != Eigen::Success) throw SolverError("fill_holes: interpolation factorisation failed");
+      if (harmonic.info() != Eigen::Success)
+        throw SolverError("fill_holes: interpolation factorisation failed");
       if (mesh.has_colors()) inner_colors = harmonic.solve(-(Luk * loop_colors));
       if (with_uvs) inner_uvs = harmonic.solve(-(Luk * loop_uvs));
     }
@@ -713,13 +735,15 @@ FillHolesResult fill_holes(const Mesh& mesh, const FillHolesOptions& options) {
     filled.boundary_edges = edges;
     filled.added_vertices = interior;
     auto position = [&](int k) -> Eigen::Vector3d {
-      return k < n ? Eigen::Vector3d(V.row(loop.vertices[k]).transpose()) : Eigen::Vector3d(X.row(k - n).transpose());
+      return k < n ? Eigen::Vector3d(V.row(loop.vertices[k]).transpose())
+                   : Eigen::Vector3d(X.row(k - n).transpose());
     };
     for (auto f : patch.faces()) {
       Eigen::Vector3i t;
       int c = 0;
       for (auto v : patch.fv_range(f)) t(c++) = v.idx();
-      filled.area += 0.5 * (position(t(1)) - position(t(0))).cross(position(t(2)) - position(t(0))).norm();
+      filled.area +=
+          0.5 * (position(t(1)) - position(t(0))).cross(position(t(2)) - position(t(0))).norm();
       new_triangles.emplace_back(global[t(0)], global[t(1)], global[t(2)]);
       if (with_uvs) {
         for (int k = 0; k < 3; ++k) {

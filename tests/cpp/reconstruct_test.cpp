@@ -56,7 +56,8 @@ Mesh cut_holes(const Mesh& mesh, const std::vector<Eigen::Vector3d>& directions,
     Eigen::Vector3d c = Eigen::Vector3d::Zero();
     for (int k = 0; k < 3; ++k) c += mesh.V.row(mesh.F(f, k)).transpose() / 3.0;
     bool cut = false;
-    for (const auto& d : directions) cut = cut || std::acos(std::clamp(c.normalized().dot(d.normalized()), -1.0, 1.0)) < angle;
+    for (const auto& d : directions)
+      cut = cut || std::acos(std::clamp(c.normalized().dot(d.normalized()), -1.0, 1.0)) < angle;
     if (!cut) keep_faces.push_back(int(f));
   }
   std::vector<int> new_index(mesh.V.rows(), -1);
@@ -101,8 +102,8 @@ TEST(Reconstruct, DepthIsTheSmallestWhoseCellMeetsTheResolution) {
   EXPECT_EQ(poisson_depth_for_resolution(1.0, 1.1 / 128.0, 10), 7);
   EXPECT_EQ(poisson_depth_for_resolution(1.0, 1.1 / 128.0 * 0.999, 10), 8);
   EXPECT_EQ(poisson_depth_for_resolution(1.0, 1.1 / 64.0 * 1.001, 10), 6);
-  EXPECT_EQ(poisson_depth_for_resolution(1.0, 0.5, 10), 5);   // clamped up to 5
-  EXPECT_EQ(poisson_depth_for_resolution(1.0, 1e-6, 10), 10); // never finer than max_depth
+  EXPECT_EQ(poisson_depth_for_resolution(1.0, 0.5, 10), 5);    // clamped up to 5
+  EXPECT_EQ(poisson_depth_for_resolution(1.0, 1e-6, 10), 10);  // never finer than max_depth
   EXPECT_EQ(poisson_depth_for_resolution(1.0, 1e-6, 4), 4);
   EXPECT_THROW(poisson_depth_for_resolution(0.0, 0.1, 10), InvalidInput);
   EXPECT_THROW(poisson_depth_for_resolution(1.0, 0.0, 10), InvalidInput);
@@ -120,7 +121,7 @@ TEST(Reconstruct, FullSphereWithGivenNormals) {
   Eigen::MatrixXd N;
   const Eigen::MatrixXd P = sphere_points(3000, 1.0, -1.0, &N);
   ReconstructOptions options;
-  options.depth = 6;  // finest cell 2.2 / 64 = 0.034
+  options.depth = 6;    // finest cell 2.2 / 64 = 0.034
   options.threads = 1;  // small clouds: threads only add synchronisation
   const ReconstructResult result = reconstruct_surface(P, N, options);
   validate_mesh(result.mesh, "reconstructed");
@@ -179,7 +180,8 @@ TEST(Reconstruct, FrontOnlyScanDoesNotInventABack) {
   int over_data = 0;
   for (Eigen::Index v = 0; v < mesh.V.rows(); ++v) {
     double nearest = std::numeric_limits<double>::infinity();
-    for (Eigen::Index j = 0; j < P.rows(); ++j) nearest = std::min(nearest, (mesh.V.row(v) - P.row(j)).norm());
+    for (Eigen::Index j = 0; j < P.rows(); ++j)
+      nearest = std::min(nearest, (mesh.V.row(v) - P.row(j)).norm());
     ASSERT_LE(nearest, trim + 1e-9) << "vertex " << v << " is far from the scan";
     ASSERT_GT(mesh.V(v, 2), 0.1 - trim);
     const double error = std::abs(mesh.V.row(v).norm() - 1.0);
@@ -196,7 +198,8 @@ TEST(Reconstruct, FrontOnlyScanDoesNotInventABack) {
   // An open cap: its rim is a boundary loop, normals face the scanner.
   EXPECT_GE(boundary_loops(mesh).size(), 1u);
   double towards = 0.0;
-  for (Eigen::Index v = 0; v < mesh.V.rows(); ++v) towards += mesh.N.row(v).dot(mesh.V.row(v).normalized());
+  for (Eigen::Index v = 0; v < mesh.V.rows(); ++v)
+    towards += mesh.N.row(v).dot(mesh.V.row(v).normalized());
   EXPECT_GT(towards / double(mesh.V.rows()), 0.9);
 }
 
@@ -361,7 +364,8 @@ TEST(FillHoles, PlanarHoleStaysFlatAndCarriesColoursAndUvs) {
   for (Eigen::Index f = 0; f < grid.F.rows(); ++f) {
     Eigen::Vector3d c = Eigen::Vector3d::Zero();
     for (int k = 0; k < 3; ++k) c += grid.V.row(grid.F(f, k)).transpose() / 3.0;
-    if (std::abs(c.x() - 0.5) > 1.0 / 6.0 || std::abs(c.y() - 0.5) > 1.0 / 6.0) keep.push_back(int(f));
+    if (std::abs(c.x() - 0.5) > 1.0 / 6.0 || std::abs(c.y() - 0.5) > 1.0 / 6.0)
+      keep.push_back(int(f));
   }
   Mesh holed = grid;
   holed.F.resize(keep.size(), 3);

@@ -50,14 +50,14 @@ struct ReconstructOptions {
 };
 
 struct ReconstructResult {
-  Mesh mesh;                                ///< triangles (#F by 3), vertex normals N
-  int depth = 0;                            ///< octree depth used
-  double seconds_normals = 0.0;             ///< normal estimation and orientation
-  double seconds_poisson = 0.0;             ///< Poisson solve and surface extraction
-  double seconds_trim = 0.0;                ///< density, distance and component trimming
-  Eigen::Index removed_low_density = 0;     ///< vertices removed by the density quantile
-  Eigen::Index removed_far = 0;             ///< vertices removed as far from every point
-  Eigen::Index removed_small_components = 0;///< triangles removed in small pieces
+  Mesh mesh;                                  ///< triangles (#F by 3), vertex normals N
+  int depth = 0;                              ///< octree depth used
+  double seconds_normals = 0.0;               ///< normal estimation and orientation
+  double seconds_poisson = 0.0;               ///< Poisson solve and surface extraction
+  double seconds_trim = 0.0;                  ///< density, distance and component trimming
+  Eigen::Index removed_low_density = 0;       ///< vertices removed by the density quantile
+  Eigen::Index removed_far = 0;               ///< vertices removed as far from every point
+  Eigen::Index removed_small_components = 0;  ///< triangles removed in small pieces
 };
 
 /// Octree depth for a cloud of bounding-box largest side `extent`: the smallest depth d whose
@@ -94,10 +94,10 @@ struct FillHolesOptions {
 };
 
 struct FilledHole {
-  Eigen::Index boundary_edges = 0;   ///< edges of the loop that was closed
+  Eigen::Index boundary_edges = 0;  ///< edges of the loop that was closed
   Eigen::Index added_vertices = 0;
   Eigen::Index added_triangles = 0;
-  double area = 0.0;                 ///< area of the patch, in the scan's units squared
+  double area = 0.0;  ///< area of the patch, in the scan's units squared
 };
 
 struct FillHolesResult {
@@ -105,8 +105,8 @@ struct FillHolesResult {
   /// vertices appended to V (and to N, C when present), new triangles appended to F
   /// (padded with -1 when F has 4 columns) and, when the input has UVs, to UV and FUV.
   Mesh mesh;
-  std::vector<FilledHole> filled;  ///< one entry per closed hole
-  Eigen::Index loops_left_open = 0;///< the outer border, loops too long, non-manifold loops
+  std::vector<FilledHole> filled;    ///< one entry per closed hole
+  Eigen::Index loops_left_open = 0;  ///< the outer border, loops too long, non-manifold loops
 };
 
 /// Closes the small holes of a triangle or quad-dominant mesh. Each boundary loop of at most

@@ -1,0 +1,114 @@
+// Python bindings of the reconstruction stage: reconstruct_surface, fill_holes,
+// boundary_loops, poisson_depth_for_resolution.
+#include <limits>
+#include <optional>
+#include <string>
+#include <utility>
+
+#include "bindings.h"
+#include "head_recon/exceptions.h"
+#include "head_recon/reconstruct.h"
+
+HEAD_RECON_BINDINGS(reconstruct) {
+  namespace py = pybind11;
+  using namespace head_recon;
+
+  m.def(
+      "reconstruct_surface",
+      [](const Eigen::MatrixXd& points, std::optional<Eigen::MatrixXd> normals, int depth,
+         double target_resolution, int max_depth, double density_trim_quantile,
+         double trim_distance, double min_component_fraction,
+         std::optional<Eigen::Vector3d> viewpoint, const std::string& orientation,
+         int normal_neighbours, int threads) {
+        ReconstructOptions options;
+        options.depth = depth;
+        options.target_resolution = target_resolution;
+        options.max_depth = max_depth;
+        options.density_trim_quantile = density_trim_quantile;
+        options.trim_distance = trim_distance;
+        options.min_component_fraction = min_component_fraction;
+        if (viewpoint) options.viewpoint = *viewpoint;
+        if (orientation == "towards_viewpoint") {
+          options.orientation = NormalOrientation::towards_viewpoint;
+        } else if (orientation == "consistent") {
+          options.orientation = NormalOrientation::consistent;
+        } else {
+          throw InvalidInput(
+              "reconstruct_surface: orientation must be 'towards_viewpoint' or "
+              "'consistent', got '" +
+              orientation + "'");
+        }
+        options.normal_neighbours = normal_neighbours;
+        options.threads = threads;
+        ReconstructResult result;
+        {
+          py::gil_scoped_release release;
+          result = reconstruct_surface(points, normals ? *normals : Eigen::MatrixXd(), options);
+        }
+        py::dict report;
+        report["depth"] = result.depth;
+        report["seconds_normals"] = result.seconds_normals;
+        report["seconds_poisson"] = result.seconds_poisson;
+        report["seconds_trim"] = result.seconds_trim;
+        report["removed_low_density"] = result.removed_low_density;
+        report["removed_far"] = result.removed_far;
+        report["removed_small_components"] = result.removed_small_components;
+        report["vertices"] = result.mesh.V.rows();
+        report["triangles"] = result.mesh.F.rows();
+        return py::make_tuple(std::move(result.mesh), report);
+      },
+      py::arg("points"), py::arg("normals") = py::none(), py::arg("depth") = 0,
+      py::arg("target_resolution") = 0.0, py::arg("max_depth") = 10,
+      py::arg("density_trim_quantile") = 0.02, py::arg("trim_distance") = 0.0,
+      py::arg("min_component_fraction") = 0.01, py::arg("viewpoint") = py::none(),
+      py::arg("orientation") = "towards_viewpoint", py::arg("normal_neighbours") = 30,
+      py::arg("threads") = 0,
+      "Triangle mesh through a point cloud (#P by 3) by screened Poisson reconstruction.\n"
+      "normals: #P by 3 or None (estimated; oriented towards `viewpoint`, default in front\n"
+      "along +z, or 'consistent' for a scan from all sides). depth 0 chooses the octree depth\n"
+      "from target_resolution (default 1/400 of the bounding-box diagonal), at most max_depth.\n"
+      "Low-density parts and parts farther than trim_distance from every point are removed.\n"
+      "Returns (mesh, report dict). Raises InvalidInput for fewer than 100 points, NaN/Inf,\n"
+      "mismatched normals, a collinear or coplanar cloud; SolverError if Open3D fails.");
+
+  m.def(
+      "fill_holes",
+      [](const Mesh& mesh, Eigen::Index max_hole_edges, bool fair, int refine,
+         bool keep_longest_loop_open) {
+        FillHolesOptions options;
+        options.max_hole_edges = max_hole_edges;
+        options.fair = fair;
+        options.refine = refine;
+        options.keep_longest_loop_open = keep_longest_loop_open;
+        FillHolesResult result;
+        {
+          py::gil_scoped_release release;
+          result = fill_holes(mesh, options);
+        }
+        py::list filled;
+        for (const FilledHole& hole : result.filled) {
+          py::dict entry;
+          entry["boundary_edges"] = hole.boundary_edges;
+          entry["added_vertices"] = hole.added_vertices;
+          entry["added_triangles"] = hole.added_triangles;
+          entry["area"] = hole.area;
+          filled.append(entry);
+        }
+        return py::make_tuple(std::move(result.mesh), filled);
+      },
+      py::arg("mesh"), py::arg("max_hole_edges") = 200, py::arg("fair") = true,
+      py::arg("refine") = 1, py::arg("keep_longest_loop_open") = true,
+      "Close the small holes of a triangle or quad-dominant mesh: loops of at most\n"
+      "max_hole_edges edges, except the longest loop (the scan's outer border) unless\n"
+      "keep_longest_loop_open is False. Original vertices and faces are kept in order; new\n"
+      "ones are appended. Returns (mesh, list of dicts with boundary_edges, added_vertices,\n"
+      "added_triangles, area). Raises InvalidInput for an invalid mesh or options.");
+
+  m.def("boundary_loops", &boundary_loops, py::arg("mesh"),
+        "Boundary loops of a mesh, each a list of vertex indices in face order.");
+
+  m.def("poisson_depth_for_resolution", &poisson_depth_for_resolution, py::arg("extent"),
+        py::arg("target_resolution"), py::arg("max_depth") = 10,
+        "Smallest octree depth whose finest cell (extent * 1.1 / 2^depth) is at most\n"
+        "target_resolution, clamped to [5, max_depth].");
+}
