@@ -34,28 +34,6 @@ class MeshInfo:
                 f"({self.triangle_count} triangles), {openings}, size {size}")
 
 
-def _boundary_loop_count(T):
-    """Connected components of the edges that exactly one triangle of T (#T by 3) uses."""
-    edges = np.sort(T[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-    unique, counts = np.unique(edges, axis=0, return_counts=True)
-    boundary = unique[counts == 1]
-    if len(boundary) == 0:
-        return 0
-    _, local = np.unique(boundary, return_inverse=True)
-    local = local.reshape(-1, 2)
-    # Min-label propagation with pointer jumping: every component converges to its smallest vertex.
-    label = np.arange(local.max() + 1)
-    while True:
-        lowest = np.minimum(label[local[:, 0]], label[local[:, 1]])
-        updated = label.copy()
-        np.minimum.at(updated, local[:, 0], lowest)
-        np.minimum.at(updated, local[:, 1], lowest)
-        updated = updated[updated]
-        if np.array_equal(updated, label):
-            return len(np.unique(label))
-        label = updated
-
-
 def describe_mesh(V, F):
     """MeshInfo of V (#V by 3 float64) and F (#F by 3, or #F by 4 with -1 padding, int32).
 
@@ -69,12 +47,12 @@ def describe_mesh(V, F):
         mesh.validate("mesh")
         if len(F) == 0:
             raise InputError("The mesh has vertices but no faces; Head Recon needs a surface.")
-        T = np.asarray(core.triangulate(F), dtype=np.int64)
+        info = core.mesh_info(mesh)
     return MeshInfo(
-        vertex_count=len(V),
-        face_count=len(F),
-        triangle_count=len(T),
-        bounds_min=tuple(float(x) for x in V.min(axis=0)),
-        bounds_max=tuple(float(x) for x in V.max(axis=0)),
-        boundary_loops=_boundary_loop_count(T),
+        vertex_count=info["n_vertices"],
+        face_count=info["n_faces"],
+        triangle_count=info["n_triangles"] + 2 * info["n_quads"],
+        bounds_min=tuple(float(x) for x in info["bbox_min"]),
+        bounds_max=tuple(float(x) for x in info["bbox_max"]),
+        boundary_loops=info["boundary_loops"],
     )
