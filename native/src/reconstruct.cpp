@@ -530,7 +530,9 @@ std::vector<std::vector<int>> boundary_loops(const Mesh& mesh) {
 FillHolesResult fill_holes(const Mesh& mesh, const FillHolesOptions& options) {
   validate_mesh(mesh, "fill_holes");
   if (mesh.F.rows() == 0) throw InvalidInput("fill_holes: the mesh has no faces (a point cloud)");
-  if (options.max_hole_edges < 3) throw InvalidInput("fill_holes: max_hole_edges must be >= 3");
+  if (options.max_hole_edges < 3 || options.max_hole_edges > 1000) {
+    throw InvalidInput("fill_holes: max_hole_edges must be in [3, 1000]");
+  }
   if (options.refine < 0 || options.refine > 16)
     throw InvalidInput("fill_holes: refine must be in [0, 16]");
   if (mesh.has_normals() && mesh.N.rows() != mesh.V.rows()) {

@@ -451,6 +451,8 @@ TEST(FillHoles, BadMeshesThrowInvalidInput) {
   FillHolesOptions options;
   options.max_hole_edges = 2;
   EXPECT_THROW(fill_holes(mesh, options), InvalidInput);
+  options.max_hole_edges = 1001;
+  EXPECT_THROW(fill_holes(mesh, options), InvalidInput);
   options = {};
   options.refine = -1;
   EXPECT_THROW(fill_holes(mesh, options), InvalidInput);
@@ -458,4 +460,38 @@ TEST(FillHoles, BadMeshesThrowInvalidInput) {
   const FillHolesResult closed = fill_holes(make_icosphere(1));
   EXPECT_TRUE(closed.filled.empty());
   EXPECT_EQ(closed.loops_left_open, 0);
+}
+
+TEST(Reconstruct, DropOutBecomesAHoleThatFillHolesCloses) {
+  // A front-only scan with a drop-out (no points within 0.35 of a spot on the cap): Poisson
+  // bridges it, the distance trim reopens it, fill_holes closes it and keeps the rim open.
+  const Eigen::MatrixXd all = sphere_points(4000, 1.0, 0.1, nullptr);
+  const Eigen::Vector3d spot = Eigen::Vector3d(0.3, 0.0, 1.0).normalized();
+  std::vector<int> kept;
+  for (Eigen::Index i = 0; i < all.rows(); ++i)
+    if ((all.row(i).transpose() - spot).norm() > 0.35) kept.push_back(int(i));
+  Eigen::MatrixXd P(kept.size(), 3);
+  for (size_t i = 0; i < kept.size(); ++i) P.row(i) = all.row(kept[i]);
+  ReconstructOptions options;
+  options.depth = 6;
+  options.target_resolution = 0.02;
+  options.threads = 1;
+  const Mesh scan = reconstruct_surface(P, Eigen::MatrixXd(), options).mesh;
+  for (Eigen::Index v = 0; v < scan.V.rows(); ++v)
+    ASSERT_GT((scan.V.row(v).transpose() - spot).norm(), 0.1) << "the drop-out was bridged";
+  const auto loops = boundary_loops(scan);
+  ASSERT_GE(loops.size(), 2u);
+
+  const FillHolesResult result = fill_holes(scan);
+  expect_original_kept(scan, result.mesh);
+  ASSERT_GE(result.filled.size(), 1u);
+  bool spot_covered = false;
+  for (Eigen::Index v = scan.V.rows(); v < result.mesh.V.rows(); ++v)
+    spot_covered = spot_covered || (result.mesh.V.row(v).transpose() - spot).norm() < 0.1;
+  EXPECT_TRUE(spot_covered);
+  EXPECT_EQ(boundary_loops(result.mesh).size(), 1u);  // only the rim
+  EXPECT_EQ(Eigen::Index(result.filled.size()) + result.loops_left_open,
+            Eigen::Index(loops.size()));
+  const auto [worst, mean] = sphere_error(result.mesh.V, 1.0, scan.V.rows());
+  EXPECT_LT(worst, 0.034);  // one finest Poisson cell
 }

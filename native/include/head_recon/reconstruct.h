@@ -81,6 +81,7 @@ ReconstructResult reconstruct_surface(const Eigen::MatrixXd& points,
 
 struct FillHolesOptions {
   /// Boundary loops with more edges than this are left open (the scan's outer border).
+  /// In [3, 1000]: the triangulation costs time cubic and memory quadratic in the edges.
   Eigen::Index max_hole_edges = 200;
   /// Leave the longest boundary loop open whatever its size: the outer border of a
   /// front-only scan. Set false for a closed scan with holes.
