@@ -1,0 +1,367 @@
+"""Tests of the generic head asset (blend_templates/): plain pytest, numpy only.
+
+    /usr/bin/python3 -m pytest tests/python/test_generic_head.py
+
+The builder is run into temporary directories; the checks read what it wrote.
+"""
+import collections
+import filecmp
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+TEMPLATES = os.path.join(ROOT, "blend_templates")
+BUILDER = os.path.join(TEMPLATES, "build_generic_head.py")
+OUTPUTS = ("generic_head.obj", "generic_head.json")
+
+
+def run_builder(out_dir):
+    subprocess.run([sys.executable, BUILDER, "--out-dir", str(out_dir)], check=True,
+                   stdout=subprocess.DEVNULL)
+
+
+def read_obj(path):
+    V, UV, F, FT = [], [], [], []
+    with open(path) as fh:
+        for line in fh:
+            if line.startswith("v "):
+                V.append([float(x) for x in line.split()[1:4]])
+            elif line.startswith("vt "):
+                UV.append([float(x) for x in line.split()[1:3]])
+            elif line.startswith("f "):
+                corners = [c.split("/") for c in line.split()[1:]]
+                F.append([int(c[0]) - 1 for c in corners])
+                FT.append([int(c[1]) - 1 for c in corners])
+    return np.array(V), np.array(UV), F, FT
+
+
+@pytest.fixture(scope="session")
+def built(tmp_path_factory):
+    out = tmp_path_factory.mktemp("generic_a")
+    run_builder(out)
+    V, UV, F, FT = read_obj(os.path.join(out, "generic_head.obj"))
+    with open(os.path.join(out, "generic_head.json")) as fh:
+        template = json.load(fh)
+    return {"dir": out, "V": V, "UV": UV, "F": F, "FT": FT, "T": template}
+
+
+def edge_faces(F):
+    directed = collections.Counter()
+    undirected = collections.Counter()
+    for f in F:
+        for i in range(len(f)):
+            a, b = f[i], f[(i + 1) % len(f)]
+            directed[(a, b)] += 1
+            undirected[(min(a, b), max(a, b))] += 1
+    return directed, undirected
+
+
+def triangulate(F):
+    tris = []
+    for f in F:
+        for i in range(1, len(f) - 1):
+            tris.append([f[0], f[i], f[i + 1]])
+    return np.array(tris)
+
+
+def segment_triangle_hits(V, T, cell=0.005, eps=1e-9):
+    """Pairs (edge, triangle) where an edge of the triangulation crosses a triangle that
+    shares no vertex with it. Candidates come from a uniform grid of cell buckets; the
+    crossing test is Moller-Trumbore, vectorised. Two non-coplanar triangles intersect
+    exactly when an edge of one crosses the other, so no hits means no self-intersection
+    between non-adjacent triangles."""
+    E = set()
+    for t in T:
+        for i in range(3):
+            a, b = int(t[i]), int(t[(i + 1) % 3])
+            E.add((min(a, b), max(a, b)))
+    E = np.array(sorted(E))
+    lo = V.min(axis=0)
+
+    def cells(mins, maxs):
+        c0 = np.floor((mins - lo) / cell).astype(int)
+        c1 = np.floor((maxs - lo) / cell).astype(int)
+        out = collections.defaultdict(list)
+        for i in range(len(mins)):
+            for x in range(c0[i, 0], c1[i, 0] + 1):
+                for y in range(c0[i, 1], c1[i, 1] + 1):
+                    for z in range(c0[i, 2], c1[i, 2] + 1):
+                        out[(x, y, z)].append(i)
+        return out
+
+    tv = V[T]
+    tri_cells = cells(tv.min(axis=1), tv.max(axis=1))
+    ev = V[E]
+    edge_cells = cells(ev.min(axis=1), ev.max(axis=1))
+    pairs = set()
+    for key, es in edge_cells.items():
+        ts = tri_cells.get(key)
+        if ts:
+            for e in es:
+                for t in ts:
+                    pairs.add((e, t))
+    pairs = np.array(sorted(pairs))
+    pe, pt = pairs[:, 0], pairs[:, 1]
+    shares = (E[pe][:, :, None] == T[pt][:, None, :]).any(axis=(1, 2))
+    pe, pt = pe[~shares], pt[~shares]
+    o = V[E[pe, 0]]
+    d = V[E[pe, 1]] - o
+    a, b, c = V[T[pt, 0]], V[T[pt, 1]], V[T[pt, 2]]
+    e1, e2 = b - a, c - a
+    p = np.cross(d, e2)
+    det = (e1 * p).sum(1)
+    ok = np.abs(det) > eps * np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1) \
+        * np.linalg.norm(d, axis=1)
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+    s = o - a
+    u = (s * p).sum(1) * inv
+    q = np.cross(s, e1)
+    v = (d * q).sum(1) * inv
+    t = (e2 * q).sum(1) * inv
+    hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t >= 0) & (t <= 1)
+    return list(zip(E[pe[hit]].tolist(), T[pt[hit]].tolist()))
+
+
+# ----------------------------------------------------------------------------------------
+def test_builder_is_deterministic_and_committed_files_are_current(built, tmp_path):
+    run_builder(tmp_path)
+    for name in OUTPUTS:
+        assert filecmp.cmp(os.path.join(built["dir"], name), os.path.join(tmp_path, name),
+                           shallow=False), name + " differs between two runs"
+        assert filecmp.cmp(os.path.join(built["dir"], name), os.path.join(TEMPLATES, name),
+                           shallow=False), name + " in blend_templates/ is stale: rebuild it"
+
+
+def test_counts_match_the_thesis_scale_and_the_json(built):
+    V, F, T = built["V"], built["F"], built["T"]
+    quads = sum(1 for f in F if len(f) == 4)
+    tris = sum(1 for f in F if len(f) == 3)
+    assert len(F) == quads + tris
+    assert 6000 <= len(V) <= 6800          # thesis generic: 6420 vertices
+    assert 12000 <= 2 * quads + tris <= 13200  # thesis generic: 12600 triangles
+    assert quads >= 0.9 * len(F)           # quad dominant
+    c = T["counts"]
+    assert (c["vertices"], c["faces"], c["quads"], c["triangles"]) == (len(V), len(F), quads, tris)
+    assert c["triangles_equivalent"] == 2 * quads + tris
+
+
+def test_closed_manifold_except_the_neck_loop(built):
+    V, F, T = built["V"], built["F"], built["T"]
+    directed, undirected = edge_faces(F)
+    assert max(directed.values()) == 1, "inconsistent orientation or non-manifold edge"
+    counts = collections.Counter(undirected.values())
+    assert set(counts) <= {1, 2}
+    border = [e for e, n in undirected.items() if n == 1]
+    loop = T["open_boundaries"]["neck"]
+    assert len(border) == len(loop) > 0
+    loop_edges = {(min(a, b), max(a, b)) for a, b in zip(loop, loop[1:] + loop[:1])}
+    assert loop_edges == set(border), "the neck loop is not the only open boundary"
+    ys = V[loop, 1]
+    assert ys.max() - ys.min() < 1e-6 and ys.max() < V[:, 1].min() + 1e-6, \
+        "the open boundary is not the flat neck base"
+    for f in F:
+        assert len(set(f)) == len(f), "face with a repeated vertex"
+    used = {i for f in F for i in f}
+    assert used == set(range(len(V))), "unreferenced vertices"
+    # disc topology: V - E + F = 1, and one connected component
+    assert len(V) - len(undirected) + len(F) == 1
+    parent = list(range(len(V)))
+
+    def find(i):
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for a, b in undirected:
+        parent[find(a)] = find(b)
+    assert len({find(i) for i in range(len(V))}) == 1
+
+
+def test_orientation_is_outwards(built):
+    V, F = built["V"], built["F"]
+    tris = triangulate(F)
+    a, b, c = V[tris[:, 0]], V[tris[:, 1]], V[tris[:, 2]]
+    # the neck base is open: close it with a fan to measure the enclosed volume
+    loop = built["T"]["open_boundaries"]["neck"]
+    centre = V[loop].mean(axis=0)
+    vol = (a * np.cross(b, c)).sum() / 6.0
+    for i, j in zip(loop, loop[1:] + loop[:1]):
+        vol += V[j] @ np.cross(V[i], centre) / 6.0
+    # an adult head and neck: between 3 and 8 litres
+    assert 0.003 < vol < 0.008, vol
+
+
+def test_no_degenerate_faces(built):
+    V, F = built["V"], built["F"]
+    tris = triangulate(F)
+    e1 = V[tris[:, 1]] - V[tris[:, 0]]
+    e2 = V[tris[:, 2]] - V[tris[:, 0]]
+    area = 0.5 * np.linalg.norm(np.cross(e1, e2), axis=1)
+    assert area.min() > 1e-8, "triangle with an area under 0.01 mm^2"
+
+
+def test_no_self_intersections(built):
+    V, F = built["V"], built["F"]
+    hits = segment_triangle_hits(V, triangulate(F))
+    assert hits == [], "%d edge-triangle crossings, e.g. %s" % (len(hits), hits[:3])
+
+
+def test_self_intersection_check_detects_a_fold(built):
+    # the checker must be able to fail: push one vertex through the surface
+    V = built["V"].copy()
+    F = built["F"]
+    T = built["T"]
+    tip = next(f["vertex"] for f in T["feature_points"] if f["name"] == "nose_tip")
+    V[tip, 2] -= 0.20  # through the head and out of the back
+    assert segment_triangle_hits(V, triangulate(F)) != []
+
+
+def test_mirror_symmetric_below_a_tenth_of_a_millimetre(built):
+    V, T = built["V"], built["T"]
+    mirror = np.array(T["vertex_mirror"])
+    assert (mirror[mirror] == np.arange(len(V))).all()
+    err = np.abs(V[mirror] * [-1.0, 1.0, 1.0] - V).max()
+    assert err < 1e-4
+    # independently of the map: every mirrored vertex has a vertex within 0.1 mm
+    flipped = V * [-1.0, 1.0, 1.0]
+    worst = 0.0
+    for s in range(0, len(V), 500):
+        d = ((flipped[s:s + 500, None, :] - V[None, :, :]) ** 2).sum(-1).min(axis=1)
+        worst = max(worst, float(np.sqrt(d.max())))
+    assert worst < 1e-4
+    # faces map onto faces (reversed)
+    faces = {tuple(sorted(f)) for f in built["F"]}
+    for f in built["F"]:
+        assert tuple(sorted(int(mirror[i]) for i in f)) in faces
+    centre = np.abs(V[:, 0]) < 1e-12
+    assert (mirror[centre] == np.nonzero(centre)[0]).all()
+
+
+def test_template_header_and_groups(built):
+    T, V = built["T"], built["V"]
+    assert T["format"] == "head_recon.template" and T["version"] == 1 and T["units"] == "m"
+    assert T["axes"]["up"] == "+y" and T["axes"]["front"] == "+z" and T["axes"]["left"] == "+x"
+    groups = T["vertex_groups"]
+    for name in ("face", "scalp", "ears", "neck", "upper_lip", "lower_lip", "eyelids"):
+        ids = groups[name]
+        assert ids and ids == sorted(set(ids)), name
+        assert 0 <= min(ids) and max(ids) < len(V)
+    assert not set(groups["upper_lip"]) & set(groups["lower_lip"])
+    covered = set(groups["face"]) | set(groups["scalp"]) | set(groups["ears"]) | set(groups["neck"])
+    assert covered == set(range(len(V)))
+    ears = V[groups["ears"]]
+    assert (np.abs(ears[:, 0]) > 0.06).all(), "ear vertices must stand off the side of the head"
+    assert (V[groups["neck"], 1] < -0.05).all()
+    assert (V[groups["scalp"], 1] > -0.08).all()
+    assert T["lip_contours"]["upper_lip"] == [] and T["lip_contours"]["lower_lip"] == []
+
+
+def test_feature_points(built):
+    T, V = built["T"], built["V"]
+    fps = T["feature_points"]
+    assert len(fps) == 128 == T["counts"]["feature_points"]
+    assert sum(f["key"] for f in fps) == 20
+    names = [f["name"] for f in fps]
+    assert len(set(names)) == 128
+    assert len({f["vertex"] for f in fps}) == 128, "two feature points share a vertex"
+    by = {f["name"]: f for f in fps}
+    for required in ("eye_outer_corner_left", "eye_inner_corner_right", "nose_tip",
+                     "nose_wing_left", "mouth_corner_right", "upper_lip_center",
+                     "lower_lip_center", "chin", "jaw_angle_left", "brow_middle_right",
+                     "forehead_center", "ear_top_left", "nasion"):
+        assert by[required]["key"], required
+    for f in fps:
+        p = V[f["vertex"]]
+        assert np.allclose(p, f["position"], atol=1e-6), f["name"]
+        if f["name"].endswith("_left"):
+            assert f["side"] == "left" and p[0] > 0.001, f["name"]
+        elif f["name"].endswith("_right"):
+            assert f["side"] == "right" and p[0] < -0.001, f["name"]
+        else:
+            assert f["side"] == "mid" and p[0] == 0.0, f["name"]
+    mirror = T["vertex_mirror"]
+    for f in fps:
+        other = by[f["mirror"]]
+        assert mirror[f["vertex"]] == other["vertex"], f["name"]
+    pairs = T["mirror_pairs"]
+    assert len(pairs) == sum(1 for n in names if n.endswith("_left"))
+    for left, right in pairs:
+        assert left.endswith("_left") and right == left[:-5] + "_right"
+    # a few anatomical orderings that must hold on any believable head
+    y = {n: V[by[n]["vertex"], 1] for n in names}
+    z = {n: V[by[n]["vertex"], 2] for n in names}
+    assert y["forehead_center"] > y["nasion"] > y["nose_tip"] > y["upper_lip_center"] \
+        > y["lower_lip_center"] > y["chin"]
+    assert z["nose_tip"] == max(z.values())
+    assert y["inner_lip_upper_center"] - y["inner_lip_lower_center"] > 0.001, "lips not parted"
+    assert 0.08 < V[by["eye_outer_corner_left"]["vertex"], 0] * 2 < 0.10  # ex-ex
+    assert 0.028 < V[by["eye_inner_corner_left"]["vertex"], 0] * 2 < 0.036  # en-en
+    assert 0.045 < V[by["mouth_corner_left"]["vertex"], 0] * 2 < 0.056  # ch-ch
+
+
+def test_drivers_are_two_distinct_key_points_per_view(built):
+    T = built["T"]
+    by = {f["name"]: f for f in T["feature_points"]}
+    for f in T["feature_points"]:
+        if f["key"]:
+            assert f["drivers"] is None
+            continue
+        for view, axes in (("front", [0, 1]), ("side", [2, 1])):
+            a, b = f["drivers"][view]
+            assert a != b and by[a]["key"] and by[b]["key"], (f["name"], view)
+            pa = np.array(by[a]["position"])[axes]
+            pb = np.array(by[b]["position"])[axes]
+            assert np.linalg.norm(pa - pb) >= 0.015, (f["name"], view)  # eq. 3.2 solvable
+            if view == "side":
+                bad = "_right" if f["side"] != "right" else "_left"
+                assert not a.endswith(bad) and not b.endswith(bad), (f["name"], a, b)
+
+
+def test_registration_back_points_and_ibug(built):
+    T, V = built["T"], built["V"]
+    by = {f["name"]: f for f in T["feature_points"]}
+    reg = T["registration_landmarks"]
+    assert len(reg) == 9 == len(set(reg)) and all(r in by for r in reg)
+    assert sum("eye" in r for r in reg) == 4 and sum("mouth" in r for r in reg) == 2
+    back = T["back_of_head_points"]
+    assert len(back) == 10
+    fc = by["forehead_center"]["position"]
+    ys = [V[b["vertex"], 1] for b in back]
+    assert all(ys[i] > ys[i + 1] for i in range(9))
+    for b in back:
+        p = V[b["vertex"]]
+        assert p[0] == fc[0] == 0.0 and p[2] < -0.05
+        assert b["reference"] == "forehead_center"
+    ibug = {f["ibug68"]: f for f in T["feature_points"] if f["ibug68"] is not None}
+    assert sorted(ibug) == list(range(68))
+    assert {int(k): v for k, v in T["ibug68"].items()} == {k: f["name"] for k, f in ibug.items()}
+    for f in T["feature_points"]:
+        assert f["ibug51"] == (f["ibug68"] is not None and f["ibug68"] >= 17)
+    # subject's left is image right in iBUG: 36-41 are the right eye, 42-47 the left
+    assert ibug[36]["name"] == "eye_outer_corner_right" and ibug[45]["name"] == "eye_outer_corner_left"
+    assert ibug[48]["name"] == "mouth_corner_right" and ibug[54]["name"] == "mouth_corner_left"
+    # every key point without an iBUG-51 equivalent can be estimated from ones that have one
+    for f in T["feature_points"]:
+        if f["key"] and not f["ibug51"]:
+            src = f["estimate_from"]
+            assert src and len(src) >= 3, f["name"]
+            assert all(by[s]["key"] and by[s]["ibug51"] for s in src), f["name"]
+
+
+def test_uvs_cover_every_corner_inside_the_unit_square(built):
+    UV, F, FT = built["UV"], built["F"], built["FT"]
+    assert len(FT) == len(F) and all(len(a) == len(b) for a, b in zip(F, FT))
+    assert UV.min() >= 0.0 and UV.max() <= 1.0
+    area = []
+    for ft in FT:
+        p = UV[ft]
+        area.append(0.5 * sum(p[i, 0] * p[(i + 1) % len(p), 1] - p[(i + 1) % len(p), 0] * p[i, 1]
+                              for i in range(len(p))))
+    area = np.abs(np.array(area))
+    assert area.min() > 0.0, "a face with a degenerate uv polygon"
