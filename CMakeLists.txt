@@ -51,7 +51,9 @@ if(HEAD_RECON_BUILD_PYTHON)
   set(PYBIND11_FINDPYTHON ON)
   find_package(pybind11 CONFIG REQUIRED)
   file(GLOB HEAD_RECON_PY_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/native/python/*.cpp)
-  pybind11_add_module(_native ${HEAD_RECON_PY_SOURCES})
+  # NO_EXTRAS: no link-time optimisation (it re-inlines OpenMesh into the module and doubles
+  # the link time on two cores for no measurable gain).
+  pybind11_add_module(_native NO_EXTRAS ${HEAD_RECON_PY_SOURCES})
   target_compile_options(_native PRIVATE ${HEAD_RECON_WARNINGS})
   target_link_libraries(_native PRIVATE head_recon)
   # The add-on loads the module from its own folder (as a bundled extension would).
