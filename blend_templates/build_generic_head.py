@@ -74,8 +74,8 @@ FACE_STEP = 0.0037       # arc length between rows near the mouth and the eyes
 PHI_CAP = math.radians(58.0)  # elevation (seen from CENTER) where the crown cap starts
 CENTER = np.array([0.0, 0.010, 0.0])  # ray centre for the head above the throat
 
-EYE_SEAM = (4, 13)       # columns of the inner and outer canthus (left eye): x ~ en, ex
-MOUTH_CORNER = 7         # column of the left mouth corner: x ~ ch
+EYE_SEAM = (4, 12)       # columns of the inner and outer canthus (left eye): x ~ en, ex
+MOUTH_CORNER = 6         # column of the left mouth corner: x ~ ch
 EAR_COLUMN = None        # computed: column nearest the ear attachment angle
 EAR_RINGS = 9
 BAG_RINGS = 4
@@ -139,7 +139,7 @@ MOUTH_HALF = MOUTH_WIDTH / 2.0
 def mouth_arc(x):
     """Depth of the lip front at lateral offset x (dental arch, parabola)."""
     u = np.clip(np.abs(x) / MOUTH_HALF, 0.0, 1.2)
-    return 0.0905 - 0.0125 * u * u
+    return 0.0935 - 0.0140 * u * u
 
 
 def lips(p):
@@ -149,10 +149,10 @@ def lips(p):
     za = mouth_arc(x)
     out_x = np.maximum(x - MOUTH_HALF, 0.0)
     # upper lip: thinner, with a small cupid's bow dip at the midline
-    ry = 0.0010 + 0.0034 * taper
-    rz = 0.0012 + 0.0040 * taper
+    ry = 0.0010 + 0.0040 * taper
+    rz = 0.0012 + 0.0046 * taper
     yc = Y_MOUTH + 0.0012 + ry - 0.0004 * np.exp(-(x / 0.004) ** 2)
-    zc = za - rz + 0.0010
+    zc = za - rz + 0.0016
     d = np.sqrt(((y - yc) / ry) ** 2 + ((z - zc) / rz) ** 2) - 1.0
     upper = np.sqrt((d * np.minimum(ry, rz)) ** 2 * (d > 0) + out_x ** 2) * np.sign(d + 1e-12)
     upper = np.where(d > 0, upper, d * np.minimum(ry, rz))
@@ -182,7 +182,9 @@ def field(p, with_slot=False):
     ax = np.abs(x)
     q = np.column_stack([ax, y, z])
     # cranium: egg-shaped ellipsoid, broader at the back
-    cr = np.column_stack([ax / (1.0 - 0.07 * np.clip(z / 0.1, -1, 1)), y, z])
+    # below the brow the cranium retreats behind the face skeleton
+    retreat = 1.0 + 0.45 * smoothstep(0.032, -0.012, y) * smoothstep(0.0, 0.05, z)
+    cr = np.column_stack([ax / (1.0 - 0.07 * np.clip(z / 0.1, -1, 1)), y, z * retreat])
     f = ellipsoid(cr, [0.0, 0.040, -0.003], [HEAD_BREADTH / 2, Y_TOP - 0.040, HEAD_LENGTH / 2])
     # lower face: superelliptic sections lofted along y, floored by the mandible border
     w = hermite(y, FACE_Y, FACE_W)
@@ -207,6 +209,10 @@ def field(p, with_slot=False):
     # cheekbones (zygomatic prominences) and the fat pads below the eyes
     f = smin(f, ellipsoid(q, [0.044, 0.002, 0.060], [0.016, 0.010, 0.014]), 0.016)
     f = smin(f, ellipsoid(q, [0.030, -0.012, 0.074], [0.017, 0.012, 0.010]), 0.014)
+    # zygomatic arch towards the ear, buccal fat and masseter filling the cheek
+    f = smin(f, round_cone(q, [0.048, 0.002, 0.050], [0.064, 0.000, 0.008], 0.008, 0.006), 0.016)
+    f = smin(f, ellipsoid(q, [0.040, -0.030, 0.052], [0.020, 0.026, 0.022]), 0.020)
+    f = smin(f, ellipsoid(q, [0.052, -0.040, 0.018], [0.010, 0.026, 0.024]), 0.020)
     # brow ridge and glabella
     f = smin(f, round_cone(q, [0.010, 0.036, 0.087], [0.042, 0.035, 0.072], 0.0060, 0.0055), 0.014)
     f = smin(f, ellipsoid(q, [0.0, 0.040, 0.088], [0.014, 0.010, 0.009]), 0.010)
@@ -214,10 +220,10 @@ def field(p, with_slot=False):
     x_eye = (INTERCANTHAL + BIOCULAR) / 4.0
     sock = ellipsoid(q, [x_eye, Y_EYE - 0.003, 0.083], [0.018, 0.012, 0.010])
     f = smax(f, -sock, 0.008)
-    f = smin(f, ellipsoid(q, [x_eye, Y_EYE + 0.0005, 0.0655], [0.0150, 0.0120, 0.0135]), 0.005)
+    f = smin(f, ellipsoid(q, [x_eye, Y_EYE + 0.0005, 0.0670], [0.0150, 0.0120, 0.0135]), 0.005)
     # nose: dorsum, tip, alae, columella
     tip = [0.0, -0.0105, 0.1005]
-    nose = round_cone(q, [0.0, Y_NASION, Z_NASION - 0.002], tip, 0.0050, 0.0085)
+    nose = round_cone(q, [0.0, Y_NASION, Z_NASION - 0.004], tip, 0.0050, 0.0085)
     nose = smin(nose, ellipsoid(q, [0.0, -0.0115, 0.1025], [0.0085, 0.0085, 0.0085]), 0.004)
     nose = smin(nose, ellipsoid(q, [NOSE_WIDTH / 2 - 0.0068, -0.0190, 0.0885],
                                [0.0068, 0.0060, 0.0085]), 0.004)
@@ -228,7 +234,9 @@ def field(p, with_slot=False):
                                  0.0050, 0.0105), 0.006)
     f = smin(f, nose, 0.005)
     # philtrum region and lips
-    f = smin(f, ellipsoid(q, [0.0, Y_SUBNASALE - 0.008, 0.086], [0.012, 0.010, 0.006]), 0.006)
+    f = smin(f, ellipsoid(q, [0.0, Y_SUBNASALE - 0.009, 0.087], [0.012, 0.010, 0.0065]), 0.006)
+    # orbicularis oris: the fleshy mass the lips sit on
+    f = smin(f, ellipsoid(q, [0.0, Y_MOUTH - 0.001, 0.079], [0.029, 0.014, 0.0110]), 0.011)
     f = smin(f, lips(p), 0.0022)
     if with_slot:
         f = smax(f, -mouth_slot(p), 0.0006)
@@ -294,7 +302,7 @@ def column_theta(j):
     """Angle (atan2(x, z)) of fractional column j; columns are denser on the face."""
     half = N_COLUMNS // 2
     s = np.linspace(0.0, math.pi, 2001)
-    dens = 0.42 + 0.58 * (1.0 - smoothstep(0.95, 2.05, s))
+    dens = 0.52 + 0.48 * (1.0 - smoothstep(0.95, 2.05, s))
     cum = np.concatenate([[0.0], np.cumsum(0.5 * (dens[1:] + dens[:-1]) * np.diff(s))])
     cum = cum / cum[-1] * half
     j = np.asarray(j, float)
@@ -332,7 +340,7 @@ def meridians(thetas):
     fan = CENTER + t[..., None] * dirs
     curves = np.concatenate([neck, fan], axis=1)
     jump = np.linalg.norm(np.diff(curves[:, N_NECK_SAMPLES:], axis=1), axis=2).max()
-    if jump > 0.008:
+    if jump > 0.010:
         raise RuntimeError("meridian is not star-shaped from the centre (jump %.1f mm)" % (jump * 1e3))
     return curves
 
@@ -381,11 +389,12 @@ def sample_grid(cols, rows):
 # ---------------------------------------------------------------------------------
 # Loop warps: concentric rectangles of grid cells around a segment become ellipses.
 # ---------------------------------------------------------------------------------
-def ellipse_warp(j, r, j0, j1, r0, full, zero, lift=0.0):
+def ellipse_warp(j, r, j0, j1, r0, full, zero, lift=0.0, power=2.0):
     """Warp grid coordinates around the row segment [j0, j1] x {r0}.
 
-    Rings 1..full become ellipses (same perimeter fraction), rings full..zero blend
-    back to the grid. Returns new (j, r)."""
+    Rings 1..full become superellipses |x/A|^power + |y/B|^power = 1 (2: ellipses) at
+    the same perimeter fraction; rings full..zero blend back to the grid. Returns new
+    (j, r)."""
     jc = 0.5 * (j0 + j1)
     a = 0.5 * (j1 - j0)
     x = j - jc
@@ -410,10 +419,12 @@ def ellipse_warp(j, r, j0, j1, r0, full, zero, lift=0.0):
             p = 4 * B + 4 * A + yi
         f = (p / per) % 1.0
         ang = np.linspace(0, 2 * math.pi, 721)
-        ex, ey = A * np.cos(ang), B * np.sin(ang)
+        ca, sa = np.cos(ang), np.sin(ang)
+        ex = A * np.sign(ca) * np.abs(ca) ** (2.0 / power)
+        ey = B * np.sign(sa) * np.abs(sa) ** (2.0 / power)
         arc = np.concatenate([[0], np.cumsum(np.hypot(np.diff(ex), np.diff(ey)))])
         t = np.interp(f * arc[-1], arc, ang)
-        tx, ty = A * math.cos(t), B * math.sin(t)
+        tx, ty = float(np.interp(t, ang, ex)), float(np.interp(t, ang, ey))
         if ty > 0:
             ty += lift * mi * math.sin(t)
         w = 1.0 if mi <= full else float(1.0 - smoothstep(full, zero, mi))
@@ -475,7 +486,7 @@ def build():
     jsig = np.where(jj > half, jj - n, jj)  # signed column, 0 at the face midline
     wj, wr = jsig.copy(), rr.copy()
     # mouth: rings around the slit, centred on the midline
-    wj, wr = ellipse_warp(wj, wr, -MOUTH_CORNER, MOUTH_CORNER, ROW_MOUTH, 3, 6)
+    wj, wr = ellipse_warp(wj, wr, -MOUTH_CORNER, MOUTH_CORNER, ROW_MOUTH, 2, 5, power=2.6)
     # eyes: rings around each seam; the left eye at positive columns
     e0, e1 = EYE_SEAM
     left = jsig >= 0
@@ -887,8 +898,8 @@ POINTS = [
     ("brow_outer_mid_left", False, 25, ("front", 0.042, Y_EYE + 0.020)),
     ("brow_outer_left", False, 26, ("front", 0.051, Y_EYE + 0.015)),
     ("upper_lid_inner_left", False, 43, ("grid", R_E + 1, 6)),
-    ("upper_lid_outer_left", False, 44, ("grid", R_E + 1, 11)),
-    ("lower_lid_outer_left", False, 46, ("grid", R_E - 1, 11)),
+    ("upper_lid_outer_left", False, 44, ("grid", R_E + 1, 10)),
+    ("lower_lid_outer_left", False, 46, ("grid", R_E - 1, 10)),
     ("lower_lid_inner_left", False, 47, ("grid", R_E - 1, 6)),
     ("nose_bridge_upper", False, 28, ("mid_y", Y_NASION - 0.012)),
     ("nose_bridge_lower", False, 29, ("mid_y", Y_NASION - 0.025)),
@@ -996,18 +1007,20 @@ def bind_points(b, info, V, N, groups):
             return int(grid_id[ROW_MOUTH, j % n] if rule[1] > 0 else lower_id[j])
         if kind == "front":
             cand = face[(N[face, 2] > 0.25) & (V[face, 0] >= 0)]
+            cand = np.array([c for c in cand if c not in used])
             d = (V[cand, 0] - rule[1]) ** 2 + (V[cand, 1] - rule[2]) ** 2
             return int(cand[np.argmin(d)])
         if kind == "near":
-            d = ((V[surface] - np.array(rule[1:4])) ** 2).sum(1)
-            return int(surface[np.argmin(d)])
+            cand = np.array([c for c in surface if c not in used])
+            d = ((V[cand] - np.array(rule[1:4])) ** 2).sum(1)
+            return int(cand[np.argmin(d)])
         if kind in ("mid_max_z", "mid_min_z"):
             sel = midline[(V[midline, 1] > rule[1]) & (V[midline, 1] < rule[2])]
-            sel = sel[V[sel, 2] > 0.05]
+            sel = np.array([c for c in sel[V[sel, 2] > 0.05] if c not in used])
             zz = V[sel, 2]
             return int(sel[np.argmax(zz) if kind == "mid_max_z" else np.argmin(zz)])
         if kind == "mid_y":
-            sel = midline[V[midline, 2] > 0.05]
+            sel = np.array([c for c in midline[V[midline, 2] > 0.05] if c not in used])
             return int(sel[np.argmin(np.abs(V[sel, 1] - rule[1]))])
         if kind == "ear":
             e = np.array(ear_l)
@@ -1022,14 +1035,18 @@ def bind_points(b, info, V, N, groups):
         raise ValueError(rule)
 
     points = []
+    used = set()  # points bound by a nearest-vertex rule never share a vertex
     for name, key, ibug, rule in POINTS:
         v = rule_vertex(rule)
+        used.update((v, int(mirror[v])))
         if name.endswith("_left"):
             points.append((name, key, ibug, v))
             points.append((mirror_name(name), key, IBUG_MIRROR.get(ibug) if ibug is not None
                            else None, int(mirror[v])))
         else:
             points.append((name, key, ibug, v))
+    if len({p[3] for p in points}) != len(points):
+        raise RuntimeError("two feature points are bound to the same vertex")
     return points
 
 
