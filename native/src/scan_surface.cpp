@@ -182,6 +182,7 @@ std::uint64_t spread_bits(std::uint64_t x) {
 // consecutive queries are near each other: the BVH nodes they visit stay in cache and each
 // query can start from the previous one's closest triangle.
 std::vector<std::uint32_t> spatial_order(const Eigen::MatrixXd& Q) {
+  if (Q.rows() == 0) return {};
   const Eigen::RowVector3d lo = Q.colwise().minCoeff(), hi = Q.colwise().maxCoeff();
   const double extent = (hi - lo).maxCoeff();
   const double scale = extent > 0 ? 1023.0 / extent : 0.0;

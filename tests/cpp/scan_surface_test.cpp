@@ -245,6 +245,18 @@ TEST(ScanSurface, MaxDistanceLeavesFarQueriesUnmatched) {
   }
 }
 
+TEST(ScanSurface, EmptyQueryBatchesGiveEmptyResults) {
+  const Mesh m = test::make_icosphere(1);
+  const ScanSurface surface(m.V, m.F);
+  const ClosestPoints closest = surface.closest_points(Eigen::MatrixXd(0, 3));
+  EXPECT_EQ(closest.points.rows(), 0);
+  EXPECT_EQ(closest.points.cols(), 3);
+  EXPECT_EQ(closest.distances.size(), 0);
+  const RayHits hits = surface.cast_rays(Eigen::MatrixXd(0, 3), Eigen::MatrixXd(0, 3));
+  EXPECT_EQ(hits.hit.size(), 0);
+  EXPECT_EQ(hits.normals.cols(), 3);
+}
+
 TEST(ScanSurface, RejectsBadInput) {
   const Mesh m = test::make_icosphere(1);
   EXPECT_THROW(ScanSurface(Eigen::MatrixXd(0, 3), Eigen::MatrixXi(0, 3)), InvalidInput);
