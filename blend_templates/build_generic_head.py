@@ -203,7 +203,7 @@ def field(p, with_slot=False):
     rz = 0.054 + 0.006 * flare
     neck = (np.sqrt((ax / rx) ** 2 + ((z - zc) / rz) ** 2) - 1.0) * 0.055
     neck = smax(neck, y + 0.02, 0.02)
-    f = smin(f, neck, 0.016)
+    f = smin(f, neck, 0.020 + 0.018 * smoothstep(0.0, -0.07, z))  # soft nape, firmer throat
     # chin and mental protuberance
     f = smin(f, ellipsoid(q, [0.0, -0.084, 0.074], [0.020, 0.012, 0.013]), 0.008)
     # cheekbones (zygomatic prominences) and the fat pads below the eyes
@@ -211,7 +211,7 @@ def field(p, with_slot=False):
     f = smin(f, ellipsoid(q, [0.030, -0.012, 0.074], [0.017, 0.012, 0.010]), 0.014)
     # zygomatic arch towards the ear, buccal fat and masseter filling the cheek
     f = smin(f, round_cone(q, [0.048, 0.002, 0.050], [0.064, 0.000, 0.008], 0.008, 0.006), 0.016)
-    f = smin(f, ellipsoid(q, [0.040, -0.030, 0.052], [0.020, 0.026, 0.022]), 0.020)
+    f = smin(f, ellipsoid(q, [0.041, -0.024, 0.050], [0.019, 0.022, 0.020]), 0.022)
     f = smin(f, ellipsoid(q, [0.052, -0.040, 0.018], [0.010, 0.026, 0.024]), 0.020)
     # brow ridge and glabella
     f = smin(f, round_cone(q, [0.010, 0.036, 0.087], [0.042, 0.035, 0.072], 0.0060, 0.0055), 0.014)
@@ -325,7 +325,7 @@ def meridians(thetas):
     ys = Y_NECK_BASE + (y_j[:, None] - Y_NECK_BASE) * np.linspace(0, 1, N_NECK_SAMPLES)[None]
     org = np.zeros((m, N_NECK_SAMPLES, 3))
     org[..., 1] = ys
-    org[..., 2] = -0.014 - 0.14 * (ys + 0.10)
+    org[..., 2] = 0.0  # the y axis, so that each column lies in one half plane
     dirs = np.repeat(d_h[:, None, :], N_NECK_SAMPLES, axis=1)
     t = first_exit(org.reshape(-1, 3), dirs.reshape(-1, 3)).reshape(m, N_NECK_SAMPLES)
     neck = org + t[..., None] * dirs
@@ -497,6 +497,14 @@ def build():
 
     pts = sample_grid(wj, wr)
     pts = project(pts, iters=3)
+    # closed-lid line: the seam row sinks into a shallow crease
+    seam = np.zeros(len(pts), bool)
+    seam_cols = np.abs(jsig)
+    seam[(rr == ROW_EYE) & (seam_cols >= e0) & (seam_cols <= e1)] = True
+    g = gradient(pts[seam])
+    g /= np.linalg.norm(g, axis=1, keepdims=True)
+    ends = (seam_cols[seam] == e0) | (seam_cols[seam] == e1)
+    pts[seam] -= g * np.where(ends, 0.0004, 0.0007)[:, None]
 
     grid_id = np.empty((R, n), int)
     for r in range(R):
@@ -763,10 +771,13 @@ def build_ear(b, side, grid_id, P, ear_col, r0, r1):
         env = np.sin(math.pi * np.clip(cs, 0, 1)) ** 0.35
         # the auricle stands off the head by ~ 30 degrees about its attachment line
         prot = 0.0065 + 0.58 * np.maximum(a - a_att, 0.0) + 0.15 * np.abs(bb - b_att)
-        h = 0.0026 * np.sqrt(max(0.0, 1.0 - t ** 4)) * env
+        # the concha: the whole sheet dips towards the head behind the attachment
+        prot = prot - 0.0042 * math.exp(-((t - 0.32) / 0.17) ** 2) * np.exp(
+            -((cs - 0.58) / 0.25) ** 2)
+        h = 0.0028 * np.sqrt(max(0.0, 1.0 - t ** 4)) * env
         concha = 0.0036 * math.exp(-((t - 0.38) / 0.2) ** 2) * np.exp(-((cs - 0.6) / 0.22) ** 2) * env
-        helix = 0.0016 * math.exp(-((t - 0.86) / 0.08) ** 2) * env
-        antihelix = 0.0010 * math.exp(-((t - 0.62) / 0.07) ** 2) * env
+        helix = 0.0034 * math.exp(-((t - 0.87) / 0.085) ** 2) * env
+        antihelix = 0.0024 * math.exp(-((t - 0.62) / 0.08) ** 2) * env
         off = np.where(lateral_side, h - concha + helix + antihelix,
                        np.where(medial_side, -h, 0.0))
         pts = surf + (prot + off)[:, None] * lat

@@ -110,7 +110,7 @@ def main():
         bpy.ops.render.render(write_still=True)
     close = {
         "face_closeup": ((0.25, -d, 0.15), (0.0, 0.0, -0.005), 0.15),
-        "ear_closeup": ((d, -0.15, 0.0), (0.075, 0.0, 0.0), 0.10),
+        "ear_closeup": ((d, 0.25, 0.1), (0.075, 0.01, 0.0), 0.10),
     }
     for name, (loc, target, scale) in close.items():
         camera(scene, loc, target, scale)
