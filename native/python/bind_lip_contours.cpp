@@ -1,3 +1,5 @@
+#include <utility>
+
 #include "bindings.h"
 #include "head_recon/lip_contours.h"
 
@@ -16,7 +18,7 @@ HEAD_RECON_BINDINGS(lip_contours) {
         o.probe_fraction = probe_fraction;
         o.require_visible = require_visible;
         const LipContours c = find_lip_contours(V, F, o);
-        return py::make_tuple(c.upper, c.lower);
+        return std::make_pair(c.upper, c.lower);  // converted after the GIL is taken back
       },
       py::arg("V"), py::arg("F"), py::arg("u_min") = -0.5, py::arg("u_max") = 0.5, py::arg("v_min") = -1e300,
       py::arg("v_max") = 1e300, py::arg("probe_fraction") = 0.05, py::arg("require_visible") = true,

@@ -47,11 +47,21 @@ LipContours find_lip_contours(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F
   if (!(options.probe_fraction > 0) || options.probe_fraction >= 0.5)
     throw InvalidInput("lip contours: probe_fraction must be in (0, 0.5)");
 
-  const Eigen::MatrixXi T = triangulate(F);
+  // Faces around each vertex: whole faces, not triangles, so a quad counts as the same
+  // region whichever diagonal would split it (mirror-symmetric meshes stay symmetric).
   const Eigen::Index n = V.rows();
   std::vector<std::vector<int>> around(static_cast<size_t>(n));
-  for (Eigen::Index t = 0; t < T.rows(); ++t)
-    for (int k = 0; k < 3; ++k) around[static_cast<size_t>(T(t, k))].push_back(static_cast<int>(t));
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < face_size(F, f); ++k) around[static_cast<size_t>(F(f, k))].push_back(static_cast<int>(f));
+  auto face_contains = [&](Eigen::Index f, const Eigen::Vector2d& p) {
+    const Eigen::Vector2d a = cylindrical(V, F(f, 0)), b = cylindrical(V, F(f, 1)), c = cylindrical(V, F(f, 2));
+    if (inside(p, a, b, c)) return true;
+    if (face_size(F, f) == 3) return false;
+    // Both diagonals: a quad folded in projection is then tested the same way whichever
+    // corner it starts at.
+    const Eigen::Vector2d d = cylindrical(V, F(f, 3));
+    return inside(p, a, c, d) || inside(p, a, b, d) || inside(p, b, c, d);
+  };
 
   std::vector<int> window;
   std::vector<double> edge_lengths;
@@ -62,9 +72,9 @@ LipContours find_lip_contours(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F
       continue;
     if (around[static_cast<size_t>(v)].empty()) continue;
     window.push_back(static_cast<int>(v));
-    for (int t : around[static_cast<size_t>(v)])
-      for (int k = 0; k < 3; ++k)
-        if (T(t, k) != v) edge_lengths.push_back((V.row(T(t, k)) - V.row(v)).norm());
+    for (int f : around[static_cast<size_t>(v)])
+      for (int k = 0; k < face_size(F, f); ++k)
+        if (F(f, k) != v) edge_lengths.push_back((V.row(F(f, k)) - V.row(v)).norm());
   }
   if (window.empty()) throw InvalidInput("lip contours: no vertex lies in the search window");
   std::nth_element(edge_lengths.begin(), edge_lengths.begin() + edge_lengths.size() / 2, edge_lengths.end());
@@ -78,10 +88,9 @@ LipContours find_lip_contours(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F
     const double eps = options.probe_fraction * median_edge;
     const Eigen::Vector2d below(x.x(), x.y() - eps), above(x.x(), x.y() + eps);
     bool has_below = false, has_above = false;
-    for (int t : around[static_cast<size_t>(v)]) {
-      const Eigen::Vector2d a = cylindrical(V, T(t, 0)), b = cylindrical(V, T(t, 1)), c = cylindrical(V, T(t, 2));
-      has_below = has_below || inside(below, a, b, c);
-      has_above = has_above || inside(above, a, b, c);
+    for (int f : around[static_cast<size_t>(v)]) {
+      has_below = has_below || face_contains(f, below);
+      has_above = has_above || face_contains(f, above);
     }
     if (has_above && !has_below) upper.push_back(v);
     if (has_below && !has_above) lower.push_back(v);
