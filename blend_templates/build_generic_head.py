@@ -191,7 +191,9 @@ def field(p, with_slot=False):
     fr = hermite(y, FACE_Y, FACE_F)
     back = 0.045
     dz = np.where(z > 0, z / fr, -z / back)
-    face = (np.sqrt((ax / w) ** 2 + dz ** 2) - 1.0) * np.minimum(w, 0.05)
+    # the lower face is broader in front than an ellipse: superelliptic below the nose
+    expo = np.where(z > 0, 2.0 + 0.7 * smoothstep(-0.010, -0.040, y), 2.0)
+    face = (((ax / w) ** expo + dz ** expo) ** (1.0 / expo) - 1.0) * np.minimum(w, 0.05)
     jaw_floor = -0.097 + 0.030 * smoothstep(0.075, -0.005, z) + 0.25 * ax ** 2
     face = smax(face, jaw_floor - y, 0.010)
     face = smax(face, y - 0.075, 0.02)
@@ -236,8 +238,9 @@ def field(p, with_slot=False):
     # philtrum region and lips
     f = smin(f, ellipsoid(q, [0.0, Y_SUBNASALE - 0.009, 0.087], [0.012, 0.010, 0.0065]), 0.006)
     # orbicularis oris: the fleshy mass the lips sit on
-    f = smin(f, ellipsoid(q, [0.0, Y_MOUTH - 0.001, 0.079], [0.029, 0.014, 0.0110]), 0.011)
-    f = smin(f, lips(p), 0.0022)
+    f = smin(f, ellipsoid(q, [0.0, Y_MOUTH - 0.001, 0.079], [0.031, 0.015, 0.0110]), 0.014)
+    corner = np.clip(ax / MOUTH_HALF, 0.0, 1.3) ** 2
+    f = smin(f, lips(p), 0.0022 + 0.0035 * corner)  # lips melt into the cheek at the corners
     if with_slot:
         f = smax(f, -mouth_slot(p), 0.0006)
     return f
