@@ -38,4 +38,15 @@ fi
 echo "setup: configuring and building in $build_dir (Release)"
 cmake -S "$here" -B "$build_dir" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build "$build_dir" -j "$(nproc)"
-echo "setup: done — CLI at $build_dir/head-recon, Python module copied into addon/head_recon/"
+# The generic head: OBJ + template JSON from the generator (deterministic; it uses the
+# native module for the lip contours), then the .blend from that text.
+echo "setup: building the generic head (blend_templates/)"
+/usr/bin/python3 "$here/blend_templates/build_generic_head.py"
+log="$build_dir/make_blend.log"
+if ! blender -b --factory-startup --python-exit-code 1 -P "$here/blend_templates/make_blend.py" > "$log" 2>&1; then
+  cat "$log" >&2
+  echo "setup: building blend_templates/generic_head.blend failed (log above)" >&2
+  exit 1
+fi
+echo "setup: done — CLI at $build_dir/head-recon, Python module copied into addon/head_recon/,"
+echo "       generic head in blend_templates/ (generic_head.obj, generic_head.json, generic_head.blend)"
