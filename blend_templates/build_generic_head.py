@@ -74,8 +74,11 @@ FACE_STEP = 0.0037       # arc length between rows near the mouth and the eyes
 PHI_CAP = math.radians(58.0)  # elevation (seen from CENTER) where the crown cap starts
 CENTER = np.array([0.0, 0.010, 0.0])  # ray centre for the head above the throat
 
-EYE_SEAM = (4, 12)       # columns of the inner and outer canthus (left eye): x ~ en, ex
-MOUTH_CORNER = 6         # column of the left mouth corner: x ~ ch
+EYE_SEAM = (6, 14)       # columns of the inner and outer canthus (left eye): x ~ en, ex
+MOUTH_CORNER = 8         # column of the left mouth corner: x ~ ch; each lip edge has
+                         # 2 x MOUTH_CORNER - 1 vertices between the corners
+MOUTH_DENSITY = 0.55     # extra column density across the mouth (1 = the face's)
+MOUTH_DENSITY_FADE = (0.05, 0.60)  # angles (rad) over which the extra density fades out
 EAR_COLUMN = None        # computed: column nearest the ear attachment angle
 EAR_RINGS = 9
 BAG_RINGS = 4
@@ -302,10 +305,12 @@ def first_exit(origins, dirs, t_max=0.25, with_slot=False, t0=0.015):
 # Column angles and meridian curves
 # ---------------------------------------------------------------------------------
 def column_theta(j):
-    """Angle (atan2(x, z)) of fractional column j; columns are denser on the face."""
+    """Angle (atan2(x, z)) of fractional column j; columns are denser on the face and
+    densest across the mouth, so that the lip edges have many vertices."""
     half = N_COLUMNS // 2
     s = np.linspace(0.0, math.pi, 2001)
     dens = 0.52 + 0.48 * (1.0 - smoothstep(0.95, 2.05, s))
+    dens = dens + MOUTH_DENSITY * (1.0 - smoothstep(*MOUTH_DENSITY_FADE, s))
     cum = np.concatenate([[0.0], np.cumsum(0.5 * (dens[1:] + dens[:-1]) * np.diff(s))])
     cum = cum / cum[-1] * half
     j = np.asarray(j, float)
@@ -884,6 +889,9 @@ def vertex_groups(b, info, V):
 #   ("mid_y", y)               front midline vertex nearest to height y
 #   ("ear", what)              ear vertex: "top", "bottom", "back", "root"
 R_E, R_M = ROW_EYE, ROW_MOUTH
+E_MID = (EYE_SEAM[0] + EYE_SEAM[1]) // 2           # lid centre column
+E_IN = EYE_SEAM[0] + (EYE_SEAM[1] - EYE_SEAM[0]) // 4  # inner and outer lid quarter columns
+E_OUT = EYE_SEAM[1] - (EYE_SEAM[1] - EYE_SEAM[0]) // 4
 POINTS = [
     # key points (20)
     ("eye_outer_corner_left", True, 45, ("grid", R_E, EYE_SEAM[1])),
@@ -911,10 +919,10 @@ POINTS = [
     ("brow_inner_mid_left", False, 23, ("front", 0.022, Y_EYE + 0.020)),
     ("brow_outer_mid_left", False, 25, ("front", 0.042, Y_EYE + 0.020)),
     ("brow_outer_left", False, 26, ("front", 0.051, Y_EYE + 0.015)),
-    ("upper_lid_inner_left", False, 43, ("grid", R_E + 1, 6)),
-    ("upper_lid_outer_left", False, 44, ("grid", R_E + 1, 10)),
-    ("lower_lid_outer_left", False, 46, ("grid", R_E - 1, 10)),
-    ("lower_lid_inner_left", False, 47, ("grid", R_E - 1, 6)),
+    ("upper_lid_inner_left", False, 43, ("grid", R_E + 1, E_IN)),
+    ("upper_lid_outer_left", False, 44, ("grid", R_E + 1, E_OUT)),
+    ("lower_lid_outer_left", False, 46, ("grid", R_E - 1, E_OUT)),
+    ("lower_lid_inner_left", False, 47, ("grid", R_E - 1, E_IN)),
     ("nose_bridge_upper", False, 28, ("mid_y", Y_NASION - 0.012)),
     ("nose_bridge_lower", False, 29, ("mid_y", Y_NASION - 0.025)),
     ("subnasale", False, 33, ("near", 0.0, Y_SUBNASALE, 0.092)),
@@ -925,14 +933,14 @@ POINTS = [
     ("lower_lip_left", False, 56, ("front", 0.0075, Y_MOUTH - 0.0065)),
     ("inner_lip_upper_center", False, 62, ("slit", 1, 0)),
     ("inner_lip_lower_center", False, 66, ("slit", -1, 0)),
-    ("inner_lip_upper_left", False, 63, ("slit", 1, 3)),
-    ("inner_lip_lower_left", False, 65, ("slit", -1, 3)),
+    ("inner_lip_upper_left", False, 63, ("slit", 1, MOUTH_CORNER // 2)),
+    ("inner_lip_lower_left", False, 65, ("slit", -1, MOUTH_CORNER // 2)),
     ("inner_lip_corner_left", False, 64, ("slit", 1, MOUTH_CORNER - 1)),
     # non-key points without an iBUG-68 equivalent
-    ("eyelid_seam_center_left", False, None, ("grid", R_E, 8)),
-    ("upper_lid_center_left", False, None, ("grid", R_E + 1, 8)),
-    ("lower_lid_center_left", False, None, ("grid", R_E - 1, 8)),
-    ("upper_lid_crease_left", False, None, ("grid", R_E + 3, 8)),
+    ("eyelid_seam_center_left", False, None, ("grid", R_E, E_MID)),
+    ("upper_lid_center_left", False, None, ("grid", R_E + 1, E_MID)),
+    ("lower_lid_center_left", False, None, ("grid", R_E - 1, E_MID)),
+    ("upper_lid_crease_left", False, None, ("grid", R_E + 3, E_MID)),
     ("infraorbital_left", False, None, ("front", 0.031, Y_EYE - 0.017)),
     ("lateral_orbital_rim_left", False, None, ("front", 0.053, Y_EYE + 0.002)),
     ("forehead_left", False, None, ("front", 0.030, Y_NASION + 0.035)),
