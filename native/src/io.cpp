@@ -538,46 +538,34 @@ T load_raw(const char* p, bool swap) {
   return value;
 }
 
-double load_number(const char* p, PlyType type, bool swap) {
+/// One binary PLY value of `type` at p, converted to R (byte-swapped when `swap`).
+template <typename R>
+R load_as(const char* p, PlyType type, bool swap) {
   switch (type) {
     case PlyType::kInt8:
-      return load_raw<std::int8_t>(p, swap);
+      return static_cast<R>(load_raw<std::int8_t>(p, swap));
     case PlyType::kUint8:
-      return load_raw<std::uint8_t>(p, swap);
+      return static_cast<R>(load_raw<std::uint8_t>(p, swap));
     case PlyType::kInt16:
-      return load_raw<std::int16_t>(p, swap);
+      return static_cast<R>(load_raw<std::int16_t>(p, swap));
     case PlyType::kUint16:
-      return load_raw<std::uint16_t>(p, swap);
+      return static_cast<R>(load_raw<std::uint16_t>(p, swap));
     case PlyType::kInt32:
-      return load_raw<std::int32_t>(p, swap);
+      return static_cast<R>(load_raw<std::int32_t>(p, swap));
     case PlyType::kUint32:
-      return load_raw<std::uint32_t>(p, swap);
+      return static_cast<R>(load_raw<std::uint32_t>(p, swap));
     case PlyType::kFloat32:
-      return load_raw<float>(p, swap);
+      return static_cast<R>(load_raw<float>(p, swap));
     case PlyType::kFloat64:
-      return load_raw<double>(p, swap);
+      return static_cast<R>(load_raw<double>(p, swap));
   }
-  return 0;
+  return R{};
 }
 
-long long load_integer(const char* p, PlyType type, bool swap) {
-  switch (type) {
-    case PlyType::kInt8:
-      return load_raw<std::int8_t>(p, swap);
-    case PlyType::kUint8:
-      return load_raw<std::uint8_t>(p, swap);
-    case PlyType::kInt16:
-      return load_raw<std::int16_t>(p, swap);
-    case PlyType::kUint16:
-      return load_raw<std::uint16_t>(p, swap);
-    case PlyType::kInt32:
-      return load_raw<std::int32_t>(p, swap);
-    case PlyType::kUint32:
-      return load_raw<std::uint32_t>(p, swap);
-    default:
-      return 0;  // float types are rejected for counts and indices in the header
-  }
-}
+double load_number(const char* p, PlyType type, bool swap) { return load_as<double>(p, type, swap); }
+
+// Float types are rejected for counts and indices when the header is read.
+long long load_integer(const char* p, PlyType type, bool swap) { return load_as<long long>(p, type, swap); }
 
 class BinaryPlySource {
  public:
