@@ -24,6 +24,7 @@ import argparse
 import json
 import math
 import os
+import sys
 
 import numpy as np
 
@@ -1100,7 +1101,166 @@ def choose_drivers(pos, names, keys, view):
     return out
 
 
-def template_json(b, info, V, faces):
+# ---------------------------------------------------------------------------------
+# Lip contours, lip frames and lip regions (thesis 3.6.1-3.6.3), computed by the native core
+# ---------------------------------------------------------------------------------
+ADDON_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                         "addon", "head_recon")
+# Four feature points on the cheeks and the jaw around the mouth; the contour search window
+# is their bounding box in cylindrical coordinates (u = atan2(x, z), v = y).
+LIP_WINDOW_FROM = ["cheek_center_left", "cheek_center_right", "jaw_contour_7_left",
+                   "jaw_contour_7_right"]
+# Frames of the lip masks, as feature-point names, each from the left mouth corner to the
+# right one: the upper frame passes over the upper lip to below the nose, the lower frame
+# under the lower lip through the chin groove.
+LIP_FRAMES = {
+    "upper": ["mouth_corner_left", "nasolabial_upper_left", "nose_wing_left", "subnasale",
+              "nose_wing_right", "nasolabial_upper_right", "mouth_corner_right"],
+    "lower": ["mouth_corner_left", "nasolabial_lower_left", "labiomental",
+              "nasolabial_lower_right", "mouth_corner_right"],
+}
+LIP_MIN_AGREEMENT = 0.95  # fraction of a lip group's front vertices its mask must label
+LIP_MAX_REACH = 0.015     # a labelled vertex is at most this far from its lip group (m);
+                          # the upper lip's skin reaches up to the nose (sn-sto 21 mm)
+
+
+def native_module():
+    """The compiled head_recon core from addon/head_recon; exits with a message if absent."""
+    if ADDON_DIR not in sys.path:
+        sys.path.insert(0, ADDON_DIR)
+    try:
+        import _native
+    except ImportError as exc:
+        sys.exit("build_generic_head: cannot import the native module from %s (%s); "
+                 "build the native core first: bash scripts/setup.sh" % (ADDON_DIR, exc))
+    return _native
+
+
+def cylindrical(P):
+    """Thesis eq. 3.4: (u, v) = (atan2(x, z), y) of #P by 3 points."""
+    P = np.asarray(P, float)
+    return np.column_stack([np.arctan2(P[:, 0], P[:, 2]), P[:, 1]])
+
+
+def lip_window(points):
+    """Bounding box in (u, v) of the LIP_WINDOW_FROM feature points (name -> position),
+    rounded to 7 decimals as stored."""
+    uv = cylindrical([points[nm] for nm in LIP_WINDOW_FROM])
+    box = {"u_min": uv[:, 0].min(), "u_max": uv[:, 0].max(), "v_min": uv[:, 1].min(),
+           "v_max": uv[:, 1].max()}
+    return {k: round(float(x), 7) for k, x in box.items()}
+
+
+def lip_mask_ids(contours, frame_ids):
+    """Vertex ids of the upper and lower masks, both counter-clockwise in (u, v) seen from
+    the front: upper = upper contour by increasing x + upper frame; lower = the reverse of
+    (lower contour by increasing x + lower frame)."""
+    upper = list(contours["upper_lip"]) + list(frame_ids["upper"])
+    lower = (list(contours["lower_lip"]) + list(frame_ids["lower"]))[::-1]
+    return upper, lower
+
+
+def simple_polygon(uv):
+    """True when the closed polygon uv (#K by 2) has distinct corners and no two edges
+    that are not neighbours touch or cross."""
+    k = len(uv)
+    if len({(round(a, 12), round(c, 12)) for a, c in uv}) != k:
+        return False
+
+    def orient(p, q, r):
+        return (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
+
+    for i in range(k):
+        a, b = uv[i], uv[(i + 1) % k]
+        for j in range(i + 1, k):
+            if j == i or (j + 1) % k == i or j == (i + 1) % k:
+                continue
+            c, d = uv[j], uv[(j + 1) % k]
+            d1, d2 = orient(a, b, c), orient(a, b, d)
+            d3, d4 = orient(c, d, a), orient(c, d, b)
+            if d1 * d2 <= 0 and d3 * d4 <= 0:
+                return False
+    return True
+
+
+def signed_area(uv):
+    u, v = uv[:, 0], uv[:, 1]
+    return 0.5 * float((u * np.roll(v, -1) - np.roll(u, -1) * v).sum())
+
+
+def front_visible(native, V, F, ids):
+    """The ids whose ray towards +z (the front view) leaves the mesh without a hit."""
+    ids = np.asarray(ids, int)
+    surface = native.ScanSurface(V, F)
+    dirs = np.tile([0.0, 0.0, 1.0], (len(ids), 1))
+    hits = surface.cast_rays(V[ids], dirs, t_min=1e-6)
+    return ids[~np.asarray(hits["hit"], bool)]
+
+
+def lip_labels(raw, contours, frame_ids, elsewhere, upper, lower):
+    """Region labels resolved on the masks' boundaries, where the crossing rule is
+    ambiguous: frame points belong to neither lip, contour vertices to their own lip."""
+    labels = np.array(raw, copy=True)
+    labels[sorted({i for ids in frame_ids.values() for i in ids})] = elsewhere
+    labels[contours["upper_lip"]] = upper
+    labels[contours["lower_lip"]] = lower
+    return labels
+
+
+def lip_data(native, V, F, N, groups, vertex_of, mirror):
+    """lip_contours, lip_frames and lip_regions of the template and a check report; raises
+    RuntimeError when the contours are not symmetric or the masks miss the lip groups."""
+    points = {nm: V[v] for nm, v in vertex_of.items()}
+    window = lip_window(points)
+    upper, lower = native.find_lip_contours(V, F, **window)
+    contours = {"upper_lip": [int(i) for i in upper], "lower_lip": [int(i) for i in lower]}
+    for name, ids in contours.items():
+        if [int(mirror[i]) for i in ids] != ids[::-1]:
+            raise RuntimeError("the %s contour is not mirror symmetric" % name)
+        if not set(ids) <= set(groups[name]):
+            raise RuntimeError("%s contour vertices outside the %s group" % (name, name))
+    frame_ids = {k: [vertex_of[nm] for nm in names] for k, names in LIP_FRAMES.items()}
+    mask_upper, mask_lower = lip_mask_ids(contours, frame_ids)
+    for name, ids in (("upper", mask_upper), ("lower", mask_lower)):
+        uv = cylindrical(V[ids])
+        if not simple_polygon(uv) or signed_area(uv) <= 0.0:
+            raise RuntimeError("the %s lip mask is not a simple counter-clockwise polygon" % name)
+    UP, LO, ELSE = native.REGION_UPPER_LIP, native.REGION_LOWER_LIP, native.REGION_ELSEWHERE
+    raw = np.asarray(native.regions_from_polygons(V, V[mask_lower], V[mask_upper]))
+    labels = lip_labels(raw, contours, frame_ids, ELSE, UP, LO)
+    if (labels[mirror] != labels).any():
+        raise RuntimeError("the lip regions are not mirror symmetric")
+    # what the front view shows of each lip: visible towards +z, not a frame point, and not
+    # the inside of the mouth seen through the slit (the polygon between the contours)
+    corners = (frame_ids["upper"][0], frame_ids["upper"][-1])
+    slit = contours["upper_lip"] + [corners[0]] + contours["lower_lip"][::-1] + [corners[1]]
+    in_slit = np.asarray(native.regions_from_polygons(V, V[slit], V[slit])) == LO
+    in_slit[contours["upper_lip"] + contours["lower_lip"]] = False
+    frame_set = {i for ids in frame_ids.values() for i in ids}
+    report = {}
+    for name, label, other in (("upper_lip", UP, LO), ("lower_lip", LO, UP)):
+        group = np.asarray(groups[name])
+        front = front_visible(native, V, F, group[N[group, 2] > 0.0])
+        front = np.array([i for i in front if not in_slit[i] and i not in frame_set])
+        agree = float((labels[front] == label).mean())
+        crossed = int((labels[front] == other).sum())
+        lab = np.nonzero(labels == label)[0]
+        reach = np.sqrt(((V[lab, None, :] - V[None, group, :]) ** 2).sum(-1).min(axis=1))
+        far = int((reach > LIP_MAX_REACH).sum())
+        report[name] = (agree, crossed, len(front), len(lab), float(reach.max()))
+        if agree < LIP_MIN_AGREEMENT or crossed or far:
+            raise RuntimeError(
+                "the %s mask does not match the %s group: %.1f%% of %d front vertices "
+                "labelled, %d labelled as the other lip, %d labelled vertices farther than "
+                "%.0f mm from the group" % (name, name, 100 * agree, len(front), crossed, far,
+                                            LIP_MAX_REACH * 1e3))
+    lip_contours = dict(contours, window=window, window_from=list(LIP_WINDOW_FROM))
+    lip_regions = {"upper_lip": [int(i) for i in np.nonzero(labels == UP)[0]],
+                   "lower_lip": [int(i) for i in np.nonzero(labels == LO)[0]]}
+    return lip_contours, {k: list(v) for k, v in LIP_FRAMES.items()}, lip_regions, report
+
+
+def template_json(b, info, V, faces, native):
     N = vertex_normals(V, faces)
     groups = vertex_groups(b, info, V)
     pts = bind_points(b, info, V, N, groups)
@@ -1143,6 +1303,13 @@ def template_json(b, info, V, faces):
     n_quads = sum(1 for f in faces if len(f) == 4)
     n_tris = sum(1 for f in faces if len(f) == 3)
     boundary = neck_boundary(faces)
+    F = np.array([list(f) + [-1] * (4 - len(f)) for f in faces], dtype=np.int32)
+    lip_contours, lip_frames, lip_regions, report = lip_data(
+        native, V, F, N, groups, {p[0]: p[3] for p in pts}, info["mirror"])
+    for name, (agree, crossed, n_front, n_lab, reach) in sorted(report.items()):
+        print("%s mask: labels %.1f%% of the group's %d front vertices, %d as the other lip; "
+              "%d vertices labelled, farthest %.1f mm from the group"
+              % (name, 100 * agree, n_front, crossed, n_lab, reach * 1e3))
     return {
         "format": "head_recon.template",
         "version": 1,
@@ -1165,8 +1332,9 @@ def template_json(b, info, V, faces):
         "vertex_mirror": [int(m) for m in info["mirror"]],
         "ibug68": {str(f["ibug68"]): f["name"] for f in sorted(
             (f for f in fps if f["ibug68"] is not None), key=lambda f: f["ibug68"])},
-        "lip_contours": {"upper_lip": [], "lower_lip": [],
-                         "note": "filled by the native lip-contour detection (thesis 3.6.1)"},
+        "lip_contours": lip_contours,
+        "lip_frames": lip_frames,
+        "lip_regions": lip_regions,
         "grid": {"columns": N_COLUMNS, "rows": N_ROWS, "mouth_row": ROW_MOUTH,
                  "eye_row": ROW_EYE},
     }
@@ -1211,10 +1379,12 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out-dir", default=os.path.dirname(os.path.abspath(__file__)))
     args = ap.parse_args()
+    native = native_module()
     b, info = build()
-    V = np.asarray(b.pos)
+    # the template is computed on the coordinates exactly as the OBJ stores them
+    V = np.array([[float("%.7f" % c) for c in p] for p in b.pos])
     faces = [ids for ids, _ in b.faces]
-    template = template_json(b, info, V, faces)
+    template = template_json(b, info, V, faces, native)
     write_obj(os.path.join(args.out_dir, "generic_head.obj"), b)
     with open(os.path.join(args.out_dir, "generic_head.json"), "w", newline="\n") as fh:
         fh.write(dump_json(template) + "\n")

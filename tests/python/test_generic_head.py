@@ -1,8 +1,10 @@
-"""Tests of the generic head asset (blend_templates/): plain pytest, numpy only.
+"""Tests of the generic head asset (blend_templates/): pytest with numpy and the native module.
 
     /usr/bin/python3 -m pytest tests/python/test_generic_head.py
+    blender -b --factory-startup --python-exit-code 1 -P tests/blender/run_tests.py
 
-The builder is run into temporary directories; the checks read what it wrote.
+The builder is run into temporary directories with the system Python (/usr/bin/python3,
+which has numpy; inside Blender sys.executable may not); the checks read what it wrote.
 """
 import collections
 import filecmp
@@ -18,11 +20,25 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 TEMPLATES = os.path.join(ROOT, "blend_templates")
 BUILDER = os.path.join(TEMPLATES, "build_generic_head.py")
 OUTPUTS = ("generic_head.obj", "generic_head.json")
+BUILD_PYTHON = "/usr/bin/python3" if os.path.exists("/usr/bin/python3") else sys.executable
+NATIVE_DIR = os.path.join(ROOT, "addon", "head_recon")
 
 
 def run_builder(out_dir):
-    subprocess.run([sys.executable, BUILDER, "--out-dir", str(out_dir)], check=True,
+    subprocess.run([BUILD_PYTHON, BUILDER, "--out-dir", str(out_dir)], check=True,
                    stdout=subprocess.DEVNULL)
+
+
+def native_module():
+    """The compiled core: the add-on package's copy when addon/ is on sys.path (inside
+    Blender's test runner), else the module file itself."""
+    try:
+        from head_recon import _native
+    except ImportError:
+        if NATIVE_DIR not in sys.path:
+            sys.path.insert(0, NATIVE_DIR)
+        import _native
+    return _native
 
 
 def read_obj(path):
@@ -259,7 +275,6 @@ def test_template_header_and_groups(built):
     assert (np.abs(ears[:, 0]) > 0.06).all(), "ear vertices must stand off the side of the head"
     assert (V[groups["neck"], 1] < -0.05).all()
     assert (V[groups["scalp"], 1] > -0.08).all()
-    assert T["lip_contours"]["upper_lip"] == [] and T["lip_contours"]["lower_lip"] == []
 
 
 def test_feature_points(built):
@@ -365,3 +380,213 @@ def test_uvs_cover_every_corner_inside_the_unit_square(built):
                               for i in range(len(p))))
     area = np.abs(np.array(area))
     assert area.min() > 0.0, "a face with a degenerate uv polygon"
+
+
+# ----------------------------------------------------------------------------------------
+# Lip contours, frames and regions (thesis 3.6.1-3.6.3)
+def cylindrical(P):
+    P = np.asarray(P, float)
+    return np.column_stack([np.arctan2(P[:, 0], P[:, 2]), P[:, 1]])
+
+
+def vertex_normals(V, F):
+    N = np.zeros_like(V)
+    for f in F:
+        p = V[f]
+        N[f] += sum(np.cross(p[i], p[(i + 1) % len(f)]) for i in range(len(f)))
+    return N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-15)
+
+
+def visible_from_front(V, tris, ids, eps=1e-6):
+    """Mask of ids whose ray towards +z meets no triangle (xy containment, depth in front)."""
+    a, b, c = V[tris[:, 0]], V[tris[:, 1]], V[tris[:, 2]]
+    den = (b[:, 1] - c[:, 1]) * (a[:, 0] - c[:, 0]) + (c[:, 0] - b[:, 0]) * (a[:, 1] - c[:, 1])
+    ok = np.abs(den) > 1e-18
+    den = np.where(ok, den, 1.0)
+    out = []
+    for i in ids:
+        p = V[i]
+        l1 = ((b[:, 1] - c[:, 1]) * (p[0] - c[:, 0]) + (c[:, 0] - b[:, 0]) * (p[1] - c[:, 1])) / den
+        l2 = ((c[:, 1] - a[:, 1]) * (p[0] - c[:, 0]) + (a[:, 0] - c[:, 0]) * (p[1] - c[:, 1])) / den
+        l3 = 1.0 - l1 - l2
+        inside = ok & (l1 >= 0) & (l2 >= 0) & (l3 >= 0)
+        z = l1 * a[:, 2] + l2 * b[:, 2] + l3 * c[:, 2]
+        out.append(not (inside & (z > p[2] + eps)).any())
+    return np.array(out)
+
+
+def point_in_polygon(uv, poly):
+    """Crossing rule (a ray towards increasing u) for #P by 2 points in a #K by 2 polygon."""
+    inside = np.zeros(len(uv), bool)
+    u, v = uv[:, 0], uv[:, 1]
+    for k in range(len(poly)):
+        (pu, pv), (qu, qv) = poly[k], poly[k - 1]
+        spans = (pv > v) != (qv > v)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cross = pu + (v - pv) * (qu - pu) / (qv - pv)
+        inside ^= spans & (u < cross)
+    return inside
+
+
+def is_simple_polygon(uv):
+    k = len(uv)
+    if len({tuple(p) for p in np.round(uv, 12)}) != k:
+        return False
+
+    def orient(p, q, r):
+        return (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
+
+    for i in range(k):
+        for j in range(k):
+            if len({i, (i + 1) % k, j, (j + 1) % k}) < 4:
+                continue  # the same or neighbouring edges
+            a, b, c, d = uv[i], uv[(i + 1) % k], uv[j], uv[(j + 1) % k]
+            if orient(a, b, c) * orient(a, b, d) <= 0 and orient(c, d, a) * orient(c, d, b) <= 0:
+                return False
+    return True
+
+
+def signed_area(uv):
+    return 0.5 * float((uv[:, 0] * np.roll(uv[:, 1], -1) - np.roll(uv[:, 0], -1) * uv[:, 1]).sum())
+
+
+def lip_masks(T):
+    """(upper, lower) mask vertex ids by the documented rule: upper = upper contour +
+    upper frame, lower = reverse of (lower contour + lower frame)."""
+    vertex = {f["name"]: f["vertex"] for f in T["feature_points"]}
+    lc, fr = T["lip_contours"], T["lip_frames"]
+    upper = lc["upper_lip"] + [vertex[n] for n in fr["upper"]]
+    lower = (lc["lower_lip"] + [vertex[n] for n in fr["lower"]])[::-1]
+    return upper, lower
+
+
+def resolved_labels(V, T):
+    """0 lower lip, 1 upper lip, 2 elsewhere: point-in-polygon (the lower mask first), then
+    the boundary rule: frame points elsewhere, contour vertices their own lip."""
+    upper, lower = lip_masks(T)
+    uv = cylindrical(V)
+    labels = np.full(len(V), 2)
+    labels[point_in_polygon(uv, cylindrical(V[upper]))] = 1
+    labels[point_in_polygon(uv, cylindrical(V[lower]))] = 0
+    vertex = {f["name"]: f["vertex"] for f in T["feature_points"]}
+    labels[[vertex[n] for k in ("upper", "lower") for n in T["lip_frames"][k]]] = 2
+    labels[T["lip_contours"]["upper_lip"]] = 1
+    labels[T["lip_contours"]["lower_lip"]] = 0
+    return labels
+
+
+def test_lip_contours_have_15_symmetric_front_visible_vertices_per_lip(built):
+    V, T = built["V"], built["T"]
+    lc = T["lip_contours"]
+    mirror = T["vertex_mirror"]
+    groups = T["vertex_groups"]
+    tris = triangulate(built["F"])
+    for name in ("upper_lip", "lower_lip"):
+        ids = lc[name]
+        assert len(ids) >= 15, (name, len(ids))
+        assert len(set(ids)) == len(ids)
+        assert (np.diff(V[ids, 0]) > 0).all(), name + " not sorted by x"
+        assert [mirror[i] for i in ids] == ids[::-1], name + " not mirror symmetric"
+        assert set(ids) <= set(groups[name]), name
+        assert visible_from_front(V, tris, ids).all(), name + " vertex hidden from the front"
+    # the upper contour lies above the lower one: the lips are parted along the whole slit
+    assert V[lc["upper_lip"], 1].min() > V[lc["lower_lip"], 1].max()
+
+
+def test_lip_window_is_the_box_of_its_four_cheek_and_jaw_points(built):
+    V, T = built["V"], built["T"]
+    lc = T["lip_contours"]
+    by = {f["name"]: f for f in T["feature_points"]}
+    names = lc["window_from"]
+    assert len(names) == 4 == len(set(names)) and all(n in by for n in names)
+    assert all(n.startswith(("cheek", "jaw")) for n in names)
+    uv = cylindrical([V[by[n]["vertex"]] for n in names])
+    w = lc["window"]
+    assert np.allclose([w["u_min"], w["u_max"], w["v_min"], w["v_max"]],
+                       [uv[:, 0].min(), uv[:, 0].max(), uv[:, 1].min(), uv[:, 1].max()],
+                       atol=1e-7)
+    # the window encloses the mouth: both corners and every contour vertex
+    inner = lc["upper_lip"] + lc["lower_lip"] + [by["mouth_corner_left"]["vertex"],
+                                                 by["mouth_corner_right"]["vertex"]]
+    cuv = cylindrical(V[inner])
+    assert (cuv[:, 0] > w["u_min"]).all() and (cuv[:, 0] < w["u_max"]).all()
+    assert (cuv[:, 1] > w["v_min"]).all() and (cuv[:, 1] < w["v_max"]).all()
+
+
+def test_lip_contours_are_the_native_detection_on_the_written_mesh(built):
+    native = native_module()
+    V, T = built["V"], built["T"]
+    F = np.array([f + [-1] * (4 - len(f)) for f in built["F"]], dtype=np.int32)
+    upper, lower = native.find_lip_contours(V, F, **T["lip_contours"]["window"])
+    assert list(upper) == T["lip_contours"]["upper_lip"]
+    assert list(lower) == T["lip_contours"]["lower_lip"]
+
+
+def test_lip_masks_are_simple_counter_clockwise_polygons(built):
+    V, T = built["V"], built["T"]
+    names = {f["name"] for f in T["feature_points"]}
+    fr = T["lip_frames"]
+    for key in ("upper", "lower"):
+        assert len(fr[key]) >= 3 and all(n in names for n in fr[key]), key
+        assert fr[key][0] == "mouth_corner_left" and fr[key][-1] == "mouth_corner_right"
+    for mask in lip_masks(T):
+        uv = cylindrical(V[mask])
+        assert is_simple_polygon(uv)
+        assert signed_area(uv) > 0.0, "mask not counter-clockwise seen from the front"
+    # the upper frame passes above the upper contour, the lower one below the lower contour
+    by = {f["name"]: f for f in T["feature_points"]}
+    lc = T["lip_contours"]
+    assert min(V[by[n]["vertex"], 1] for n in fr["upper"][1:-1]) > V[lc["upper_lip"], 1].max()
+    assert max(V[by[n]["vertex"], 1] for n in fr["lower"][1:-1]) < V[lc["lower_lip"], 1].min()
+
+
+def test_polygon_checks_can_fail():
+    square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    assert is_simple_polygon(square) and signed_area(square) == 1.0
+    bowtie = square[[0, 2, 1, 3]]
+    assert not is_simple_polygon(bowtie)
+    assert signed_area(square[::-1]) < 0.0
+    pts = np.array([[0.5, 0.5], [1.5, 0.5], [-0.5, 0.5], [0.5, -0.1]])
+    assert point_in_polygon(pts, square).tolist() == [True, False, False, False]
+
+
+def test_lip_masks_label_the_lip_groups_front_vertices(built):
+    V, T = built["V"], built["T"]
+    groups = T["vertex_groups"]
+    labels = resolved_labels(V, T)
+    stored = np.full(len(V), 2)
+    stored[T["lip_regions"]["upper_lip"]] = 1
+    stored[T["lip_regions"]["lower_lip"]] = 0
+    assert (labels == stored).all(), "lip_regions differ from the masks' labels"
+    mirror = np.array(T["vertex_mirror"])
+    assert (labels[mirror] == labels).all(), "lip regions not mirror symmetric"
+    # the front view of each lip: visible towards +z, facing forwards, not a frame point,
+    # not the inside of the mouth seen through the slit
+    vertex = {f["name"]: f["vertex"] for f in T["feature_points"]}
+    frame = {vertex[n] for k in ("upper", "lower") for n in T["lip_frames"][k]}
+    lc = T["lip_contours"]
+    slit = lc["upper_lip"] + [vertex["mouth_corner_left"]] + lc["lower_lip"][::-1] + \
+        [vertex["mouth_corner_right"]]
+    in_slit = point_in_polygon(cylindrical(V), cylindrical(V[slit]))
+    in_slit[lc["upper_lip"] + lc["lower_lip"]] = False
+    N = vertex_normals(V, built["F"])
+    tris = triangulate(built["F"])
+    for name, label in (("upper_lip", 1), ("lower_lip", 0)):
+        group = np.array(groups[name])
+        cand = [i for i in group if N[i, 2] > 0.0 and i not in frame and not in_slit[i]]
+        front = np.array(cand)[visible_from_front(V, tris, cand)]
+        assert len(front) >= 40, (name, len(front))
+        assert (labels[front] == label).mean() >= 0.95, name
+        assert not (labels[front] == 1 - label).any(), name + " vertices labelled as the other lip"
+        # nothing far away: every labelled vertex is within 15 mm of its lip group
+        lab = np.nonzero(labels == label)[0]
+        reach = np.sqrt(((V[lab, None, :] - V[None, group, :]) ** 2).sum(-1).min(axis=1))
+        assert reach.max() < 0.015, (name, reach.max())
+    # the inner lip feature points fall in their own lip
+    by = {f["name"]: f for f in T["feature_points"]}
+    for f in T["feature_points"]:
+        if f["name"].startswith("inner_lip_upper"):
+            assert labels[f["vertex"]] == 1, f["name"]
+        if f["name"].startswith("inner_lip_lower"):
+            assert labels[f["vertex"]] == 0, f["name"]
+    assert labels[by["nose_tip"]["vertex"]] == 2 and labels[by["chin"]["vertex"]] == 2
