@@ -16,6 +16,9 @@ sizes are adult anthropometric means, sampled by a quad layout that is fixed in 
 * one quad sheet per ear, grown out of a slot in the side of the head and zipped
   along the helix rim.
 
+The template's lip contours and lip regions (thesis 3.6.1-3.6.3) are computed by the
+native core, imported from addon/head_recon (build it first: bash scripts/setup.sh).
+
 Everything is deterministic; the left half is mirrored so the mesh is exactly
 symmetric. Units are metres, +y is up, the face looks towards +z and +x is the
 subject's left. See README.md in this folder for the file formats.
