@@ -1,0 +1,103 @@
+#pragma once
+// Mesh defect repair after the fine fit (thesis 3.9 as amended by the design brief): find
+// self-intersecting triangle pairs, faces flipped relative to a reference shape and
+// degenerate faces, and untangle them by moving vertices only. Vertex count, vertex order
+// and faces never change, so every repaired head keeps the generic's topology (and its
+// shape keys); locked vertices (the mouth-slit contour) never move, so the mouth stays open.
+
+#include <Eigen/Core>
+#include <utility>
+#include <vector>
+
+namespace head_recon {
+
+/// True if the closed triangles (a0, a1, a2) and (b0, b1, b2) share at least one point
+/// (touching counts). Orientation signs decide which side of each other's plane the corners
+/// lie on, the two triangles' chords on the common line are compared for overlap (Moller's
+/// interval test), and coplanar triangles are tested edge against edge and corner in
+/// triangle in their plane. Degenerate triangles (collinear corners) are treated as
+/// coplanar with anything through their line. Computed in double; never throws.
+bool triangles_intersect(const Eigen::Vector3d& a0, const Eigen::Vector3d& a1,
+                         const Eigen::Vector3d& a2, const Eigen::Vector3d& b0,
+                         const Eigen::Vector3d& b1, const Eigen::Vector3d& b2);
+
+/// Self-intersecting face pairs of a mesh. V is #V by 3; F is #F by 3 or #F by 4
+/// (quad-dominant, -1 in the last column pads a triangle; quads are split along 0-2 as in
+/// triangulate). Candidate triangle pairs come from Embree's BVH collision (rtcCollide of the
+/// mesh's user-geometry scene with itself); each is confirmed by triangles_intersect.
+/// Rule for neighbours: triangles sharing two or three vertex ids (an edge) are never
+/// reported; triangles sharing exactly one vertex id p are reported only if they meet
+/// beyond p, i.e. the edge opposite p of either one meets the other triangle. Triangles of
+/// the same face are never paired. Vertices with distinct ids at one position count as
+/// touching. Returns (f, g) face ids of F with f < g, each pair once, sorted. Safe to call
+/// from several threads. Throws InvalidInput for the meshes validate_mesh rejects;
+/// SolverError if Embree fails.
+std::vector<std::pair<int, int>> self_intersections(const Eigen::MatrixXd& V,
+                                                    const Eigen::MatrixXi& F);
+
+/// Faces whose normal turned by more than acos(min_cos) between V_reference and V: the unit
+/// normals (sum of the face's triangle normals) have dot < min_cos. min_cos = 0 finds faces
+/// turned by more than 90 degrees. Faces of zero area in either shape are not reported here
+/// (degenerate_faces finds them). V and V_reference are #V by 3, F as in self_intersections.
+/// Returns the face ids, ascending. Throws InvalidInput for invalid meshes, mismatched
+/// vertex counts, or min_cos outside [-1, 1].
+Eigen::VectorXi flipped_faces(const Eigen::MatrixXd& V, const Eigen::MatrixXd& V_reference,
+                              const Eigen::MatrixXi& F, double min_cos = 0.0);
+
+/// Degenerate faces: area below min_area_ratio times the mean face area, or a corner angle
+/// below min_angle radians (a zero-length edge gives a zero angle). Areas are those of the
+/// face polygon (half the norm of the sum of its triangles' cross products). V, F as in
+/// self_intersections. Returns the face ids, ascending. Throws InvalidInput for invalid
+/// meshes, or a negative or non-finite min_area_ratio or min_angle.
+Eigen::VectorXi degenerate_faces(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
+                                 double min_area_ratio = 1e-6, double min_angle = 1e-4);
+
+struct RepairOptions {
+  /// Most smoothing-and-re-detection rounds (>= 0).
+  int max_iterations = 50;
+  /// Rings of neighbours around the offending faces' vertices that move with them (>= 0).
+  int rings = 2;
+  /// Fraction (in (0, 1]) of the way each round moves the region's displacement towards
+  /// its neighbour-average (harmonic) field.
+  double step = 0.5;
+  /// Empty, or #V of 0/1: 1 = never move (e.g. the mouth-slit contour vertices, so the
+  /// mouth stays open).
+  Eigen::VectorXi locked;
+};
+
+struct RepairResult {
+  Eigen::MatrixXd V;  ///< #V by 3 repaired positions; F and the vertex order are unchanged
+  Eigen::Index intersections_before = 0;  ///< self-intersecting face pairs of the input
+  Eigen::Index intersections_after = 0;   ///< ... of the result
+  Eigen::Index flipped_before = 0;        ///< faces flipped relative to V_reference
+  Eigen::Index flipped_after = 0;
+  Eigen::Index degenerate_before = 0;  ///< degenerate faces (default thresholds)
+  Eigen::Index degenerate_after = 0;
+  int iterations = 0;               ///< smoothing rounds run (0 for a clean input)
+  Eigen::Index moved_vertices = 0;  ///< vertices whose position changed
+};
+
+/// Untangles self-intersections, flipped faces (relative to V_reference, e.g. the rough fit
+/// or the generic) and degenerate faces by moving vertices only.
+/// Method: the displacement D = V - V_reference is smoothed on a region of free vertices,
+/// pulling a fold back towards the reference's (assumed clean) layout while the rest of
+/// the fitted detail stays exactly as it was. The region starts as the corners of the
+/// offending faces plus `rings` rings of neighbours (edges of the faces; a quad gives its
+/// four sides), minus locked vertices. Each round solves for the region's harmonic
+/// displacement H (every region vertex equal to the average of its neighbours, the fixed
+/// vertices around it as boundary values; the limit of repeated neighbour averaging),
+/// moves D towards it by `step` (D += step (H - D)), sets V = V_reference + D on the
+/// region, and re-detects. New offenders join the region with their rings; when a round
+/// does not lower the number of offending faces the whole region grows by one ring. It
+/// stops when no offender is left or after max_iterations rounds.
+/// Defects V_reference has as well (a face pair intersecting, a face degenerate in both)
+/// are counted in the result but not targeted: pulling towards the reference cannot
+/// remove them. A clean input is returned bit-exact with 0 iterations. Vertices outside
+/// the region, and locked vertices, are returned bit-exact.
+/// Throws InvalidInput for invalid meshes, mismatched vertex counts, options out of range
+/// or a locked mask of the wrong size or with values other than 0/1; SolverError if Embree
+/// or the sparse solve fails.
+RepairResult repair(const Eigen::MatrixXd& V, const Eigen::MatrixXd& V_reference,
+                    const Eigen::MatrixXi& F, const RepairOptions& options = {});
+
+}  // namespace head_recon
