@@ -37,7 +37,7 @@ const char* kUsage =
     "                                from point pairs; writes A transformed onto B\n"
     "  distance A B [--samples N] [--json]\n"
     "                                A->B and B->A surface distances: mean, RMS, P95, max\n"
-    "  subdivide IN OUT [--levels N] Loop subdivision, N levels (default 1)\n"
+    "  subdivide IN OUT [--levels N] Catmull-Clark (quad meshes) or Loop (triangles), N levels\n"
     "\n"
     "--json prints the result as JSON instead of text; --report R.json also writes it.\n"
     "\n"
@@ -327,7 +327,7 @@ int cmd_subdivide(const std::vector<std::string>& argv) {
   const head_recon::Mesh mesh = head_recon::load_mesh(in_path);
   head_recon::SubdivisionResult result;
   try {
-    result = head_recon::loop_subdivide(mesh, options);
+    result = head_recon::subdivide(mesh, options);
   } catch (const InvalidInput& e) {
     throw InvalidInput(in_path + ": " + e.what());
   }

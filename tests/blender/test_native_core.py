@@ -77,3 +77,17 @@ def test_distance_to_self_is_zero_and_to_offset_copy_is_the_offset(core):
 def test_scan_surface_rejects_a_point_cloud(core):
     with pytest.raises(ValueError):
         core.ScanSurface(np.zeros((10, 3)), np.zeros((0, 3), np.int32))
+
+
+def test_generic_head_subdivides_by_catmull_clark_keeping_its_vertices(core):
+    import os
+    path = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
+                        "blend_templates", "generic_head.obj")
+    head = core.load_mesh(path)
+    result = core.subdivide(head, levels=1)
+    info = core.mesh_info(head)
+    assert result.mesh.V.shape[0] == info["n_vertices"] + info["n_edges"] + info["n_faces"]
+    assert result.mesh.F.shape[1] == 4
+    sub_info = core.mesh_info(result.mesh)
+    assert sub_info["boundary_loops"] == info["boundary_loops"] == 1
+    assert sub_info["euler_characteristic"] == info["euler_characteristic"]

@@ -152,3 +152,14 @@ TEST(Cli, SubdivideWritesExactCounts) {
   EXPECT_EQ(m.F.rows(), 1280);
   expect_bad_input(run_cli("subdivide " + in + " " + out + " --levels many"), "--levels");
 }
+
+TEST(Cli, SubdivideUsesCatmullClarkForQuads) {
+  const std::string in = test::temp_path(".obj"), out = test::temp_path(".obj");
+  save_mesh(in, test::make_cube_quads());
+  const CliResult r = run_cli("subdivide " + in + " " + out);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const Mesh m = load_mesh(out);
+  EXPECT_EQ(m.V.rows(), 26);
+  EXPECT_EQ(m.F.rows(), 24);
+  EXPECT_EQ(m.F.cols(), 4);
+}
