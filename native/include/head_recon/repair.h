@@ -46,10 +46,9 @@ Eigen::VectorXi flipped_faces(const Eigen::MatrixXd& V, const Eigen::MatrixXd& V
 
 /// Degenerate faces: zero area, area below min_area_ratio times the mean face area, or a
 /// corner angle below min_angle radians (a zero-length edge gives a zero angle). Areas are
-/// those of the face polygon (half the norm of the sum of its triangles' cross products). V, F
-/// as in
-/// self_intersections. Returns the face ids, ascending. Throws InvalidInput for invalid
-/// meshes, or a negative or non-finite min_area_ratio or min_angle.
+/// those of the face polygon (half the norm of the sum of its triangles' cross products).
+/// V, F as in self_intersections. Returns the face ids, ascending. Throws InvalidInput for
+/// invalid meshes, or a negative or non-finite min_area_ratio or min_angle.
 Eigen::VectorXi degenerate_faces(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
                                  double min_area_ratio = 1e-6, double min_angle = 1e-4);
 
