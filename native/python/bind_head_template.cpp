@@ -1,0 +1,110 @@
+// Python bindings of the template (HeadTemplate and its records, load_template) and of the
+// Landmarks struct shared by the landmark and feature-point stages.
+#include <map>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "bindings.h"
+#include "head_recon/head_template.h"
+#include "head_recon/landmarks.h"
+
+HEAD_RECON_BINDINGS(head_template) {
+  namespace py = pybind11;
+  using namespace head_recon;
+
+  py::class_<FeaturePoint>(m, "FeaturePoint", "One named feature point of a template, bound to a vertex.")
+      .def_readonly("name", &FeaturePoint::name)
+      .def_readonly("index", &FeaturePoint::index)
+      .def_readonly("vertex", &FeaturePoint::vertex)
+      .def_readonly("key", &FeaturePoint::key, "placed by the user (True) or derived (False)")
+      .def_readonly("side", &FeaturePoint::side, "'left' (x > 0), 'right' (x < 0) or 'mid'")
+      .def_readonly("region", &FeaturePoint::region)
+      .def_readonly("mirror", &FeaturePoint::mirror, "name of the mirror point")
+      .def_readonly("ibug68", &FeaturePoint::ibug68, "iBUG-68 index or -1")
+      .def_readonly("ibug51", &FeaturePoint::ibug51)
+      .def_readonly("front_drivers", &FeaturePoint::front_drivers, "two key point names ('' for key points)")
+      .def_readonly("side_drivers", &FeaturePoint::side_drivers, "two key point names ('' for key points)")
+      .def_readonly("estimate_from", &FeaturePoint::estimate_from)
+      .def_readonly("position", &FeaturePoint::position, "the vertex's position (3,)")
+      .def("__repr__", [](const FeaturePoint& p) {
+        return "<head_recon.FeaturePoint " + std::to_string(p.index) + " " + p.name + (p.key ? " (key)>" : ">");
+      });
+
+  py::class_<BackPoint>(m, "BackPoint", "A virtual back-of-head point of a template (thesis 3.5).")
+      .def_readonly("name", &BackPoint::name)
+      .def_readonly("index", &BackPoint::index)
+      .def_readonly("vertex", &BackPoint::vertex)
+      .def_readonly("reference", &BackPoint::reference, "the feature point it is placed relative to")
+      .def_readonly("position", &BackPoint::position);
+
+  py::class_<LipData>(m, "LipData", "A template's lip contours, search window, mask frames and regions.")
+      .def_readonly("contour_upper", &LipData::contour_upper)
+      .def_readonly("contour_lower", &LipData::contour_lower)
+      .def_readonly("has_window", &LipData::has_window)
+      .def_readonly("u_min", &LipData::u_min)
+      .def_readonly("u_max", &LipData::u_max)
+      .def_readonly("v_min", &LipData::v_min)
+      .def_readonly("v_max", &LipData::v_max)
+      .def_readonly("window_from", &LipData::window_from)
+      .def_readonly("frame_upper", &LipData::frame_upper)
+      .def_readonly("frame_lower", &LipData::frame_lower)
+      .def_readonly("region_upper", &LipData::region_upper)
+      .def_readonly("region_lower", &LipData::region_lower);
+
+  py::class_<HeadTemplate>(m, "HeadTemplate",
+                           "A generic head: mesh, feature points, registration landmarks, back points,\n"
+                           "vertex groups, vertex mirror map, iBUG-68 names and lip data.")
+      .def_readonly("json_path", &HeadTemplate::json_path)
+      .def_readonly("units", &HeadTemplate::units)
+      .def_readonly("mesh", &HeadTemplate::mesh)
+      .def_readonly("vertex_groups", &HeadTemplate::vertex_groups)
+      .def_readonly("points", &HeadTemplate::points, "FeaturePoint list in index order")
+      .def_readonly("point_index", &HeadTemplate::point_index)
+      .def_readonly("registration_landmarks", &HeadTemplate::registration_landmarks)
+      .def_readonly("back_points", &HeadTemplate::back_points)
+      .def_readonly("ibug68", &HeadTemplate::ibug68, "iBUG-68 index -> feature point name")
+      .def_readonly("vertex_mirror", &HeadTemplate::vertex_mirror, "#V mirror vertex ids, or empty")
+      .def_readonly("lips", &HeadTemplate::lips)
+      .def_property_readonly("names",
+                             [](const HeadTemplate& t) {
+                               std::vector<std::string> names;
+                               for (const FeaturePoint& p : t.points) names.push_back(p.name);
+                               return names;
+                             },
+                             "feature point names in index order")
+      .def("index_of", &HeadTemplate::index_of, py::arg("name"),
+           "Index of a feature point; raises InvalidInput for an unknown name.")
+      .def("positions", &HeadTemplate::positions, "#points by 3 template positions.")
+      .def("key_indices", &HeadTemplate::key_indices, "Indices of the key points, ascending.")
+      .def("__repr__", [](const HeadTemplate& t) {
+        return "<head_recon.HeadTemplate " + t.json_path + ": " + std::to_string(t.mesh.V.rows()) +
+               " vertices, " + std::to_string(t.points.size()) + " feature points>";
+      });
+
+  m.def("load_template", &load_template, py::arg("dir_or_json"), py::call_guard<py::gil_scoped_release>(),
+        "Read a template JSON (or <dir>/generic_head.json) and the mesh it names. Raises\n"
+        "InvalidInput naming the file and the field for every problem.");
+
+  py::class_<Landmarks>(m, "Landmarks",
+                        "Named 3D landmarks. `points` is a dict name -> (3,) array; assign a whole dict\n"
+                        "to change it (item assignment changes a copy).")
+      .def(py::init([](std::map<std::string, Eigen::Vector3d> points, std::string units, std::string source) {
+             Landmarks l;
+             l.points = std::move(points);
+             l.units = std::move(units);
+             l.source = std::move(source);
+             return l;
+           }),
+           py::arg("points") = std::map<std::string, Eigen::Vector3d>(), py::arg("units") = "",
+           py::arg("source") = "")
+      .def_readwrite("points", &Landmarks::points)
+      .def_readwrite("units", &Landmarks::units)
+      .def_readwrite("source", &Landmarks::source)
+      .def_readwrite("estimated", &Landmarks::estimated, "names estimated by complete_key_points")
+      .def("__len__", [](const Landmarks& l) { return l.points.size(); })
+      .def("__repr__", [](const Landmarks& l) {
+        return "<head_recon.Landmarks " + std::to_string(l.points.size()) + " points" +
+               (l.source.empty() ? "" : " from " + l.source) + ">";
+      });
+}

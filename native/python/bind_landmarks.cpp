@@ -1,0 +1,23 @@
+// Python bindings of landmark files: load_landmarks, save_landmarks, complete_key_points.
+#include <string>
+
+#include "bindings.h"
+#include "head_recon/landmarks.h"
+
+HEAD_RECON_BINDINGS(landmarks) {
+  namespace py = pybind11;
+  using namespace head_recon;
+  using Release = py::call_guard<py::gil_scoped_release>;
+
+  m.def("load_landmarks", &load_landmarks, py::arg("path"), py::arg("template"), Release(),
+        "Read landmarks: the project's JSON, an iBUG-68 or iBUG-51 file as a JSON list of\n"
+        "[x, y, z], menpo .ljson, .npy (68 or 51 by 3, float32/float64) or .csv/.txt (x, y, z\n"
+        "in iBUG order, or label, x, y, z). iBUG indices map to names through the template.\n"
+        "Raises InvalidInput (one line naming the file) for every problem.");
+  m.def("save_landmarks", &save_landmarks, py::arg("path"), py::arg("landmarks"), Release(),
+        "Write landmarks as the project's JSON (format head_recon.landmarks, version 1).");
+  m.def("complete_key_points", &complete_key_points, py::arg("landmarks"), py::arg("template"), Release(),
+        "Add the missing key points that have estimate_from in the template, by the 3D\n"
+        "similarity (Umeyama, with scale) from the template to the given positions of those\n"
+        "points. Raises InvalidInput naming key points that are missing and cannot be estimated.");
+}
