@@ -13,17 +13,19 @@ HEAD_RECON_BINDINGS(feature_points) {
   using namespace head_recon;
   using Release = py::call_guard<py::gil_scoped_release>;
 
-  m.def("two_point_affine", &two_point_affine, py::arg("p1"), py::arg("p2"), py::arg("q1"), py::arg("q2"),
+  m.def("two_point_affine", &two_point_affine, py::arg("p1"), py::arg("p2"), py::arg("q1"),
+        py::arg("q2"),
         "(a, b, c, f) of x' = a x + b y + c, y' = -b x + a y + f (thesis eq. 3.2) taking p1 to q1\n"
         "and p2 to q2. Raises InvalidInput if p1 == p2.");
-  m.def("derive_feature_points", &derive_feature_points, py::arg("template"), py::arg("key_points"), Release(),
+  m.def("derive_feature_points", &derive_feature_points, py::arg("template"), py::arg("key_points"),
+        Release(),
         "All feature points (#points by 3) from the key points (Landmarks, generic space): each\n"
         "non-key point by its drivers' eq. 3.2 map in the front (x, y) and side (z, y) views;\n"
         "x from the front, z from the side, y the mean of both.");
   m.def(
       "backproject",
-      [](const Eigen::MatrixXd& points, const ScanSurface& scan, const Eigen::Vector3d& view_direction,
-         double max_distance) {
+      [](const Eigen::MatrixXd& points, const ScanSurface& scan,
+         const Eigen::Vector3d& view_direction, double max_distance) {
         BackprojectOptions options;
         options.view_direction = view_direction;
         options.max_distance = max_distance;

@@ -13,7 +13,8 @@ HEAD_RECON_BINDINGS(head_template) {
   namespace py = pybind11;
   using namespace head_recon;
 
-  py::class_<FeaturePoint>(m, "FeaturePoint", "One named feature point of a template, bound to a vertex.")
+  py::class_<FeaturePoint>(m, "FeaturePoint",
+                           "One named feature point of a template, bound to a vertex.")
       .def_readonly("name", &FeaturePoint::name)
       .def_readonly("index", &FeaturePoint::index)
       .def_readonly("vertex", &FeaturePoint::vertex)
@@ -23,22 +24,27 @@ HEAD_RECON_BINDINGS(head_template) {
       .def_readonly("mirror", &FeaturePoint::mirror, "name of the mirror point")
       .def_readonly("ibug68", &FeaturePoint::ibug68, "iBUG-68 index or -1")
       .def_readonly("ibug51", &FeaturePoint::ibug51)
-      .def_readonly("front_drivers", &FeaturePoint::front_drivers, "two key point names ('' for key points)")
-      .def_readonly("side_drivers", &FeaturePoint::side_drivers, "two key point names ('' for key points)")
+      .def_readonly("front_drivers", &FeaturePoint::front_drivers,
+                    "two key point names ('' for key points)")
+      .def_readonly("side_drivers", &FeaturePoint::side_drivers,
+                    "two key point names ('' for key points)")
       .def_readonly("estimate_from", &FeaturePoint::estimate_from)
       .def_readonly("position", &FeaturePoint::position, "the vertex's position (3,)")
       .def("__repr__", [](const FeaturePoint& p) {
-        return "<head_recon.FeaturePoint " + std::to_string(p.index) + " " + p.name + (p.key ? " (key)>" : ">");
+        return "<head_recon.FeaturePoint " + std::to_string(p.index) + " " + p.name +
+               (p.key ? " (key)>" : ">");
       });
 
   py::class_<BackPoint>(m, "BackPoint", "A virtual back-of-head point of a template (thesis 3.5).")
       .def_readonly("name", &BackPoint::name)
       .def_readonly("index", &BackPoint::index)
       .def_readonly("vertex", &BackPoint::vertex)
-      .def_readonly("reference", &BackPoint::reference, "the feature point it is placed relative to")
+      .def_readonly("reference", &BackPoint::reference,
+                    "the feature point it is placed relative to")
       .def_readonly("position", &BackPoint::position);
 
-  py::class_<LipData>(m, "LipData", "A template's lip contours, search window, mask frames and regions.")
+  py::class_<LipData>(m, "LipData",
+                      "A template's lip contours, search window, mask frames and regions.")
       .def_readonly("contour_upper", &LipData::contour_upper)
       .def_readonly("contour_lower", &LipData::contour_lower)
       .def_readonly("has_window", &LipData::has_window)
@@ -52,9 +58,10 @@ HEAD_RECON_BINDINGS(head_template) {
       .def_readonly("region_upper", &LipData::region_upper)
       .def_readonly("region_lower", &LipData::region_lower);
 
-  py::class_<HeadTemplate>(m, "HeadTemplate",
-                           "A generic head: mesh, feature points, registration landmarks, back points,\n"
-                           "vertex groups, vertex mirror map, iBUG-68 names and lip data.")
+  py::class_<HeadTemplate>(
+      m, "HeadTemplate",
+      "A generic head: mesh, feature points, registration landmarks, back points,\n"
+      "vertex groups, vertex mirror map, iBUG-68 names and lip data.")
       .def_readonly("json_path", &HeadTemplate::json_path)
       .def_readonly("units", &HeadTemplate::units)
       .def_readonly("mesh", &HeadTemplate::mesh)
@@ -66,13 +73,14 @@ HEAD_RECON_BINDINGS(head_template) {
       .def_readonly("ibug68", &HeadTemplate::ibug68, "iBUG-68 index -> feature point name")
       .def_readonly("vertex_mirror", &HeadTemplate::vertex_mirror, "#V mirror vertex ids, or empty")
       .def_readonly("lips", &HeadTemplate::lips)
-      .def_property_readonly("names",
-                             [](const HeadTemplate& t) {
-                               std::vector<std::string> names;
-                               for (const FeaturePoint& p : t.points) names.push_back(p.name);
-                               return names;
-                             },
-                             "feature point names in index order")
+      .def_property_readonly(
+          "names",
+          [](const HeadTemplate& t) {
+            std::vector<std::string> names;
+            for (const FeaturePoint& p : t.points) names.push_back(p.name);
+            return names;
+          },
+          "feature point names in index order")
       .def("index_of", &HeadTemplate::index_of, py::arg("name"),
            "Index of a feature point; raises InvalidInput for an unknown name.")
       .def("positions", &HeadTemplate::positions, "#points by 3 template positions.")
@@ -82,14 +90,17 @@ HEAD_RECON_BINDINGS(head_template) {
                " vertices, " + std::to_string(t.points.size()) + " feature points>";
       });
 
-  m.def("load_template", &load_template, py::arg("dir_or_json"), py::call_guard<py::gil_scoped_release>(),
+  m.def("load_template", &load_template, py::arg("dir_or_json"),
+        py::call_guard<py::gil_scoped_release>(),
         "Read a template JSON (or <dir>/generic_head.json) and the mesh it names. Raises\n"
         "InvalidInput naming the file and the field for every problem.");
 
-  py::class_<Landmarks>(m, "Landmarks",
-                        "Named 3D landmarks. `points` is a dict name -> (3,) array; assign a whole dict\n"
-                        "to change it (item assignment changes a copy).")
-      .def(py::init([](std::map<std::string, Eigen::Vector3d> points, std::string units, std::string source) {
+  py::class_<Landmarks>(
+      m, "Landmarks",
+      "Named 3D landmarks. `points` is a dict name -> (3,) array; assign a whole dict\n"
+      "to change it (item assignment changes a copy).")
+      .def(py::init([](std::map<std::string, Eigen::Vector3d> points, std::string units,
+                       std::string source) {
              Landmarks l;
              l.points = std::move(points);
              l.units = std::move(units);

@@ -16,7 +16,8 @@ HEAD_RECON_BINDINGS(landmarks) {
         "Raises InvalidInput (one line naming the file) for every problem.");
   m.def("save_landmarks", &save_landmarks, py::arg("path"), py::arg("landmarks"), Release(),
         "Write landmarks as the project's JSON (format head_recon.landmarks, version 1).");
-  m.def("complete_key_points", &complete_key_points, py::arg("landmarks"), py::arg("template"), Release(),
+  m.def("complete_key_points", &complete_key_points, py::arg("landmarks"), py::arg("template"),
+        Release(),
         "Add the missing key points that have estimate_from in the template, by the 3D\n"
         "similarity (Umeyama, with scale) from the template to the given positions of those\n"
         "points. Raises InvalidInput naming key points that are missing and cannot be estimated.");

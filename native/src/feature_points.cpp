@@ -56,18 +56,23 @@ Eigen::Vector2d apply_two_point_affine(const Eigen::Vector4d& map, const Eigen::
 
 Eigen::MatrixXd derive_feature_points(const HeadTemplate& t, const Landmarks& key_points) {
   for (const auto& [name, p] : key_points.points) {
-    if (!t.has_point(name)) throw InvalidInput("derive_feature_points: unknown landmark \"" + name + "\"");
-    if (!p.allFinite()) throw InvalidInput("derive_feature_points: landmark \"" + name + "\" is not finite");
+    if (!t.has_point(name))
+      throw InvalidInput("derive_feature_points: unknown landmark \"" + name + "\"");
+    if (!p.allFinite())
+      throw InvalidInput("derive_feature_points: landmark \"" + name + "\" is not finite");
   }
   std::string missing;
   for (const FeaturePoint& p : t.points) {
-    if (p.key && !key_points.points.count(p.name)) missing += (missing.empty() ? "" : ", ") + p.name;
+    if (p.key && !key_points.points.count(p.name))
+      missing += (missing.empty() ? "" : ", ") + p.name;
   }
   if (!missing.empty()) {
     throw InvalidInput("derive_feature_points: missing key points: " + missing +
                        " (complete_key_points estimates those it can)");
   }
-  auto given = [&](const std::string& name) -> const Eigen::Vector3d& { return key_points.points.at(name); };
+  auto given = [&](const std::string& name) -> const Eigen::Vector3d& {
+    return key_points.points.at(name);
+  };
   auto templ = [&](const std::string& name) -> const Eigen::Vector3d& {
     return t.points[static_cast<std::size_t>(t.index_of(name))].position;
   };
@@ -77,18 +82,22 @@ Eigen::MatrixXd derive_feature_points(const HeadTemplate& t, const Landmarks& ke
       out.row(p.index) = given(p.name).transpose();
       continue;
     }
-    for (const auto& [pair, view] : {std::pair{&p.front_drivers, "front"}, std::pair{&p.side_drivers, "side"}}) {
+    for (const auto& [pair, view] :
+         {std::pair{&p.front_drivers, "front"}, std::pair{&p.side_drivers, "side"}}) {
       const Eigen::Vector3d d = given((*pair)[1]) - given((*pair)[0]);
-      const double gap = std::string(view) == "front" ? front(d).squaredNorm() : side(d).squaredNorm();
+      const double gap =
+          std::string(view) == "front" ? front(d).squaredNorm() : side(d).squaredNorm();
       if (gap == 0.0) {
-        throw InvalidInput("derive_feature_points: key points \"" + (*pair)[0] + "\" and \"" + (*pair)[1] +
-                           "\" (drivers of \"" + p.name + "\") coincide in the " + view + " view");
+        throw InvalidInput("derive_feature_points: key points \"" + (*pair)[0] + "\" and \"" +
+                           (*pair)[1] + "\" (drivers of \"" + p.name + "\") coincide in the " +
+                           view + " view");
       }
     }
     Eigen::Vector4d front_map, side_map;
     try {
-      front_map = two_point_affine(front(templ(p.front_drivers[0])), front(templ(p.front_drivers[1])),
-                                   front(given(p.front_drivers[0])), front(given(p.front_drivers[1])));
+      front_map =
+          two_point_affine(front(templ(p.front_drivers[0])), front(templ(p.front_drivers[1])),
+                           front(given(p.front_drivers[0])), front(given(p.front_drivers[1])));
       side_map = two_point_affine(side(templ(p.side_drivers[0])), side(templ(p.side_drivers[1])),
                                   side(given(p.side_drivers[0])), side(given(p.side_drivers[1])));
     } catch (const InvalidInput& e) {
@@ -114,7 +123,8 @@ Backprojection backproject(const Eigen::MatrixXd& points, const ScanSurface& sca
   const Eigen::AlignedBox3d& box = scan.bounds();
   double nearest = std::numeric_limits<double>::infinity();
   for (int corner = 0; corner < 8; ++corner) {
-    nearest = std::min(nearest, dir.dot(box.corner(static_cast<Eigen::AlignedBox3d::CornerType>(corner))));
+    nearest = std::min(nearest,
+                       dir.dot(box.corner(static_cast<Eigen::AlignedBox3d::CornerType>(corner))));
   }
   const double margin = 1e-3 * box.diagonal().norm() + 1e-9;
   const Eigen::Index n = points.rows();
@@ -138,7 +148,8 @@ Backprojection backproject(const Eigen::MatrixXd& points, const ScanSurface& sca
   return result;
 }
 
-Eigen::MatrixXd back_of_head_points(const HeadTemplate& t, const Eigen::MatrixXd& generic_side_view_points,
+Eigen::MatrixXd back_of_head_points(const HeadTemplate& t,
+                                    const Eigen::MatrixXd& generic_side_view_points,
                                     double proportion) {
   const Eigen::MatrixXd& given = generic_side_view_points;
   check_points(given, static_cast<Eigen::Index>(t.points.size()), "back_of_head_points");
@@ -146,7 +157,8 @@ Eigen::MatrixXd back_of_head_points(const HeadTemplate& t, const Eigen::MatrixXd
     throw InvalidInput("back_of_head_points: proportion must be finite and >= 0");
   }
   if (t.back_points.empty()) {
-    throw InvalidInput("back_of_head_points: the template " + t.json_path + " has no back_of_head_points");
+    throw InvalidInput("back_of_head_points: the template " + t.json_path +
+                       " has no back_of_head_points");
   }
   Eigen::MatrixXd out(static_cast<Eigen::Index>(t.back_points.size()), 3);
   for (std::size_t i = 0; i < t.back_points.size(); ++i) {
@@ -158,7 +170,8 @@ Eigen::MatrixXd back_of_head_points(const HeadTemplate& t, const Eigen::MatrixXd
     for (const int k : t.key_indices()) {
       if (k == ref) continue;
       sum_given += (side(given.row(k).transpose()) - side(ref_given)).norm();
-      sum_template += (side(t.points[static_cast<std::size_t>(k)].position) - side(ref_template)).norm();
+      sum_template +=
+          (side(t.points[static_cast<std::size_t>(k)].position) - side(ref_template)).norm();
     }
     if (!(sum_given > 0.0) || !(sum_template > 0.0)) {
       throw InvalidInput("back_of_head_points: the key points coincide with \"" + b.reference +

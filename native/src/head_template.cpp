@@ -49,7 +49,8 @@ class FieldReader {
   }
 
   bool boolean(const json& value, const std::string& field) const {
-    if (!value.is_boolean()) fail(field, "expected true or false, got " + std::string(value.type_name()));
+    if (!value.is_boolean())
+      fail(field, "expected true or false, got " + std::string(value.type_name()));
     return value.get<bool>();
   }
 
@@ -59,7 +60,8 @@ class FieldReader {
   }
 
   const json& object(const json& value, const std::string& field) const {
-    if (!value.is_object()) fail(field, "expected an object, got " + std::string(value.type_name()));
+    if (!value.is_object())
+      fail(field, "expected an object, got " + std::string(value.type_name()));
     return value;
   }
 
@@ -116,13 +118,15 @@ FeaturePoint read_point(const FieldReader& r, const json& record, std::size_t i,
   if (p.name.empty()) r.fail(point_field(i, "name"), "empty name");
   p.index = r.integer(r.require(record, "index", point_field(i, "index")), point_field(i, "index"));
   p.key = r.boolean(r.require(record, "key", point_field(i, "key")), point_field(i, "key"));
-  p.vertex =
-      r.vertex(r.require(record, "vertex", point_field(i, "vertex")), point_field(i, "vertex"), n_vertices);
+  p.vertex = r.vertex(r.require(record, "vertex", point_field(i, "vertex")),
+                      point_field(i, "vertex"), n_vertices);
   p.side = r.string(r.require(record, "side", point_field(i, "side")), point_field(i, "side"));
   if (p.side != "left" && p.side != "right" && p.side != "mid") {
-    r.fail(point_field(i, "side"), "expected \"left\", \"right\" or \"mid\", got \"" + p.side + "\"");
+    r.fail(point_field(i, "side"),
+           "expected \"left\", \"right\" or \"mid\", got \"" + p.side + "\"");
   }
-  p.mirror = r.string(r.require(record, "mirror", point_field(i, "mirror")), point_field(i, "mirror"));
+  p.mirror =
+      r.string(r.require(record, "mirror", point_field(i, "mirror")), point_field(i, "mirror"));
   if (const auto it = record.find("region"); it != record.end() && !it->is_null()) {
     p.region = r.string(*it, point_field(i, "region"));
   }
@@ -188,7 +192,8 @@ int HeadTemplate::index_of(const std::string& name) const {
 
 Eigen::MatrixXd HeadTemplate::positions() const {
   Eigen::MatrixXd P(static_cast<Eigen::Index>(points.size()), 3);
-  for (std::size_t i = 0; i < points.size(); ++i) P.row(static_cast<Eigen::Index>(i)) = points[i].position;
+  for (std::size_t i = 0; i < points.size(); ++i)
+    P.row(static_cast<Eigen::Index>(i)) = points[i].position;
   return P;
 }
 
@@ -215,16 +220,16 @@ HeadTemplate load_template(const std::string& dir_or_json) {
     r.fail("format", "expected \"head_recon.template\", got \"" + format + "\"");
   }
   const int version = r.integer(r.require(root, "version", "version"), "version");
-  if (version != 1) r.fail("version", "unsupported version " + std::to_string(version) + " (expected 1)");
+  if (version != 1)
+    r.fail("version", "unsupported version " + std::to_string(version) + " (expected 1)");
   if (const auto it = root.find("units"); it != root.end() && !it->is_null()) {
     t.units = r.string(*it, "units");
   }
 
   const std::string mesh_name = r.string(r.require(root, "mesh", "mesh"), "mesh");
   if (mesh_name.empty()) r.fail("mesh", "empty file name");
-  const fs::path mesh_path = fs::path(mesh_name).is_absolute()
-                                 ? fs::path(mesh_name)
-                                 : json_path.parent_path() / mesh_name;
+  const fs::path mesh_path =
+      fs::path(mesh_name).is_absolute() ? fs::path(mesh_name) : json_path.parent_path() / mesh_name;
   t.mesh = load_mesh(mesh_path.string());
   if (t.mesh.is_point_cloud()) r.fail("mesh", mesh_path.string() + " has no faces");
   const Eigen::Index n_vertices = t.mesh.V.rows();
@@ -232,7 +237,8 @@ HeadTemplate load_template(const std::string& dir_or_json) {
   const double position_tolerance = 1e-5 * diagonal;
 
   // Feature points, stored in index order.
-  const json& records = r.array(r.require(root, "feature_points", "feature_points"), "feature_points");
+  const json& records =
+      r.array(r.require(root, "feature_points", "feature_points"), "feature_points");
   if (records.empty()) r.fail("feature_points", "empty");
   t.points.resize(records.size());
   std::vector<bool> filled(records.size(), false);
@@ -240,16 +246,17 @@ HeadTemplate load_template(const std::string& dir_or_json) {
   for (std::size_t i = 0; i < records.size(); ++i) {
     FeaturePoint p = read_point(r, records[i], i, n_vertices);
     if (p.index < 0 || p.index >= static_cast<int>(records.size())) {
-      r.fail(point_field(i, "index"), "expected 0.." + std::to_string(records.size() - 1) + ", got " +
-                                          std::to_string(p.index));
+      r.fail(point_field(i, "index"), "expected 0.." + std::to_string(records.size() - 1) +
+                                          ", got " + std::to_string(p.index));
     }
-    if (filled[p.index]) r.fail(point_field(i, "index"), "index " + std::to_string(p.index) + " used twice");
+    if (filled[p.index])
+      r.fail(point_field(i, "index"), "index " + std::to_string(p.index) + " used twice");
     if (!t.point_index.emplace(p.name, p.index).second) {
       r.fail(point_field(i, "name"), "duplicate feature point name \"" + p.name + "\"");
     }
     if (const auto [it, inserted] = vertex_owner.emplace(p.vertex, p.name); !inserted) {
-      r.fail(point_field(i, "vertex"), "vertex " + std::to_string(p.vertex) + " already holds \"" +
-                                           it->second + "\"");
+      r.fail(point_field(i, "vertex"),
+             "vertex " + std::to_string(p.vertex) + " already holds \"" + it->second + "\"");
     }
     p.position = t.mesh.V.row(p.vertex).transpose();
     check_position(r, records[i], point_field(i, "position"), p.position, position_tolerance);
@@ -265,9 +272,11 @@ HeadTemplate load_template(const std::string& dir_or_json) {
     }
     return std::string("feature_points.") + key;
   };
-  auto require_key_point = [&](const FeaturePoint& p, const std::string& key, const std::string& name) {
+  auto require_key_point = [&](const FeaturePoint& p, const std::string& key,
+                               const std::string& name) {
     const auto it = t.point_index.find(name);
-    if (it == t.point_index.end()) r.fail(field_of(p, key), "unknown feature point \"" + name + "\"");
+    if (it == t.point_index.end())
+      r.fail(field_of(p, key), "unknown feature point \"" + name + "\"");
     if (!t.points[it->second].key) r.fail(field_of(p, key), "\"" + name + "\" is not a key point");
   };
   for (const FeaturePoint& p : t.points) {
@@ -276,7 +285,8 @@ HeadTemplate load_template(const std::string& dir_or_json) {
       r.fail(field_of(p, "mirror"), "unknown feature point \"" + p.mirror + "\"");
     }
     if (t.points[mirror->second].mirror != p.name) {
-      r.fail(field_of(p, "mirror"), "\"" + p.mirror + "\" does not name \"" + p.name + "\" as its mirror");
+      r.fail(field_of(p, "mirror"),
+             "\"" + p.mirror + "\" does not name \"" + p.name + "\" as its mirror");
     }
     if ((p.side == "mid") != (p.mirror == p.name)) {
       r.fail(field_of(p, "mirror"), "midline points (and only they) are their own mirror");
@@ -288,8 +298,10 @@ HeadTemplate load_template(const std::string& dir_or_json) {
     std::set<std::string> seen;
     for (const std::string& e : p.estimate_from) {
       require_key_point(p, "estimate_from", e);
-      if (e == p.name) r.fail(field_of(p, "estimate_from"), "a point cannot be estimated from itself");
-      if (!seen.insert(e).second) r.fail(field_of(p, "estimate_from"), "\"" + e + "\" listed twice");
+      if (e == p.name)
+        r.fail(field_of(p, "estimate_from"), "a point cannot be estimated from itself");
+      if (!seen.insert(e).second)
+        r.fail(field_of(p, "estimate_from"), "\"" + e + "\" listed twice");
     }
     if (!p.estimate_from.empty() && p.estimate_from.size() < 3) {
       r.fail(field_of(p, "estimate_from"), "a similarity needs at least 3 points");
@@ -318,15 +330,16 @@ HeadTemplate load_template(const std::string& dir_or_json) {
   for (const FeaturePoint& p : t.points) {
     if (p.ibug68 < 0) continue;
     if (const auto [it, inserted] = t.ibug68.emplace(p.ibug68, p.name); !inserted) {
-      r.fail(field_of(p, "ibug68"), "iBUG-68 index " + std::to_string(p.ibug68) + " also used by \"" +
-                                        it->second + "\"");
+      r.fail(field_of(p, "ibug68"),
+             "iBUG-68 index " + std::to_string(p.ibug68) + " also used by \"" + it->second + "\"");
     }
   }
   if (const auto it = root.find("ibug68"); it != root.end() && !it->is_null()) {
     r.object(*it, "ibug68");
     if (it->size() != t.ibug68.size()) {
       r.fail("ibug68", "holds " + std::to_string(it->size()) + " entries but " +
-                           std::to_string(t.ibug68.size()) + " feature points have an ibug68 index");
+                           std::to_string(t.ibug68.size()) +
+                           " feature points have an ibug68 index");
     }
     for (const auto& [key, value] : it->items()) {
       const std::string f = "ibug68." + key;
@@ -388,8 +401,8 @@ HeadTemplate load_template(const std::string& dir_or_json) {
   if (const auto it = root.find("vertex_mirror"); it != root.end() && !it->is_null()) {
     r.array(*it, "vertex_mirror");
     if (static_cast<Eigen::Index>(it->size()) != n_vertices) {
-      r.fail("vertex_mirror", "expected " + std::to_string(n_vertices) + " entries (one per vertex), got " +
-                                  std::to_string(it->size()));
+      r.fail("vertex_mirror", "expected " + std::to_string(n_vertices) +
+                                  " entries (one per vertex), got " + std::to_string(it->size()));
     }
     t.vertex_mirror.resize(n_vertices);
     for (Eigen::Index v = 0; v < n_vertices; ++v) {
@@ -398,13 +411,15 @@ HeadTemplate load_template(const std::string& dir_or_json) {
     }
     for (Eigen::Index v = 0; v < n_vertices; ++v) {
       if (t.vertex_mirror[t.vertex_mirror[v]] != v) {
-        r.fail("vertex_mirror[" + std::to_string(v) + "]", "not an involution (mirror of mirror is not itself)");
+        r.fail("vertex_mirror[" + std::to_string(v) + "]",
+               "not an involution (mirror of mirror is not itself)");
       }
     }
   }
 
   // Lip data (optional, each part on its own).
-  auto read_ids = [&](const json& parent, const char* key, const std::string& prefix, std::vector<int>& out) {
+  auto read_ids = [&](const json& parent, const char* key, const std::string& prefix,
+                      std::vector<int>& out) {
     const auto ids = parent.find(key);
     if (ids == parent.end() || ids->is_null()) return;
     const std::string f = prefix + "." + key;

@@ -53,7 +53,8 @@ json parse_json(const std::string& path, const std::string& text) {
       if (!keys.empty()) keys.pop_back();
     } else if (event == json::parse_event_t::key && !keys.empty()) {
       const std::string key = parsed.get<std::string>();
-      if (!keys.back().insert(key).second) fail(path, "\"" + key + "\" appears twice in one object");
+      if (!keys.back().insert(key).second)
+        fail(path, "\"" + key + "\" appears twice in one object");
     }
     return true;
   };
@@ -70,7 +71,8 @@ Eigen::Vector3d json_point(const std::string& path, const json& value, const std
     if (c.is_null()) fail(path, what + " has null (missing) coordinates");
   }
   if (value.size() == 2) fail(path, what + " is 2D; 3D landmarks [x, y, z] are needed");
-  if (value.size() != 3) fail(path, what + " has " + std::to_string(value.size()) + " coordinates, expected 3");
+  if (value.size() != 3)
+    fail(path, what + " has " + std::to_string(value.size()) + " coordinates, expected 3");
   Eigen::Vector3d p;
   for (int k = 0; k < 3; ++k) {
     if (!value[k].is_number()) fail(path, what + " has a coordinate that is not a number");
@@ -100,13 +102,15 @@ void add_named(const std::string& path, const HeadTemplate& t, Landmarks& out,
 
 void add_ibug(const std::string& path, const HeadTemplate& t, Landmarks& out, int ibug,
               const Eigen::Vector3d& p) {
-  if (ibug < 0 || ibug > 67) fail(path, "iBUG-68 index " + std::to_string(ibug) + " out of range 0-67");
+  if (ibug < 0 || ibug > 67)
+    fail(path, "iBUG-68 index " + std::to_string(ibug) + " out of range 0-67");
   const auto it = t.ibug68.find(ibug);
   if (it == t.ibug68.end()) {
     fail(path, "the template has no feature point for iBUG-68 point " + std::to_string(ibug));
   }
   if (!out.points.emplace(it->second, p).second) {
-    fail(path, "iBUG-68 point " + std::to_string(ibug) + " (\"" + it->second + "\") is given twice");
+    fail(path,
+         "iBUG-68 point " + std::to_string(ibug) + " (\"" + it->second + "\") is given twice");
   }
 }
 
@@ -119,7 +123,8 @@ Landmarks from_ibug_list(const std::string& path, const HeadTemplate& t,
   }
   Landmarks out;
   const int first = rows.size() == 68 ? 0 : 17;
-  for (std::size_t i = 0; i < rows.size(); ++i) add_ibug(path, t, out, first + static_cast<int>(i), rows[i]);
+  for (std::size_t i = 0; i < rows.size(); ++i)
+    add_ibug(path, t, out, first + static_cast<int>(i), rows[i]);
   out.source = path + " (" + layout + (rows.size() == 68 ? ", iBUG-68)" : ", iBUG-51)");
   return out;
 }
@@ -145,7 +150,8 @@ Landmarks from_project_json(const std::string& path, const HeadTemplate& t, cons
   return out;
 }
 
-std::vector<Eigen::Vector3d> json_rows(const std::string& path, const json& list, const std::string& what) {
+std::vector<Eigen::Vector3d> json_rows(const std::string& path, const json& list,
+                                       const std::string& what) {
   if (!list.is_array()) fail(path, what + " is not a list");
   std::vector<Eigen::Vector3d> rows;
   for (std::size_t i = 0; i < list.size(); ++i) {
@@ -156,11 +162,14 @@ std::vector<Eigen::Vector3d> json_rows(const std::string& path, const json& list
 
 Landmarks from_menpo(const std::string& path, const HeadTemplate& t, const json& root) {
   if (const auto lm = root.find("landmarks"); lm != root.end()) {  // version 2
-    if (!lm->is_object() || !lm->contains("points")) fail(path, "menpo 'landmarks' has no 'points'");
-    return from_ibug_list(path, t, json_rows(path, (*lm)["points"], "landmarks.points"), "menpo ljson");
+    if (!lm->is_object() || !lm->contains("points"))
+      fail(path, "menpo 'landmarks' has no 'points'");
+    return from_ibug_list(path, t, json_rows(path, (*lm)["points"], "landmarks.points"),
+                          "menpo ljson");
   }
   const auto groups = root.find("groups");
-  if (groups == root.end()) fail(path, "neither 'landmarks' nor 'groups': not a menpo landmark file");
+  if (groups == root.end())
+    fail(path, "neither 'landmarks' nor 'groups': not a menpo landmark file");
   std::vector<Eigen::Vector3d> rows;
   if (groups->is_array()) {  // version 1: the groups' points concatenated
     for (const json& group : *groups) {
@@ -168,7 +177,8 @@ Landmarks from_menpo(const std::string& path, const HeadTemplate& t, const json&
         fail(path, "menpo group without a 'landmarks' list");
       }
       for (const json& landmark : group["landmarks"]) {
-        if (!landmark.is_object() || !landmark.contains("point")) fail(path, "menpo landmark without 'point'");
+        if (!landmark.is_object() || !landmark.contains("point"))
+          fail(path, "menpo landmark without 'point'");
         rows.push_back(json_point(path, landmark["point"], "point " + std::to_string(rows.size())));
       }
     }
@@ -214,10 +224,13 @@ Landmarks load_json(const std::string& path, const HeadTemplate& t, bool ljson) 
 // NumPy .npy: magic, version, header length, a Python dict literal, then the data.
 Landmarks load_npy(const std::string& path, const HeadTemplate& t) {
   const std::string bytes = read_bytes(path);
-  if (bytes.size() < 10 || bytes.compare(0, 6, "\x93NUMPY") != 0) fail(path, "not a NumPy .npy file");
+  if (bytes.size() < 10 || bytes.compare(0, 6, "\x93NUMPY") != 0)
+    fail(path, "not a NumPy .npy file");
   const int major = static_cast<unsigned char>(bytes[6]);
   std::size_t header_length = 0, data_offset = 0;
-  auto byte = [&](std::size_t i) { return static_cast<std::size_t>(static_cast<unsigned char>(bytes[i])); };
+  auto byte = [&](std::size_t i) {
+    return static_cast<std::size_t>(static_cast<unsigned char>(bytes[i]));
+  };
   if (major == 1) {
     header_length = byte(8) | (byte(9) << 8);
     data_offset = 10 + header_length;
@@ -241,7 +254,8 @@ Landmarks load_npy(const std::string& path, const HeadTemplate& t) {
     return v;
   };
   std::size_t v = value_after("descr");
-  if (v >= header.size() || (header[v] != '\'' && header[v] != '"')) fail(path, "malformed .npy descr");
+  if (v >= header.size() || (header[v] != '\'' && header[v] != '"'))
+    fail(path, "malformed .npy descr");
   const std::size_t descr_end = header.find(header[v], v + 1);
   if (descr_end == std::string::npos) fail(path, "malformed .npy descr");
   const std::string descr = header.substr(v + 1, descr_end - v - 1);
@@ -251,7 +265,8 @@ Landmarks load_npy(const std::string& path, const HeadTemplate& t) {
   } else if (descr == "<f4") {
     item_size = 4;
   } else {
-    fail(path, "unsupported .npy dtype '" + descr + "' (expected little-endian float32 '<f4' or float64 '<f8')");
+    fail(path, "unsupported .npy dtype '" + descr +
+                   "' (expected little-endian float32 '<f4' or float64 '<f8')");
   }
   v = value_after("fortran_order");
   bool fortran = false;
@@ -267,11 +282,14 @@ Landmarks load_npy(const std::string& path, const HeadTemplate& t) {
   std::vector<long long> shape;
   std::stringstream dims(header.substr(v + 1, shape_end - v - 1));
   for (std::string dim; std::getline(dims, dim, ',');) {
-    dim.erase(std::remove_if(dim.begin(), dim.end(), [](unsigned char c) { return std::isspace(c); }), dim.end());
+    dim.erase(
+        std::remove_if(dim.begin(), dim.end(), [](unsigned char c) { return std::isspace(c); }),
+        dim.end());
     if (dim.empty()) continue;
     long long n = -1;
     const auto [end, ec] = std::from_chars(dim.data(), dim.data() + dim.size(), n);
-    if (ec != std::errc() || end != dim.data() + dim.size() || n < 0) fail(path, "malformed .npy shape");
+    if (ec != std::errc() || end != dim.data() + dim.size() || n < 0)
+      fail(path, "malformed .npy shape");
     shape.push_back(n);
   }
   if (shape.size() != 2 || shape[1] != 3) {
@@ -299,7 +317,8 @@ Landmarks load_npy(const std::string& path, const HeadTemplate& t) {
         rows[i][static_cast<Eigen::Index>(k)] = f;
       }
     }
-    if (!rows[i].allFinite()) fail(path, "point " + std::to_string(i) + " is not finite (NaN or Inf)");
+    if (!rows[i].allFinite())
+      fail(path, "point " + std::to_string(i) + " is not finite (NaN or Inf)");
   }
   return from_ibug_list(path, t, rows, "npy");
 }
@@ -340,12 +359,13 @@ Landmarks load_csv(const std::string& path, const HeadTemplate& t) {
     if (tokens.empty()) continue;
     const std::string where = "line " + std::to_string(line_number);
     if (tokens.size() != 3 && tokens.size() != 4) {
-      fail(path, where + ": expected 'x, y, z' or 'label, x, y, z', got " + std::to_string(tokens.size()) +
-                     " fields");
+      fail(path, where + ": expected 'x, y, z' or 'label, x, y, z', got " +
+                     std::to_string(tokens.size()) + " fields");
     }
     Eigen::Vector3d p;
     bool numeric = true;
-    for (int k = 0; k < 3; ++k) numeric = numeric && parse_double(tokens[tokens.size() - 3 + k], p[k]);
+    for (int k = 0; k < 3; ++k)
+      numeric = numeric && parse_double(tokens[tokens.size() - 3 + k], p[k]);
     if (!numeric) {
       if (!seen_row && columns == 0) {  // the header line
         columns = -1;
@@ -385,7 +405,8 @@ void reject_coincident(const std::string& path, const Landmarks& landmarks) {
   for (auto a = landmarks.points.begin(); a != landmarks.points.end(); ++a) {
     for (auto b = std::next(a); b != landmarks.points.end(); ++b) {
       if ((a->second - b->second).norm() <= tolerance) {
-        fail(path, "landmarks \"" + a->first + "\" and \"" + b->first + "\" are at the same position");
+        fail(path,
+             "landmarks \"" + a->first + "\" and \"" + b->first + "\" are at the same position");
       }
     }
   }
@@ -411,7 +432,8 @@ Landmarks load_landmarks(const std::string& path, const HeadTemplate& t) {
   } else if (ext == ".csv" || ext == ".txt") {
     out = load_csv(path, t);
   } else {
-    fail(path, "unsupported landmark file extension '" + ext + "' (expected .json, .ljson, .npy, .csv or .txt)");
+    fail(path, "unsupported landmark file extension '" + ext +
+                   "' (expected .json, .ljson, .npy, .csv or .txt)");
   }
   if (out.points.empty()) fail(path, "no landmarks");
   reject_coincident(path, out);
@@ -436,7 +458,8 @@ void save_landmarks(const std::string& path, const Landmarks& landmarks) {
 }
 
 Landmarks complete_key_points(const Landmarks& landmarks, const HeadTemplate& t) {
-  const std::string what = "complete_key_points" + (landmarks.source.empty() ? "" : " (" + landmarks.source + ")");
+  const std::string what =
+      "complete_key_points" + (landmarks.source.empty() ? "" : " (" + landmarks.source + ")");
   for (const auto& [name, p] : landmarks.points) {
     if (!t.has_point(name)) throw InvalidInput(what + ": unknown landmark \"" + name + "\"");
   }

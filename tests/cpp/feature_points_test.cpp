@@ -30,7 +30,8 @@ Landmarks moved_keys(double scale, const Eigen::Matrix3d& R, const Eigen::Vector
   return l;
 }
 
-Eigen::MatrixXd moved_template(double scale, const Eigen::Matrix3d& R, const Eigen::Vector3d& shift) {
+Eigen::MatrixXd moved_template(double scale, const Eigen::Matrix3d& R,
+                               const Eigen::Vector3d& shift) {
   const Eigen::MatrixXd P = generic().positions();
   return ((scale * P * R.transpose()).rowwise() + shift.transpose()).eval();
 }
@@ -51,7 +52,8 @@ TEST(TwoPointAffine, RecoversAKnownSimilarityExactly) {
   EXPECT_LE((apply_two_point_affine(m, p1) - map(p1)).norm(), 1e-14);
   EXPECT_LE((apply_two_point_affine(m, p2) - map(p2)).norm(), 1e-14);
   // Distances scale by s and angles are kept: a similarity, not a general affine map.
-  EXPECT_NEAR((apply_two_point_affine(m, p3) - apply_two_point_affine(m, p1)).norm(), s * (p3 - p1).norm(), 1e-12);
+  EXPECT_NEAR((apply_two_point_affine(m, p3) - apply_two_point_affine(m, p1)).norm(),
+              s * (p3 - p1).norm(), 1e-12);
 }
 
 TEST(TwoPointAffine, RejectsCoincidentOrNonFiniteControlPoints) {
@@ -61,15 +63,18 @@ TEST(TwoPointAffine, RejectsCoincidentOrNonFiniteControlPoints) {
 }
 
 TEST(DeriveFeaturePoints, TemplateKeyPointsGiveTheTemplate) {
-  const Eigen::MatrixXd P = derive_feature_points(generic(), moved_keys(1.0, Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero()));
+  const Eigen::MatrixXd P = derive_feature_points(
+      generic(), moved_keys(1.0, Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero()));
   ASSERT_EQ(P.rows(), static_cast<Eigen::Index>(generic().points.size()));
   EXPECT_LE((P - generic().positions()).cwiseAbs().maxCoeff(), 1e-15);
 }
 
 TEST(DeriveFeaturePoints, UniformScaleAndTranslationAreFollowedExactly) {
   const Eigen::Vector3d shift(0.02, -0.01, 0.035);
-  const Eigen::MatrixXd P = derive_feature_points(generic(), moved_keys(1.15, Eigen::Matrix3d::Identity(), shift));
-  EXPECT_LE((P - moved_template(1.15, Eigen::Matrix3d::Identity(), shift)).cwiseAbs().maxCoeff(), 1e-14);
+  const Eigen::MatrixXd P =
+      derive_feature_points(generic(), moved_keys(1.15, Eigen::Matrix3d::Identity(), shift));
+  EXPECT_LE((P - moved_template(1.15, Eigen::Matrix3d::Identity(), shift)).cwiseAbs().maxCoeff(),
+            1e-14);
 }
 
 TEST(DeriveFeaturePoints, RotationInAViewIsFollowedInThatView) {
@@ -80,7 +85,8 @@ TEST(DeriveFeaturePoints, RotationInAViewIsFollowedInThatView) {
   const Eigen::MatrixXd rolled_truth = moved_template(0.9, roll, shift);
   EXPECT_LE((rolled.col(0) - rolled_truth.col(0)).cwiseAbs().maxCoeff(), 1e-14);
   // A pitch (about x) is a similarity of the side view: z follows exactly.
-  const Eigen::Matrix3d pitch = Eigen::AngleAxisd(-0.2, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const Eigen::Matrix3d pitch =
+      Eigen::AngleAxisd(-0.2, Eigen::Vector3d::UnitX()).toRotationMatrix();
   const Eigen::MatrixXd pitched = derive_feature_points(generic(), moved_keys(1.1, pitch, shift));
   const Eigen::MatrixXd pitched_truth = moved_template(1.1, pitch, shift);
   EXPECT_LE((pitched.col(2) - pitched_truth.col(2)).cwiseAbs().maxCoeff(), 1e-14);
@@ -160,7 +166,7 @@ TEST(Backproject, LandsOnTheVisibleSideOfASphere) {
   ASSERT_TRUE(front.hit.all());
   const ClosestPoints on = scan.closest_points(front.points);
   for (int i = 0; i < 30; ++i) {
-    EXPECT_LE(on.distances[i], 1e-12) << i;               // on the surface
+    EXPECT_LE(on.distances[i], 1e-12) << i;                // on the surface
     EXPECT_GT(front.points(i, 2), 0.0) << i;               // the half facing the viewer
     EXPECT_NEAR(front.points(i, 0), points(i, 0), 1e-12);  // moved along the view only
     EXPECT_NEAR(front.points(i, 1), points(i, 1), 1e-12);
@@ -186,7 +192,8 @@ TEST(BackOfHead, TemplatePointsGiveTheTemplateBack) {
   ASSERT_FALSE(t.back_points.empty());
   const Eigen::MatrixXd B = back_of_head_points(t, t.positions());
   for (std::size_t i = 0; i < t.back_points.size(); ++i) {
-    EXPECT_LE((B.row(static_cast<Eigen::Index>(i)).transpose() - t.back_points[i].position).norm(), 1e-15);
+    EXPECT_LE((B.row(static_cast<Eigen::Index>(i)).transpose() - t.back_points[i].position).norm(),
+              1e-15);
   }
 }
 
@@ -215,7 +222,8 @@ TEST(BackOfHead, ScaleWithTheSideViewProportion) {
 TEST(MirrorEdit, ReflectsTheEditedSideOntoTheOther) {
   const HeadTemplate& t = generic();
   Eigen::MatrixXd P = t.positions();
-  const int left = t.index_of("eye_outer_corner_left"), right = t.index_of("eye_outer_corner_right");
+  const int left = t.index_of("eye_outer_corner_left"),
+            right = t.index_of("eye_outer_corner_right");
   P.row(left) += Eigen::RowVector3d(0.003, -0.002, 0.001);
   const Eigen::MatrixXd M = mirror_edit(t, P, {"eye_outer_corner_left"});
   EXPECT_EQ(M.row(left), P.row(left));
@@ -237,7 +245,8 @@ TEST(MirrorEdit, MirroringASymmetricTemplateChangesNothing) {
   }
   const Eigen::MatrixXd M = mirror_edit(t, t.positions(), left);
   EXPECT_LE((M - t.positions()).cwiseAbs().maxCoeff(), 1e-12);
-  EXPECT_THROW(mirror_edit(t, t.positions(), {"eye_outer_corner_left", "eye_outer_corner_right"}), InvalidInput);
+  EXPECT_THROW(mirror_edit(t, t.positions(), {"eye_outer_corner_left", "eye_outer_corner_right"}),
+               InvalidInput);
   EXPECT_THROW(mirror_edit(t, t.positions(), {"no_such_point"}), InvalidInput);
   EXPECT_THROW(mirror_edit(t, t.positions().topRows(3), {}), InvalidInput);
 }

@@ -46,7 +46,8 @@ std::string load_error(const std::function<void(json&)>& edit) {
     load_template(path);
   } catch (const InvalidInput& e) {
     const std::string message = e.what();
-    EXPECT_NE(message.find(path), std::string::npos) << "message does not name the file: " << message;
+    EXPECT_NE(message.find(path), std::string::npos)
+        << "message does not name the file: " << message;
     return message;
   }
   return "";
@@ -89,8 +90,8 @@ TEST(HeadTemplate, PointsAreOnTheirVerticesInIndexOrder) {
     if (p.key) {
       EXPECT_TRUE(p.front_drivers[0].empty());
     } else {
-      for (const std::string& d : {p.front_drivers[0], p.front_drivers[1], p.side_drivers[0],
-                                   p.side_drivers[1]}) {
+      for (const std::string& d :
+           {p.front_drivers[0], p.front_drivers[1], p.side_drivers[0], p.side_drivers[1]}) {
         EXPECT_TRUE(t.points[t.index_of(d)].key) << p.name << " driven by " << d;
       }
     }
@@ -120,9 +121,9 @@ TEST(HeadTemplate, IbugNamesAgreeWithThePointRecords) {
 
 TEST(HeadTemplate, AcceptsAJsonPathAndOptionalFieldsAbsent) {
   const std::string path = write_edited([](json& j) {
-    for (const char* field : {"back_of_head_points", "vertex_mirror", "lip_contours", "lip_frames",
-                              "lip_regions", "vertex_groups",
-                              "units", "counts", "grid", "mirror_pairs"}) {
+    for (const char* field :
+         {"back_of_head_points", "vertex_mirror", "lip_contours", "lip_frames", "lip_regions",
+          "vertex_groups", "units", "counts", "grid", "mirror_pairs"}) {
       j.erase(field);
     }
   });
@@ -148,10 +149,11 @@ TEST(HeadTemplate, ReadsLipDataAsStored) {
     EXPECT_EQ(t.lips.frame_lower, j["lip_frames"]["lower"].get<std::vector<std::string>>());
   }
   const std::string path = write_edited([](json& j) {
-    j["lip_contours"] = {{"upper_lip", {5, 6, 7}},
-                         {"lower_lip", {8, 9}},
-                         {"window", {{"u_min", -0.5}, {"u_max", 0.5}, {"v_min", -0.1}, {"v_max", 0.0}}},
-                         {"window_from", {"chin", "nose_tip"}}};
+    j["lip_contours"] = {
+        {"upper_lip", {5, 6, 7}},
+        {"lower_lip", {8, 9}},
+        {"window", {{"u_min", -0.5}, {"u_max", 0.5}, {"v_min", -0.1}, {"v_max", 0.0}}},
+        {"window_from", {"chin", "nose_tip"}}};
     j["lip_frames"] = {{"upper", {"nose_tip", "chin"}}, {"lower", {"chin"}}};
     j["lip_regions"] = {{"upper_lip", {1, 2}}, {"lower_lip", {3}}};
   });
@@ -192,8 +194,7 @@ TEST(HeadTemplate, EveryProblemNamesTheField) {
       {nt + ".name'", [&](json& j) { j["feature_points"][nose_tip].erase("name"); }},
       {".name'", [&](json& j) { j["feature_points"][nose_tip]["name"] = "chin"; }},
       {".index'", [&](json& j) { j["feature_points"][nose_tip]["index"] = 0; }},
-      {nt + ".position'",
-       [&](json& j) { j["feature_points"][nose_tip]["position"][2] = 0.5; }},
+      {nt + ".position'", [&](json& j) { j["feature_points"][nose_tip]["position"][2] = 0.5; }},
       {"already holds",
        [&](json& j) {
          j["feature_points"][nose_tip]["vertex"] = j["feature_points"][non_key]["vertex"];
@@ -204,30 +205,45 @@ TEST(HeadTemplate, EveryProblemNamesTheField) {
       {nk + ".drivers.side'",
        [&](json& j) { j["feature_points"][non_key]["drivers"]["side"][1] = "jaw_contour_6_left"; }},
       {nk + ".drivers.front'",
-       [&](json& j) { j["feature_points"][non_key]["drivers"]["front"] = {"chin", "chin"}; }},
+       [&](json& j) {
+         j["feature_points"][non_key]["drivers"]["front"] = {"chin", "chin"};
+       }},
       {nk + ".drivers'", [&](json& j) { j["feature_points"][non_key]["drivers"] = nullptr; }},
       {nt + ".mirror'", [&](json& j) { j["feature_points"][nose_tip]["mirror"] = "chin"; }},
       {nt + ".estimate_from'",
-       [&](json& j) { j["feature_points"][nose_tip]["estimate_from"] = {"chin", "jaw_contour_7_left", "nasion"}; }},
+       [&](json& j) {
+         j["feature_points"][nose_tip]["estimate_from"] = {"chin", "jaw_contour_7_left", "nasion"};
+       }},
       {"'registration_landmarks[0]'",
        [](json& j) { j["registration_landmarks"][0] = "jaw_contour_7_left"; }},
       {"'registration_landmarks'",
-       [](json& j) { j["registration_landmarks"] = {"nose_tip", "chin"}; }},
+       [](json& j) {
+         j["registration_landmarks"] = {"nose_tip", "chin"};
+       }},
       {"'vertex_mirror'", [](json& j) { j["vertex_mirror"].erase(j["vertex_mirror"].size() - 1); }},
       {"'vertex_mirror[1]'", [](json& j) { j["vertex_mirror"][1] = 2; }},
       {"'vertex_groups.face[0]'", [](json& j) { j["vertex_groups"]["face"][0] = 99999999; }},
       {"'ibug68.30'", [](json& j) { j["ibug68"]["30"] = "chin"; }},
-      {"'lip_frames.upper[0]'", [](json& j) { j["lip_frames"] = {{"upper", {"nowhere"}}}; }},
-      {"'lip_regions.lower_lip[0]'", [](json& j) { j["lip_regions"] = {{"lower_lip", {-3}}}; }},
+      {"'lip_frames.upper[0]'",
+       [](json& j) {
+         j["lip_frames"] = {{"upper", {"nowhere"}}};
+       }},
+      {"'lip_regions.lower_lip[0]'",
+       [](json& j) {
+         j["lip_regions"] = {{"lower_lip", {-3}}};
+       }},
       {"'lip_contours.window.v_max'",
-       [](json& j) { j["lip_contours"] = {{"window", {{"u_min", 0}, {"u_max", 1}, {"v_min", 0}}}}; }},
+       [](json& j) {
+         j["lip_contours"] = {{"window", {{"u_min", 0}, {"u_max", 1}, {"v_min", 0}}}};
+       }},
       {"'back_of_head_points[0].reference'",
        [](json& j) { j["back_of_head_points"][0]["reference"] = "nowhere"; }},
   };
   for (const Case& c : cases) {
     const std::string message = load_error(c.edit);
     ASSERT_FALSE(message.empty()) << "no error for " << c.field;
-    EXPECT_NE(message.find(c.field), std::string::npos) << "expected " << c.field << " in: " << message;
+    EXPECT_NE(message.find(c.field), std::string::npos)
+        << "expected " << c.field << " in: " << message;
   }
 }
 
@@ -250,9 +266,9 @@ TEST(HeadTemplate, LoadsAUsersOwnTemplate) {
   std::filesystem::create_directories(dir);
   Mesh cube = test::make_cube_quads();
   save_mesh(dir + "/cube.obj", cube);
-  auto point = [&](const std::string& name, int index, int vertex, bool key, const std::string& side,
-                   const std::string& mirror) {
-    json p = {{"name", name}, {"index", index}, {"vertex", vertex}, {"key", key},
+  auto point = [&](const std::string& name, int index, int vertex, bool key,
+                   const std::string& side, const std::string& mirror) {
+    json p = {{"name", name}, {"index", index},   {"vertex", vertex}, {"key", key},
               {"side", side}, {"mirror", mirror}, {"ibug68", nullptr}};
     if (!key) p["drivers"] = {{"front", {"a", "b"}}, {"side", {"a", "c"}}};
     return p;

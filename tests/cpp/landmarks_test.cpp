@@ -61,9 +61,11 @@ std::string csv_text(const std::vector<Eigen::Vector3d>& rows, const std::string
 }
 
 // A .npy file as numpy writes it: magic, version 1.0, header padded to 64 bytes, data.
-std::string write_npy(const std::vector<Eigen::Vector3d>& rows, const std::string& descr, bool fortran) {
-  std::string header = "{'descr': '" + descr + "', 'fortran_order': " + (fortran ? "True" : "False") +
-                       ", 'shape': (" + std::to_string(rows.size()) + ", 3), }";
+std::string write_npy(const std::vector<Eigen::Vector3d>& rows, const std::string& descr,
+                      bool fortran) {
+  std::string header = "{'descr': '" + descr +
+                       "', 'fortran_order': " + (fortran ? "True" : "False") + ", 'shape': (" +
+                       std::to_string(rows.size()) + ", 3), }";
   while ((10 + header.size() + 1) % 64 != 0) header += ' ';
   header += '\n';
   std::string bytes = "\x93NUMPY";
@@ -135,25 +137,30 @@ TEST(Landmarks, ProjectJsonRoundTripIsExact) {
 }
 
 TEST(Landmarks, IbugJsonLists) {
-  expect_ibug(load_landmarks(test::write_text(".json", json_rows(ibug_rows(68)).dump()), generic()), 68, 0);
-  expect_ibug(load_landmarks(test::write_text(".json", json_rows(ibug_rows(51)).dump()), generic()), 51, 0);
+  expect_ibug(load_landmarks(test::write_text(".json", json_rows(ibug_rows(68)).dump()), generic()),
+              68, 0);
+  expect_ibug(load_landmarks(test::write_text(".json", json_rows(ibug_rows(51)).dump()), generic()),
+              51, 0);
 }
 
 TEST(Landmarks, MenpoLjsonVersions) {
   const std::vector<Eigen::Vector3d> rows = ibug_rows(68);
-  const json v2 = {{"version", 2}, {"labels", json::array()}, {"landmarks", {{"points", json_rows(rows)}}}};
+  const json v2 = {
+      {"version", 2}, {"labels", json::array()}, {"landmarks", {{"points", json_rows(rows)}}}};
   expect_ibug(load_landmarks(test::write_text(".ljson", v2.dump()), generic()), 68, 0);
 
   json v1 = {{"version", 1}, {"groups", json::array()}};
   json group = {{"label", "all"}, {"landmarks", json::array()}};
-  for (const Eigen::Vector3d& p : ibug_rows(51)) group["landmarks"].push_back({{"point", {p.x(), p.y(), p.z()}}});
+  for (const Eigen::Vector3d& p : ibug_rows(51))
+    group["landmarks"].push_back({{"point", {p.x(), p.y(), p.z()}}});
   v1["groups"].push_back(group);
   expect_ibug(load_landmarks(test::write_text(".ljson", v1.dump()), generic()), 51, 0);
 
-  const json v3 = {{"version", 3},
-                   {"groups",
-                    {{"face_ibug_68", {{"landmarks", {{"points", json_rows(rows)}}}, {"labels", json::array()}}},
-                     {"other", {{"landmarks", {{"points", json_rows({rows[0], rows[1]})}}}}}}}};
+  const json v3 = {
+      {"version", 3},
+      {"groups",
+       {{"face_ibug_68", {{"landmarks", {{"points", json_rows(rows)}}}, {"labels", json::array()}}},
+        {"other", {{"landmarks", {{"points", json_rows({rows[0], rows[1]})}}}}}}}};
   expect_ibug(load_landmarks(test::write_text(".ljson", v3.dump()), generic()), 68, 0);
 
   json flat = v2;
@@ -180,9 +187,11 @@ TEST(Landmarks, NumpyFiles) {
 }
 
 TEST(Landmarks, CsvAndText) {
-  expect_ibug(load_landmarks(test::write_text(".csv", "x,y,z\n" + csv_text(ibug_rows(68), ",")), generic()),
-              68, 0);
-  expect_ibug(load_landmarks(test::write_text(".txt", "# iBUG-51\n" + csv_text(ibug_rows(51), " ")), generic()),
+  expect_ibug(
+      load_landmarks(test::write_text(".csv", "x,y,z\n" + csv_text(ibug_rows(68), ",")), generic()),
+      68, 0);
+  expect_ibug(load_landmarks(test::write_text(".txt", "# iBUG-51\n" + csv_text(ibug_rows(51), " ")),
+                             generic()),
               51, 0);
   std::ostringstream labelled;
   labelled.precision(17);
@@ -209,19 +218,24 @@ TEST(Landmarks, Errors) {
   expect_load_error(test::write_text(".pts", "1 2 3\n"), "extension");
   expect_load_error(test::write_text(".json", "[]"), "no landmarks");
   expect_load_error(test::write_text(".csv", "x,y,z\n"), "no landmarks");
-  expect_load_error(test::write_text(".json", R"({"format": "head_recon.landmarks", "version": 1, "points": {}})"),
-                    "no landmarks");
+  expect_load_error(
+      test::write_text(".json",
+                       R"({"format": "head_recon.landmarks", "version": 1, "points": {}})"),
+      "no landmarks");
   std::vector<Eigen::Vector3d> rows = ibug_rows(68);
   rows.pop_back();
   expect_load_error(test::write_text(".json", json_rows(rows).dump()), "got 67");
   expect_load_error(test::write_text(".csv", csv_text(rows, ",")), "got 67");
   expect_load_error(test::write_text(".csv", "1,2,3\n4,nan,6\n"), "not finite");
   expect_load_error(test::write_text(".json", "{\"format\": "), "malformed JSON");
-  expect_load_error(test::write_text(".json", R"({"format": "head_recon.landmarks", "version": 2, "points": {}})"),
-                    "version");
+  expect_load_error(
+      test::write_text(".json",
+                       R"({"format": "head_recon.landmarks", "version": 2, "points": {}})"),
+      "version");
 
   const std::string unknown = test::write_text(
-      ".json", R"({"format": "head_recon.landmarks", "version": 1, "points": {"nose_top": [1, 2, 3]}})");
+      ".json",
+      R"({"format": "head_recon.landmarks", "version": 1, "points": {"nose_top": [1, 2, 3]}})");
   expect_load_error(unknown, "unknown landmark \"nose_top\"");
   expect_load_error(unknown, generic().points[0].name);  // the valid names are listed
 
@@ -251,7 +265,8 @@ TEST(Landmarks, FiftyOneInnerPointsGiveEveryKeyPointByEstimation) {
   }
   EXPECT_EQ(complete.estimated, expected_estimated);
   EXPECT_FALSE(expected_estimated.empty());
-  for (const auto& [name, p] : given.points) EXPECT_EQ(complete.points.at(name), p);  // kept as given
+  for (const auto& [name, p] : given.points)
+    EXPECT_EQ(complete.points.at(name), p);  // kept as given
 }
 
 TEST(Landmarks, EstimationFollowsTheGivenPointsNotTheTemplate) {
@@ -261,7 +276,8 @@ TEST(Landmarks, EstimationFollowsTheGivenPointsNotTheTemplate) {
   const FeaturePoint& forehead = t.points[t.index_of("forehead_center")];
   ASSERT_FALSE(forehead.estimate_from.empty());
   Landmarks moved = given;
-  for (const std::string& name : forehead.estimate_from) moved.points[name] += Eigen::Vector3d(0, 25, 0);
+  for (const std::string& name : forehead.estimate_from)
+    moved.points[name] += Eigen::Vector3d(0, 25, 0);
   const Landmarks a = complete_key_points(given, t), b = complete_key_points(moved, t);
   EXPECT_NEAR((b.points.at(forehead.name) - a.points.at(forehead.name)).y(), 25.0, 1e-9);
 }
@@ -273,7 +289,8 @@ TEST(Landmarks, MissingKeyPointsThatCannotBeEstimatedAreNamed) {
   l.points["chin"] = posed("chin");
   const std::string message = error_of([&] { complete_key_points(l, t); });
   EXPECT_NE(message.find("nasion"), std::string::npos) << message;
-  EXPECT_NE(message.find("forehead_center (estimated from points not given"), std::string::npos) << message;
+  EXPECT_NE(message.find("forehead_center (estimated from points not given"), std::string::npos)
+      << message;
   EXPECT_EQ(message.find("nose_tip"), std::string::npos) << message;  // given: not missing
 
   // Estimate-from points all on one line cannot give a rotation.

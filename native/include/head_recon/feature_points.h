@@ -41,7 +41,7 @@ struct BackprojectOptions {
 };
 
 struct Backprojection {
-  Eigen::MatrixXd points;                 ///< #P by 3: the hits, or the input point on a miss
+  Eigen::MatrixXd points;                     ///< #P by 3: the hits, or the input point on a miss
   Eigen::Array<bool, Eigen::Dynamic, 1> hit;  ///< #P
 };
 
@@ -68,7 +68,8 @@ Backprojection backproject(const Eigen::MatrixXd& points, const ScanSurface& sca
 /// derive_feature_points' result. Throws InvalidInput for a wrong shape, NaN/Inf, a
 /// negative or non-finite proportion, a template without back points, or key points that
 /// all coincide with the reference in the side view.
-Eigen::MatrixXd back_of_head_points(const HeadTemplate& t, const Eigen::MatrixXd& generic_side_view_points,
+Eigen::MatrixXd back_of_head_points(const HeadTemplate& t,
+                                    const Eigen::MatrixXd& generic_side_view_points,
                                     double proportion = 1.0);
 
 /// Symmetric editing (thesis 3.5): returns points (#points by 3, row i for t.points[i])

@@ -18,13 +18,13 @@ namespace head_recon {
 /// One named feature point of the template, bound to a mesh vertex.
 struct FeaturePoint {
   std::string name;
-  int index = -1;      ///< position in HeadTemplate::points (the JSON's `index`)
-  int vertex = -1;     ///< the mesh vertex it is bound to
-  bool key = false;    ///< placed by the user (true) or derived from key points (false)
-  std::string side;    ///< "left" (x > 0), "right" (x < 0) or "mid"
-  std::string region;  ///< e.g. "face", "eyelids", "upper_lip"
-  std::string mirror;  ///< name of the mirror point (itself for midline points)
-  int ibug68 = -1;     ///< iBUG-68 index, or -1
+  int index = -1;       ///< position in HeadTemplate::points (the JSON's `index`)
+  int vertex = -1;      ///< the mesh vertex it is bound to
+  bool key = false;     ///< placed by the user (true) or derived from key points (false)
+  std::string side;     ///< "left" (x > 0), "right" (x < 0) or "mid"
+  std::string region;   ///< e.g. "face", "eyelids", "upper_lip"
+  std::string mirror;   ///< name of the mirror point (itself for midline points)
+  int ibug68 = -1;      ///< iBUG-68 index, or -1
   bool ibug51 = false;  ///< has an iBUG-51 equivalent (iBUG-68 index 17-67)
   /// Non-key points: the two key points driving it in the front view (x, y) and in the
   /// side view (z, y) by the map of thesis eq. 3.2. Empty strings for key points.
@@ -71,8 +71,8 @@ struct HeadTemplate {
   std::map<std::string, int> point_index;                 ///< name -> index into points
   std::vector<std::string> registration_landmarks;        ///< key point names, >= 3
   std::vector<BackPoint> back_points;                     ///< empty when the JSON has none
-  std::map<int, std::string> ibug68;  ///< iBUG-68 index -> feature point name
-  Eigen::VectorXi vertex_mirror;      ///< #V mirror vertex ids, or empty when absent
+  std::map<int, std::string> ibug68;                      ///< iBUG-68 index -> feature point name
+  Eigen::VectorXi vertex_mirror;  ///< #V mirror vertex ids, or empty when absent
   /// Lip data of thesis 3.6.1-3.6.3 (`lip_contours`, `lip_frames`, `lip_regions`); every
   /// part empty when the JSON does not have it.
   LipData lips;
