@@ -16,6 +16,7 @@
 #include "head_recon/exceptions.h"
 #include "head_recon/io.h"
 #include "head_recon/mesh_info.h"
+#include "head_recon/pipeline.h"
 #include "head_recon/registration.h"
 #include "head_recon/subdivision.h"
 #include "head_recon/version.h"
@@ -37,6 +38,11 @@ const char* kUsage =
     "                                from point pairs; writes A transformed onto B\n"
     "  distance A B [--samples N] [--json]\n"
     "                                A->B and B->A surface distances: mean, RMS, P95, max\n"
+    "  fit --scan S --landmarks L --out OUT [--report R.json] [--subdiv N] [--template DIR]\n"
+    "      [--mode normal|cylindrical] [--generic-frame]\n"
+    "                                the whole pipeline: a head with the template's topology\n"
+    "                                fitted to the scan (L: head_recon landmark JSON, or iBUG-68\n"
+    "                                / 51 points as JSON list, .ljson, .npy or .csv)\n"
     "  subdivide IN OUT [--levels N] Catmull-Clark (quad meshes) or Loop (triangles), N levels\n"
     "\n"
     "--json prints the result as JSON instead of text; --report R.json also writes it.\n"
@@ -347,6 +353,94 @@ int cmd_subdivide(const std::vector<std::string>& argv) {
   return 0;
 }
 
+#ifndef HEAD_RECON_TEMPLATE_DIR
+#define HEAD_RECON_TEMPLATE_DIR "blend_templates"
+#endif
+
+int cmd_fit(const std::vector<std::string>& argv) {
+  const Args args = Args::parse(argv, {"scan", "landmarks", "out", "report", "subdiv", "template", "mode"},
+                                {"generic-frame", "json"});
+  if (!args.positional.empty()) throw InvalidInput("fit takes no positional arguments: " + args.positional[0]);
+  const std::string& scan_path = args.require("scan");
+  const std::string& landmarks_path = args.require("landmarks");
+  const std::string& out_path = args.require("out");
+  const std::string template_dir = args.values.count("template") ? args.values.at("template") : HEAD_RECON_TEMPLATE_DIR;
+  head_recon::FitOptions options;
+  if (args.values.count("subdiv")) {
+    try {
+      options.subdivision_levels = std::stoi(args.values.at("subdiv"));
+    } catch (const std::exception&) {
+      throw InvalidInput("--subdiv must be a whole number, got '" + args.values.at("subdiv") + "'");
+    }
+  }
+  if (args.values.count("mode")) {
+    const std::string& mode = args.values.at("mode");
+    if (mode == "normal") options.mode = head_recon::ProjectionMode::normal;
+    else if (mode == "cylindrical") options.mode = head_recon::ProjectionMode::cylindrical;
+    else throw InvalidInput("--mode must be normal or cylindrical, got '" + mode + "'");
+  }
+  options.output_in_scan_frame = !args.flag("generic-frame");
+  const head_recon::HeadTemplate t = head_recon::load_template(template_dir);
+  const head_recon::Mesh scan = head_recon::load_mesh(scan_path);
+  const head_recon::Landmarks landmarks = head_recon::load_landmarks(landmarks_path, t);
+  head_recon::FitResult fit;
+  try {
+    fit = head_recon::fit_head(scan, landmarks, t, options);
+  } catch (const InvalidInput& e) {
+    throw InvalidInput(scan_path + ": " + e.what());
+  }
+  head_recon::save_mesh(out_path, fit.mesh);
+  const head_recon::FitReport& r = fit.report;
+  Json seconds = Json::object();
+  for (const auto& s : r.seconds) seconds[s.stage] = s.seconds;
+  Json residuals = Json::object();
+  double worst = 0;
+  for (const auto& [name, d] : r.landmark_residuals) {
+    residuals[name] = d;
+    worst = std::max(worst, d);
+  }
+  Json j = {{"scan", scan_path},
+            {"landmarks", landmarks_path},
+            {"template", t.json_path},
+            {"out", out_path},
+            {"seconds", seconds},
+            {"total_seconds", r.total_seconds},
+            {"scan_vertices", r.scan_vertices},
+            {"scan_faces", r.scan_faces},
+            {"scan_was_point_cloud", r.scan_was_point_cloud},
+            {"holes_filled", r.holes_filled},
+            {"registration", {{"scale", r.scan_to_generic.scale}, {"rms_generic_units", r.registration_rms}}},
+            {"estimated_key_points", r.estimated_key_points},
+            {"feature_points_on_scan", r.feature_points_on_scan},
+            {"fine_fit", {{"moved", r.fine_fit_moved}, {"no_hit", r.fine_fit_no_hit}, {"too_far", r.fine_fit_too_far}}},
+            {"vertices", fit.mesh.V.rows()},
+            {"faces", fit.mesh.F.rows()},
+            {"scan_to_result", {{"mean", r.scan_to_result_mean}, {"p95", r.scan_to_result_p95}, {"max", r.scan_to_result_max}}},
+            {"result_to_scan", {{"mean", r.result_to_scan_mean}, {"p95", r.result_to_scan_p95}, {"max", r.result_to_scan_max}}},
+            {"self_intersections", {{"before_repair", r.intersections_before_repair}, {"after", r.intersections}}},
+            {"flipped_triangles", {{"before_repair", r.flipped_before_repair}, {"after", r.flipped}}},
+            {"landmark_residuals", residuals},
+            {"topology_identical", r.topology_identical}};
+  write_report(args, j);
+  if (args.flag("json")) {
+    print_json(j);
+    return 0;
+  }
+  std::cout << std::setprecision(4) << "fitted " << t.json_path << " to " << scan_path << " in " << r.total_seconds
+            << " s\n";
+  for (const auto& s : r.seconds) std::cout << "  " << std::left << std::setw(16) << s.stage << s.seconds << " s\n";
+  std::cout << "  result          " << fit.mesh.V.rows() << " vertices, " << fit.mesh.F.rows() << " faces, topology "
+            << (r.topology_identical ? "identical to the template's" : "DIFFERENT from the template's") << '\n'
+            << "  scan->result    mean " << r.scan_to_result_mean << "  p95 " << r.scan_to_result_p95 << "  max "
+            << r.scan_to_result_max << " (scan units)\n"
+            << "  result->scan    mean " << r.result_to_scan_mean << "  p95 " << r.result_to_scan_p95 << "  max "
+            << r.result_to_scan_max << '\n'
+            << "  landmarks       worst residual " << worst << '\n'
+            << "  self-intersections " << r.intersections << ", flipped " << r.flipped << '\n'
+            << "wrote " << out_path << '\n';
+  return 0;
+}
+
 int run(const std::vector<std::string>& args) {
   if (args.empty()) {
     std::cerr << kUsage;
@@ -366,6 +460,7 @@ int run(const std::vector<std::string>& args) {
   if (command == "register") return cmd_register(rest);
   if (command == "distance") return cmd_distance(rest);
   if (command == "subdivide") return cmd_subdivide(rest);
+  if (command == "fit") return cmd_fit(rest);
   throw InvalidInput("unknown command '" + command + "' (see head-recon --help)");
 }
 

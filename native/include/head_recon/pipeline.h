@@ -1,0 +1,73 @@
+#pragma once
+// The whole fit (DESIGN.md pipeline): scan + landmarks + template -> a head with the
+// template's (subdivided) topology. Chains the stages; each stage's own header documents
+// its method.
+
+#include <Eigen/Core>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "head_recon/fine_fit.h"
+#include "head_recon/head_template.h"
+#include "head_recon/landmarks.h"
+#include "head_recon/mesh.h"
+#include "head_recon/registration.h"
+
+namespace head_recon {
+
+struct FitOptions {
+  int subdivision_levels = 1;                       ///< Catmull-Clark (quads) or Loop levels
+  ProjectionMode mode = ProjectionMode::normal;      ///< fine-fit projection
+  /// Fine fit distance threshold in generic units (metres): a vertex farther than this
+  /// from the scan along its ray stays where the rough fit put it.
+  double max_fit_distance = 0.006;
+  double back_of_head_proportion = 1.0;  ///< side-view proportion for the 10 back points
+  Eigen::Index max_hole_edges = 200;     ///< scan holes bounded by more edges stay open
+  int reconstruction_threads = 1;        ///< Open3D Poisson threads for point clouds
+  bool output_in_scan_frame = true;      ///< false: leave the result in generic space
+};
+
+struct StageTime {
+  std::string stage;
+  double seconds = 0;
+};
+
+struct FitReport {
+  std::vector<StageTime> seconds;  ///< per stage, in order
+  Eigen::Index scan_vertices = 0, scan_faces = 0;
+  bool scan_was_point_cloud = false;
+  Eigen::Index holes_filled = 0;
+  Similarity scan_to_generic;  ///< registration of the scan onto the template
+  double registration_rms = 0;  ///< in generic units
+  std::vector<std::string> estimated_key_points;
+  Eigen::Index feature_points_on_scan = 0;  ///< back-projected hits
+  Eigen::Index fine_fit_moved = 0, fine_fit_no_hit = 0, fine_fit_too_far = 0;
+  Eigen::Index intersections_before_repair = 0, intersections = 0;
+  Eigen::Index flipped_before_repair = 0, flipped = 0;
+  /// Distances in the output frame's units: scan -> result over the scan's vertices,
+  /// result -> scan over the result's fitted (facial) vertices.
+  double scan_to_result_mean = 0, scan_to_result_p95 = 0, scan_to_result_max = 0;
+  double result_to_scan_mean = 0, result_to_scan_p95 = 0, result_to_scan_max = 0;
+  /// Per key landmark: distance between the given landmark and the result's vertex of
+  /// that feature point (output units).
+  std::vector<std::pair<std::string, double>> landmark_residuals;
+  bool topology_identical = false;  ///< faces equal the subdivided template's
+  double total_seconds = 0;
+};
+
+struct FitResult {
+  Mesh mesh;  ///< the template's subdivided topology; UVs carried
+  Eigen::VectorXi fitted;  ///< #V, 1 where the fine fit moved the vertex onto the scan
+  FitReport report;
+};
+
+/// Fits the template to a scan (a mesh, or a point cloud that is reconstructed first) from
+/// its landmarks (in the scan's frame; key points missing from them are estimated by the
+/// template's rule). Throws InvalidInput with a message that says what to fix (empty scan,
+/// too few or degenerate landmarks, landmarks far off the scan, a scale that suggests the
+/// wrong units), SolverError if a numerical stage fails.
+FitResult fit_head(const Mesh& scan, const Landmarks& landmarks, const HeadTemplate& t,
+                   const FitOptions& options = {});
+
+}  // namespace head_recon

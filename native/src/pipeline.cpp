@@ -1,0 +1,255 @@
+#include "head_recon/pipeline.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+#include "head_recon/distance.h"
+#include "head_recon/exceptions.h"
+#include "head_recon/feature_points.h"
+#include "head_recon/rbf.h"
+#include "head_recon/reconstruct.h"
+#include "head_recon/repair.h"
+#include "head_recon/scan_surface.h"
+#include "head_recon/seam_smoothing.h"
+#include "head_recon/subdivision.h"
+
+namespace head_recon {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+/// Times one stage into the report.
+class StageTimer {
+ public:
+  explicit StageTimer(FitReport& report) : report_(report), start_(Clock::now()) {}
+  void done(const std::string& stage) {
+    const auto now = Clock::now();
+    report_.seconds.push_back({stage, std::chrono::duration<double>(now - start_).count()});
+    start_ = now;
+  }
+
+ private:
+  FitReport& report_;
+  Clock::time_point start_;
+};
+
+std::string mm(double metres) {
+  std::ostringstream s;
+  s.precision(3);
+  s << metres * 1000 << " mm";
+  return s.str();
+}
+
+/// 1 for the vertices of the template's facial groups (face, lips, eyelids), else 0.
+Eigen::VectorXi facial_mask(const HeadTemplate& t) {
+  Eigen::VectorXi mask = Eigen::VectorXi::Zero(t.mesh.V.rows());
+  for (const char* group : {"face", "upper_lip", "lower_lip", "eyelids"}) {
+    auto it = t.vertex_groups.find(group);
+    if (it == t.vertex_groups.end()) continue;
+    for (int v : it->second) mask[v] = 1;
+  }
+  if (mask.sum() == 0)
+    throw InvalidInput(t.json_path + ": vertex_groups has no 'face' group (the facial region to fit)");
+  return mask;
+}
+
+/// Region label of every template vertex (thesis 3.6.3): lower lip 0, upper lip 1, else 2.
+Eigen::VectorXi lip_regions(const HeadTemplate& t) {
+  Eigen::VectorXi region = Eigen::VectorXi::Constant(t.mesh.V.rows(), kElsewhere);
+  for (int v : t.lips.region_lower) region[v] = kLowerLip;
+  for (int v : t.lips.region_upper) region[v] = kUpperLip;
+  return region;
+}
+
+}  // namespace
+
+FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const HeadTemplate& t,
+                   const FitOptions& options) {
+  FitResult result;
+  FitReport& report = result.report;
+  const auto start = Clock::now();
+  StageTimer timer(report);
+  if (options.subdivision_levels < 0 || options.subdivision_levels > 3)
+    throw InvalidInput("fit: subdivision levels must be 0 to 3");
+  if (!(options.max_fit_distance > 0)) throw InvalidInput("fit: the fine-fit distance threshold must be positive");
+
+  // 1. Surface: reconstruct a point cloud, fill small holes of a mesh.
+  validate_mesh(scan_in, "scan");
+  report.scan_was_point_cloud = scan_in.is_point_cloud();
+  Mesh scan;
+  if (scan_in.is_point_cloud()) {
+    ReconstructOptions ro;
+    ro.threads = options.reconstruction_threads;
+    scan = reconstruct_surface(scan_in.V, scan_in.N, ro).mesh;
+    timer.done("reconstruct");
+  } else {
+    FillHolesOptions fo;
+    fo.max_hole_edges = options.max_hole_edges;
+    FillHolesResult filled = fill_holes(scan_in, fo);
+    report.holes_filled = static_cast<Eigen::Index>(filled.filled.size());
+    scan = std::move(filled.mesh);
+    timer.done("fill_holes");
+  }
+  report.scan_vertices = scan.V.rows();
+  report.scan_faces = scan.F.rows();
+
+  // 2. Landmarks: estimate missing key points, register on the registration landmarks.
+  const Landmarks landmarks = complete_key_points(landmarks_in, t);
+  report.estimated_key_points = landmarks.estimated;
+  std::vector<std::string> used;
+  for (const std::string& name : t.registration_landmarks)
+    if (landmarks.points.count(name)) used.push_back(name);
+  if (used.size() < 3)
+    throw InvalidInput("fit: the landmarks hold " + std::to_string(used.size()) +
+                       " of the template's registration landmarks; at least 3 are needed (eye corners, nose, mouth)");
+  Eigen::MatrixXd src(static_cast<Eigen::Index>(used.size()), 3), dst(src.rows(), 3);
+  for (size_t i = 0; i < used.size(); ++i) {
+    src.row(static_cast<Eigen::Index>(i)) = landmarks.points.at(used[i]).transpose();
+    dst.row(static_cast<Eigen::Index>(i)) = t.points[static_cast<size_t>(t.index_of(used[i]))].position.transpose();
+  }
+  const RegisterResult reg = register_similarity(src, dst);
+  report.scan_to_generic = reg.transform;
+  report.registration_rms = reg.rms_residual;
+  const double face_size = (dst.colwise().maxCoeff() - dst.colwise().minCoeff()).norm();
+  if (reg.rms_residual > 0.25 * face_size)
+    throw InvalidInput("fit: the registration landmarks do not match the template's layout (RMS " +
+                       mm(reg.rms_residual) + " after registration): check the landmark order and names");
+  scan.V = reg.transform.apply(scan.V);
+  if (scan.has_normals()) scan.N = (scan.N * reg.transform.rotation.transpose()).eval();
+  Landmarks key;
+  for (const auto& [name, p] : landmarks.points)
+    key.points[name] = reg.transform.apply(p.transpose()).transpose();
+  const ScanSurface surface(scan.V, scan.F);
+  timer.done("register");
+
+  // 3. Feature points: non-key from key by the two-point affine maps, back-projected onto
+  // the scan along the front view. The registration landmarks (eyes, nose, mouth) must lie
+  // on the scan; other key points (ears, jaw) may lie where a front-only scan has nothing.
+  {
+    Eigen::MatrixXd on_face(static_cast<Eigen::Index>(used.size()), 3);
+    for (size_t i = 0; i < used.size(); ++i) on_face.row(static_cast<Eigen::Index>(i)) = key.points.at(used[i]).transpose();
+    const ClosestPoints near = surface.closest_points(on_face);
+    for (size_t i = 0; i < used.size(); ++i)
+      if (near.distances[static_cast<Eigen::Index>(i)] > 0.01)
+        throw InvalidInput("fit: landmark '" + used[i] + "' is " + mm(near.distances[static_cast<Eigen::Index>(i)]) +
+                           " from the scan surface after registration; place it on the face");
+  }
+  Eigen::MatrixXd targets = derive_feature_points(t, key);
+  std::vector<int> non_key;
+  for (const FeaturePoint& p : t.points)
+    if (!p.key && !key.points.count(p.name)) non_key.push_back(p.index);
+  Eigen::MatrixXd derived(static_cast<Eigen::Index>(non_key.size()), 3);
+  for (size_t i = 0; i < non_key.size(); ++i) derived.row(static_cast<Eigen::Index>(i)) = targets.row(non_key[i]);
+  BackprojectOptions bo;
+  bo.max_distance = 0.02;
+  const Backprojection bp = backproject(derived, surface, bo);
+  for (size_t i = 0; i < non_key.size(); ++i) {
+    if (!bp.hit[static_cast<Eigen::Index>(i)]) continue;
+    targets.row(non_key[i]) = bp.points.row(static_cast<Eigen::Index>(i));
+    ++report.feature_points_on_scan;
+  }
+  Eigen::MatrixXd centres = t.positions();
+  Eigen::MatrixXd displacements = targets - centres;
+  Eigen::VectorXi centre_region(centres.rows());
+  const Eigen::VectorXi vertex_region = lip_regions(t);
+  for (const FeaturePoint& p : t.points) centre_region[p.index] = vertex_region[p.vertex];
+  if (!t.back_points.empty()) {
+    const Eigen::MatrixXd back = back_of_head_points(t, targets, options.back_of_head_proportion);
+    const Eigen::Index m = centres.rows();
+    centres.conservativeResize(m + back.rows(), 3);
+    displacements.conservativeResize(m + back.rows(), 3);
+    centre_region.conservativeResize(m + back.rows());
+    for (Eigen::Index i = 0; i < back.rows(); ++i) {
+      centres.row(m + i) = t.back_points[static_cast<size_t>(i)].position.transpose();
+      displacements.row(m + i) = back.row(i) - centres.row(m + i);
+      centre_region[m + i] = kElsewhere;
+    }
+  }
+  timer.done("feature_points");
+
+  // 4. Rough fit: region-aware RBF (the lips ignore each other's feature points).
+  Mesh rough = t.mesh;
+  rough.V = deform_by_regions(t.mesh.V, vertex_region, centres, displacements, centre_region);
+  rough.N.resize(0, 3);
+  timer.done("rough_fit");
+
+  // 5. Subdivision, carrying the facial mask as a label.
+  SubdivideOptions so;
+  so.levels = options.subdivision_levels;
+  const SubdivisionResult sub = subdivide(rough, so, {}, facial_mask(t));
+  timer.done("subdivide");
+
+  // 6. Fine fit of the facial vertices onto the scan.
+  FineFitOptions ff;
+  ff.mode = options.mode;
+  ff.max_distance = options.max_fit_distance;
+  const FineFitResult fine = fine_fit(sub.mesh, sub.labels, surface, ff);
+  report.fine_fit_moved = fine.n_moved;
+  report.fine_fit_no_hit = fine.n_no_hit;
+  report.fine_fit_too_far = fine.n_too_far;
+  timer.done("fine_fit");
+
+  // 7. Seam smoothing between fitted and unfitted vertices.
+  Eigen::MatrixXd V = fine.V;
+  if (fine.n_moved > 0 && fine.n_moved < sub.mesh.V.rows()) {
+    V = smooth_seam(sub.mesh.F, sub.mesh.V, fine.V, fine.moved).V;
+  }
+  timer.done("seam_smoothing");
+
+  // 8. Repair without changing the topology; the lip contours stay put (mouth open).
+  RepairOptions rep;
+  rep.locked = Eigen::VectorXi::Zero(V.rows());
+  for (int v : t.lips.contour_upper) rep.locked[v] = 1;
+  for (int v : t.lips.contour_lower) rep.locked[v] = 1;
+  const RepairResult repaired = repair(V, sub.mesh.V, sub.mesh.F, rep);
+  V = repaired.V;
+  report.intersections_before_repair = repaired.intersections_before;
+  report.intersections = repaired.intersections_after;
+  report.flipped_before_repair = repaired.flipped_before;
+  report.flipped = repaired.flipped_after;
+  timer.done("repair");
+
+  // 9. Output frame and measures.
+  result.mesh = sub.mesh;
+  result.mesh.V = V;
+  result.fitted = fine.moved;
+  const Similarity to_output = options.output_in_scan_frame ? reg.transform.inverse() : Similarity{};
+  result.mesh.V = to_output.apply(result.mesh.V);
+  Mesh scan_out = scan;
+  scan_out.V = to_output.apply(scan.V);
+  const ScanSurface scan_out_surface(scan_out.V, scan_out.F);
+  const ScanSurface result_surface(result.mesh.V, result.mesh.F);
+  const DistanceStats s2r = distance_stats(point_distances(scan_out.V, result_surface));
+  report.scan_to_result_mean = s2r.mean;
+  report.scan_to_result_p95 = s2r.p95;
+  report.scan_to_result_max = s2r.max;
+  std::vector<Eigen::Index> fitted_ids;
+  for (Eigen::Index v = 0; v < fine.moved.size(); ++v)
+    if (fine.moved[v]) fitted_ids.push_back(v);
+  if (!fitted_ids.empty()) {
+    Eigen::MatrixXd P(static_cast<Eigen::Index>(fitted_ids.size()), 3);
+    for (size_t i = 0; i < fitted_ids.size(); ++i) P.row(static_cast<Eigen::Index>(i)) = result.mesh.V.row(fitted_ids[i]);
+    const DistanceStats r2s = distance_stats(point_distances(P, scan_out_surface));
+    report.result_to_scan_mean = r2s.mean;
+    report.result_to_scan_p95 = r2s.p95;
+    report.result_to_scan_max = r2s.max;
+  }
+  for (const auto& [name, p] : landmarks_in.points) {
+    if (!t.has_point(name)) continue;
+    const int v = t.points[static_cast<size_t>(t.index_of(name))].vertex;
+    Eigen::Vector3d given = p;
+    if (!options.output_in_scan_frame) given = reg.transform.apply(p.transpose()).transpose();
+    report.landmark_residuals.emplace_back(name, (result.mesh.V.row(v).transpose() - given).norm());
+  }
+  const SubdivisionResult reference = subdivide(t.mesh, so);
+  report.topology_identical = reference.mesh.F.rows() == result.mesh.F.rows() &&
+                              reference.mesh.F.cols() == result.mesh.F.cols() && reference.mesh.F == result.mesh.F &&
+                              reference.mesh.V.rows() == result.mesh.V.rows();
+  timer.done("measure");
+  report.total_seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  return result;
+}
+
+}  // namespace head_recon
