@@ -1,7 +1,13 @@
 #!/usr/bin/env python3
-"""Writes the embedded sample used by scripts/run_sample.sh.
+"""Writes the embedded samples used by scripts/run_sample.sh.
 
-A smooth head-like reference surface ("generic") and a "scan" of a different person
+1. face_scan.ply + face_landmarks.json: a front range scan (a regular grid of depth
+   samples, triangulated like a structured-light scanner's output, so its tessellation
+   is its own) of another person made by deforming the generic head smoothly (wider,
+   shorter, fuller nose), with 0.1 mm noise, in millimetres and an unknown pose; the key
+   landmarks in the project's landmark JSON. This is what `head-recon fit` runs on.
+
+2. A smooth head-like reference surface ("generic") and a "scan" of a different person
 made the way scanners give them: another tessellation, only the front of the head, a hole,
 measurement noise, millimetres instead of metres and an unknown pose. The 9 registration
 landmarks (eye corners, nose, mouth, chin) are written for both as a pairs file.
@@ -97,6 +103,74 @@ def write_ply(path, v, f):
         out.write(rows.tobytes())
 
 
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def native_module():
+    sys.path.insert(0, os.path.join(REPO, "addon", "head_recon"))
+    try:
+        import _native
+    except ImportError as error:
+        sys.exit("make_sample: the native module is not built (%s); run bash scripts/setup.sh" % error)
+    return _native
+
+
+def another_person(V, nose_tip):
+    """The generic's vertices deformed smoothly into another face (metres)."""
+    bump = 0.004 * np.exp(-np.sum((V - nose_tip) ** 2, axis=1) / (2 * 0.012 ** 2))
+    out = V * np.array([1.05, 0.97, 1.02])
+    out[:, 1] -= 0.3 * bump
+    out[:, 2] += bump
+    return out
+
+
+def write_face_scan(out_dir, rng):
+    core = native_module()
+    template_dir = os.path.join(REPO, "blend_templates")
+    with open(os.path.join(template_dir, "generic_head.json")) as f:
+        template = json.load(f)
+    head = core.load_mesh(os.path.join(template_dir, template["mesh"]))
+    points = {p["name"]: p for p in template["feature_points"]}
+    truth = another_person(head.V, np.array(points["nose_tip"]["position"]))
+
+    step = 0.0012  # 1.2 mm depth-image spacing
+    xs = np.arange(-0.085, 0.085, step)
+    ys = np.arange(-0.13, 0.11, step)
+    gx, gy = np.meshgrid(xs, ys)
+    origins = np.column_stack([gx.ravel(), gy.ravel(), np.full(gx.size, 1.0)])
+    dirs = np.tile([0.0, 0.0, -1.0], (gx.size, 1))
+    hits = core.ScanSurface(truth, head.F).cast_rays(origins, dirs)
+    hit = hits["hit"].reshape(gx.shape)
+    z = hits["points"][:, 2].reshape(gx.shape)
+    ids = -np.ones(gx.shape, dtype=np.int64)
+    ids[hit] = np.arange(hit.sum())
+    faces = []
+    for (a, b, c) in (((0, 0), (0, 1), (1, 1)), ((0, 0), (1, 1), (1, 0))):
+        ia = ids[a[0]:ids.shape[0] - 1 + a[0], a[1]:ids.shape[1] - 1 + a[1]]
+        ib = ids[b[0]:ids.shape[0] - 1 + b[0], b[1]:ids.shape[1] - 1 + b[1]]
+        ic = ids[c[0]:ids.shape[0] - 1 + c[0], c[1]:ids.shape[1] - 1 + c[1]]
+        za = z[a[0]:z.shape[0] - 1 + a[0], a[1]:z.shape[1] - 1 + a[1]]
+        zb = z[b[0]:z.shape[0] - 1 + b[0], b[1]:z.shape[1] - 1 + b[1]]
+        zc = z[c[0]:z.shape[0] - 1 + c[0], c[1]:z.shape[1] - 1 + c[1]]
+        ok = (ia >= 0) & (ib >= 0) & (ic >= 0)
+        ok &= np.maximum(np.maximum(za, zb), zc) - np.minimum(np.minimum(za, zb), zc) < 0.004
+        faces.append(np.column_stack([ia[ok], ib[ok], ic[ok]]))
+    faces = np.vstack(faces)
+    scan_m = hits["points"][hits["hit"]] + rng.normal(scale=0.0001, size=(int(hit.sum()), 3))
+
+    rotation = random_rotation(rng)
+    translation = rng.uniform(-300, 300, size=3)
+    to_scan = lambda p: 1000.0 * p @ rotation.T + translation
+    write_ply(os.path.join(out_dir, "face_scan.ply"), to_scan(scan_m), faces)
+    landmarks = {name: list(map(float, to_scan(truth[p["vertex"]][None, :])[0]))
+                 for name, p in points.items() if p["key"] and abs(truth[p["vertex"], 0]) < 0.07}
+    with open(os.path.join(out_dir, "face_landmarks.json"), "w") as out:
+        json.dump({"format": "head_recon.landmarks", "version": 1, "units": "mm", "points": landmarks},
+                  out, indent=2)
+    print("sample: wrote %s/{face_scan.ply, face_landmarks.json} (%d vertices, %d triangles, %d landmarks)"
+          % (out_dir, len(scan_m), len(faces), len(landmarks)))
+
+
 def main(out_dir):
     os.makedirs(out_dir, exist_ok=True)
     rng = np.random.default_rng(20261212)
@@ -145,6 +219,7 @@ def main(out_dir):
         json.dump(pairs, out, indent=2)
     print("sample: wrote %s/{generic.obj, scan.ply, pairs.json} (scan: %d vertices, %d triangles)"
           % (out_dir, len(scan_m), len(f)))
+    write_face_scan(out_dir, rng)
 
 
 if __name__ == "__main__":

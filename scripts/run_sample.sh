@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The main job on the embedded sample: builds everything (via setup.sh), writes the sample
-# scan and reference head, then registers the scan onto the head from its 9 landmarks,
-# subdivides the head and measures the distances. Results go to out/sample/.
+# scans, fits the generic head to the face scan (head-recon fit) and renders the result;
+# also shows the single stages (info, register, subdivide, distance) on a second sample.
+# Results go to out/sample/.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build_dir="${HEAD_RECON_BUILD_DIR:-$here/build}"
@@ -21,4 +22,14 @@ echo "== Loop subdivision of the reference head =="
 "$cli" subdivide "$out/generic.obj" "$out/generic_subdivided.obj" --levels 1
 echo "== distances: registered scan <-> subdivided head (metres) =="
 "$cli" distance "$out/scan_registered.ply" "$out/generic_subdivided.obj" --report "$out/distances.json"
-echo "wrote $out/{scan_registered.ply, generic_subdivided.obj, registration.json, distances.json}"
+echo "== the fit: face scan -> complete head with the template's topology =="
+"$cli" fit --scan "$out/face_scan.ply" --landmarks "$out/face_landmarks.json" \
+  --out "$out/head.obj" --report "$out/fit_report.json"
+echo "== renders =="
+if blender -b --factory-startup --python-exit-code 1 -P "$here/scripts/render_fit.py" -- "$out/head.obj" \
+    --scan "$out/face_scan.ply" --out-dir "$out" --prefix head > "$out/render.log" 2>&1; then
+  echo "wrote $out/head_{front,side,back}.png and head_scan_{front,side}.png"
+else
+  echo "rendering failed (see $out/render.log); the fit itself succeeded" >&2
+fi
+echo "wrote $out/{head.obj, fit_report.json, scan_registered.ply, generic_subdivided.obj, registration.json, distances.json}"
