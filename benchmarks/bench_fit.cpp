@@ -1,0 +1,560 @@
+// The whole fit against ground truth. Complete heads of the ICT Face Model (MIT, USC ICT;
+// read at run time from ../shared/bench/ict-facekit next to the repository, never part of
+// it) are blended into new identities and expressions, cut into front scans (a plane behind
+// the ears, a cut under the chin, the ears removed, three holes punched), given 0.1 mm of
+// noise and a random similarity transform. The untouched head is the truth. Each scan, a
+// 200k-triangle version of one of them and a 100k-point cloud of one, is fitted by
+// head_recon::fit_head at subdivision 1; the program prints seconds per stage, peak memory,
+// distances to the scan and to the truth over the face, landmark errors, self-intersections,
+// flips and topology, with the pipeline's targets marked met or MISSED, and the thesis's
+// reported timing as the peer.
+//
+//   bench_fit [BENCH_DIR [REPO_DIR]] [--landmark-noise MM] [--save DIR]
+//
+// BENCH_DIR defaults to <repo>/../shared/bench, the repository to the parent of the
+// directory holding this program. --landmark-noise is the standard deviation of the
+// placement noise of every landmark coordinate (default 0.5 mm). --save writes each scan,
+// truth and result as OBJ to DIR. Without the benchmark data the program says so and
+// exits 0.
+
+#include <sys/resource.h>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <exception>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <numeric>
+#include <random>
+#include <set>
+#include <string>
+#include <unistd.h>
+#include <utility>
+#include <vector>
+
+#include "head_recon/distance.h"
+#include "head_recon/head_template.h"
+#include "head_recon/io.h"
+#include "head_recon/landmarks.h"
+#include "head_recon/mesh.h"
+#include "head_recon/parallel.h"
+#include "head_recon/pipeline.h"
+#include "head_recon/registration.h"
+#include "head_recon/repair.h"
+#include "head_recon/scan_surface.h"
+#include "head_recon/subdivision.h"
+
+namespace fs = std::filesystem;
+using head_recon::Mesh;
+
+namespace {
+
+constexpr int kSkinVertices = 11248;  // ICT vertices 0..11247 are the outer skin
+constexpr double kCm = 0.01;          // ICT units -> metres
+constexpr double kThesisSeconds = 35.5;  // thesis Table 4.9, registration .. repairing
+
+// Targets of the pipeline issue.
+constexpr double kMeshSecondsTarget = 0.5;    // 200k-triangle scan -> head at subdivision 1
+constexpr double kCloudSecondsTarget = 3.0;   // 100k-point cloud -> head
+constexpr double kMemoryTargetMb = 1024.0;    // peak memory
+constexpr double kMeanTargetMm = 0.2;         // scan -> result mean over the face
+constexpr double kP95TargetMm = 1.0;          // scan -> result P95 over the face
+constexpr double kLandmarkTargetMm = 2.0;     // key points vs the truth
+
+double peak_rss_mb() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return static_cast<double>(usage.ru_maxrss) / 1024.0;  // Linux reports kilobytes
+}
+
+// The ICT Face Model: the neutral head and the shapes, each a complete mesh of one topology.
+struct Ict {
+  Eigen::MatrixXd neutral;                        // all vertices, ICT units
+  std::map<std::string, Eigen::MatrixXd> shapes;  // name -> all vertices
+  Eigen::MatrixXi F;                              // skin faces (#F by 4, -1 pads triangles)
+  std::array<int, 68> ibug{};                     // iBUG-68 vertex ids
+  std::vector<char> ear;                          // #skin: 1 for the ear region
+};
+
+Ict load_ict(const fs::path& dir) {
+  Ict ict;
+  const Mesh neutral = head_recon::load_mesh((dir / "generic_neutral_mesh.obj").string());
+  if (neutral.V.rows() < kSkinVertices) throw std::runtime_error("ICT neutral mesh has too few vertices");
+  ict.neutral = neutral.V;
+  for (const char* name : {"identity000", "identity001", "identity002", "jawOpen", "mouthSmile_L", "mouthSmile_R",
+                           "eyeBlink_L", "eyeBlink_R", "browInnerUp_L", "browInnerUp_R"}) {
+    Mesh shape = head_recon::load_mesh((dir / (std::string(name) + ".obj")).string());
+    if (shape.V.rows() != neutral.V.rows()) throw std::runtime_error(std::string("ICT ") + name + ": vertex count differs");
+    ict.shapes[name] = std::move(shape.V);
+  }
+  std::vector<Eigen::Index> skin_faces;
+  for (Eigen::Index f = 0; f < neutral.F.rows(); ++f) {
+    bool skin = true;
+    for (int k = 0; k < head_recon::face_size(neutral.F, f); ++k) skin = skin && neutral.F(f, k) < kSkinVertices;
+    if (skin) skin_faces.push_back(f);
+  }
+  ict.F.resize(static_cast<Eigen::Index>(skin_faces.size()), 4);
+  ict.F.setConstant(-1);
+  for (std::size_t i = 0; i < skin_faces.size(); ++i)
+    ict.F.row(static_cast<Eigen::Index>(i)).head(neutral.F.cols()) = neutral.F.row(skin_faces[i]);
+
+  std::ifstream in(dir / "vertex_indices.json");
+  const nlohmann::json j = nlohmann::json::parse(in);
+  const auto& ids = j.at("idx_to_landmark_verts");
+  if (ids.size() != 68) throw std::runtime_error("vertex_indices.json: idx_to_landmark_verts is not 68 ids");
+  for (int i = 0; i < 68; ++i) ict.ibug[static_cast<std::size_t>(i)] = ids.at(static_cast<std::size_t>(i)).get<int>();
+
+  // Ears, found once on the neutral head (cm): the sheets standing out of the side of the
+  // head around the ear canal; the same vertex ids are the ears of every blend.
+  ict.ear.assign(kSkinVertices, 0);
+  for (int v = 0; v < kSkinVertices; ++v) {
+    const double x = std::abs(ict.neutral(v, 0)), y = ict.neutral(v, 1), z = ict.neutral(v, 2);
+    ict.ear[static_cast<std::size_t>(v)] = x > 7.0 && y > -4.5 && y < 3.8 && z > -4.5 && z < 1.2;
+  }
+  return ict;
+}
+
+struct Case {
+  std::string name;
+  std::vector<std::pair<std::string, double>> weights;  // neutral + sum w (shape - neutral)
+  unsigned seed = 1;
+  int densify_levels = 0;  // Loop levels applied to the scan (the 200k-triangle case)
+  bool point_cloud = false;
+};
+
+// A synthetic scan with its truth, both in the scan's (transformed) frame.
+struct Synthetic {
+  Mesh scan;
+  Eigen::MatrixXd truth;             // #skin by 3: the untouched head
+  Eigen::MatrixXi truth_F;           // skin faces
+  std::vector<int> region;           // skin ids the scan covers (front cut, no ears)
+  Eigen::MatrixXd landmarks;         // 68 by 3, iBUG order, with placement noise
+  head_recon::Similarity transform;  // metres of the head -> scan frame
+  int holes = 0;
+};
+
+// Faces of F whose corners are all kept; then the bow-tie vertices (more than one fan) lose
+// their faces until the mesh is manifold, and only the largest connected piece stays.
+Eigen::MatrixXi manifold_piece(const Eigen::MatrixXi& F_in, Eigen::Index n_vertices, const std::vector<char>& keep) {
+  std::vector<Eigen::Index> faces;
+  for (Eigen::Index f = 0; f < F_in.rows(); ++f) {
+    bool ok = true;
+    for (int k = 0; k < head_recon::face_size(F_in, f); ++k) ok = ok && keep[static_cast<std::size_t>(F_in(f, k))];
+    if (ok) faces.push_back(f);
+  }
+  for (;;) {
+    std::map<std::pair<int, int>, int> edge_faces;
+    for (Eigen::Index f : faces) {
+      const int n = head_recon::face_size(F_in, f);
+      for (int k = 0; k < n; ++k) {
+        const int a = F_in(f, k), b = F_in(f, (k + 1) % n);
+        ++edge_faces[{std::min(a, b), std::max(a, b)}];
+      }
+    }
+    std::vector<int> boundary(static_cast<std::size_t>(n_vertices), 0);
+    bool non_manifold_edge = false;
+    for (const auto& [edge, count] : edge_faces) {
+      if (count == 1) {
+        ++boundary[static_cast<std::size_t>(edge.first)];
+        ++boundary[static_cast<std::size_t>(edge.second)];
+      }
+      non_manifold_edge = non_manifold_edge || count > 2;
+    }
+    if (non_manifold_edge) throw std::runtime_error("ICT skin has a non-manifold edge");
+    std::vector<Eigen::Index> next;
+    for (Eigen::Index f : faces) {
+      bool ok = true;
+      for (int k = 0; k < head_recon::face_size(F_in, f); ++k) ok = ok && boundary[static_cast<std::size_t>(F_in(f, k))] <= 2;
+      if (ok) next.push_back(f);
+    }
+    if (next.size() == faces.size()) break;
+    faces = std::move(next);
+  }
+  // Largest connected piece (faces joined through shared vertices).
+  std::vector<int> parent(static_cast<std::size_t>(n_vertices));
+  std::iota(parent.begin(), parent.end(), 0);
+  auto find = [&](int v) {
+    while (parent[static_cast<std::size_t>(v)] != v) v = parent[static_cast<std::size_t>(v)] = parent[static_cast<std::size_t>(parent[static_cast<std::size_t>(v)])];
+    return v;
+  };
+  for (Eigen::Index f : faces)
+    for (int k = 1; k < head_recon::face_size(F_in, f); ++k) parent[static_cast<std::size_t>(find(F_in(f, k)))] = find(F_in(f, 0));
+  std::map<int, int> piece_faces;
+  for (Eigen::Index f : faces) ++piece_faces[find(F_in(f, 0))];
+  int best = -1, best_count = -1;
+  for (const auto& [root, count] : piece_faces)
+    if (count > best_count) best = root, best_count = count;
+  Eigen::MatrixXi F(best_count, 4);
+  Eigen::Index row = 0;
+  for (Eigen::Index f : faces)
+    if (find(F_in(f, 0)) == best) F.row(row++) = F_in.row(f);
+  return F;
+}
+
+// Drops the vertices no face uses; returns the compacted mesh and the old -> new ids.
+Mesh compact(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, std::vector<int>* new_id) {
+  new_id->assign(static_cast<std::size_t>(V.rows()), -1);
+  int n = 0;
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < head_recon::face_size(F, f); ++k)
+      if ((*new_id)[static_cast<std::size_t>(F(f, k))] < 0) (*new_id)[static_cast<std::size_t>(F(f, k))] = n++;
+  Mesh m;
+  m.V.resize(n, 3);
+  for (Eigen::Index v = 0; v < V.rows(); ++v)
+    if ((*new_id)[static_cast<std::size_t>(v)] >= 0) m.V.row((*new_id)[static_cast<std::size_t>(v)]) = V.row(v);
+  m.F = F;
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < head_recon::face_size(F, f); ++k) m.F(f, k) = (*new_id)[static_cast<std::size_t>(F(f, k))];
+  return m;
+}
+
+int closest_vertex(const Eigen::MatrixXd& V, const Eigen::RowVector3d& p, const std::vector<char>& allowed) {
+  int best = -1;
+  double best_d = std::numeric_limits<double>::infinity();
+  for (Eigen::Index v = 0; v < V.rows(); ++v) {
+    if (!allowed[static_cast<std::size_t>(v)]) continue;
+    const double d = (V.row(v) - p).squaredNorm();
+    if (d < best_d) best_d = d, best = static_cast<int>(v);
+  }
+  return best;
+}
+
+Synthetic make_scan(const Ict& ict, const Case& c, double landmark_noise_mm) {
+  std::mt19937_64 rng(c.seed);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  std::uniform_real_distribution<double> uniform(0.0, 1.0);
+
+  // The head in metres: neutral + sum w (shape - neutral), skin only.
+  Eigen::MatrixXd head = ict.neutral.topRows(kSkinVertices);
+  for (const auto& [name, w] : c.weights) head += w * (ict.shapes.at(name).topRows(kSkinVertices) - ict.neutral.topRows(kSkinVertices));
+  head *= kCm;
+  auto lm = [&](int i) -> Eigen::RowVector3d { return head.row(ict.ibug[static_cast<std::size_t>(i)]); };
+
+  // Front scan: z above a plane behind the ears, y above a cut 2 cm under the chin, no ears.
+  const double z_cut = 0.5 * (lm(0)(2) + lm(16)(2)) - 0.08;
+  const double y_cut = lm(8)(1) - 0.02;
+  std::vector<char> keep(kSkinVertices, 0);
+  for (int v = 0; v < kSkinVertices; ++v)
+    keep[static_cast<std::size_t>(v)] = head(v, 2) > z_cut && head(v, 1) > y_cut && !ict.ear[static_cast<std::size_t>(v)];
+  Synthetic s;
+  for (int v = 0; v < kSkinVertices; ++v)
+    if (keep[static_cast<std::size_t>(v)]) s.region.push_back(v);
+
+  // Three holes: the right nostril, under the left eye, a drop-out on the right forehead.
+  const std::vector<std::pair<Eigen::RowVector3d, double>> holes = {
+      {0.5 * (lm(31) + lm(33)) + Eigen::RowVector3d(0, 0, -0.004), 0.003},
+      {0.5 * (lm(46) + lm(47)) + Eigen::RowVector3d(0, -0.009, 0), 0.0035},
+      {lm(19) + Eigen::RowVector3d(0, 0.018, 0), 0.005}};
+  std::vector<char> in_scan = keep;
+  for (const auto& [target, radius] : holes) {
+    const Eigen::RowVector3d centre = head.row(closest_vertex(head, target, keep));
+    for (int v = 0; v < kSkinVertices; ++v)
+      if ((head.row(v) - centre).norm() < radius) in_scan[static_cast<std::size_t>(v)] = 0;
+    ++s.holes;
+  }
+  std::vector<int> new_id;
+  s.scan = compact(head, manifold_piece(ict.F, kSkinVertices, in_scan), &new_id);
+
+  if (c.densify_levels > 0) {
+    Mesh tri;
+    tri.V = s.scan.V;
+    tri.F = head_recon::triangulate(s.scan.F);
+    head_recon::SubdivideOptions so;
+    so.levels = c.densify_levels;
+    s.scan = head_recon::loop_subdivide(tri, so).mesh;
+    s.scan.N.resize(0, 3);
+  }
+
+  // 0.1 mm of noise along the normals.
+  const Eigen::MatrixXd normals = head_recon::vertex_normals(s.scan.V, s.scan.F);
+  for (Eigen::Index v = 0; v < s.scan.V.rows(); ++v) s.scan.V.row(v) += 0.0001 * gauss(rng) * normals.row(v);
+
+  // Random similarity: any rotation, scale 0.8-1.25, translation up to 0.3 m per axis.
+  Eigen::Quaterniond q(gauss(rng), gauss(rng), gauss(rng), gauss(rng));
+  q.normalize();
+  s.transform.rotation = q.toRotationMatrix();
+  s.transform.scale = 0.8 * std::pow(1.25 / 0.8, uniform(rng));
+  s.transform.translation = Eigen::Vector3d(uniform(rng) - 0.5, uniform(rng) - 0.5, uniform(rng) - 0.5) * 0.6;
+  s.scan.V = s.transform.apply(s.scan.V);
+  s.truth = s.transform.apply(head);
+  s.truth_F = ict.F;
+
+  s.landmarks.resize(68, 3);
+  const double sigma = landmark_noise_mm * 0.001 * s.transform.scale;
+  for (int i = 0; i < 68; ++i) {
+    s.landmarks.row(i) = s.truth.row(ict.ibug[static_cast<std::size_t>(i)]);
+    for (int k = 0; k < 3; ++k) s.landmarks(i, k) += sigma * gauss(rng);
+  }
+
+  if (c.point_cloud) {
+    // 100k points of the scan surface with the normals of the triangles they lie on (a
+    // scanner's output), as a cloud the fit reconstructs.
+    const head_recon::ScanSurface surface(s.scan.V, s.scan.F);
+    const Eigen::MatrixXd P = head_recon::sample_surface(s.scan, 100000, c.seed);
+    const head_recon::ClosestPoints cp = surface.closest_points(P);
+    Mesh cloud;
+    cloud.V = P;
+    cloud.F.resize(0, 3);
+    cloud.N.resize(P.rows(), 3);
+    const Eigen::MatrixXi& T = surface.triangles();
+    for (Eigen::Index i = 0; i < P.rows(); ++i) {
+      const Eigen::Vector3d a = s.scan.V.row(T(cp.triangles[i], 0)), b = s.scan.V.row(T(cp.triangles[i], 1)),
+                            d = s.scan.V.row(T(cp.triangles[i], 2));
+      cloud.N.row(i) = (b - a).cross(d - a).normalized().transpose();
+    }
+    s.scan = std::move(cloud);
+  }
+  return s;
+}
+
+std::string write_ibug_json(const Eigen::MatrixXd& L) {
+  const fs::path path = fs::temp_directory_path() / ("bench_fit_landmarks_" + std::to_string(getpid()) + ".json");
+  std::ofstream out(path);
+  out.precision(17);
+  out << "[";
+  for (Eigen::Index i = 0; i < L.rows(); ++i) out << (i ? ",\n " : "") << "[" << L(i, 0) << ", " << L(i, 1) << ", " << L(i, 2) << "]";
+  out << "]\n";
+  return path.string();
+}
+
+struct Stats {
+  double mean = 0, p95 = 0, max = 0;
+  Eigen::Index count = 0;
+};
+
+Stats mm_stats(const Eigen::VectorXd& d, double to_mm) {
+  Stats s;
+  if (d.size() == 0) return s;
+  const head_recon::DistanceStats ds = head_recon::distance_stats(d);
+  s.mean = ds.mean * to_mm;
+  s.p95 = ds.p95 * to_mm;
+  s.max = ds.max * to_mm;
+  s.count = ds.count;
+  return s;
+}
+
+// Distances (mm) of the points whose closest result face is facial (all its corners in
+// the template's facial groups): "over the face".
+Stats over_face(const Eigen::MatrixXd& points, const head_recon::ScanSurface& result, const Eigen::MatrixXi& F,
+                const Eigen::VectorXi& facial, double to_mm) {
+  const head_recon::ClosestPoints cp = result.closest_points(points);
+  std::vector<double> kept;
+  for (Eigen::Index i = 0; i < points.rows(); ++i) {
+    const int f = result.face_of_triangle()[cp.triangles[i]];
+    bool face = true;
+    for (int k = 0; k < head_recon::face_size(F, f); ++k) face = face && facial[F(f, k)] == 1;
+    if (face) kept.push_back(cp.distances[i]);
+  }
+  return mm_stats(Eigen::Map<Eigen::VectorXd>(kept.data(), static_cast<Eigen::Index>(kept.size())), to_mm);
+}
+
+struct Row {
+  std::string name;
+  bool cloud = false;
+  Eigen::Index scan_vertices = 0, scan_triangles = 0;
+  std::vector<head_recon::StageTime> stages;
+  double total = 0, comparable = 0, peak_mb = 0;
+  Stats scan_to_result, truth_to_result;
+  double landmark_mean = 0, landmark_max = 0;
+  std::string landmark_worst;
+  Eigen::Index intersections = 0, flips = 0, report_flips = 0;
+  bool topology = false;
+  Eigen::Index holes_filled = 0;
+};
+
+const char* verdict(bool met) { return met ? "met" : "MISSED"; }
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<std::string> positional;
+  double landmark_noise_mm = 0.5;
+  std::string save_dir;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--landmark-noise" && i + 1 < argc) landmark_noise_mm = std::atof(argv[++i]);
+    else if (a == "--save" && i + 1 < argc) save_dir = argv[++i];
+    else positional.push_back(a);
+  }
+  const fs::path exe = fs::canonical("/proc/self/exe");
+  const fs::path repo = positional.size() > 1 ? fs::path(positional[1]) : exe.parent_path().parent_path();
+  const fs::path bench = positional.size() > 0 ? fs::path(positional[0]) : repo.parent_path() / "shared" / "bench";
+  const fs::path ict_dir = bench / "ict-facekit";
+  if (!fs::exists(ict_dir / "generic_neutral_mesh.obj")) {
+    std::printf("benchmark data not found: %s (the ICT Face Model); nothing to measure\n", ict_dir.string().c_str());
+    return 0;
+  }
+  try {
+    const head_recon::HeadTemplate t = head_recon::load_template((repo / "blend_templates").string());
+    const Ict ict = load_ict(ict_dir);
+
+    head_recon::FitOptions options;
+    options.subdivision_levels = 1;
+    options.reconstruction_threads = 1;
+    head_recon::SubdivideOptions so;
+    so.levels = options.subdivision_levels;
+    Eigen::VectorXi facial_mask = Eigen::VectorXi::Zero(t.mesh.V.rows());
+    for (const char* group : {"face", "upper_lip", "lower_lip", "eyelids"}) {
+      auto it = t.vertex_groups.find(group);
+      if (it == t.vertex_groups.end()) continue;
+      for (int v : it->second) facial_mask[v] = 1;
+    }
+    const head_recon::SubdivisionResult reference = head_recon::subdivide(t.mesh, so, {}, facial_mask);
+
+    std::printf("bench_fit: ICT Face Model from %s; template %s (%lld vertices); subdivision %d; %u threads; "
+                "landmark placement noise %.2f mm per axis; scan noise 0.1 mm along the normal\n\n",
+                ict_dir.string().c_str(), t.json_path.c_str(), static_cast<long long>(t.mesh.V.rows()),
+                options.subdivision_levels, head_recon::worker_count(), landmark_noise_mm);
+
+    const std::vector<Case> cases = {
+        {"A id000 neutral", {{"identity000", 1.0}}, 11, 0, false},
+        {"B id001 smile", {{"identity001", 0.8}, {"mouthSmile_L", 0.7}, {"mouthSmile_R", 0.7}}, 12, 0, false},
+        {"C id002 jaw+brows", {{"identity002", 1.0}, {"jawOpen", 0.3}, {"browInnerUp_L", 0.6}, {"browInnerUp_R", 0.6}}, 13, 0, false},
+        {"D mix, L eye shut", {{"identity000", -0.5}, {"identity002", 0.6}, {"eyeBlink_L", 1.0}}, 14, 0, false},
+        {"S 200k-tri (A, Loop 2)", {{"identity000", 1.0}}, 15, 2, false},
+        {"P 100k points (B)", {{"identity001", 0.8}, {"mouthSmile_L", 0.7}, {"mouthSmile_R", 0.7}}, 16, 0, true},
+    };
+
+    std::vector<Row> rows;
+    for (const Case& c : cases) {
+      const Synthetic s = make_scan(ict, c, landmark_noise_mm);
+      const std::string lm_path = write_ibug_json(s.landmarks);
+      const head_recon::Landmarks landmarks = head_recon::load_landmarks(lm_path, t);
+      fs::remove(lm_path);
+
+      const head_recon::FitResult fit = head_recon::fit_head(s.scan, landmarks, t, options);
+      const head_recon::FitReport& r = fit.report;
+      Row row;
+      row.name = c.name;
+      row.cloud = c.point_cloud;
+      row.peak_mb = peak_rss_mb();
+      row.scan_vertices = s.scan.V.rows();
+      row.scan_triangles = c.point_cloud ? 0 : head_recon::triangulate(s.scan.F).rows();
+      row.stages = r.seconds;
+      row.total = r.total_seconds;
+      for (const auto& st : r.seconds)
+        if (st.stage != "fill_holes" && st.stage != "reconstruct" && st.stage != "measure") row.comparable += st.seconds;
+      row.holes_filled = r.holes_filled;
+
+      const double to_mm = 1000.0 / s.transform.scale;
+      const head_recon::ScanSurface result_surface(fit.mesh.V, fit.mesh.F);
+      row.scan_to_result = over_face(s.scan.V, result_surface, fit.mesh.F, reference.labels, to_mm);
+      Eigen::MatrixXd region(static_cast<Eigen::Index>(s.region.size()), 3);
+      for (std::size_t i = 0; i < s.region.size(); ++i) region.row(static_cast<Eigen::Index>(i)) = s.truth.row(s.region[i]);
+      row.truth_to_result = over_face(region, result_surface, fit.mesh.F, reference.labels, to_mm);
+
+      int n_landmarks = 0;
+      for (const head_recon::FeaturePoint& p : t.points) {
+        if (!p.key || p.ibug68 < 0) continue;
+        const double d = (fit.mesh.V.row(p.vertex) - s.truth.row(ict.ibug[static_cast<std::size_t>(p.ibug68)])).norm() * to_mm;
+        row.landmark_mean += d;
+        ++n_landmarks;
+        if (d > row.landmark_max) row.landmark_max = d, row.landmark_worst = p.name;
+      }
+      if (n_landmarks) row.landmark_mean /= n_landmarks;
+
+      row.intersections = static_cast<Eigen::Index>(head_recon::self_intersections(fit.mesh.V, fit.mesh.F).size());
+      const Eigen::MatrixXd in_generic = r.scan_to_generic.apply(fit.mesh.V);
+      row.flips = head_recon::flipped_faces(in_generic, reference.mesh.V, fit.mesh.F).size();
+      row.report_flips = r.flipped;
+      row.topology = r.topology_identical && fit.mesh.V.rows() == reference.mesh.V.rows() &&
+                     fit.mesh.F == reference.mesh.F && fit.mesh.FUV == reference.mesh.FUV && fit.mesh.UV == reference.mesh.UV;
+
+      if (!save_dir.empty()) {
+        fs::create_directories(save_dir);
+        const std::string stem = (fs::path(save_dir) / ("case_" + std::string(1, c.name[0]))).string();
+        head_recon::save_mesh(stem + (c.point_cloud ? "_scan.ply" : "_scan.obj"), s.scan);
+        Mesh truth;
+        truth.V = s.truth;
+        truth.F = s.truth_F;
+        head_recon::save_mesh(stem + "_truth.obj", truth);
+        head_recon::save_mesh(stem + "_result.obj", fit.mesh);
+      }
+
+      std::printf("%s: %s %lld vertices%s, %d holes punched, scale %.3f; %lld holes filled, "
+                  "fine fit moved %lld (no hit %lld, too far %lld)\n  seconds:",
+                  c.name.c_str(), c.point_cloud ? "point cloud" : "mesh", static_cast<long long>(row.scan_vertices),
+                  c.point_cloud ? "" : (" / " + std::to_string(row.scan_triangles) + " triangles").c_str(), s.holes,
+                  s.transform.scale, static_cast<long long>(r.holes_filled), static_cast<long long>(r.fine_fit_moved),
+                  static_cast<long long>(r.fine_fit_no_hit), static_cast<long long>(r.fine_fit_too_far));
+      for (const auto& st : r.seconds) std::printf(" %s %.3f", st.stage.c_str(), st.seconds);
+      std::printf("  | total %.3f\n", r.total_seconds);
+      std::printf("  scan->result (face, %lld pts) mean %.3f P95 %.3f max %.3f mm | truth->result (face, %lld pts) "
+                  "mean %.3f P95 %.3f max %.3f mm\n",
+                  static_cast<long long>(row.scan_to_result.count), row.scan_to_result.mean, row.scan_to_result.p95,
+                  row.scan_to_result.max, static_cast<long long>(row.truth_to_result.count), row.truth_to_result.mean,
+                  row.truth_to_result.p95, row.truth_to_result.max);
+      std::printf("  key landmarks vs truth (%d): mean %.2f max %.2f mm (%s) | self-intersections %lld | flips %lld "
+                  "(pipeline's count %lld) | topology %s | peak RSS %.0f MB\n\n",
+                  n_landmarks, row.landmark_mean, row.landmark_max, row.landmark_worst.c_str(),
+                  static_cast<long long>(row.intersections), static_cast<long long>(row.flips),
+                  static_cast<long long>(row.report_flips), row.topology ? "identical" : "DIFFERENT", row.peak_mb);
+      rows.push_back(row);
+    }
+
+    // Summary with the targets.
+    std::printf("%-24s %9s %7s %7s | %-20s | %-20s | %-11s | %3s %5s %4s\n", "case", "scan", "total s", "peak MB",
+                "scan->res mean/P95/max", "truth->res mean/P95/max", "landmk mean/max", "SI", "flips", "topo");
+    for (const Row& row : rows) {
+      char scan[32];
+      if (row.cloud) std::snprintf(scan, sizeof scan, "%lldk pts", static_cast<long long>(row.scan_vertices / 1000));
+      else std::snprintf(scan, sizeof scan, "%lldk tri", static_cast<long long>((row.scan_triangles + 500) / 1000));
+      std::printf("%-24s %9s %7.3f %7.0f | %5.3f %5.3f %6.2f mm | %5.3f %5.3f %6.2f mm | %4.2f %4.2f mm | %3lld %5lld %4s\n",
+                  row.name.c_str(), scan, row.total, row.peak_mb, row.scan_to_result.mean, row.scan_to_result.p95,
+                  row.scan_to_result.max, row.truth_to_result.mean, row.truth_to_result.p95, row.truth_to_result.max,
+                  row.landmark_mean, row.landmark_max, static_cast<long long>(row.intersections),
+                  static_cast<long long>(row.flips), row.topology ? "same" : "DIFF");
+    }
+
+    std::printf("\ntargets\n");
+    const Row* speed = nullptr;
+    const Row* cloud = nullptr;
+    for (const Row& row : rows) {
+      if (row.cloud) cloud = &row;
+      else if (row.scan_triangles >= 150000) speed = &row;
+    }
+    if (speed)
+      std::printf("  %-46s %8.3f s  (%lld triangles)  %s\n", "<= 0.5 s: 200k-triangle scan -> head, subdiv 1", speed->total,
+                  static_cast<long long>(speed->scan_triangles), verdict(speed->total <= kMeshSecondsTarget));
+    if (cloud)
+      std::printf("  %-46s %8.3f s  (1 Poisson thread)  %s\n", "<= 3 s: 100k-point cloud -> head", cloud->total,
+                  verdict(cloud->total <= kCloudSecondsTarget));
+    double peak = 0;
+    for (const Row& row : rows) peak = std::max(peak, row.peak_mb);
+    std::printf("  %-46s %8.0f MB (whole run)  %s\n", "<= 1 GB peak memory", peak, verdict(peak <= kMemoryTargetMb));
+    std::printf("  %-24s", "per case:");
+    for (const Row& row : rows) std::printf(" %-14.14s", row.name.c_str());
+    std::printf("\n  %-24s", "scan->res mean <= 0.2 mm");
+    for (const Row& row : rows) std::printf(" %5.3f %-8s", row.scan_to_result.mean, verdict(row.scan_to_result.mean <= kMeanTargetMm));
+    std::printf("\n  %-24s", "scan->res P95 <= 1 mm");
+    for (const Row& row : rows) std::printf(" %5.3f %-8s", row.scan_to_result.p95, verdict(row.scan_to_result.p95 <= kP95TargetMm));
+    std::printf("\n  %-24s", "landmarks <= 2 mm (max)");
+    for (const Row& row : rows) std::printf(" %5.2f %-8s", row.landmark_max, verdict(row.landmark_max <= kLandmarkTargetMm));
+    std::printf("\n  %-24s", "0 self-intersections");
+    for (const Row& row : rows) std::printf(" %5lld %-8s", static_cast<long long>(row.intersections), verdict(row.intersections == 0));
+    std::printf("\n  %-24s", "0 flips");
+    for (const Row& row : rows) std::printf(" %5lld %-8s", static_cast<long long>(row.flips), verdict(row.flips == 0));
+    std::printf("\n  %-24s", "topology identical");
+    for (const Row& row : rows) std::printf(" %5s %-8s", row.topology ? "yes" : "no", verdict(row.topology));
+    std::printf("\n");
+
+    if (speed) {
+      std::printf("\npeer: thesis Table 4.9, registration through mesh repairing, %.1f s (scans of 163k-214k faces, "
+                  "i7 2.67 GHz, quoted); head_recon same stages on %lld triangles %.3f s: %.0fx faster\n",
+                  kThesisSeconds, static_cast<long long>(speed->scan_triangles), speed->comparable,
+                  kThesisSeconds / speed->comparable);
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "bench_fit: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
