@@ -9,12 +9,13 @@
 // flips and topology, with the pipeline's targets marked met or MISSED, and the thesis's
 // reported timing as the peer.
 //
-//   bench_fit [BENCH_DIR [REPO_DIR]] [--landmark-noise MM] [--save DIR]
+//   bench_fit [BENCH_DIR [REPO_DIR]] [--landmark-noise MM] [--save DIR] [--only LETTERS]
 //
 // BENCH_DIR defaults to <repo>/../shared/bench, the repository to the parent of the
 // directory holding this program. --landmark-noise is the standard deviation of the
 // placement noise of every landmark coordinate (default 0.5 mm). --save writes each scan,
-// truth and result as OBJ to DIR. Without the benchmark data the program says so and
+// truth and result as OBJ to DIR; --only runs the cases whose names start with one of the
+// letters (A-D, S, P). Without the benchmark data the program says so and
 // exits 0.
 
 #include <sys/resource.h>
@@ -27,6 +28,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <exception>
 #include <filesystem>
 #include <fstream>
@@ -117,7 +119,7 @@ Ict load_ict(const fs::path& dir) {
   ict.ear.assign(kSkinVertices, 0);
   for (int v = 0; v < kSkinVertices; ++v) {
     const double x = std::abs(ict.neutral(v, 0)), y = ict.neutral(v, 1), z = ict.neutral(v, 2);
-    ict.ear[static_cast<std::size_t>(v)] = x > 7.0 && y > -4.5 && y < 3.8 && z > -4.5 && z < 1.2;
+    ict.ear[static_cast<std::size_t>(v)] = x > 7.0 && y > -5.0 && y < 3.8 && z > -4.5 && z < 1.8;
   }
   return ict;
 }
@@ -128,6 +130,7 @@ struct Case {
   unsigned seed = 1;
   int densify_levels = 0;  // Loop levels applied to the scan (the 200k-triangle case)
   bool point_cloud = false;
+  double behind_ears = 0.08;  // the front cut's plane, this far (m) behind iBUG 0 and 16
 };
 
 // A synthetic scan with its truth, both in the scan's (transformed) frame.
@@ -239,7 +242,7 @@ Synthetic make_scan(const Ict& ict, const Case& c, double landmark_noise_mm) {
   auto lm = [&](int i) -> Eigen::RowVector3d { return head.row(ict.ibug[static_cast<std::size_t>(i)]); };
 
   // Front scan: z above a plane behind the ears, y above a cut 2 cm under the chin, no ears.
-  const double z_cut = 0.5 * (lm(0)(2) + lm(16)(2)) - 0.08;
+  const double z_cut = 0.5 * (lm(0)(2) + lm(16)(2)) - c.behind_ears;
   const double y_cut = lm(8)(1) - 0.02;
   std::vector<char> keep(kSkinVertices, 0);
   for (int v = 0; v < kSkinVertices; ++v)
@@ -361,7 +364,7 @@ struct Row {
   bool cloud = false;
   Eigen::Index scan_vertices = 0, scan_triangles = 0;
   std::vector<head_recon::StageTime> stages;
-  double total = 0, comparable = 0, peak_mb = 0;
+  double total = 0, cpu = 0, comparable = 0, peak_mb = 0;
   Stats scan_to_result, truth_to_result;
   double landmark_mean = 0, landmark_max = 0;
   std::string landmark_worst;
@@ -377,11 +380,12 @@ const char* verdict(bool met) { return met ? "met" : "MISSED"; }
 int main(int argc, char** argv) {
   std::vector<std::string> positional;
   double landmark_noise_mm = 0.5;
-  std::string save_dir;
+  std::string save_dir, only;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--landmark-noise" && i + 1 < argc) landmark_noise_mm = std::atof(argv[++i]);
     else if (a == "--save" && i + 1 < argc) save_dir = argv[++i];
+    else if (a == "--only" && i + 1 < argc) only = argv[++i];
     else positional.push_back(a);
   }
   const fs::path exe = fs::canonical("/proc/self/exe");
@@ -409,28 +413,33 @@ int main(int argc, char** argv) {
     }
     const head_recon::SubdivisionResult reference = head_recon::subdivide(t.mesh, so, {}, facial_mask);
 
-    std::printf("bench_fit: ICT Face Model from %s; template %s (%lld vertices); subdivision %d; %u threads; "
+    double load[3] = {0, 0, 0};
+    getloadavg(load, 3);
+    std::printf("bench_fit: ICT Face Model from %s; template %s (%lld vertices); subdivision %d; %u threads (load average %.1f); "
                 "landmark placement noise %.2f mm per axis; scan noise 0.1 mm along the normal\n\n",
                 ict_dir.string().c_str(), t.json_path.c_str(), static_cast<long long>(t.mesh.V.rows()),
-                options.subdivision_levels, head_recon::worker_count(), landmark_noise_mm);
+                options.subdivision_levels, head_recon::worker_count(), load[0], landmark_noise_mm);
 
     const std::vector<Case> cases = {
         {"A id000 neutral", {{"identity000", 1.0}}, 11, 0, false},
         {"B id001 smile", {{"identity001", 0.8}, {"mouthSmile_L", 0.7}, {"mouthSmile_R", 0.7}}, 12, 0, false},
         {"C id002 jaw+brows", {{"identity002", 1.0}, {"jawOpen", 0.3}, {"browInnerUp_L", 0.6}, {"browInnerUp_R", 0.6}}, 13, 0, false},
         {"D mix, L eye shut", {{"identity000", -0.5}, {"identity002", 0.6}, {"eyeBlink_L", 1.0}}, 14, 0, false},
-        {"S 200k-tri (A, Loop 2)", {{"identity000", 1.0}}, 15, 2, false},
+        {"S 200k-tri (A, Loop 2)", {{"identity000", 1.0}}, 15, 2, false, 0.01},
         {"P 100k points (B)", {{"identity001", 0.8}, {"mouthSmile_L", 0.7}, {"mouthSmile_R", 0.7}}, 16, 0, true},
     };
 
     std::vector<Row> rows;
     for (const Case& c : cases) {
+      if (!only.empty() && only.find(c.name[0]) == std::string::npos) continue;
       const Synthetic s = make_scan(ict, c, landmark_noise_mm);
       const std::string lm_path = write_ibug_json(s.landmarks);
       const head_recon::Landmarks landmarks = head_recon::load_landmarks(lm_path, t);
       fs::remove(lm_path);
 
+      const std::clock_t cpu_start = std::clock();
       const head_recon::FitResult fit = head_recon::fit_head(s.scan, landmarks, t, options);
+      const double cpu = static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC;
       const head_recon::FitReport& r = fit.report;
       Row row;
       row.name = c.name;
@@ -440,6 +449,7 @@ int main(int argc, char** argv) {
       row.scan_triangles = c.point_cloud ? 0 : head_recon::triangulate(s.scan.F).rows();
       row.stages = r.seconds;
       row.total = r.total_seconds;
+      row.cpu = cpu;
       for (const auto& st : r.seconds)
         if (st.stage != "fill_holes" && st.stage != "reconstruct" && st.stage != "measure") row.comparable += st.seconds;
       row.holes_filled = r.holes_filled;
@@ -486,12 +496,16 @@ int main(int argc, char** argv) {
                   s.transform.scale, static_cast<long long>(r.holes_filled), static_cast<long long>(r.fine_fit_moved),
                   static_cast<long long>(r.fine_fit_no_hit), static_cast<long long>(r.fine_fit_too_far));
       for (const auto& st : r.seconds) std::printf(" %s %.3f", st.stage.c_str(), st.seconds);
-      std::printf("  | total %.3f\n", r.total_seconds);
+      std::printf("  | total %.3f (processor time of all threads %.3f)\n", r.total_seconds, cpu);
       std::printf("  scan->result (face, %lld pts) mean %.3f P95 %.3f max %.3f mm | truth->result (face, %lld pts) "
                   "mean %.3f P95 %.3f max %.3f mm\n",
                   static_cast<long long>(row.scan_to_result.count), row.scan_to_result.mean, row.scan_to_result.p95,
                   row.scan_to_result.max, static_cast<long long>(row.truth_to_result.count), row.truth_to_result.mean,
                   row.truth_to_result.p95, row.truth_to_result.max);
+      std::printf("  pipeline's own report (whole scan): scan->result mean %.3f P95 %.3f max %.3f mm, "
+                  "registration RMS %.2f mm (generic)\n",
+                  r.scan_to_result_mean * to_mm, r.scan_to_result_p95 * to_mm, r.scan_to_result_max * to_mm,
+                  r.registration_rms * 1000);
       std::printf("  key landmarks vs truth (%d): mean %.2f max %.2f mm (%s) | self-intersections %lld | flips %lld "
                   "(pipeline's count %lld) | topology %s | peak RSS %.0f MB\n\n",
                   n_landmarks, row.landmark_mean, row.landmark_max, row.landmark_worst.c_str(),
@@ -501,14 +515,14 @@ int main(int argc, char** argv) {
     }
 
     // Summary with the targets.
-    std::printf("%-24s %9s %7s %7s | %-20s | %-20s | %-11s | %3s %5s %4s\n", "case", "scan", "total s", "peak MB",
+    std::printf("%-24s %9s %7s %7s %7s | %-20s | %-20s | %-11s | %3s %5s %4s\n", "case", "scan", "total s", "cpu s", "peak MB",
                 "scan->res mean/P95/max", "truth->res mean/P95/max", "landmk mean/max", "SI", "flips", "topo");
     for (const Row& row : rows) {
       char scan[32];
       if (row.cloud) std::snprintf(scan, sizeof scan, "%lldk pts", static_cast<long long>(row.scan_vertices / 1000));
       else std::snprintf(scan, sizeof scan, "%lldk tri", static_cast<long long>((row.scan_triangles + 500) / 1000));
-      std::printf("%-24s %9s %7.3f %7.0f | %5.3f %5.3f %6.2f mm | %5.3f %5.3f %6.2f mm | %4.2f %4.2f mm | %3lld %5lld %4s\n",
-                  row.name.c_str(), scan, row.total, row.peak_mb, row.scan_to_result.mean, row.scan_to_result.p95,
+      std::printf("%-24s %9s %7.3f %7.3f %7.0f | %5.3f %5.3f %6.2f mm | %5.3f %5.3f %6.2f mm | %4.2f %4.2f mm | %3lld %5lld %4s\n",
+                  row.name.c_str(), scan, row.total, row.cpu, row.peak_mb, row.scan_to_result.mean, row.scan_to_result.p95,
                   row.scan_to_result.max, row.truth_to_result.mean, row.truth_to_result.p95, row.truth_to_result.max,
                   row.landmark_mean, row.landmark_max, static_cast<long long>(row.intersections),
                   static_cast<long long>(row.flips), row.topology ? "same" : "DIFF");
@@ -522,11 +536,12 @@ int main(int argc, char** argv) {
       else if (row.scan_triangles >= 150000) speed = &row;
     }
     if (speed)
-      std::printf("  %-46s %8.3f s  (%lld triangles)  %s\n", "<= 0.5 s: 200k-triangle scan -> head, subdiv 1", speed->total,
-                  static_cast<long long>(speed->scan_triangles), verdict(speed->total <= kMeshSecondsTarget));
+      std::printf("  %-46s %8.3f s  (%lld triangles; processor time %.3f s)  %s\n",
+                  "<= 0.5 s: 200k-triangle scan -> head, subdiv 1", speed->total,
+                  static_cast<long long>(speed->scan_triangles), speed->cpu, verdict(speed->total <= kMeshSecondsTarget));
     if (cloud)
-      std::printf("  %-46s %8.3f s  (1 Poisson thread)  %s\n", "<= 3 s: 100k-point cloud -> head", cloud->total,
-                  verdict(cloud->total <= kCloudSecondsTarget));
+      std::printf("  %-46s %8.3f s  (1 Poisson thread; processor time %.3f s)  %s\n", "<= 3 s: 100k-point cloud -> head",
+                  cloud->total, cloud->cpu, verdict(cloud->total <= kCloudSecondsTarget));
     double peak = 0;
     for (const Row& row : rows) peak = std::max(peak, row.peak_mb);
     std::printf("  %-46s %8.0f MB (whole run)  %s\n", "<= 1 GB peak memory", peak, verdict(peak <= kMemoryTargetMb));
@@ -540,8 +555,10 @@ int main(int argc, char** argv) {
     for (const Row& row : rows) std::printf(" %5.2f %-8s", row.landmark_max, verdict(row.landmark_max <= kLandmarkTargetMm));
     std::printf("\n  %-24s", "0 self-intersections");
     for (const Row& row : rows) std::printf(" %5lld %-8s", static_cast<long long>(row.intersections), verdict(row.intersections == 0));
-    std::printf("\n  %-24s", "0 flips");
+    std::printf("\n  %-24s", "0 flips (vs generic)");
     for (const Row& row : rows) std::printf(" %5lld %-8s", static_cast<long long>(row.flips), verdict(row.flips == 0));
+    std::printf("\n  %-24s", "  pipeline's flip count");
+    for (const Row& row : rows) std::printf(" %5lld %-8s", static_cast<long long>(row.report_flips), verdict(row.report_flips == 0));
     std::printf("\n  %-24s", "topology identical");
     for (const Row& row : rows) std::printf(" %5s %-8s", row.topology ? "yes" : "no", verdict(row.topology));
     std::printf("\n");
