@@ -211,19 +211,34 @@ struct SceneRelease {
 using GeometryPtr = std::unique_ptr<RTCGeometryTy, GeometryRelease>;
 using ScenePtr = std::unique_ptr<RTCSceneTy, SceneRelease>;
 
+// A mesh triangulated once, with the triangles of each face.
+struct Triangulation {
+  Eigen::MatrixXi T;
+  Eigen::VectorXi face_of_triangle;
+  std::vector<int> first;  // triangles of face f: first[f] .. first[f + 1] - 1
+
+  explicit Triangulation(const Eigen::MatrixXi& F) {
+    T = triangulate(F, &face_of_triangle);
+    first.assign(static_cast<std::size_t>(F.rows()) + 1, 0);
+    for (Eigen::Index t = 0; t < T.rows(); ++t) ++first[face_of_triangle[t] + 1];
+    for (std::size_t f = 1; f < first.size(); ++f) first[f] += first[f - 1];
+  }
+};
+
 struct CollideState {
   const Eigen::MatrixXd* V;
-  const Eigen::MatrixXi* T;
-  const Eigen::VectorXi* face_of_triangle;
-  const float* bounds;  // 6 floats per triangle: lower xyz, upper xyz
+  const Triangulation* mesh;
+  const std::vector<int>* subset;      // scene 0's primitive i is triangle (*subset)[i]
+  const std::vector<int>* candidates;  // scene 1's primitive i is triangle (*candidates)[i]
   std::mutex mutex;
   std::vector<std::pair<int, int>> pairs;  // face ids, f < g (duplicates possible)
   std::exception_ptr error;
 };
 
+// The geometry's user pointer is its boxes: 6 floats per primitive, lower xyz, upper xyz.
 void triangle_bounds(const RTCBoundsFunctionArguments* args) {
-  const auto* state = static_cast<const CollideState*>(args->geometryUserPtr);
-  const float* b = state->bounds + 6 * static_cast<std::size_t>(args->primID);
+  const float* b =
+      static_cast<const float*>(args->geometryUserPtr) + 6 * static_cast<std::size_t>(args->primID);
   RTCBounds* out = args->bounds_o;
   out->lower_x = b[0];
   out->lower_y = b[1];
@@ -257,17 +272,28 @@ bool mesh_triangles_meet(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, int
          segment_meets_triangle(b[(shared_t + 1) % 3], b[(shared_t + 2) % 3], a);
 }
 
+// Faces f and g (f != g) meet under the neighbour rule in shape V.
+bool faces_meet(const Eigen::MatrixXd& V, const Triangulation& mesh, int f, int g) {
+  for (int s = mesh.first[f]; s < mesh.first[f + 1]; ++s)
+    for (int t = mesh.first[g]; t < mesh.first[g + 1]; ++t)
+      if (mesh_triangles_meet(V, mesh.T, s, t)) return true;
+  return false;
+}
+
 void collide_pairs(void* user, RTCCollision* collisions, unsigned int count) {
   auto* state = static_cast<CollideState*>(user);
   try {
+    const Eigen::VectorXi& face_of_triangle = state->mesh->face_of_triangle;
     std::vector<std::pair<int, int>> found;
     for (unsigned int c = 0; c < count; ++c) {
-      const int s = static_cast<int>(collisions[c].primID0);
-      const int t = static_cast<int>(collisions[c].primID1);
+      int s = static_cast<int>(collisions[c].primID0);
+      if (state->subset) s = (*state->subset)[static_cast<std::size_t>(s)];
+      int t = static_cast<int>(collisions[c].primID1);
+      if (state->candidates) t = (*state->candidates)[static_cast<std::size_t>(t)];
       if (s == t) continue;
-      const int f = (*state->face_of_triangle)[s], g = (*state->face_of_triangle)[t];
+      const int f = face_of_triangle[s], g = face_of_triangle[t];
       if (f == g) continue;
-      if (mesh_triangles_meet(*state->V, *state->T, s, t))
+      if (mesh_triangles_meet(*state->V, state->mesh->T, s, t))
         found.emplace_back(std::min(f, g), std::max(f, g));
     }
     if (found.empty()) return;
@@ -277,6 +303,109 @@ void collide_pairs(void* user, RTCCollision* collisions, unsigned int count) {
     std::lock_guard<std::mutex> lock(state->mutex);
     if (!state->error) state->error = std::current_exception();
   }
+}
+
+// Boxes of the triangles `ids` of T (all triangles when ids is null), in single precision
+// relative to `centre`, each rounded outwards so it still holds the double-precision
+// triangle.
+std::vector<float> triangle_boxes(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T,
+                                  const std::vector<int>* ids, const Eigen::RowVector3d& centre) {
+  const std::ptrdiff_t count =
+      ids ? static_cast<std::ptrdiff_t>(ids->size()) : static_cast<std::ptrdiff_t>(T.rows());
+  std::vector<float> bounds(6 * static_cast<std::size_t>(count));
+  constexpr float kInf = std::numeric_limits<float>::infinity();
+  parallel_for(count, [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
+    for (std::ptrdiff_t i = begin; i < end; ++i) {
+      const int t = ids ? (*ids)[static_cast<std::size_t>(i)] : static_cast<int>(i);
+      Eigen::RowVector3d lo = V.row(T(t, 0)) - centre, hi = lo;
+      for (int k = 1; k < 3; ++k) {
+        lo = lo.cwiseMin(V.row(T(t, k)) - centre);
+        hi = hi.cwiseMax(V.row(T(t, k)) - centre);
+      }
+      float* b = bounds.data() + 6 * i;
+      for (int k = 0; k < 3; ++k) {
+        b[k] = std::nextafter(static_cast<float>(lo[k]), -kInf);
+        b[3 + k] = std::nextafter(static_cast<float>(hi[k]), kInf);
+      }
+    }
+  });
+  return bounds;
+}
+
+// A BVH scene of user boxes (`bounds` must outlive it).
+ScenePtr box_scene(const EmbreeDevice& device, std::vector<float>& bounds) {
+  GeometryPtr geometry(rtcNewGeometry(device.handle(), RTC_GEOMETRY_TYPE_USER));
+  device.check("self_intersections: creating the Embree geometry");
+  rtcSetGeometryUserPrimitiveCount(geometry.get(), static_cast<unsigned>(bounds.size() / 6));
+  rtcSetGeometryUserData(geometry.get(), bounds.data());
+  rtcSetGeometryBoundsFunction(geometry.get(), &triangle_bounds, nullptr);
+  rtcCommitGeometry(geometry.get());
+  device.check("self_intersections: committing the Embree geometry");
+  ScenePtr scene(rtcNewScene(device.handle()));
+  device.check("self_intersections: creating the Embree scene");
+  rtcAttachGeometry(scene.get(), geometry.get());
+  rtcCommitScene(scene.get());
+  device.check("self_intersections: building the Embree BVH");
+  return scene;
+}
+
+// The triangles of T whose bounding boxes meet the bounding box of the triangles `subset`:
+// the only ones that can meet a triangle of the subset.
+std::vector<int> triangles_near(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T,
+                                const std::vector<int>& subset) {
+  Eigen::RowVector3d lo = V.row(T(subset.front(), 0)), hi = lo;
+  for (int t : subset)
+    for (int k = 0; k < 3; ++k) {
+      lo = lo.cwiseMin(V.row(T(t, k)));
+      hi = hi.cwiseMax(V.row(T(t, k)));
+    }
+  std::vector<int> near;
+  for (Eigen::Index t = 0; t < T.rows(); ++t) {
+    bool outside = false;
+    for (int axis = 0; axis < 3 && !outside; ++axis) {
+      const double a = V(T(t, 0), axis), b = V(T(t, 1), axis), c = V(T(t, 2), axis);
+      outside = std::max({a, b, c}) < lo[axis] || std::min({a, b, c}) > hi[axis];
+    }
+    if (!outside) near.push_back(static_cast<int>(t));
+  }
+  return near;
+}
+
+// Self-intersecting face pairs with at least one triangle in `subset` (every pair when
+// subset is null), sorted and unique.
+std::vector<std::pair<int, int>> collide(const Eigen::MatrixXd& V, const Triangulation& mesh,
+                                         const std::vector<int>* subset) {
+  if (mesh.T.rows() < 2 || (subset && subset->empty())) return {};
+  const Eigen::RowVector3d centre = 0.5 * (V.colwise().minCoeff() + V.colwise().maxCoeff());
+  const std::vector<int> near = subset ? triangles_near(V, mesh.T, *subset) : std::vector<int>{};
+  const std::vector<int>* candidates = subset ? &near : nullptr;
+  std::vector<float> others = triangle_boxes(V, mesh.T, candidates, centre);
+  std::vector<float> part =
+      subset ? triangle_boxes(V, mesh.T, subset, centre) : std::vector<float>{};
+
+  CollideState state;
+  state.V = &V;
+  state.mesh = &mesh;
+  state.subset = subset;
+  state.candidates = candidates;
+  const std::shared_ptr<EmbreeDevice> device = EmbreeDevice::shared();
+  const ScenePtr others_scene = box_scene(*device, others);
+  const ScenePtr part_scene = subset ? box_scene(*device, part) : nullptr;
+  rtcCollide(subset ? part_scene.get() : others_scene.get(), others_scene.get(), &collide_pairs,
+             &state);
+  device->check("self_intersections: Embree collision");
+  if (state.error) std::rethrow_exception(state.error);
+
+  std::vector<std::pair<int, int>>& pairs = state.pairs;
+  std::sort(pairs.begin(), pairs.end());
+  pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
+  return std::move(pairs);
+}
+
+std::vector<std::pair<int, int>> find_self_intersections(const Eigen::MatrixXd& V,
+                                                         const Eigen::MatrixXi& F) {
+  const Triangulation mesh(F);
+  return collide(V, mesh, nullptr);
 }
 
 void validate(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const std::string& what) {
@@ -298,61 +427,6 @@ void validate_pair(const Eigen::MatrixXd& V, const Eigen::MatrixXd& V_reference,
   validate(V_reference, F, what + " (V_reference)");
 }
 
-std::vector<std::pair<int, int>> find_self_intersections(const Eigen::MatrixXd& V,
-                                                         const Eigen::MatrixXi& F) {
-  Eigen::VectorXi face_of_triangle;
-  const Eigen::MatrixXi T = triangulate(F, &face_of_triangle);
-  if (T.rows() < 2) return {};
-
-  // Embree builds in single precision around the centre; each box is rounded outwards so it
-  // still holds the double-precision triangle.
-  const Eigen::RowVector3d centre = 0.5 * (V.colwise().minCoeff() + V.colwise().maxCoeff());
-  std::vector<float> bounds(6 * static_cast<std::size_t>(T.rows()));
-  constexpr float kInf = std::numeric_limits<float>::infinity();
-  parallel_for(T.rows(), [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
-    for (std::ptrdiff_t t = begin; t < end; ++t) {
-      Eigen::RowVector3d lo = V.row(T(t, 0)) - centre, hi = lo;
-      for (int k = 1; k < 3; ++k) {
-        lo = lo.cwiseMin(V.row(T(t, k)) - centre);
-        hi = hi.cwiseMax(V.row(T(t, k)) - centre);
-      }
-      float* b = bounds.data() + 6 * t;
-      for (int k = 0; k < 3; ++k) {
-        b[k] = std::nextafter(static_cast<float>(lo[k]), -kInf);
-        b[3 + k] = std::nextafter(static_cast<float>(hi[k]), kInf);
-      }
-    }
-  });
-
-  CollideState state;
-  state.V = &V;
-  state.T = &T;
-  state.face_of_triangle = &face_of_triangle;
-  state.bounds = bounds.data();
-
-  const std::shared_ptr<EmbreeDevice> device = EmbreeDevice::shared();
-  GeometryPtr geometry(rtcNewGeometry(device->handle(), RTC_GEOMETRY_TYPE_USER));
-  device->check("self_intersections: creating the Embree geometry");
-  rtcSetGeometryUserPrimitiveCount(geometry.get(), static_cast<unsigned>(T.rows()));
-  rtcSetGeometryUserData(geometry.get(), &state);
-  rtcSetGeometryBoundsFunction(geometry.get(), &triangle_bounds, nullptr);
-  rtcCommitGeometry(geometry.get());
-  device->check("self_intersections: committing the Embree geometry");
-  ScenePtr scene(rtcNewScene(device->handle()));
-  device->check("self_intersections: creating the Embree scene");
-  rtcAttachGeometry(scene.get(), geometry.get());
-  rtcCommitScene(scene.get());
-  device->check("self_intersections: building the Embree BVH");
-  rtcCollide(scene.get(), scene.get(), &collide_pairs, &state);
-  device->check("self_intersections: Embree collision");
-  if (state.error) std::rethrow_exception(state.error);
-
-  std::vector<std::pair<int, int>>& pairs = state.pairs;
-  std::sort(pairs.begin(), pairs.end());
-  pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
-  return std::move(pairs);
-}
-
 // Sum of the cross products of a face's triangles: twice its area along its normal.
 Vec3 face_area_vector(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, Eigen::Index f) {
   const Vec3 a = V.row(F(f, 0)), b = V.row(F(f, 1)), c = V.row(F(f, 2));
@@ -370,15 +444,36 @@ Eigen::VectorXi ids_of(const std::vector<char>& flags) {
   return ids;
 }
 
+bool face_flipped(const Eigen::MatrixXd& V, const Eigen::MatrixXd& V_reference,
+                  const Eigen::MatrixXi& F, Eigen::Index f, double min_cos) {
+  const Vec3 n = face_area_vector(V, F, f), r = face_area_vector(V_reference, F, f);
+  const double length = n.norm() * r.norm();
+  return length > 0 && n.dot(r) < min_cos * length;
+}
+
+// A face's area; `thin` tells whether a corner angle is below min_angle.
+double face_area_and_angle(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, Eigen::Index f,
+                           double min_angle, bool& thin) {
+  thin = false;
+  const int n = face_size(F, f);
+  for (int k = 0; k < n; ++k) {
+    const Vec3 p = V.row(F(f, k));
+    const Vec3 e1 = Vec3(V.row(F(f, (k + 1) % n))) - p;
+    const Vec3 e2 = Vec3(V.row(F(f, (k + n - 1) % n))) - p;
+    const double angle = std::atan2(e1.cross(e2).norm(), e1.dot(e2));
+    if (!(angle >= min_angle)) thin = true;
+  }
+  return 0.5 * face_area_vector(V, F, f).norm();
+}
+
+bool too_small(double area, double threshold) { return !(area >= threshold) || area == 0; }
+
 Eigen::VectorXi find_flipped(const Eigen::MatrixXd& V, const Eigen::MatrixXd& V_reference,
                              const Eigen::MatrixXi& F, double min_cos) {
   std::vector<char> flipped(static_cast<std::size_t>(F.rows()), 0);
   parallel_for(F.rows(), [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
-    for (std::ptrdiff_t f = begin; f < end; ++f) {
-      const Vec3 n = face_area_vector(V, F, f), r = face_area_vector(V_reference, F, f);
-      const double length = n.norm() * r.norm();
-      if (length > 0 && n.dot(r) < min_cos * length) flipped[f] = 1;
-    }
+    for (std::ptrdiff_t f = begin; f < end; ++f)
+      flipped[f] = face_flipped(V, V_reference, F, f, min_cos);
   });
   return ids_of(flipped);
 }
@@ -391,57 +486,123 @@ Eigen::VectorXi find_degenerate(const Eigen::MatrixXd& V, const Eigen::MatrixXi&
   std::vector<char> degenerate(static_cast<std::size_t>(n_faces), 0);
   parallel_for(n_faces, [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
     for (std::ptrdiff_t f = begin; f < end; ++f) {
-      area[f] = 0.5 * face_area_vector(V, F, f).norm();
-      const int n = face_size(F, f);
-      for (int k = 0; k < n; ++k) {
-        const Vec3 p = V.row(F(f, k));
-        const Vec3 e1 = Vec3(V.row(F(f, (k + 1) % n))) - p;
-        const Vec3 e2 = Vec3(V.row(F(f, (k + n - 1) % n))) - p;
-        const double angle = std::atan2(e1.cross(e2).norm(), e1.dot(e2));
-        if (!(angle >= min_angle)) degenerate[f] = 1;
-      }
+      bool thin = false;
+      area[f] = face_area_and_angle(V, F, f, min_angle, thin);
+      degenerate[f] = thin;
     }
   });
   const double threshold = min_area_ratio * area.mean();
   for (Eigen::Index f = 0; f < n_faces; ++f)
-    if (!(area[f] >= threshold) || area[f] == 0) degenerate[f] = 1;
+    if (too_small(area[f], threshold)) degenerate[f] = 1;
   return ids_of(degenerate);
 }
 
 // ----- repair ------------------------------------------------------------------------------
 
-struct Defects {
-  std::vector<std::pair<int, int>> intersections;
-  Eigen::VectorXi flipped;
-  Eigen::VectorXi degenerate;
-};
+constexpr double kMinAreaRatio = 1e-6;
+constexpr double kMinAngle = 1e-4;
 
-Defects detect(const Eigen::MatrixXd& V, const Eigen::MatrixXd& V_reference,
-               const Eigen::MatrixXi& F) {
-  return {find_self_intersections(V, F), find_flipped(V, V_reference, F, 0.0),
-          find_degenerate(V, F, 1e-6, 1e-4)};
-}
+// The defects of a shape being repaired, kept face by face so that a round re-examines only
+// the faces whose corners moved.
+class DefectTracker {
+ public:
+  DefectTracker(const Eigen::MatrixXd& V_reference, const Eigen::MatrixXi& F,
+                const Triangulation& mesh)
+      : reference_(V_reference),
+        F_(F),
+        mesh_(mesh),
+        flipped_(static_cast<std::size_t>(F.rows()), 0),
+        thin_(static_cast<std::size_t>(F.rows()), 0),
+        area_(F.rows()) {}
 
-// The faces to untangle: defects of V that V_reference does not share.
-std::vector<int> offending_faces(const Defects& defects, const Defects& reference,
-                                 Eigen::Index n_faces) {
-  std::vector<char> bad(static_cast<std::size_t>(n_faces), 0);
-  for (const auto& pair : defects.intersections)
-    if (!std::binary_search(reference.intersections.begin(), reference.intersections.end(), pair)) {
-      bad[pair.first] = 1;
-      bad[pair.second] = 1;
+  // Examines every face of V.
+  void detect_all(const Eigen::MatrixXd& V) {
+    pairs_ = collide(V, mesh_, nullptr);
+    parallel_for(F_.rows(), [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
+      for (std::ptrdiff_t f = begin; f < end; ++f) examine(V, static_cast<int>(f));
+    });
+  }
+
+  // Re-examines the faces `changed` (ascending, unique) of V; the others are as before.
+  void update(const Eigen::MatrixXd& V, const std::vector<int>& changed) {
+    std::vector<char> is_changed(static_cast<std::size_t>(F_.rows()), 0);
+    std::vector<int> triangles;
+    for (int f : changed) {
+      is_changed[f] = 1;
+      for (int t = mesh_.first[f]; t < mesh_.first[f + 1]; ++t) triangles.push_back(t);
     }
-  for (Eigen::Index k = 0; k < defects.flipped.size(); ++k) bad[defects.flipped[k]] = 1;
-  const int* ref_begin = reference.degenerate.data();
-  const int* ref_end = ref_begin + reference.degenerate.size();
-  for (Eigen::Index k = 0; k < defects.degenerate.size(); ++k)
-    if (!std::binary_search(ref_begin, ref_end, defects.degenerate[k]))
-      bad[defects.degenerate[k]] = 1;
-  std::vector<int> faces;
-  for (Eigen::Index f = 0; f < n_faces; ++f)
-    if (bad[f]) faces.push_back(static_cast<int>(f));
-  return faces;
-}
+    parallel_for(static_cast<std::ptrdiff_t>(changed.size()),
+                 [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
+                   for (std::ptrdiff_t i = begin; i < end; ++i) examine(V, changed[i]);
+                 });
+    std::vector<std::pair<int, int>> pairs = collide(V, mesh_, &triangles);
+    for (const auto& pair : pairs_)
+      if (!is_changed[pair.first] && !is_changed[pair.second]) pairs.push_back(pair);
+    std::sort(pairs.begin(), pairs.end());
+    pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
+    pairs_.swap(pairs);
+  }
+
+  Eigen::Index intersections() const { return static_cast<Eigen::Index>(pairs_.size()); }
+  Eigen::Index flipped() const {
+    return static_cast<Eigen::Index>(std::count(flipped_.begin(), flipped_.end(), char{1}));
+  }
+  Eigen::Index degenerate() const {
+    const std::vector<char> flags = degenerate_flags();
+    return static_cast<Eigen::Index>(std::count(flags.begin(), flags.end(), char{1}));
+  }
+
+  // The faces to untangle, ascending: defects of V that the reference does not share.
+  std::vector<int> offending() {
+    std::vector<char> bad = flipped_;
+    for (const auto& pair : pairs_)
+      if (!faces_meet(reference_, mesh_, pair.first, pair.second)) {
+        bad[pair.first] = 1;
+        bad[pair.second] = 1;
+      }
+    const std::vector<char> degenerate = degenerate_flags();
+    if (std::find(degenerate.begin(), degenerate.end(), char{1}) != degenerate.end()) {
+      if (!reference_degenerate_found_) {
+        const Eigen::VectorXi ids = find_degenerate(reference_, F_, kMinAreaRatio, kMinAngle);
+        reference_degenerate_.assign(static_cast<std::size_t>(F_.rows()), 0);
+        for (Eigen::Index k = 0; k < ids.size(); ++k) reference_degenerate_[ids[k]] = 1;
+        reference_degenerate_found_ = true;
+      }
+      for (std::size_t f = 0; f < degenerate.size(); ++f)
+        if (degenerate[f] && !reference_degenerate_[f]) bad[f] = 1;
+    }
+    std::vector<int> faces;
+    for (std::size_t f = 0; f < bad.size(); ++f)
+      if (bad[f]) faces.push_back(static_cast<int>(f));
+    return faces;
+  }
+
+ private:
+  void examine(const Eigen::MatrixXd& V, int f) {
+    bool thin = false;
+    area_[f] = face_area_and_angle(V, F_, f, kMinAngle, thin);
+    thin_[f] = thin;
+    flipped_[f] = face_flipped(V, reference_, F_, f, 0.0);
+  }
+
+  std::vector<char> degenerate_flags() const {
+    std::vector<char> flags = thin_;
+    if (area_.size() == 0) return flags;
+    const double threshold = kMinAreaRatio * area_.mean();
+    for (Eigen::Index f = 0; f < area_.size(); ++f)
+      if (too_small(area_[f], threshold)) flags[static_cast<std::size_t>(f)] = 1;
+    return flags;
+  }
+
+  const Eigen::MatrixXd& reference_;
+  const Eigen::MatrixXi& F_;
+  const Triangulation& mesh_;
+  std::vector<std::pair<int, int>> pairs_;
+  std::vector<char> flipped_, thin_;
+  Eigen::VectorXd area_;
+  std::vector<char> reference_degenerate_;
+  bool reference_degenerate_found_ = false;
+};
 
 std::vector<std::vector<int>> vertex_neighbours(const Eigen::MatrixXi& F, Eigen::Index n_vertices) {
   std::vector<std::vector<int>> neighbours(static_cast<std::size_t>(n_vertices));
@@ -460,6 +621,13 @@ std::vector<std::vector<int>> vertex_neighbours(const Eigen::MatrixXi& F, Eigen:
   return neighbours;
 }
 
+std::vector<std::vector<int>> vertex_faces(const Eigen::MatrixXi& F, Eigen::Index n_vertices) {
+  std::vector<std::vector<int>> faces(static_cast<std::size_t>(n_vertices));
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < face_size(F, f); ++k) faces[F(f, k)].push_back(static_cast<int>(f));
+  return faces;
+}
+
 // Adds to `region` the free vertices within `rings` edges of `seeds` (seeds included).
 // Locked vertices are passed through but never added.
 void add_rings(const std::vector<int>& seeds, int rings,
@@ -471,6 +639,7 @@ void add_rings(const std::vector<int>& seeds, int rings,
       distance[v] = 0;
       frontier.push_back(v);
     }
+  std::vector<int> reached = frontier;
   for (int ring = 0; ring < rings; ++ring) {
     std::vector<int> next;
     for (int v : frontier)
@@ -479,43 +648,66 @@ void add_rings(const std::vector<int>& seeds, int rings,
           distance[u] = ring + 1;
           next.push_back(u);
         }
+    reached.insert(reached.end(), next.begin(), next.end());
     frontier.swap(next);
   }
-  for (std::size_t v = 0; v < region.size(); ++v)
-    if (distance[v] >= 0 && !(locked.size() > 0 && locked[v] == 1)) region[v] = 1;
+  for (int v : reached)
+    if (!(locked.size() > 0 && locked[v] == 1)) region[v] = 1;
 }
 
-// Harmonic displacement of the region: each region vertex the average of its neighbours,
-// the other vertices fixed at D. A tiny pull towards zero displacement (the reference)
-// keeps the system definite for a region without fixed neighbours.
-Eigen::MatrixXd harmonic_displacement(const std::vector<int>& members,
-                                      const std::vector<char>& region,
-                                      const std::vector<std::vector<int>>& neighbours,
-                                      const Eigen::MatrixXd& D) {
+// Smooth displacement of the region: minimises the squared uniform Laplacian of D at every
+// vertex whose Laplacian involves a region vertex, the vertices outside the region fixed at
+// D. The fixed vertices give boundary values and slopes, so a displacement the fixed
+// vertices carry (a fitted lip contour that may not move) continues smoothly into the
+// region instead of ending in a spike. A tiny pull towards zero displacement (the
+// reference) keeps the system definite for a region without fixed neighbours.
+Eigen::MatrixXd smooth_displacement(const std::vector<int>& members,
+                                    const std::vector<char>& region,
+                                    const std::vector<std::vector<int>>& neighbours,
+                                    const Eigen::MatrixXd& D) {
   const Eigen::Index n = static_cast<Eigen::Index>(members.size());
-  std::vector<int> index(region.size(), -1);
-  for (Eigen::Index i = 0; i < n; ++i) index[members[i]] = static_cast<int>(i);
+  std::vector<int> column(region.size(), -1), row(region.size(), -1), rows;
+  for (Eigen::Index i = 0; i < n; ++i) column[members[i]] = static_cast<int>(i);
+  auto add_row = [&](int v) {
+    if (row[v] < 0) {
+      row[v] = static_cast<int>(rows.size());
+      rows.push_back(v);
+    }
+  };
+  for (int v : members) {
+    add_row(v);
+    for (int u : neighbours[v]) add_row(u);
+  }
+  const Eigen::Index m = static_cast<Eigen::Index>(rows.size());
   std::vector<Eigen::Triplet<double>> entries;
-  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(n, 3);
-  for (Eigen::Index i = 0; i < n; ++i) {
-    const int v = members[i];
-    entries.emplace_back(i, i, static_cast<double>(neighbours[v].size()) + 1e-6);
-    for (int u : neighbours[v]) {
-      if (index[u] >= 0) {
-        entries.emplace_back(i, index[u], -1.0);
-      } else {
-        rhs.row(i) += D.row(u);
-      }
+  Eigen::MatrixXd known = Eigen::MatrixXd::Zero(m, 3);
+  for (Eigen::Index r = 0; r < m; ++r) {
+    const int w = rows[r];
+    const double degree = static_cast<double>(neighbours[w].size());
+    if (column[w] >= 0)
+      entries.emplace_back(r, column[w], -degree);
+    else
+      known.row(r) -= degree * D.row(w);
+    for (int u : neighbours[w]) {
+      if (column[u] >= 0)
+        entries.emplace_back(r, column[u], 1.0);
+      else
+        known.row(r) += D.row(u);
     }
   }
-  Eigen::SparseMatrix<double> A(n, n);
-  A.setFromTriplets(entries.begin(), entries.end());
+  Eigen::SparseMatrix<double> L(m, n);
+  L.setFromTriplets(entries.begin(), entries.end());
+  Eigen::SparseMatrix<double> identity(n, n);
+  identity.setIdentity();
+  const Eigen::SparseMatrix<double> A =
+      Eigen::SparseMatrix<double>(L.transpose() * L) + 1e-6 * identity;
+  const Eigen::MatrixXd rhs = -(L.transpose() * known);
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(A);
   if (solver.info() != Eigen::Success)
-    throw SolverError("repair: factorising the region's Laplacian failed");
+    throw SolverError("repair: factorising the region's bi-Laplacian failed");
   Eigen::MatrixXd H = solver.solve(rhs);
   if (solver.info() != Eigen::Success || !H.allFinite())
-    throw SolverError("repair: solving for the region's harmonic displacement failed");
+    throw SolverError("repair: solving for the region's smooth displacement failed");
   return H;
 }
 
@@ -582,29 +774,17 @@ RepairResult repair(const Eigen::MatrixXd& V, const Eigen::MatrixXd& V_reference
 
   RepairResult result;
   result.V = V;
-  Defects defects = detect(V, V_reference, F);
-  result.intersections_before = static_cast<Eigen::Index>(defects.intersections.size());
-  result.flipped_before = defects.flipped.size();
-  result.degenerate_before = defects.degenerate.size();
-
-  // The reference's own defects, found once and only when V has defects of that kind.
-  Defects reference;
-  bool reference_intersections = false, reference_degenerate = false;
-  auto find_reference_defects = [&](const Defects& found) {
-    if (!found.intersections.empty() && !reference_intersections) {
-      reference.intersections = find_self_intersections(V_reference, F);
-      reference_intersections = true;
-    }
-    if (found.degenerate.size() > 0 && !reference_degenerate) {
-      reference.degenerate = find_degenerate(V_reference, F, 1e-6, 1e-4);
-      reference_degenerate = true;
-    }
-  };
-  find_reference_defects(defects);
-  std::vector<int> offending = offending_faces(defects, reference, F.rows());
+  const Triangulation mesh(F);
+  DefectTracker defects(V_reference, F, mesh);
+  defects.detect_all(V);
+  result.intersections_before = defects.intersections();
+  result.flipped_before = defects.flipped();
+  result.degenerate_before = defects.degenerate();
+  std::vector<int> offending = defects.offending();
 
   if (!offending.empty() && options.max_iterations > 0) {
     const std::vector<std::vector<int>> neighbours = vertex_neighbours(F, V.rows());
+    const std::vector<std::vector<int>> faces_of = vertex_faces(F, V.rows());
     Eigen::MatrixXd D = V - V_reference;
     std::vector<char> region(static_cast<std::size_t>(V.rows()), 0);
     std::vector<int> members;
@@ -615,12 +795,7 @@ RepairResult repair(const Eigen::MatrixXd& V, const Eigen::MatrixXd& V_reference
          ++iteration) {
       const Eigen::Index targets = static_cast<Eigen::Index>(offending.size());
       std::vector<char> grown = region;
-      if (targets >= previous) {
-        std::vector<int> current;
-        for (std::size_t v = 0; v < region.size(); ++v)
-          if (region[v]) current.push_back(static_cast<int>(v));
-        add_rings(current, 1, neighbours, locked, grown);
-      }
+      if (targets >= previous) add_rings(members, 1, neighbours, locked, grown);
       previous = targets;
       std::vector<int> seeds;
       for (int f : offending)
@@ -633,24 +808,29 @@ RepairResult repair(const Eigen::MatrixXd& V, const Eigen::MatrixXd& V_reference
         for (std::size_t v = 0; v < region.size(); ++v)
           if (region[v]) members.push_back(static_cast<int>(v));
         if (members.empty()) break;  // every vertex that could help is locked
-        H = harmonic_displacement(members, region, neighbours, D);
+        H = smooth_displacement(members, region, neighbours, D);
       }
 
+      std::vector<int> changed;
       for (std::size_t i = 0; i < members.size(); ++i) {
         const int v = members[i];
         D.row(v) += options.step * (H.row(static_cast<Eigen::Index>(i)) - D.row(v));
-        result.V.row(v) = V_reference.row(v) + D.row(v);
+        const Eigen::RowVector3d moved = V_reference.row(v) + D.row(v);
+        if (moved == result.V.row(v)) continue;
+        result.V.row(v) = moved;
+        changed.insert(changed.end(), faces_of[v].begin(), faces_of[v].end());
       }
+      std::sort(changed.begin(), changed.end());
+      changed.erase(std::unique(changed.begin(), changed.end()), changed.end());
       result.iterations = iteration;
-      defects = detect(result.V, V_reference, F);
-      find_reference_defects(defects);
-      offending = offending_faces(defects, reference, F.rows());
+      defects.update(result.V, changed);
+      offending = defects.offending();
     }
   }
 
-  result.intersections_after = static_cast<Eigen::Index>(defects.intersections.size());
-  result.flipped_after = defects.flipped.size();
-  result.degenerate_after = defects.degenerate.size();
+  result.intersections_after = defects.intersections();
+  result.flipped_after = defects.flipped();
+  result.degenerate_after = defects.degenerate();
   for (Eigen::Index v = 0; v < V.rows(); ++v)
     if (result.V.row(v) != V.row(v)) ++result.moved_vertices;
   return result;

@@ -332,6 +332,11 @@ TEST(Repair, LockedVerticesNeverMove) {
   const RepairResult result = repair(dented.V, reference, dented.F, options);
   EXPECT_GT(result.iterations, 0);
   EXPECT_GT(result.moved_vertices, 0);
+  // The counts are those of the returned shape, though only moved faces were re-examined.
+  EXPECT_EQ(result.intersections_after,
+            static_cast<Eigen::Index>(self_intersections(result.V, dented.F).size()));
+  EXPECT_EQ(result.flipped_after, flipped_faces(result.V, reference, dented.F).size());
+  EXPECT_EQ(result.degenerate_after, degenerate_faces(result.V, dented.F).size());
   // The locked spikes inside the dent cannot come out; everything else may move.
   for (Eigen::Index v = 0; v < dented.V.rows(); ++v)
     if (options.locked[v] == 1) {
@@ -346,6 +351,46 @@ TEST(Repair, LockedVerticesNeverMove) {
     if (options.locked[v] == 1) {
       EXPECT_TRUE(bit_equal(cap_locked.V.row(v), dented.V.row(v))) << "locked vertex " << v;
     }
+}
+
+// A flat sheet with a locked row of vertices (like the fitted lip contour) pulled sideways by
+// several edge lengths in a narrow tent, the sheet on one side following it and the other
+// side left at the reference: the faces next to the row fold over. Pulling the folded side
+// back towards the reference cannot undo it (the row may not move); the repair has to carry
+// the row's displacement into the free side smoothly.
+TEST(Repair, LockedRowPulledAcrossItsNeighboursIsUnfolded) {
+  const int cells = 40;
+  const double h = 1.0 / cells;
+  const Mesh grid = test::make_grid(cells, cells, true);
+  const Eigen::MatrixXd& reference = grid.V;
+  Eigen::MatrixXd V = reference;
+  RepairOptions options;
+  options.locked = Eigen::VectorXi::Zero(V.rows());
+  for (Eigen::Index v = 0; v < V.rows(); ++v) {
+    const double x = reference(v, 0), y = reference(v, 1);
+    const int row = static_cast<int>(std::lround(y / h));
+    const double tent = std::max(0.0, 1.0 - std::abs(x - 0.5) / (3 * h));
+    if (row == cells / 2) options.locked[v] = 1;
+    if (row >= cells / 2) {
+      const double fade = std::max(0.0, 1.0 - (y - 0.5) / (8 * h));
+      V(v, 1) -= 4 * h * tent * fade;
+    }
+  }
+  ASSERT_GT(flipped_faces(V, reference, grid.F).size(), 0);
+  const RepairResult result = repair(V, reference, grid.F, options);
+  EXPECT_GT(result.flipped_before, 0);
+  EXPECT_EQ(result.flipped_after, 0);
+  EXPECT_EQ(result.intersections_after, 0);
+  EXPECT_EQ(result.degenerate_after, 0);
+  EXPECT_EQ(flipped_faces(result.V, reference, grid.F).size(), 0);
+  EXPECT_TRUE(self_intersections(result.V, grid.F).empty());
+  for (Eigen::Index v = 0; v < V.rows(); ++v)
+    if (options.locked[v] == 1) {
+      EXPECT_TRUE(bit_equal(result.V.row(v), V.row(v))) << "locked vertex " << v;
+    }
+  std::printf("locked row: %lld flips before; %d rounds, %lld vertices moved\n",
+              static_cast<long long>(result.flipped_before), result.iterations,
+              static_cast<long long>(result.moved_vertices));
 }
 
 TEST(Repair, ZeroIterationsOnlyCounts) {

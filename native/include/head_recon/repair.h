@@ -58,7 +58,7 @@ struct RepairOptions {
   /// Rings of neighbours around the offending faces' vertices that move with them (>= 0).
   int rings = 2;
   /// Fraction (in (0, 1]) of the way each round moves the region's displacement towards
-  /// its neighbour-average (harmonic) field.
+  /// its smooth (least bi-Laplacian) field.
   double step = 0.5;
   /// Empty, or #V of 0/1: 1 = never move (e.g. the mouth-slit contour vertices, so the
   /// mouth stays open).
@@ -83,13 +83,17 @@ struct RepairResult {
 /// pulling a fold back towards the reference's (assumed clean) layout while the rest of
 /// the fitted detail stays exactly as it was. The region starts as the corners of the
 /// offending faces plus `rings` rings of neighbours (edges of the faces; a quad gives its
-/// four sides), minus locked vertices. Each round solves for the region's harmonic
-/// displacement H (every region vertex equal to the average of its neighbours, the fixed
-/// vertices around it as boundary values; the limit of repeated neighbour averaging),
-/// moves D towards it by `step` (D += step (H - D)), sets V = V_reference + D on the
-/// region, and re-detects. New offenders join the region with their rings; when a round
-/// does not lower the number of offending faces the whole region grows by one ring. It
-/// stops when no offender is left or after max_iterations rounds.
+/// four sides), minus locked vertices. Each round solves for the region's smooth
+/// displacement H (least squares of the uniform Laplacian of D at every vertex it involves,
+/// the fixed vertices around the region giving boundary values and slopes, so a
+/// displacement that locked or fitted vertices carry continues into the region instead of
+/// ending in a fold at them), moves D towards it by `step` (D += step (H - D)), sets
+/// V = V_reference + D on the region, and re-examines the faces that moved (the first
+/// detection covers the whole mesh, later ones only faces with a moved corner against the
+/// triangles near them). New offenders join the region with their rings; when a round
+/// does not lower the number of offending faces the whole region grows by one ring. H is
+/// solved again only when the region changes. It stops when no offender is left or after
+/// max_iterations rounds.
 /// Defects V_reference has as well (a face pair intersecting, a face degenerate in both)
 /// are counted in the result but not targeted: pulling towards the reference cannot
 /// remove them. A clean input is returned bit-exact with 0 iterations. Vertices outside
