@@ -387,7 +387,10 @@ int cmd_fit(const std::vector<std::string>& argv) {
   try {
     fit = head_recon::fit_head(scan, landmarks, t, options);
   } catch (const InvalidInput& e) {
-    throw InvalidInput(scan_path + ": " + e.what());
+    // A message that names the landmark file is about that file, not the scan.
+    const std::string message = e.what();
+    if (message.find(landmarks_path) != std::string::npos) throw;
+    throw InvalidInput(scan_path + ": " + message);
   }
   head_recon::save_mesh(out_path, fit.mesh);
   const head_recon::FitReport& r = fit.report;

@@ -1,6 +1,7 @@
 #include "head_recon/pipeline.h"
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <sstream>
@@ -40,6 +41,63 @@ std::string mm(double metres) {
   s.precision(3);
   s << metres * 1000 << " mm";
   return s.str();
+}
+
+/// Metres in one unit of a length unit's name (m, cm, mm, in, ft and their long forms,
+/// case-insensitive); 0 for a name it does not know.
+double metres_per_unit(std::string units) {
+  std::transform(units.begin(), units.end(), units.begin(),
+                 [](unsigned char c) { return std::tolower(c); });
+  const std::pair<double, std::vector<std::string>> known[] = {
+      {1.0, {"m", "metre", "metres", "meter", "meters"}},
+      {0.01, {"cm", "centimetre", "centimetres", "centimeter", "centimeters"}},
+      {0.001, {"mm", "millimetre", "millimetres", "millimeter", "millimeters"}},
+      {0.0254, {"in", "inch", "inches"}},
+      {0.3048, {"ft", "foot", "feet"}}};
+  for (const auto& [metres, names] : known)
+    if (std::find(names.begin(), names.end(), units) != names.end()) return metres;
+  return 0;
+}
+
+/// "1000 times" style factor for a message.
+std::string times(double factor) {
+  std::ostringstream s;
+  if (factor < 10) {
+    s.precision(2);
+    s << factor;
+  } else {
+    s << std::llround(factor);
+  }
+  s << " times";
+  return s.str();
+}
+
+/// Checks the registration scale (scan units -> template units) against the units the
+/// landmark file states: a real head is within a factor 3 of the generic's size, so a
+/// factor beyond that means the stated units are not the data's (mm vs m is 1000).
+void check_stated_units(const Landmarks& landmarks, const HeadTemplate& t, double scale) {
+  if (landmarks.units.empty()) return;
+  const double stated = metres_per_unit(landmarks.units);
+  const std::string file = landmarks.source.empty() ? "the landmarks" : landmarks.source;
+  if (stated == 0)
+    throw InvalidInput("fit: " + file + ": unknown units '" + landmarks.units +
+                       "'; use m, cm, mm, in or ft, or leave 'units' out");
+  const double generic = metres_per_unit(t.units);
+  if (generic == 0) return;
+  // The face in metres if the data were in the stated units, relative to the generic's.
+  const double ratio = stated / (scale * generic);
+  if (ratio <= 3 && ratio >= 1.0 / 3) return;
+  std::string guess;
+  double best = 0;
+  for (const char* u : {"m", "cm", "mm", "in"}) {
+    const double r = metres_per_unit(u) / (scale * generic);
+    const double closeness = std::min(r, 1 / r);
+    if (closeness > best) best = closeness, guess = u;
+  }
+  throw InvalidInput("fit: " + file + " says units '" + landmarks.units + "' but its face is " +
+                     times(ratio > 1 ? ratio : 1 / ratio) + (ratio > 1 ? " larger" : " smaller") +
+                     " than a head in " + landmarks.units + ": the scan and landmarks look like " +
+                     guess + "; correct 'units' or rescale them");
 }
 
 /// 1 for the vertices of the template's facial groups (face, lips, eyelids), else 0.
@@ -116,7 +174,20 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
   if (reg.rms_residual > 0.25 * face_size)
     throw InvalidInput("fit: the registration landmarks do not match the template's layout (RMS " +
                        mm(reg.rms_residual) + " after registration): check the landmark order and names");
+  check_stated_units(landmarks_in, t, reg.transform.scale);
   scan.V = reg.transform.apply(scan.V);
+  {
+    // The scan registered on the landmarks must be of a head's size: a factor 20 off means
+    // the scan and the landmarks are in different units or frames.
+    const double head = (t.mesh.V.colwise().maxCoeff() - t.mesh.V.colwise().minCoeff()).norm();
+    const double extent = (scan.V.colwise().maxCoeff() - scan.V.colwise().minCoeff()).norm();
+    const double ratio = extent / head;
+    if (ratio < 0.05 || ratio > 20)
+      throw InvalidInput(
+          "fit: registered on the landmarks, the scan is " + times(ratio > 1 ? ratio : 1 / ratio) +
+          (ratio > 1 ? " larger" : " smaller") +
+          " than a head: the scan and the landmarks are in different units or frames");
+  }
   if (scan.has_normals()) scan.N = (scan.N * reg.transform.rotation.transpose()).eval();
   Landmarks key;
   for (const auto& [name, p] : landmarks.points)
@@ -131,6 +202,13 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
     Eigen::MatrixXd on_face(static_cast<Eigen::Index>(used.size()), 3);
     for (size_t i = 0; i < used.size(); ++i) on_face.row(static_cast<Eigen::Index>(i)) = key.points.at(used[i]).transpose();
     const ClosestPoints near = surface.closest_points(on_face);
+    if (near.distances.minCoeff() > 0.01)
+      throw InvalidInput(
+          "fit: none of the " + std::to_string(used.size()) +
+          " registration landmarks is on the scan (the nearest is " +
+          mm(near.distances.minCoeff()) +
+          " off after registration): place them on the face, in the scan's frame; a scan with "
+          "no surface in front of the face cannot be fitted");
     for (size_t i = 0; i < used.size(); ++i)
       if (near.distances[static_cast<Eigen::Index>(i)] > 0.01)
         throw InvalidInput("fit: landmark '" + used[i] + "' is " + mm(near.distances[static_cast<Eigen::Index>(i)]) +

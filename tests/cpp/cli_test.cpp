@@ -1,56 +1,20 @@
 // The head-recon command-line tool, run as a separate process: exit codes and messages.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
 #include <Eigen/Geometry>
-#include <cstdio>
-#include <fstream>
 #include <nlohmann/json.hpp>
-#include <sstream>
 #include <string>
 
 #include "head_recon/io.h"
+#include "helpers/cli.h"
 #include "helpers/meshes.h"
 
 using namespace head_recon;
 
-namespace {
-
-struct CliResult {
-  int code;
-  std::string out;
-  std::string err;
-};
-
-std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-CliResult run_cli(const std::string& args) {
-  const std::string out = test::temp_path(".out"), err = test::temp_path(".err");
-  const std::string cmd = std::string(HEAD_RECON_CLI) + " " + args + " > " + out + " 2> " + err;
-  const int status = std::system(cmd.c_str());
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(out), slurp(err)};
-}
-
-int count_lines(const std::string& s) {
-  int n = 0;
-  for (char c : s) n += c == '\n';
-  return n;
-}
-
-/// Expects exit code 2 with exactly one line on stderr that contains `needle`.
-void expect_bad_input(const CliResult& r, const std::string& needle) {
-  EXPECT_EQ(r.code, 2) << r.err;
-  EXPECT_EQ(count_lines(r.err), 1) << r.err;
-  EXPECT_NE(r.err.find(needle), std::string::npos) << r.err;
-  EXPECT_EQ(r.err.find("terminate"), std::string::npos) << r.err;
-}
-
-}  // namespace
+using test::CliResult;
+using test::expect_bad_input;
+using test::run_cli;
+using test::slurp;
 
 TEST(Cli, VersionAndHelpSucceed) {
   const CliResult v = run_cli("version");

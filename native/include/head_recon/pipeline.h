@@ -66,7 +66,16 @@ struct FitResult {
 /// its landmarks (in the scan's frame; key points missing from them are estimated by the
 /// template's rule). Throws InvalidInput with a message that says what to fix (empty scan,
 /// too few or degenerate landmarks, landmarks far off the scan, a scale that suggests the
-/// wrong units), SolverError if a numerical stage fails.
+/// wrong units), SolverError if a numerical stage fails. Checks after the registration
+/// (scan -> template similarity from the registration landmarks):
+/// - stated units: when landmarks.units is set it must be a length unit (m, cm, mm, in,
+///   ft or their long forms), and the registration scale must be within a factor 3 of the
+///   one those units imply for a head of the template's size (t.units); beyond that the
+///   stated units are not the data's (a head 1000 times too large or small for them);
+/// - head size: the registered scan's bounding-box diagonal must be within a factor 20 of
+///   the template's (else the scan and the landmarks are in different units or frames);
+/// - on the surface: a registration landmark more than 1 cm (template units) from the scan
+///   is named; when none is within 1 cm the scan has no surface in front of the face.
 FitResult fit_head(const Mesh& scan, const Landmarks& landmarks, const HeadTemplate& t,
                    const FitOptions& options = {});
 
