@@ -91,3 +91,23 @@ def test_generic_head_subdivides_by_catmull_clark_keeping_its_vertices(core):
     sub_info = core.mesh_info(result.mesh)
     assert sub_info["boundary_loops"] == info["boundary_loops"] == 1
     assert sub_info["euler_characteristic"] == info["euler_characteristic"]
+
+
+def test_fit_head_from_python_keeps_the_template_topology(core, tmp_path):
+    import os
+    import subprocess
+    repo = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    subprocess.run(["/usr/bin/python3", os.path.join(repo, "samples", "make_sample.py"), str(tmp_path)],
+                   check=True, capture_output=True)
+    template = core.load_template(os.path.join(repo, "blend_templates"))
+    scan = core.load_mesh(str(tmp_path / "face_scan.ply"))
+    landmarks = core.load_landmarks(str(tmp_path / "face_landmarks.json"), template)
+    mesh, fitted, report = core.fit_head(scan, landmarks, template)
+    reference = core.subdivide(template.mesh, levels=1).mesh
+    assert report["topology_identical"]
+    assert np.array_equal(mesh.F, reference.F)
+    assert fitted.sum() > 1000
+    assert report["scan_to_result"]["mean"] < 2.0  # millimetres, the scan's units
+    assert np.array_equal(scan.V, core.load_mesh(str(tmp_path / "face_scan.ply")).V)  # input untouched
+    with pytest.raises(ValueError, match="mode"):
+        core.fit_head(scan, landmarks, template, mode="sideways")
