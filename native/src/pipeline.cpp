@@ -289,31 +289,31 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
   report.flipped = repaired.flipped_after;
   timer.done("repair");
 
-  // 9. Output frame and measures.
+  // 9. Measures, taken in generic space against the scan's BVH built once above, and
+  // scaled into the output frame's units (a similarity scales every distance alike).
   result.mesh = sub.mesh;
   result.mesh.V = V;
   result.fitted = fine.moved;
   const Similarity to_output = options.output_in_scan_frame ? reg.transform.inverse() : Similarity{};
-  result.mesh.V = to_output.apply(result.mesh.V);
-  Mesh scan_out = scan;
-  scan_out.V = to_output.apply(scan.V);
-  const ScanSurface scan_out_surface(scan_out.V, scan_out.F);
-  const ScanSurface result_surface(result.mesh.V, result.mesh.F);
-  const DistanceStats s2r = distance_stats(point_distances(scan_out.V, result_surface));
-  report.scan_to_result_mean = s2r.mean;
-  report.scan_to_result_p95 = s2r.p95;
-  report.scan_to_result_max = s2r.max;
+  const double unit = to_output.scale;
+  auto store = [unit](const DistanceStats& d, double& mean, double& p95, double& max) {
+    mean = unit * d.mean;
+    p95 = unit * d.p95;
+    max = unit * d.max;
+  };
+  const ScanSurface result_surface(V, sub.mesh.F);
+  store(distance_stats(point_distances(scan.V, result_surface)), report.scan_to_result_mean, report.scan_to_result_p95,
+        report.scan_to_result_max);
   std::vector<Eigen::Index> fitted_ids;
   for (Eigen::Index v = 0; v < fine.moved.size(); ++v)
     if (fine.moved[v]) fitted_ids.push_back(v);
   if (!fitted_ids.empty()) {
     Eigen::MatrixXd P(static_cast<Eigen::Index>(fitted_ids.size()), 3);
-    for (size_t i = 0; i < fitted_ids.size(); ++i) P.row(static_cast<Eigen::Index>(i)) = result.mesh.V.row(fitted_ids[i]);
-    const DistanceStats r2s = distance_stats(point_distances(P, scan_out_surface));
-    report.result_to_scan_mean = r2s.mean;
-    report.result_to_scan_p95 = r2s.p95;
-    report.result_to_scan_max = r2s.max;
+    for (size_t i = 0; i < fitted_ids.size(); ++i) P.row(static_cast<Eigen::Index>(i)) = V.row(fitted_ids[i]);
+    store(distance_stats(point_distances(P, surface)), report.result_to_scan_mean, report.result_to_scan_p95,
+          report.result_to_scan_max);
   }
+  result.mesh.V = to_output.apply(V);
   for (const auto& [name, p] : landmarks_in.points) {
     if (!t.has_point(name)) continue;
     const int v = t.points[static_cast<size_t>(t.index_of(name))].vertex;
