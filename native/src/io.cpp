@@ -729,38 +729,24 @@ void read_ply_body(Source& source, const std::vector<PlyElement>& elements, long
         }
       }
       if (is_vertex) {
-        const int xyz[3] = {x, y, z};
-        for (int axis : xyz) {
-          const double value = values[static_cast<size_t>(axis)];
-          if (!std::isfinite(value)) {
-            fail(file, "vertex " + std::to_string(i) + " has a non-finite coordinate (" +
-                           describe_non_finite(value) + ")");
-          }
-          soup.positions.push_back(value);
-        }
-        if (normals) {
-          const int n3[3] = {nx, ny, nz};
-          for (int axis : n3) {
-            const double value = values[static_cast<size_t>(axis)];
+        // Appends three properties of vertex i (divided by `divisor(k)`) to `out`,
+        // rejecting NaN/Inf with a message that says which attribute it was.
+        auto append = [&](const int (&k3)[3], const char* what, auto divisor, std::vector<double>& out) {
+          for (int k : k3) {
+            const double value = values[static_cast<size_t>(k)] / divisor(k);
             if (!std::isfinite(value)) {
-              fail(file, "vertex " + std::to_string(i) + " has a non-finite normal (" +
+              fail(file, "vertex " + std::to_string(i) + " has a non-finite " + what + " (" +
                              describe_non_finite(value) + ")");
             }
-            soup.normals.push_back(value);
+            out.push_back(value);
           }
-        }
-        if (colors) {
-          const int c3[3] = {red, green, blue};
-          for (int channel : c3) {
-            const double value = values[static_cast<size_t>(channel)] /
-                                 color_divisor(props[static_cast<size_t>(channel)].type);
-            if (!std::isfinite(value)) {
-              fail(file, "vertex " + std::to_string(i) + " has a non-finite colour (" +
-                             describe_non_finite(value) + ")");
-            }
-            soup.colors.push_back(value);
-          }
-        }
+        };
+        const auto one = [](int) { return 1.0; };
+        append({x, y, z}, "coordinate", one, soup.positions);
+        if (normals) append({nx, ny, nz}, "normal", one, soup.normals);
+        if (colors)
+          append({red, green, blue}, "colour",
+                 [&](int k) { return color_divisor(props[static_cast<size_t>(k)].type); }, soup.colors);
       }
     }
   }
