@@ -394,36 +394,10 @@ int cmd_fit(const std::vector<std::string>& argv) {
   }
   head_recon::save_mesh(out_path, fit.mesh);
   const head_recon::FitReport& r = fit.report;
-  Json seconds = Json::object();
-  for (const auto& s : r.seconds) seconds[s.stage] = s.seconds;
-  Json residuals = Json::object();
   double worst = 0;
-  for (const auto& [name, d] : r.landmark_residuals) {
-    residuals[name] = d;
-    worst = std::max(worst, d);
-  }
-  Json j = {{"scan", scan_path},
-            {"landmarks", landmarks_path},
-            {"template", t.json_path},
-            {"out", out_path},
-            {"seconds", seconds},
-            {"total_seconds", r.total_seconds},
-            {"scan_vertices", r.scan_vertices},
-            {"scan_faces", r.scan_faces},
-            {"scan_was_point_cloud", r.scan_was_point_cloud},
-            {"holes_filled", r.holes_filled},
-            {"registration", {{"scale", r.scan_to_generic.scale}, {"rms_generic_units", r.registration_rms}}},
-            {"estimated_key_points", r.estimated_key_points},
-            {"feature_points_on_scan", r.feature_points_on_scan},
-            {"fine_fit", {{"moved", r.fine_fit_moved}, {"no_hit", r.fine_fit_no_hit}, {"too_far", r.fine_fit_too_far}}},
-            {"vertices", fit.mesh.V.rows()},
-            {"faces", fit.mesh.F.rows()},
-            {"scan_to_result", {{"mean", r.scan_to_result_mean}, {"p95", r.scan_to_result_p95}, {"max", r.scan_to_result_max}}},
-            {"result_to_scan", {{"mean", r.result_to_scan_mean}, {"p95", r.result_to_scan_p95}, {"max", r.result_to_scan_max}}},
-            {"self_intersections", {{"before_repair", r.intersections_before_repair}, {"after", r.intersections}}},
-            {"flipped_triangles", {{"before_repair", r.flipped_before_repair}, {"after", r.flipped}}},
-            {"landmark_residuals", residuals},
-            {"topology_identical", r.topology_identical}};
+  for (const auto& [name, d] : r.landmark_residuals) worst = std::max(worst, d);
+  Json j = {{"scan", scan_path}, {"landmarks", landmarks_path}, {"template", t.json_path}, {"out", out_path}};
+  j.update(Json::parse(head_recon::report_json(r)));
   write_report(args, j);
   if (args.flag("json")) {
     print_json(j);

@@ -34,6 +34,8 @@ PYBIND11_MODULE(_native, m) {
   // SolverError -> head_recon._native.SolverError (a RuntimeError).
   py::register_exception<InvalidInput>(m, "InvalidInput", PyExc_ValueError);
   py::register_exception<SolverError>(m, "SolverError", PyExc_RuntimeError);
+  // Cancelled -> head_recon._native.Cancelled (an Exception): a progress callback stopped it.
+  py::register_exception<Cancelled>(m, "Cancelled", PyExc_Exception);
 
   m.def("version", &version, "The native core's version string.");
   m.def("library_versions", &library_versions, "Versions of Eigen, OpenMesh, Embree and Open3D.");

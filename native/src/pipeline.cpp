@@ -6,6 +6,8 @@
 #include <cmath>
 #include <sstream>
 
+#include <nlohmann/json.hpp>
+
 #include "head_recon/distance.h"
 #include "head_recon/exceptions.h"
 #include "head_recon/feature_points.h"
@@ -21,18 +23,27 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-/// Times one stage into the report.
+/// Stages fit_head times, for the progress fraction.
+constexpr int kStageCount = 9;
+
+/// Times one stage into the report and tells the caller's progress callback, which may
+/// stop the fit.
 class StageTimer {
  public:
-  explicit StageTimer(FitReport& report) : report_(report), start_(Clock::now()) {}
+  StageTimer(FitReport& report, const FitOptions& options)
+      : report_(report), options_(options), start_(Clock::now()) {}
   void done(const std::string& stage) {
     const auto now = Clock::now();
     report_.seconds.push_back({stage, std::chrono::duration<double>(now - start_).count()});
     start_ = now;
+    if (!options_.progress) return;
+    const double fraction = std::min(1.0, static_cast<double>(report_.seconds.size()) / kStageCount);
+    if (!options_.progress(stage, fraction)) throw Cancelled("fit: cancelled after the " + stage + " stage");
   }
 
  private:
   FitReport& report_;
+  const FitOptions& options_;
   Clock::time_point start_;
 };
 
@@ -128,7 +139,7 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
   FitResult result;
   FitReport& report = result.report;
   const auto start = Clock::now();
-  StageTimer timer(report);
+  StageTimer timer(report, options);
   if (options.subdivision_levels < 0 || options.subdivision_levels > 3)
     throw InvalidInput("fit: subdivision levels must be 0 to 3");
   if (!(options.max_fit_distance > 0)) throw InvalidInput("fit: the fine-fit distance threshold must be positive");
@@ -325,9 +336,39 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
   report.topology_identical = reference.mesh.F.rows() == result.mesh.F.rows() &&
                               reference.mesh.F.cols() == result.mesh.F.cols() && reference.mesh.F == result.mesh.F &&
                               reference.mesh.V.rows() == result.mesh.V.rows();
+  report.result_vertices = result.mesh.V.rows();
+  report.result_faces = result.mesh.F.rows();
   timer.done("measure");
   report.total_seconds = std::chrono::duration<double>(Clock::now() - start).count();
   return result;
+}
+
+std::string report_json(const FitReport& r, int indent) {
+  using Json = nlohmann::ordered_json;
+  Json seconds = Json::object();
+  for (const StageTime& s : r.seconds) seconds[s.stage] = s.seconds;
+  Json residuals = Json::object();
+  for (const auto& [name, d] : r.landmark_residuals) residuals[name] = d;
+  const Json j = {
+      {"seconds", seconds},
+      {"total_seconds", r.total_seconds},
+      {"scan_vertices", r.scan_vertices},
+      {"scan_faces", r.scan_faces},
+      {"scan_was_point_cloud", r.scan_was_point_cloud},
+      {"holes_filled", r.holes_filled},
+      {"registration", {{"scale", r.scan_to_generic.scale}, {"rms_generic_units", r.registration_rms}}},
+      {"estimated_key_points", r.estimated_key_points},
+      {"feature_points_on_scan", r.feature_points_on_scan},
+      {"fine_fit", {{"moved", r.fine_fit_moved}, {"no_hit", r.fine_fit_no_hit}, {"too_far", r.fine_fit_too_far}}},
+      {"vertices", r.result_vertices},
+      {"faces", r.result_faces},
+      {"scan_to_result", {{"mean", r.scan_to_result_mean}, {"p95", r.scan_to_result_p95}, {"max", r.scan_to_result_max}}},
+      {"result_to_scan", {{"mean", r.result_to_scan_mean}, {"p95", r.result_to_scan_p95}, {"max", r.result_to_scan_max}}},
+      {"self_intersections", {{"before_repair", r.intersections_before_repair}, {"after", r.intersections}}},
+      {"flipped_triangles", {{"before_repair", r.flipped_before_repair}, {"after", r.flipped}}},
+      {"landmark_residuals", residuals},
+      {"topology_identical", r.topology_identical}};
+  return j.dump(indent);
 }
 
 }  // namespace head_recon

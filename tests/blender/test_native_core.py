@@ -109,5 +109,26 @@ def test_fit_head_from_python_keeps_the_template_topology(core, tmp_path):
     assert fitted.sum() > 1000
     assert report["scan_to_result"]["mean"] < 2.0  # millimetres, the scan's units
     assert np.array_equal(scan.V, core.load_mesh(str(tmp_path / "face_scan.ply")).V)  # input untouched
+    assert report["flipped_triangles"]["after"] == 0
+    assert report["vertices"] == mesh.V.shape[0]
     with pytest.raises(ValueError, match="mode"):
         core.fit_head(scan, landmarks, template, mode="sideways")
+
+    stages = []
+
+    def progress(stage, fraction):
+        stages.append((stage, fraction))
+        return True
+
+    core.fit_head(scan, landmarks, template, progress=progress)
+    assert [s for s, _ in stages] == list(report["seconds"])
+    assert stages[-1][1] == 1.0
+
+    with pytest.raises(core.Cancelled, match="after the register stage"):
+        core.fit_head(scan, landmarks, template, progress=lambda stage, fraction: stage != "register")
+
+    def failing(stage, fraction):
+        raise KeyError("no such stage")
+
+    with pytest.raises(core.Cancelled, match="no such stage"):
+        core.fit_head(scan, landmarks, template, progress=failing)

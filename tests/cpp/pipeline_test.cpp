@@ -89,3 +89,48 @@ TEST(Pipeline, BadLandmarksAreClearErrors) {
   }
   EXPECT_THROW(fit_head(Mesh{}, c.landmarks, t), InvalidInput);
 }
+
+TEST(Pipeline, ReportsProgressAfterEveryStageAndStopsWhenAsked) {
+  const HeadTemplate& t = generic();
+  const Case c = make_case();
+  FitOptions options;
+  std::vector<std::pair<std::string, double>> calls;
+  options.progress = [&calls](const std::string& stage, double fraction) {
+    calls.emplace_back(stage, fraction);
+    return true;
+  };
+  const FitResult fit = fit_head(c.scan, c.landmarks, t, options);
+  ASSERT_EQ(calls.size(), fit.report.seconds.size());
+  for (size_t i = 0; i < calls.size(); ++i) {
+    EXPECT_EQ(calls[i].first, fit.report.seconds[i].stage);
+    if (i > 0) EXPECT_GT(calls[i].second, calls[i - 1].second);
+  }
+  EXPECT_DOUBLE_EQ(calls.back().second, 1.0);
+
+  // Returning false after the registration stops the fit there.
+  int after_stop = 0;
+  options.progress = [&after_stop](const std::string& stage, double) {
+    if (after_stop > 0) ++after_stop;
+    if (stage == "register") after_stop = 1;
+    return stage != "register";
+  };
+  EXPECT_THROW(fit_head(c.scan, c.landmarks, t, options), Cancelled);
+  EXPECT_EQ(after_stop, 1);
+}
+
+TEST(Pipeline, ReportJsonHoldsTheMeasures) {
+  FitReport r;
+  r.seconds = {{"register", 0.25}};
+  r.scan_to_result_p95 = 1.5;
+  r.flipped_before_repair = 3;
+  r.landmark_residuals = {{"nose_tip", 0.5}};
+  r.topology_identical = true;
+  const std::string json = report_json(r);
+  EXPECT_NE(json.find("\"register\":0.25"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"p95\":1.5"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"flipped_triangles\":{\"before_repair\":3,\"after\":0}"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"nose_tip\":0.5"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"topology_identical\":true"), std::string::npos) << json;
+  EXPECT_EQ(json.find('\n'), std::string::npos);
+  EXPECT_NE(report_json(r, 2).find('\n'), std::string::npos);
+}

@@ -4,6 +4,7 @@
 // its method.
 
 #include <Eigen/Core>
+#include <functional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -26,6 +27,10 @@ struct FitOptions {
   Eigen::Index max_hole_edges = 200;     ///< scan holes bounded by more edges stay open
   int reconstruction_threads = 1;        ///< Open3D Poisson threads for point clouds
   bool output_in_scan_frame = true;      ///< false: leave the result in generic space
+  /// Called after each stage with the stage's name and the fraction of the fit done, in
+  /// (0, 1]. Returning false stops the fit, which then throws Cancelled. May be empty.
+  /// Called on the thread that runs fit_head.
+  std::function<bool(const std::string& stage, double fraction)> progress;
 };
 
 struct StageTime {
@@ -53,8 +58,15 @@ struct FitReport {
   /// that feature point (output units).
   std::vector<std::pair<std::string, double>> landmark_residuals;
   bool topology_identical = false;  ///< faces equal the subdivided template's
+  Eigen::Index result_vertices = 0, result_faces = 0;
   double total_seconds = 0;
 };
+
+/// The report as one JSON object (the keys the CLI's --report file and the Python
+/// binding's report dict share): seconds per stage, counts, registration, fine-fit counts,
+/// distances, self-intersections and flips before and after repair, landmark residuals,
+/// topology. indent < 0 writes one line.
+std::string report_json(const FitReport& report, int indent = -1);
 
 struct FitResult {
   Mesh mesh;  ///< the template's subdivided topology; UVs carried
@@ -76,6 +88,7 @@ struct FitResult {
 ///   the template's (else the scan and the landmarks are in different units or frames);
 /// - on the surface: a registration landmark more than 1 cm (template units) from the scan
 ///   is named; when none is within 1 cm the scan has no surface in front of the face.
+/// Throws Cancelled when options.progress returns false.
 FitResult fit_head(const Mesh& scan, const Landmarks& landmarks, const HeadTemplate& t,
                    const FitOptions& options = {});
 
