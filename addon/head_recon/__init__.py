@@ -17,9 +17,9 @@ bl_info = {
 
 # Submodules in dependency order, for Blender's "Reload Scripts".
 _SUBMODULES = (
-    "core.errors", "core.native", "core.mesh_info", "core",
-    "blender.mesh", "blender",
-    "ui.operators", "ui.panel", "ui",
+    "core.errors", "core.native", "core.mesh_info", "core.feature_layout", "core",
+    "blender.mesh", "blender.properties", "blender.scan_import", "blender.feature_empties", "blender",
+    "ui.operators", "ui.panel", "ui.ops_points", "ui.panel_points", "ui",
 )
 
 if "bpy" in locals():
@@ -45,11 +45,15 @@ if bpy is not None:
 def register():
     for cls in ui.classes:
         bpy.utils.register_class(cls)
+    blender.properties.attach()
+    blender.feature_empties.install_handlers()
     ok, lines = core.native.status()
     if not ok:
         print("Head Recon: " + " | ".join(lines))
 
 
 def unregister():
+    blender.feature_empties.remove_handlers()
+    blender.properties.detach()
     for cls in reversed(ui.classes):
         bpy.utils.unregister_class(cls)

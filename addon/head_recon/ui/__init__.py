@@ -1,14 +1,19 @@
 """Panels and operators. Depends on blender/ and core/."""
 
-from . import operators, panel
+from . import operators, ops_points, panel, panel_points
+from ..blender.properties import HeadReconSettings
 from .operators import HEADRECON_OT_check_native, HEADRECON_OT_mesh_info, HeadReconOperator
 from .panel import HEADRECON_PT_main
 
 # Registered in this order, unregistered in reverse.
 classes = (
+    HeadReconSettings,
     HEADRECON_OT_mesh_info,
     HEADRECON_OT_check_native,
     HEADRECON_PT_main,
+    *ops_points.classes,
+    panel_points.HEADRECON_PT_scan,
+    panel_points.HEADRECON_PT_points,
 )
 
 __all__ = ["operators", "panel", "classes", "HeadReconOperator",

@@ -1,0 +1,437 @@
+"""Feature points as empties: one collection per scan, kept consistent while the artist edits.
+
+Every empty is a child of its scan with an identity parent inverse, so its location is
+its position in the scan's own frame (the frame landmark files and the fit use). Each
+carries "head_recon_point" (the template's point name) and "head_recon_kind" ('key',
+'derived' or 'back'); the collection carries "head_recon_scan" (the scan object) and
+"head_recon_template_json".
+
+Views are Blender's: the front view (numpad 1) looks along +y, the side view (numpad 3)
+along -x (the subject's left), so a scan stood up like the generic head (z up, facing
+-y) is seen as the template's front and side views. A depsgraph_update_post handler
+watches the empties: a moved empty snaps onto the scan along its view, the non-key
+empties its key point drives follow (eq. 3.2), the other eye mirrors it when Symmetric
+Eyes is on, and the back-of-head empties follow the side-view proportion.
+"""
+
+import logging
+import math
+
+import bpy
+import numpy as np
+from bpy.app.handlers import persistent
+
+from ..core import feature_layout, native
+from ..core.errors import HeadReconError, InputError
+from .mesh import mesh_to_arrays
+
+_log = logging.getLogger(__name__)
+
+POINT_PROP = "head_recon_point"
+KIND_PROP = "head_recon_kind"
+SCAN_PROP = "head_recon_scan"
+TEMPLATE_PROP = "head_recon_template_json"
+KEY, DERIVED, BACK = "key", "derived", "back"
+
+# Empty look per kind: display type, radius in template units (metres), object colour.
+LOOK = {
+    KEY: ('SPHERE', 0.004, (1.0, 0.85, 0.1, 1.0)),
+    DERIVED: ('PLAIN_AXES', 0.0025, (0.9, 0.2, 0.15, 1.0)),
+    BACK: ('CUBE', 0.003, (0.2, 0.45, 1.0, 1.0)),
+}
+SIDE_SNAP_DISTANCE = 0.03  # template units: a side-view snap farther than this is left alone
+# Blender's view axes as the template's: x to the subject's left, y up, z to the viewer
+# in the front view. world = VIEW_TO_WORLD @ view.
+VIEW_TO_WORLD = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+
+_surfaces = {}  # scan object name -> (fingerprint, ScanSurface)
+_seen = {}      # collection name -> {point name: (x, y, z)} as last written or read
+_busy = False
+
+
+# --- Collections and empties -------------------------------------------------------------
+
+def collection_name(scan):
+    return f"{scan.name} feature points"
+
+
+def points_collection(scan):
+    """The feature-point collection of a scan object, or None."""
+    for collection in bpy.data.collections:
+        if collection.get(SCAN_PROP) == scan:
+            return collection
+    return None
+
+
+def _collection_of(source):
+    if isinstance(source, bpy.types.Collection):
+        return source
+    if isinstance(source, bpy.types.Scene):
+        scan = source.head_recon.scan_object
+        if scan is None:
+            raise InputError("No scan picked: choose the scan in the Head Recon panel.")
+        collection = points_collection(scan)
+        if collection is None:
+            raise InputError(f"'{scan.name}' has no feature points yet: press Place Feature Points.")
+        return collection
+    raise InputError(f"Expected a scene or a feature-point collection, got {type(source).__name__}.")
+
+
+def _empties(collection):
+    """name -> empty of a feature-point collection."""
+    return {obj[POINT_PROP]: obj for obj in collection.objects if POINT_PROP in obj}
+
+
+def scan_of(collection):
+    scan = collection.get(SCAN_PROP)
+    if scan is None or scan.type != 'MESH':
+        raise InputError(f"'{collection.name}' belongs to no scan mesh (was the scan deleted?).")
+    return scan
+
+
+def layout_of(collection):
+    return feature_layout.layout_for(collection.get(TEMPLATE_PROP, ""))
+
+
+def _location(obj, scan):
+    if obj.parent == scan and _is_identity(obj.matrix_parent_inverse):
+        return tuple(obj.location)
+    local = scan.matrix_world.inverted() @ obj.matrix_world.translation
+    return tuple(local)
+
+
+def _is_identity(matrix):
+    return all(abs(matrix[i][j] - (i == j)) < 1e-12 for i in range(4) for j in range(4))
+
+
+def _read(collection, names):
+    scan = scan_of(collection)
+    empties = _empties(collection)
+    missing = [n for n in names if n not in empties]
+    if missing:
+        raise InputError(f"'{collection.name}' lacks the empties {', '.join(missing[:5])}"
+                         f"{' ...' if len(missing) > 5 else ''}: place the feature points again.")
+    return np.array([_location(empties[n], scan) for n in names], dtype=np.float64)
+
+
+def _write(collection, names, positions):
+    empties = _empties(collection)
+    seen = _seen.setdefault(collection.name, {})
+    for name, p in zip(names, positions):
+        p = tuple(float(c) for c in p)
+        obj = empties[name]
+        if tuple(obj.location) != p:
+            obj.location = p
+        seen[name] = tuple(obj.location)
+
+
+def landmarks_from_empties(source, include_derived=False):
+    """The feature points of a scene's scan (or of a feature-point collection) as a dict name -> (x, y, z).
+
+    Positions are in the scan object's local frame, what `_native.fit_head` takes as
+    landmarks. By default the key points only (the fit derives the others itself);
+    include_derived adds the non-key points. Raises InputError when there is no scan or
+    no feature points.
+    """
+    collection = _collection_of(source)
+    layout = layout_of(collection)
+    names = layout.names if include_derived else layout.key_names
+    return {n: tuple(float(c) for c in p) for n, p in zip(names, _read(collection, names))}
+
+
+# --- The scan surface and views ------------------------------------------------------------
+
+def _fingerprint(scan):
+    return (scan.data.name, len(scan.data.vertices), len(scan.data.polygons))
+
+
+def scan_surface(scan):
+    """The native ScanSurface of a scan object's mesh (local frame), built once and rebuilt when the mesh changes.
+
+    A point cloud's surface is its Poisson reconstruction. Raises InputError for a scan
+    that is not a mesh or has no vertices.
+    """
+    cached = _surfaces.get(scan.name)
+    if cached is not None and cached[0] == _fingerprint(scan):
+        return cached[1]
+    V, F = mesh_to_arrays(scan)
+    if len(V) == 0:
+        raise InputError(f"'{scan.name}' has no vertices.")
+    surface = feature_layout.surface_of(V, F)
+    _surfaces[scan.name] = (_fingerprint(scan), surface)
+    return surface
+
+
+def forget_surfaces():
+    _surfaces.clear()
+
+
+def _view_to_local(scan):
+    """3 by 3: view-axis directions to the scan's local directions."""
+    R = np.array(scan.matrix_world.to_3x3(), dtype=np.float64)
+    return np.linalg.inv(R) @ VIEW_TO_WORLD
+
+
+def _snap(scan, layout, names, positions, to_generic_scale):
+    """positions of `names` (#n by 3, scan frame) moved onto the scan along each point's view."""
+    if not names:
+        return positions
+    surface = scan_surface(scan)
+    to_local = _view_to_local(scan)
+    directions = np.array([to_local @ layout.view_direction(n) for n in names])
+    side = SIDE_SNAP_DISTANCE / to_generic_scale
+    limits = [math.inf if layout.view[n] == feature_layout.FRONT else side for n in names]
+    snapped, _ = feature_layout.snap(surface, positions, directions, limits)
+    return snapped
+
+
+# --- Placing, following, loading, saving -----------------------------------------------------
+
+def _new_empty(name, kind, scan, collection, size):
+    display, _, colour = LOOK[kind]
+    obj = bpy.data.objects.new(name, None)
+    obj.empty_display_type = display
+    obj.empty_display_size = size
+    obj.color = colour
+    obj.show_in_front = True
+    obj[POINT_PROP] = name
+    obj[KIND_PROP] = kind
+    collection.objects.link(obj)
+    obj.parent = scan
+    obj.matrix_parent_inverse.identity()
+    return obj
+
+
+def _clear(collection):
+    for obj in list(collection.objects):
+        if POINT_PROP in obj:
+            bpy.data.objects.remove(obj, do_unlink=True)
+    _seen.pop(collection.name, None)
+
+
+def read_landmark_file(path, layout):
+    """name -> (x, y, z) from a landmark file (project JSON, iBUG-68/51, ...), missing key points estimated.
+
+    Raises InputError (one line naming the file) for an unreadable file, unknown names
+    or key points that are missing and cannot be estimated.
+    """
+    landmarks = native.call("load_landmarks", path, layout.template)
+    landmarks = native.call("complete_key_points", landmarks, layout.template)
+    points = {n: np.asarray(p, dtype=np.float64) for n, p in landmarks.points.items()}
+    try:
+        layout.check_keys(points)
+    except InputError as exc:
+        raise InputError(f"{path}: {exc}") from None
+    return points
+
+
+def first_guess(scan, layout):
+    """Key points (name -> xyz, scan frame): the template scaled to the scan's bounds in Blender's front view, then
+    aligned to the scan's surface by iterated closest points."""
+    V, _ = mesh_to_arrays(scan)
+    M = np.array(scan.matrix_world, dtype=np.float64)
+    view_to_local = np.eye(4)
+    view_to_local[:3, :3] = VIEW_TO_WORLD
+    view_to_local = np.linalg.inv(M) @ view_to_local
+    local_to_view = np.linalg.inv(view_to_local)
+    V_view = V @ local_to_view[:3, :3].T + local_to_view[:3, 3]
+    guess = view_to_local @ layout.first_guess(V_view)
+    refined = layout.fit_to_surface(scan_surface(scan), guess)
+    return layout.key_points_from(refined)
+
+
+def place_feature_points(scene, scan, layout, landmarks=None):
+    """Creates (or replaces) the scan's feature-point collection: key, derived and back-of-head empties.
+
+    landmarks (name -> xyz in the scan frame, with every key point) gives the key points
+    and any other points it holds, exactly; without it the key points are a first guess
+    from the scan's bounds, snapped onto the scan. Derived points are snapped onto the
+    scan along their views. Raises InputError before anything changes if the scan is not
+    a usable mesh or the points are degenerate.
+    """
+    if scan is None or scan.type != 'MESH':
+        kind = "nothing" if scan is None else f"'{scan.name}' ({scan.type.lower()})"
+        raise InputError(f"The scan must be a mesh object, got {kind}.")
+    scan_surface(scan)  # fails early for an unusable scan
+    keys = dict(landmarks) if landmarks is not None else first_guess(scan, layout)
+    scale = layout.registration(keys).scale
+    if landmarks is None:
+        names = layout.key_names
+        snapped = _snap(scan, layout, names, np.array([keys[n] for n in names]), scale)
+        keys = dict(zip(names, snapped))
+    P = layout.derive(keys)
+    unsnapped = [n for n in layout.names if n not in keys]  # derived, not given
+    rows = [layout.index[n] for n in unsnapped]
+    P[rows] = _snap(scan, layout, unsnapped, P[rows], scale)
+    for name, p in keys.items():
+        if name in layout.index:
+            P[layout.index[name]] = p
+    back = layout.back_points(P, scene.head_recon.back_of_head_proportion)
+
+    collection = points_collection(scan)
+    if collection is None:
+        collection = bpy.data.collections.new(collection_name(scan))
+        scene.collection.children.link(collection)
+        collection[SCAN_PROP] = scan
+    _clear(collection)
+    collection[TEMPLATE_PROP] = layout.json_path
+    global _busy
+    _busy = True
+    try:
+        for name in layout.names:
+            kind = KEY if layout.key[layout.index[name]] else DERIVED
+            _new_empty(name, kind, scan, collection, LOOK[kind][1] / scale)
+        for name in layout.back_names:
+            _new_empty(name, BACK, scan, collection, LOOK[BACK][1] / scale)
+        _write(collection, layout.names, P)
+        _write(collection, layout.back_names, back)
+    finally:
+        _busy = False
+    return collection
+
+
+def apply_landmarks(scene, collection, points):
+    """Moves the empties to `points` (name -> xyz, scan frame, every key point): given points exactly, the rest derived and snapped."""
+    layout = layout_of(collection)
+    scan = scan_of(collection)
+    return place_feature_points(scene, scan, layout, landmarks=points)
+
+
+def follow(scene, collection, moved):
+    """After the empties named in `moved` were moved: snap them, mirror eyes, re-derive driven points, move the back points."""
+    layout = layout_of(collection)
+    moved = [n for n in moved if n in layout.index]
+    if not moved:
+        return
+    P = _read(collection, layout.names)
+    scale = layout.registration(dict(zip(layout.names, P))).scale
+    rows = [layout.index[n] for n in moved]
+    scan = scan_of(collection)
+    P[rows] = _snap(scan, layout, moved, P[rows], scale)
+    if scene.head_recon.symmetric_eyes:
+        eyes = [n for n in moved
+                if n in layout.eye_names and layout.mirror[n] != n and layout.mirror[n] not in moved]
+        if eyes:
+            P = layout.mirror_edit(P, eyes)
+            partners = [layout.mirror[n] for n in eyes]
+            rows = [layout.index[n] for n in partners]
+            P[rows] = _snap(scan, layout, partners, P[rows], scale)
+            moved = moved + partners
+    moved_keys = [n for n in moved if layout.key[layout.index[n]]]
+    if moved_keys:
+        driven = [n for n in layout.driven_by(moved_keys) if n not in moved]
+        derived = layout.derive({n: P[layout.index[n]] for n in layout.key_names})
+        rows = [layout.index[n] for n in driven]
+        P[rows] = _snap(scan, layout, driven, derived[rows], scale)
+    back = layout.back_points(P, scene.head_recon.back_of_head_proportion)
+    _write(collection, layout.names, P)
+    _write(collection, layout.back_names, back)
+
+
+def update_back_points(scene, collection):
+    """Moves the back-of-head empties to the scene's back-of-head proportion."""
+    layout = layout_of(collection)
+    P = _read(collection, layout.names)
+    _write(collection, layout.back_names, layout.back_points(P, scene.head_recon.back_of_head_proportion))
+
+
+def on_back_proportion_changed(scene):
+    scan = scene.head_recon.scan_object
+    collection = points_collection(scan) if scan is not None else None
+    if collection is None:
+        return
+    global _busy
+    _busy = True
+    try:
+        update_back_points(scene, collection)
+    except (HeadReconError, ValueError, RuntimeError) as exc:
+        _log.warning("Head Recon: back-of-head points not updated: %s", exc)
+    finally:
+        _busy = False
+
+
+def save_landmark_file(path, collection, file_format='JSON'):
+    """Writes the collection's feature points (scan frame): 'JSON' the project's format with all 128, 'IBUG68' a JSON list of 68."""
+    layout = layout_of(collection)
+    P = _read(collection, layout.names)
+    if file_format == 'IBUG68':
+        feature_layout.write_ibug68(path, layout.ibug68_points(P))
+        return
+    landmarks = native.module().Landmarks(dict(zip(layout.names, P)), "", collection.name)
+    native.call("save_landmarks", path, landmarks)
+
+
+# --- Handlers ---------------------------------------------------------------------------------
+
+def _moved_empties(depsgraph):
+    """collection -> names of its empties whose location differs from the last one seen."""
+    moved = {}
+    for update in depsgraph.updates:
+        ident = update.id
+        if not isinstance(ident, bpy.types.Object):
+            continue
+        obj = ident.original
+        if update.is_updated_geometry and obj.type == 'MESH':
+            _surfaces.pop(obj.name, None)
+        if not update.is_updated_transform or POINT_PROP not in obj:
+            continue
+        for collection in obj.users_collection:
+            if SCAN_PROP not in collection:
+                continue
+            seen = _seen.setdefault(collection.name, {})
+            if seen.get(obj[POINT_PROP]) != tuple(obj.location):
+                moved.setdefault(collection, []).append(obj[POINT_PROP])
+    return moved
+
+
+@persistent
+def _on_depsgraph_update(scene, depsgraph):
+    global _busy
+    if _busy:
+        return
+    moved = _moved_empties(depsgraph)
+    if not moved:
+        return
+    _busy = True
+    try:
+        for collection, names in moved.items():
+            try:
+                follow(scene, collection, names)
+            except (HeadReconError, ValueError, RuntimeError) as exc:
+                _log.warning("Head Recon: feature points not updated: %s", exc)
+                seen = _seen.setdefault(collection.name, {})
+                for name, obj in _empties(collection).items():
+                    seen[name] = tuple(obj.location)
+    finally:
+        _busy = False
+
+
+@persistent
+def _on_data_replaced(*_args):
+    """After undo, redo or loading a file the scene's data was replaced: forget what was cached about it."""
+    _surfaces.clear()
+    _seen.clear()
+    for collection in bpy.data.collections:
+        if SCAN_PROP in collection:
+            _seen[collection.name] = {n: tuple(o.location) for n, o in _empties(collection).items()}
+
+
+_HANDLERS = (
+    (bpy.app.handlers.depsgraph_update_post, _on_depsgraph_update),
+    (bpy.app.handlers.undo_post, _on_data_replaced),
+    (bpy.app.handlers.redo_post, _on_data_replaced),
+    (bpy.app.handlers.load_post, _on_data_replaced),
+)
+
+
+def install_handlers():
+    for handlers, function in _HANDLERS:
+        if function not in handlers:
+            handlers.append(function)
+    _on_data_replaced()
+
+
+def remove_handlers():
+    for handlers, function in _HANDLERS:
+        while function in handlers:
+            handlers.remove(function)

@@ -1,0 +1,69 @@
+"""The scene's Head Recon settings (`scene.head_recon`): what to fit, onto what, and how.
+
+One PropertyGroup, in sections; add a section's fields next to its heading. Operators
+read these and copy them into plain settings before calling core/.
+"""
+
+import bpy
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
+
+
+def _is_mesh(_settings, obj):
+    return obj.type == 'MESH'
+
+
+def _is_scan(_settings, obj):
+    return obj.type == 'MESH' and "head_recon_point" not in obj
+
+
+def _back_proportion_changed(settings, context):
+    from . import feature_empties  # imported here: feature_empties imports this module
+    feature_empties.on_back_proportion_changed(context.scene)
+
+
+class HeadReconSettings(bpy.types.PropertyGroup):
+    # --- Scan: the object the head is fitted to (never modified) ---
+    scan_object: PointerProperty(
+        name="Scan", type=bpy.types.Object, poll=_is_scan,
+        description="The face scan (mesh or point cloud) the head is fitted to; it is never modified")
+
+    # --- Template: the base mesh and its feature-point JSON ---
+    template_object: PointerProperty(
+        name="Base Mesh", type=bpy.types.Object, poll=_is_mesh,
+        description="The head whose topology every result has (the generic head, or your own base mesh)")
+    template_json: StringProperty(
+        name="Template JSON", subtype='FILE_PATH', default="",
+        description="Feature points of the base mesh (head_recon.template JSON); empty: the generic head's")
+
+    # --- Feature points ---
+    landmarks_file: StringProperty(
+        name="Landmarks", subtype='FILE_PATH', default="",
+        description="Optional landmark file (project JSON or iBUG-68) for the first guess of the key points")
+    symmetric_eyes: BoolProperty(
+        name="Symmetric Eyes", default=False,
+        description="Moving one eye's points moves the other eye's mirror points too")
+    back_of_head_proportion: FloatProperty(
+        name="Back of Head", default=1.0, min=0.0, soft_max=2.0, update=_back_proportion_changed,
+        description="How far the back of the head follows the face's side-view proportion "
+                    "(1: as measured, 0: the generic head's shape)")
+
+    # --- Fit options ---
+    mode: EnumProperty(
+        name="Projection", default='normal',
+        items=(('normal', "Normal", "Fine fit along each vertex normal (better under the nose and chin)"),
+               ('cylindrical', "Cylindrical", "Fine fit along rays from the head's vertical axis (thesis 3.7.2)")),
+        description="How facial vertices are moved onto the scan")
+    subdivision_levels: IntProperty(
+        name="Subdivision", default=1, min=0, max=3,
+        description="Subdivision levels of the base mesh before the fine fit")
+
+
+def attach():
+    """Adds `scene.head_recon` (HeadReconSettings must be registered first)."""
+    bpy.types.Scene.head_recon = PointerProperty(type=HeadReconSettings)
+
+
+def detach():
+    """Removes `scene.head_recon`."""
+    if hasattr(bpy.types.Scene, "head_recon"):
+        del bpy.types.Scene.head_recon

@@ -1,0 +1,115 @@
+"""Scans and base meshes into the scene, through the native reader.
+
+Vertex coordinates stay exactly as in the file, so the object's local frame is the
+file's frame (landmark files refer to it). A y-up file gets the object rotation that
+stands it up in Blender (+90 degrees about x: y up becomes z up, the face looks to -y,
+towards Blender's front view), as make_blend.py does for the generic head.
+"""
+
+import math
+import os
+
+import bpy
+import numpy as np
+
+from ..core import native
+from ..core.errors import InputError
+from .mesh import arrays_to_mesh, new_object
+
+SCAN_EXTENSIONS = (".obj", ".ply", ".stl")
+POINTS_NODE_GROUP = "HeadRecon_ShowPoints"
+SKIN_MATERIAL = "HeadRecon_Skin"
+
+
+def _points_node_group(radius):
+    """A geometry node group turning a mesh's vertices into points, so a point cloud draws in object mode."""
+    group = bpy.data.node_groups.new(POINTS_NODE_GROUP, 'GeometryNodeTree')
+    if hasattr(group, "interface"):  # Blender 4.0+
+        group.interface.new_socket("Geometry", in_out='INPUT', socket_type='NodeSocketGeometry')
+        group.interface.new_socket("Geometry", in_out='OUTPUT', socket_type='NodeSocketGeometry')
+    else:
+        group.inputs.new('NodeSocketGeometry', "Geometry")
+        group.outputs.new('NodeSocketGeometry', "Geometry")
+    source = group.nodes.new('NodeGroupInput')
+    to_points = group.nodes.new('GeometryNodeMeshToPoints')
+    sink = group.nodes.new('NodeGroupOutput')
+    to_points.inputs["Radius"].default_value = radius
+    source.location, to_points.location, sink.location = (-300, 0), (0, 0), (300, 0)
+    group.links.new(source.outputs[0], to_points.inputs["Mesh"])
+    group.links.new(to_points.outputs["Points"], sink.inputs[0])
+    return group
+
+
+def show_as_points(obj):
+    """Displays a vertices-only mesh object as points (a Geometry Nodes modifier; the mesh data is untouched)."""
+    V = np.empty(len(obj.data.vertices) * 3)
+    obj.data.vertices.foreach_get("co", V)
+    V = V.reshape(-1, 3)
+    extent = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0))) if len(V) else 1.0
+    modifier = obj.modifiers.new("HeadRecon Points", 'NODES')
+    modifier.node_group = _points_node_group(max(extent, 1e-9) / 800.0)
+    return modifier
+
+
+def import_scan(path, collection, y_up=True):
+    """A new object holding the scan in `path` (.obj, .ply or .stl), linked into `collection`.
+
+    A file without faces becomes a vertices-only mesh shown as points. Raises InputError
+    naming the file for a missing, unsupported or unreadable file; nothing is created then.
+    """
+    if os.path.splitext(path)[1].lower() not in SCAN_EXTENSIONS:
+        raise InputError(f"{path}: not an OBJ, PLY or STL file.")
+    scan = native.call("load_mesh", path)
+    name = os.path.splitext(os.path.basename(path))[0]
+    F = scan.F
+    if len(F):
+        mesh = arrays_to_mesh(name, scan.V, F)
+    else:  # vertices only (arrays_to_mesh needs at least one face)
+        mesh = bpy.data.meshes.new(name)
+        mesh.vertices.add(len(scan.V))
+        mesh.vertices.foreach_set("co", np.asarray(scan.V, dtype=np.float32).ravel())
+        mesh.update()
+    if len(scan.C) == len(scan.V) and len(scan.V):
+        layer = mesh.color_attributes.new("Col", 'FLOAT_COLOR', 'POINT')
+        rgba = np.column_stack([scan.C, np.ones(len(scan.C))]).astype(np.float32)
+        layer.data.foreach_set("color", rgba.ravel())
+    obj = new_object(name, mesh, collection)
+    if y_up:
+        obj.rotation_euler = (math.pi / 2.0, 0.0, 0.0)
+    obj["head_recon_source"] = os.path.abspath(path)
+    if len(F) == 0:
+        show_as_points(obj)
+    return obj
+
+
+def build_template_object(layout, collection, name="HeadRecon_Generic"):
+    """A new object of a template's base mesh (V, faces, UV map "UVMap", vertex groups, skin material), z up.
+
+    `layout` is a core FeatureLayout. The template JSON path is kept in the custom
+    property "head_recon_template_json".
+    """
+    template = layout.template
+    mesh_data = template.mesh
+    uv = (mesh_data.UV, mesh_data.FUV) if len(mesh_data.UV) and mesh_data.FUV.shape == mesh_data.F.shape else None
+    mesh = arrays_to_mesh(name, mesh_data.V, mesh_data.F, uv=uv)
+    mesh.polygons.foreach_set("use_smooth", np.ones(len(mesh.polygons), dtype=bool))
+    material = bpy.data.materials.get(SKIN_MATERIAL) or bpy.data.materials.new(SKIN_MATERIAL)
+    material.diffuse_color = (0.80, 0.62, 0.52, 1.0)
+    mesh.materials.append(material)
+    obj = new_object(name, mesh, collection)
+    obj.rotation_euler = (math.pi / 2.0, 0.0, 0.0)
+    for group_name, ids in template.vertex_groups.items():
+        group = obj.vertex_groups.new(name=group_name)
+        group.add([int(i) for i in ids], 1.0, 'REPLACE')
+    obj["head_recon_template_json"] = layout.json_path
+    return obj
+
+
+def check_base_mesh(obj, layout):
+    """Raises InputError unless `obj` is a mesh with the template's vertex count (its own base mesh)."""
+    if obj is None or obj.type != 'MESH':
+        raise InputError("Pick a mesh object as the base mesh.")
+    expected = len(layout.template.mesh.V)
+    if len(obj.data.vertices) != expected:
+        raise InputError(f"'{obj.name}' has {len(obj.data.vertices)} vertices but the template "
+                         f"{os.path.basename(layout.json_path)} describes {expected}: pick its own base mesh.")

@@ -1,0 +1,270 @@
+"""Feature-point geometry over the native template, in a scan's own frame (no bpy).
+
+The template's rules (thesis 3.5) are defined in generic space: eq. 3.2 maps non-key
+points from their key drivers in the front (x, y) and side (z, y) views, mirror partners
+reflect across x = 0, back-of-head points follow the side-view proportion. A scan can be
+in any pose and units, so every rule here registers the key points onto the template
+first (the similarity of the registration landmarks, as the fit does), applies the
+native rule in generic space and maps the result back into the scan's frame.
+"""
+
+import json
+import os
+
+import numpy as np
+
+from . import native
+from .errors import InputError
+
+FRONT = "front"
+SIDE = "side"
+
+TEMPLATE_FILE = "generic_head.json"
+# A feature point is snapped along the front view when it is visible there on the
+# template (its own vertex is the first surface seen from the front, within this
+# distance in template units), else along the side view from its own side.
+VISIBLE_TOLERANCE = 0.002
+
+_templates = {}  # absolute JSON path -> (mtime, FeatureLayout)
+
+
+def default_template_path():
+    """generic_head.json bundled with the add-on (head_recon/blend_templates/) or in the source checkout."""
+    package = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    candidates = (os.path.join(package, "blend_templates", TEMPLATE_FILE),
+                  os.path.join(os.path.dirname(os.path.dirname(package)), "blend_templates", TEMPLATE_FILE))
+    for path in candidates:
+        if os.path.isfile(path):
+            return path
+    return candidates[-1]
+
+
+def layout_for(json_path=""):
+    """The FeatureLayout of a template JSON (default: the generic head), loaded once per file version.
+
+    Raises InputError naming the file and field for a missing or malformed template.
+    """
+    path = os.path.abspath(json_path or default_template_path())
+    try:
+        mtime = os.path.getmtime(path)
+    except OSError:
+        raise InputError(f"Template file not found: {path}") from None
+    cached = _templates.get(path)
+    if cached is not None and cached[0] == mtime:
+        return cached[1]
+    layout = FeatureLayout(native.call("load_template", path))
+    _templates[path] = (mtime, layout)
+    return layout
+
+
+class FeatureLayout:
+    """A template's feature points and what is derived from them, precomputed once.
+
+    names (#points, index order), key (#points bool), back_names (#back), drivers
+    (non-key name -> set of its front and side driver names), mirror (name -> partner),
+    side (name -> 'left', 'right' or 'mid'), view (name -> FRONT or SIDE: FRONT when the
+    point is visible from the front on the template) and eye_names.
+    """
+
+    def __init__(self, template):
+        self.template = template
+        points = template.points
+        self.names = [p.name for p in points]
+        self.index = {name: i for i, name in enumerate(self.names)}
+        self.key = np.array([p.key for p in points], dtype=bool)
+        self.key_names = [p.name for p in points if p.key]
+        self.back_names = [b.name for b in template.back_points]
+        self.drivers = {p.name: set(p.front_drivers) | set(p.side_drivers) for p in points if not p.key}
+        self.mirror = {p.name: p.mirror for p in points}
+        self.side = {p.name: p.side for p in points}
+        self.eye_names = {n for n in self.names if "eye" in n or "lid" in n}
+        self.positions = np.asarray(template.positions(), dtype=np.float64)
+        self.registration_names = list(template.registration_landmarks)
+        self.view = self._visible_views()
+        self.json_path = template.json_path
+
+    def _visible_views(self):
+        surface = native.call("ScanSurface", self.template.mesh)
+        front = np.tile([0.0, 0.0, -1.0], (len(self.names), 1))
+        _, seen = snap(surface, self.positions, front, VISIBLE_TOLERANCE)
+        return {name: FRONT if f else SIDE for name, f in zip(self.names, seen)}
+
+    def view_direction(self, name):
+        """The direction a point is snapped along, in view axes: (0, 0, -1) front, (-1, 0, 0) from the left, (1, 0, 0) from the right."""
+        if self.view[name] == FRONT:
+            return np.array([0.0, 0.0, -1.0])
+        return np.array([1.0 if self.side[name] == "right" else -1.0, 0.0, 0.0])
+
+    def driven_by(self, moved):
+        """Names of the non-key points with a driver among `moved` (an iterable of names)."""
+        moved = set(moved)
+        return [name for name in self.names if name in self.drivers and self.drivers[name] & moved]
+
+    def check_keys(self, points):
+        """Raises InputError naming the key points missing from `points` (a dict name -> xyz)."""
+        missing = [name for name in self.key_names if name not in points]
+        if missing:
+            raise InputError(f"Missing key points: {', '.join(missing)}.")
+
+    def registration(self, points):
+        """The similarity taking the scan frame to generic space, from the registration landmarks in `points`.
+
+        `points` is a dict name -> (x, y, z) in the scan's frame. Raises InputError with
+        fewer than 3 registration landmarks or when they are degenerate.
+        """
+        used = [name for name in self.registration_names if name in points]
+        if len(used) < 3:
+            raise InputError("At least 3 registration landmarks (eye corners, nose, mouth corners) are needed.")
+        source = np.array([points[name] for name in used], dtype=np.float64)
+        target = self.positions[[self.index[name] for name in used]]
+        return native.call("register_similarity", source, target).transform
+
+    def derive(self, points):
+        """All feature points (#points by 3, scan frame) from the key points in `points` (dict name -> xyz).
+
+        Key points are returned as given; non-key points follow their drivers by eq. 3.2 in
+        generic space. Raises InputError for missing key points or coinciding drivers.
+        """
+        self.check_keys(points)
+        to_generic = self.registration(points)
+        keys = {name: np.asarray(points[name], dtype=np.float64) for name in self.key_names}
+        generic = to_generic.apply(np.array(list(keys.values())))
+        landmarks = native.module().Landmarks(dict(zip(keys, generic)))
+        derived = native.call("derive_feature_points", self.template, landmarks)
+        out = to_generic.inverse().apply(derived)
+        for name, p in keys.items():
+            out[self.index[name]] = p
+        return out
+
+    def back_points(self, all_points, proportion=1.0):
+        """The back-of-head points (#back by 3, scan frame) for #points by 3 feature points in the scan frame.
+
+        proportion 1 follows the side-view ratio of thesis 3.5, 0 keeps the generic's back
+        shape. Raises InputError for a negative proportion or degenerate key points.
+        """
+        all_points = np.asarray(all_points, dtype=np.float64)
+        to_generic = self.registration(dict(zip(self.names, all_points)))
+        back = native.call("back_of_head_points", self.template, to_generic.apply(all_points), float(proportion))
+        return to_generic.inverse().apply(back)
+
+    def mirror_edit(self, all_points, edited):
+        """#points by 3 (scan frame) with the mirror partner of every edited point reflected across the face's midplane."""
+        all_points = np.asarray(all_points, dtype=np.float64)
+        to_generic = self.registration(dict(zip(self.names, all_points)))
+        mirrored = native.call("mirror_edit", self.template, to_generic.apply(all_points), list(edited), 0.0)
+        return to_generic.inverse().apply(mirrored)
+
+    def first_guess(self, V_view):
+        """4 by 4 matrix taking the template into a scan given in view axes (#V by 3: x to the subject's left, y up, z to the viewer).
+
+        A uniform scale making the template's face (its feature points off the ears) as
+        wide as the scan, centred on the scan in x and y, the nose tip at the scan's front
+        in z. Rough: refine it with fit_to_surface. Raises InputError for an empty or flat scan.
+        """
+        V_view = np.asarray(V_view, dtype=np.float64)
+        if V_view.ndim != 2 or V_view.shape[1] != 3 or len(V_view) == 0:
+            raise InputError("The scan has no vertices.")
+        lo, hi = V_view.min(axis=0), V_view.max(axis=0)
+        face = self.positions[[i for i, n in enumerate(self.names) if "ear" not in n]]
+        face_lo, face_hi = face.min(axis=0), face.max(axis=0)
+        if not hi[0] - lo[0] > 0 or not hi[1] - lo[1] > 0:
+            raise InputError("The scan is flat or a single point; it cannot hold a face.")
+        scale = (hi[0] - lo[0]) / (face_hi[0] - face_lo[0])
+        nose_z = self.positions[self.index["nose_tip"], 2] if "nose_tip" in self.index else face_hi[2]
+        matrix = np.diag([scale, scale, scale, 1.0])
+        matrix[:3, 3] = [0.5 * (lo[0] + hi[0]) - 0.5 * scale * (face_lo[0] + face_hi[0]),
+                         0.5 * (lo[1] + hi[1]) - 0.5 * scale * (face_lo[1] + face_hi[1]),
+                         hi[2] - scale * nose_z]
+        return matrix
+
+    def front_face_vertices(self):
+        """Template vertices (#n by 3) of the face that the front view sees: what a front scan holds."""
+        mesh = self.template.mesh
+        V = np.asarray(mesh.V)
+        face = np.asarray(self.template.vertex_groups.get("face", range(len(V))), dtype=np.int64)
+        surface = native.call("ScanSurface", mesh)
+        _, seen = snap(surface, V[face], np.tile([0.0, 0.0, -1.0], (len(face), 1)), VISIBLE_TOLERANCE)
+        return V[face[seen]]
+
+    def fit_to_surface(self, surface, matrix, iterations=30, trim=2.5):
+        """Refines a 4 by 4 template-to-scan similarity by iterated closest points of the template's front face.
+
+        Each round pairs the template's front-face vertices with their closest scan points,
+        drops pairs farther than `trim` times the median distance, and solves the
+        similarity (Umeyama) again. Returns the refined matrix.
+        """
+        source = self.front_face_vertices()
+        matrix = np.asarray(matrix, dtype=np.float64)
+        for _ in range(iterations):
+            placed = source @ matrix[:3, :3].T + matrix[:3, 3]
+            near = surface.closest_points(placed)
+            distance = near["distances"]
+            keep = distance <= trim * max(np.median(distance), 1e-12)
+            if keep.sum() < 3:
+                break
+            result = native.call("register_similarity", source[keep], near["points"][keep])
+            updated = result.transform.matrix()
+            if np.abs(updated - matrix).max() < 1e-9 * max(1.0, np.abs(matrix).max()):
+                matrix = updated
+                break
+            matrix = updated
+        return matrix
+
+    def key_points_from(self, matrix):
+        """The template's key points (dict name -> xyz) under a 4 by 4 matrix."""
+        matrix = np.asarray(matrix, dtype=np.float64)
+        keys = self.positions[self.key] @ matrix[:3, :3].T + matrix[:3, 3]
+        return dict(zip(self.key_names, keys))
+
+    def ibug68_points(self, all_points):
+        """68 by 3 points in iBUG-68 order taken from #points by 3 feature points."""
+        mapping = self.template.ibug68
+        if len(mapping) != 68:
+            raise InputError(f"The template maps {len(mapping)} iBUG-68 indices, not 68.")
+        all_points = np.asarray(all_points, dtype=np.float64)
+        return np.array([all_points[self.index[mapping[i]]] for i in range(68)])
+
+
+def surface_of(V, F):
+    """A native ScanSurface of a mesh (V #V by 3, F #F by 3 or 4), or of a point cloud's Poisson reconstruction (F empty).
+
+    Raises InputError for an empty scan or one the reconstruction rejects.
+    """
+    V = np.ascontiguousarray(V, dtype=np.float64)
+    F = np.ascontiguousarray(F, dtype=np.int32).reshape(-1, F.shape[1] if np.ndim(F) == 2 and F.size else 3)
+    if len(F) == 0:
+        mesh, _ = native.call("reconstruct_surface", V)
+        return native.call("ScanSurface", mesh)
+    return native.call("ScanSurface", V, F)
+
+
+def snap(surface, points, directions, max_distances):
+    """Points (#P by 3) moved onto the surface along their view directions (#P by 3); returns (points, hit #P).
+
+    max_distances (#P): a hit farther than this from the point counts as a miss, and
+    the point stays where it was.
+    """
+    points = np.array(points, dtype=np.float64).reshape(-1, 3)
+    directions = np.asarray(directions, dtype=np.float64).reshape(-1, 3)
+    max_distances = np.broadcast_to(np.asarray(max_distances, dtype=np.float64), (len(points),))
+    hit = np.zeros(len(points), dtype=bool)
+    groups = {}
+    for i, (d, m) in enumerate(zip(map(tuple, directions), max_distances)):
+        groups.setdefault((d, float(m)), []).append(i)
+    for (d, m), rows in groups.items():
+        moved, ok = native.call("backproject", points[rows], surface, np.array(d), m)
+        points[rows] = moved
+        hit[rows] = ok
+    return points, hit
+
+
+def write_ibug68(path, points68):
+    """Writes 68 by 3 points as an iBUG-68 JSON list of [x, y, z] (what load_landmarks reads back)."""
+    points68 = np.asarray(points68, dtype=np.float64)
+    if points68.shape != (68, 3) or not np.isfinite(points68).all():
+        raise InputError("iBUG-68 needs 68 finite points.")
+    try:
+        with open(path, "w") as out:
+            json.dump([[float(c) for c in p] for p in points68], out, indent=1)
+    except OSError as exc:
+        raise InputError(f"Cannot write {path}: {exc.strerror}") from exc

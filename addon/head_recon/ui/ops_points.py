@@ -1,0 +1,233 @@
+"""Operators for the scan, the base mesh and the feature-point empties."""
+
+import os
+
+import bpy
+from bpy.props import BoolProperty, EnumProperty, StringProperty
+from mathutils import Euler, Vector
+
+from ..blender import feature_empties, scan_import
+from ..core import feature_layout
+from ..core.errors import InputError
+from .operators import HeadReconOperator, active_mesh_object
+
+
+def _settings(context):
+    return context.scene.head_recon
+
+
+def _layout(context):
+    return feature_layout.layout_for(bpy.path.abspath(_settings(context).template_json))
+
+
+def _picked_scan(context):
+    scan = _settings(context).scan_object
+    if scan is None:
+        raise InputError("No scan picked: import a scan or pick one in the Head Recon panel.")
+    if scan.type != 'MESH':
+        raise InputError(f"The scan '{scan.name}' is not a mesh ({scan.type.lower()}).")
+    return scan
+
+
+def _select_only(context, obj):
+    for other in context.view_layer.objects:
+        other.select_set(False)
+    obj.select_set(True)
+    context.view_layer.objects.active = obj
+
+
+class _FileOperator(HeadReconOperator):
+    filepath: StringProperty(subtype='FILE_PATH', options={'SKIP_SAVE'})
+
+    def invoke(self, context, _event):
+        context.window_manager.fileselect_add(self)
+        return {'RUNNING_MODAL'}
+
+    def path(self):
+        if not self.filepath:
+            raise InputError("No file chosen.")
+        return bpy.path.abspath(self.filepath)
+
+
+class HEADRECON_OT_import_scan(_FileOperator):
+    """Import a face scan (OBJ, PLY or STL mesh or point cloud) and use it as the scan"""
+
+    bl_idname = "head_recon.import_scan"
+    bl_label = "Import Scan"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    filter_glob: StringProperty(default="*.obj;*.ply;*.stl", options={'HIDDEN'})
+    y_up: BoolProperty(name="Y Up", default=True,
+                       description="The file is y up (most scanners): stand it up in Blender (z up)")
+
+    def run(self, context):
+        obj = scan_import.import_scan(self.path(), context.scene.collection, y_up=self.y_up)
+        _settings(context).scan_object = obj
+        _select_only(context, obj)
+        kind = "points" if len(obj.data.polygons) == 0 else f"{len(obj.data.polygons)} faces"
+        self.report({'INFO'}, f"Imported '{obj.name}': {len(obj.data.vertices)} vertices, {kind}")
+        return {'FINISHED'}
+
+
+class HEADRECON_OT_use_active_scan(HeadReconOperator):
+    """Use the active mesh object as the scan"""
+
+    bl_idname = "head_recon.use_active_scan"
+    bl_label = "Use Active as Scan"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    def run(self, context):
+        obj = active_mesh_object(context)
+        if feature_empties.POINT_PROP in obj:
+            raise InputError(f"'{obj.name}' is a feature point, not a scan.")
+        _settings(context).scan_object = obj
+        self.report({'INFO'}, f"Scan: '{obj.name}'")
+        return {'FINISHED'}
+
+
+class HEADRECON_OT_add_generic_head(HeadReconOperator):
+    """Add the base mesh of the template (the generic head unless another template JSON is set) and use it"""
+
+    bl_idname = "head_recon.add_generic_head"
+    bl_label = "Add Generic Head"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    def run(self, context):
+        layout = _layout(context)
+        obj = scan_import.build_template_object(layout, context.scene.collection)
+        settings = _settings(context)
+        settings.template_object = obj
+        settings.template_json = layout.json_path
+        self.report({'INFO'}, f"Added '{obj.name}' ({len(obj.data.vertices)} vertices, "
+                              f"{len(obj.vertex_groups)} vertex groups)")
+        return {'FINISHED'}
+
+
+class HEADRECON_OT_use_base_mesh(_FileOperator):
+    """Use the active mesh as the base mesh, with its feature-point JSON (head_recon.template)"""
+
+    bl_idname = "head_recon.use_base_mesh"
+    bl_label = "Use Active as Base Mesh"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    filter_glob: StringProperty(default="*.json", options={'HIDDEN'})
+
+    def run(self, context):
+        obj = active_mesh_object(context)
+        path = self.path()
+        layout = feature_layout.layout_for(path)
+        scan_import.check_base_mesh(obj, layout)
+        settings = _settings(context)
+        settings.template_object = obj
+        settings.template_json = layout.json_path
+        self.report({'INFO'}, f"Base mesh: '{obj.name}' with {os.path.basename(path)}")
+        return {'FINISHED'}
+
+
+def frame_views(context, scan):
+    """Front view in the first 3D viewport, side view (numpad 3) in the second, both framing the scan; nothing without a UI."""
+    if bpy.app.background or context.screen is None:
+        return 0
+    corners = [scan.matrix_world @ Vector(c) for c in scan.bound_box]
+    centre = sum(corners, Vector()) / 8.0
+    size = max((a - b).length for a in corners for b in corners) or 1.0
+    views = (Euler((1.5707963267948966, 0.0, 0.0)).to_quaternion(),
+             Euler((1.5707963267948966, 0.0, 1.5707963267948966)).to_quaternion())
+    areas = [a for a in context.screen.areas if a.type == 'VIEW_3D']
+    for area, rotation in zip(areas, views):
+        r3d = area.spaces.active.region_3d
+        r3d.view_perspective = 'ORTHO'
+        r3d.view_rotation = rotation
+        r3d.view_location = centre
+        r3d.view_distance = 0.8 * size
+        area.tag_redraw()
+    return min(len(areas), 2)
+
+
+class HEADRECON_OT_place_feature_points(HeadReconOperator):
+    """Create the feature-point empties on the scan: key points from the landmark file if one is set, else a first guess from the scan's bounds"""
+
+    bl_idname = "head_recon.place_feature_points"
+    bl_label = "Place Feature Points"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    def run(self, context):
+        scan = _picked_scan(context)
+        layout = _layout(context)
+        settings = _settings(context)
+        landmarks = None
+        if settings.landmarks_file:
+            landmarks = feature_empties.read_landmark_file(bpy.path.abspath(settings.landmarks_file), layout)
+        collection = feature_empties.place_feature_points(context.scene, scan, layout, landmarks)
+        frame_views(context, scan)
+        source = "the landmark file" if landmarks is not None else "the scan's bounds"
+        self.report({'INFO'}, f"Placed {len(layout.names)} feature points in '{collection.name}' from {source}")
+        return {'FINISHED'}
+
+
+class HEADRECON_OT_frame_feature_views(HeadReconOperator):
+    """Show the scan in the front view and, in a second 3D viewport, the side view"""
+
+    bl_idname = "head_recon.frame_feature_views"
+    bl_label = "Front and Side Views"
+    bl_options = {'REGISTER'}
+
+    def run(self, context):
+        frame_views(context, _picked_scan(context))
+        return {'FINISHED'}
+
+
+class HEADRECON_OT_load_landmarks(_FileOperator):
+    """Move the feature points to a landmark file's points (project JSON, iBUG-68/51 JSON, ljson, npy, csv) in the scan's frame"""
+
+    bl_idname = "head_recon.load_landmarks"
+    bl_label = "Load Landmarks"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    filter_glob: StringProperty(default="*.json;*.ljson;*.npy;*.csv;*.txt", options={'HIDDEN'})
+
+    def run(self, context):
+        scan = _picked_scan(context)
+        layout = _layout(context)
+        points = feature_empties.read_landmark_file(self.path(), layout)
+        collection = feature_empties.place_feature_points(context.scene, scan, layout, points)
+        _settings(context).landmarks_file = self.filepath
+        self.report({'INFO'}, f"Loaded {len(points)} points into '{collection.name}'")
+        return {'FINISHED'}
+
+
+class HEADRECON_OT_save_landmarks(_FileOperator):
+    """Save the feature points (scan frame) as the project's landmark JSON or as an iBUG-68 JSON list"""
+
+    bl_idname = "head_recon.save_landmarks"
+    bl_label = "Save Landmarks"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    filter_glob: StringProperty(default="*.json", options={'HIDDEN'})
+    file_format: EnumProperty(
+        name="Format", default='JSON',
+        items=(('JSON', "Head Recon JSON", "All 128 feature points by name"),
+               ('IBUG68', "iBUG-68", "The 68 iBUG points as a JSON list of [x, y, z]")))
+
+    def run(self, context):
+        path = self.path()
+        if not path.lower().endswith(".json"):
+            path += ".json"
+        collection = feature_empties.points_collection(_picked_scan(context))
+        if collection is None:
+            raise InputError("No feature points to save: press Place Feature Points first.")
+        feature_empties.save_landmark_file(path, collection, self.file_format)
+        self.report({'INFO'}, f"Saved {os.path.basename(path)}")
+        return {'FINISHED'}
+
+
+classes = (
+    HEADRECON_OT_import_scan,
+    HEADRECON_OT_use_active_scan,
+    HEADRECON_OT_add_generic_head,
+    HEADRECON_OT_use_base_mesh,
+    HEADRECON_OT_place_feature_points,
+    HEADRECON_OT_frame_feature_views,
+    HEADRECON_OT_load_landmarks,
+    HEADRECON_OT_save_landmarks,
+)
