@@ -17,9 +17,10 @@ bl_info = {
 
 # Submodules in dependency order, for Blender's "Reload Scripts".
 _SUBMODULES = (
-    "core.errors", "core.native", "core.mesh_info", "core.feature_layout", "core",
-    "blender.mesh", "blender.properties", "blender.scan_import", "blender.feature_empties", "blender",
-    "ui.operators", "ui.panel", "ui.ops_points", "ui.panel_points", "ui",
+    "core.errors", "core.native", "core.mesh_info", "core.feature_layout", "core.fit_job", "core.report_format", "core",
+    "blender.mesh", "blender.properties", "blender.scan_import", "blender.feature_empties",
+    "blender.fit_properties", "blender.shape_keys", "blender.fit", "blender",
+    "ui.operators", "ui.panel", "ui.ops_points", "ui.panel_points", "ui.ops_fit", "ui.panel_fit", "ui",
 )
 
 if "bpy" in locals():
@@ -46,6 +47,7 @@ def register():
     for cls in ui.classes:
         bpy.utils.register_class(cls)
     blender.properties.attach()
+    blender.fit_properties.attach()
     blender.feature_empties.install_handlers()
     ok, lines = core.native.status()
     if not ok:
@@ -55,5 +57,6 @@ def register():
 def unregister():
     blender.feature_empties.remove_handlers()
     blender.properties.detach()
+    blender.fit_properties.detach()
     for cls in reversed(ui.classes):
         bpy.utils.unregister_class(cls)

@@ -1,6 +1,7 @@
 """Panels and operators. Depends on blender/ and core/."""
 
-from . import operators, ops_points, panel, panel_points
+from . import operators, ops_fit, ops_points, panel, panel_fit, panel_points
+from ..blender import fit_properties
 from ..blender.properties import HeadReconSettings
 from .operators import HEADRECON_OT_check_native, HEADRECON_OT_mesh_info, HeadReconOperator
 from .panel import HEADRECON_PT_main
@@ -14,6 +15,9 @@ classes = (
     *ops_points.classes,
     panel_points.HEADRECON_PT_scan,
     panel_points.HEADRECON_PT_points,
+    *fit_properties.classes,
+    *ops_fit.classes,
+    panel_fit.HEADRECON_PT_fit,
 )
 
 __all__ = ["operators", "panel", "classes", "HeadReconOperator",

@@ -1,0 +1,298 @@
+"""The Fit in Blender: scan object and landmarks in, a result object (or a shape key of one) out.
+
+For scripts, inside Blender or `blender -b`:
+
+    from head_recon.blender import fit
+    head = fit.fit_object(bpy.data.objects["scan"], landmarks_file="/path/landmarks.json")
+    head = fit.fit_scan_file("/path/scan.ply", "/path/landmarks.json", add_to=head)  # a shape key
+
+The operator runs the same steps with the native fit on a worker thread: prepare()
+copies what the fit needs out of bpy into a FitJob, finish() turns the job's output
+into objects on the main thread. The scan object is only read.
+"""
+
+import dataclasses
+import json
+import os
+
+import bpy
+import numpy as np
+
+from ..core import fit_job, native, report_format
+from ..core.errors import InputError
+from . import shape_keys
+from .mesh import arrays_to_mesh, mesh_to_arrays, new_object
+
+REPORT_PROP = "head_recon_fit_report"
+SHAPE_KEY_REPORTS_PROP = "head_recon_shape_key_reports"
+RESULT_OF_PROP = "head_recon_result_of"
+HEAT_MAP_ATTRIBUTE = "fit_error"
+DISTANCE_ATTRIBUTE = "fit_error_mm"
+FITTED_GROUP = "fitted_to_scan"
+SKIN_MATERIAL = "HeadRecon_Skin"
+
+
+@dataclasses.dataclass
+class FitRequest:
+    """What one fit needs from Blender (all plain values and objects, read on the main thread)."""
+
+    scan: object
+    landmarks: dict = None           # name -> (x, y, z) in the scan's local frame, or
+    landmarks_file: str = ""         # a landmark file in the scan's frame
+    template_json: str = ""          # empty: the generic head's
+    template_object: object = None   # materials come from it when given
+    settings: fit_job.FitSettings = dataclasses.field(default_factory=fit_job.FitSettings)
+    heat_map: bool = True
+    heat_map_max_mm: float = 2.0
+    add_to: object = None            # an earlier result: add the fit to it as a shape key
+    align_to_basis: bool = True
+    collection: object = None        # where a new result goes; default "<scan> result" in the scene
+    scene: object = None
+
+
+def _layout(template_json):
+    from ..core import feature_layout  # loaded lazily: needs the native core
+    return feature_layout.layout_for(template_json or "")
+
+
+def check_scan(scan):
+    """Raises InputError unless `scan` is a mesh object with vertices."""
+    if scan is None:
+        raise InputError("No scan: pick the scan mesh (or import one) first.")
+    if getattr(scan, "type", None) != 'MESH':
+        kind = getattr(scan, "type", type(scan).__name__)
+        raise InputError(f"The scan '{getattr(scan, 'name', scan)}' is not a mesh ({str(kind).lower()}).")
+    if len(scan.data.vertices) == 0:
+        raise InputError(f"The scan '{scan.name}' has no vertices.")
+
+
+def _native_landmarks(request, layout):
+    if request.landmarks is not None:
+        return fit_job.landmarks_from_dict(request.landmarks, source=request.scan.name)
+    if request.landmarks_file:
+        path = bpy.path.abspath(request.landmarks_file)
+        if not os.path.isfile(path):
+            raise InputError(f"Landmark file not found: {path}")
+        return fit_job.load_landmarks(path, layout.template)
+    raise InputError("No landmarks: place the feature points on the scan or choose a landmark file.")
+
+
+def prepare(request):
+    """A FitJob for `request`, not started; raises InputError (or NativeModuleMissing) before any work.
+
+    Reads the scan's mesh in its local frame, the landmarks and the template; checks a
+    shape-key target up front by its vertex count (its faces are checked in finish()).
+    """
+    native.module()
+    check_scan(request.scan)
+    request.settings.check()
+    layout = _layout(request.template_json)
+    if request.add_to is not None:
+        if request.add_to.type != 'MESH':
+            raise InputError(f"The shape-key target '{request.add_to.name}' is not a mesh.")
+        if request.add_to == request.scan:
+            raise InputError("The shape-key target is the scan itself: pick an earlier result.")
+    landmarks = _native_landmarks(request, layout)
+    V, F = mesh_to_arrays(request.scan)
+    core = native.module()
+    with native.translated_errors():
+        scan_mesh = core.Mesh(V, F if len(F) else np.empty((0, 3), dtype=np.int32))
+    return fit_job.FitJob(scan_mesh, landmarks, layout.template, request.settings)
+
+
+def _result_collection(request):
+    if request.collection is not None:
+        return request.collection
+    scene = request.scene or bpy.context.scene
+    name = f"{request.scan.name} result"
+    for collection in bpy.data.collections:
+        if collection.get(RESULT_OF_PROP) == request.scan.name and collection.name in scene.collection.children:
+            return collection
+    collection = bpy.data.collections.new(name)
+    collection[RESULT_OF_PROP] = request.scan.name
+    scene.collection.children.link(collection)
+    return collection
+
+
+def _skin_material():
+    material = bpy.data.materials.get(SKIN_MATERIAL)
+    if material is None:
+        material = bpy.data.materials.new(SKIN_MATERIAL)
+        material.diffuse_color = (0.80, 0.62, 0.52, 1.0)
+    return material
+
+
+def _add_materials(mesh, template_object, face_parent, template_faces):
+    source = template_object.data if template_object is not None and template_object.type == 'MESH' else None
+    materials = [m for m in source.materials] if source is not None else []
+    if not materials:
+        mesh.materials.append(_skin_material())
+        return
+    for material in materials:
+        mesh.materials.append(material)
+    if len(source.polygons) == template_faces:
+        index = np.empty(len(source.polygons), dtype=np.int32)
+        source.polygons.foreach_get("material_index", index)
+        mesh.polygons.foreach_set("material_index", index[face_parent].astype(np.int32))
+
+
+def _add_vertex_groups(obj, groups, fitted):
+    for name, weights in groups.items():
+        group = obj.vertex_groups.new(name=name)
+        for weight in np.unique(weights[weights > 0]):
+            group.add(np.flatnonzero(weights == weight).tolist(), float(weight), 'REPLACE')
+    group = obj.vertex_groups.new(name=FITTED_GROUP)
+    group.add(np.flatnonzero(np.asarray(fitted) != 0).tolist(), 1.0, 'REPLACE')
+
+
+def add_heat_map(mesh, distances_mm, max_mm, fitted):
+    """Colour attribute "fit_error" (per vertex, blue 0 .. red max_mm) and float attribute "fit_error_mm" on a bpy mesh."""
+    for name in (HEAT_MAP_ATTRIBUTE, DISTANCE_ATTRIBUTE):
+        old = mesh.attributes.get(name)
+        if old is not None:
+            mesh.attributes.remove(old)
+    rgba = report_format.heat_map_colours(distances_mm, max_mm, fitted)
+    layer = mesh.color_attributes.new(HEAT_MAP_ATTRIBUTE, 'FLOAT_COLOR', 'POINT')
+    layer.data.foreach_set("color", rgba.astype(np.float32).ravel())
+    mesh.color_attributes.active_color = layer
+    if hasattr(mesh.color_attributes, "render_color_index"):
+        mesh.color_attributes.render_color_index = mesh.color_attributes.active_color_index
+    distance = mesh.attributes.new(DISTANCE_ATTRIBUTE, 'FLOAT', 'POINT')
+    finite = np.where(np.isfinite(distances_mm), distances_mm, -1.0)
+    distance.data.foreach_set("value", finite.astype(np.float32))
+    return layer
+
+
+def _unit_mm(output, layout):
+    return report_format.scan_unit_mm(output.report, getattr(layout.template, "units", "m"))
+
+
+def build_result(request, output):
+    """A new object from a finished fit: the template's subdivided topology, UVs, vertex groups, materials, report."""
+    layout = _layout(request.template_json)
+    scan = request.scan
+    uv = (output.UV, output.FUV) if len(output.UV) and output.FUV.shape == output.F.shape else None
+    name = f"{scan.name} head"
+    mesh = arrays_to_mesh(name, output.V, output.F, uv=uv)
+    mesh.polygons.foreach_set("use_smooth", np.ones(len(mesh.polygons), dtype=bool))
+    _add_materials(mesh, request.template_object, output.face_parent, len(layout.template.mesh.F))
+    unit_mm = _unit_mm(output, layout)
+    if request.heat_map:
+        add_heat_map(mesh, output.distances * unit_mm, request.heat_map_max_mm, output.fitted)
+    obj = new_object(name, mesh, _result_collection(request))
+    obj.matrix_world = scan.matrix_world.copy()
+    _add_vertex_groups(obj, output.groups, output.fitted)
+    obj[REPORT_PROP] = report_format.to_json(output.report, unit_mm, {"scan": scan.name})
+    obj[RESULT_OF_PROP] = scan.name
+    return obj
+
+
+def add_to_result(request, output):
+    """Adds a finished fit to request.add_to as a shape key named after the scan; returns the key.
+
+    The fit is placed in the target's frame through both objects' world matrices, then,
+    with align_to_basis, moved rigidly onto the Basis. Raises InputError if the target's
+    topology is not the fit's.
+    """
+    target, scan = request.add_to, request.scan
+    shape_keys.check_same_topology(target, output.V, output.F)
+    to_target = np.array(target.matrix_world.inverted() @ scan.matrix_world, dtype=np.float64)
+    V = output.V @ to_target[:3, :3].T + to_target[:3, 3]
+    if request.align_to_basis:
+        V = shape_keys.rigidly_aligned(V, shape_keys.basis_positions(target))
+    key = shape_keys.add_shape_key(target, scan.name, V)
+    reports = json.loads(target.get(SHAPE_KEY_REPORTS_PROP, "{}"))
+    reports[key.name] = json.loads(report_format.to_json(output.report, _unit_mm(output, _layout(request.template_json)),
+                                                        {"scan": scan.name}))
+    target[SHAPE_KEY_REPORTS_PROP] = json.dumps(reports, sort_keys=True)
+    return key
+
+
+def finish(request, job):
+    """The result object (or, with add_to, the target object) of a finished job; raises the job's error."""
+    if not job.done:
+        raise RuntimeError("finish: the fit has not finished")
+    if job.error is not None:
+        raise job.error
+    if request.add_to is not None:
+        add_to_result(request, job.output)
+        return request.add_to
+    return build_result(request, job.output)
+
+
+def fit_object(scan, landmarks=None, landmarks_file="", template_json="", template_object=None,
+               subdivision_levels=1, mode="normal", max_fit_distance=0.006, heat_map=True, heat_map_max_mm=2.0,
+               add_to=None, align_to_basis=True, collection=None, scene=None):
+    """Fits the template to a scan object, synchronously; returns the new result object, or `add_to` with a new shape key.
+
+    landmarks (name -> xyz in the scan's local frame) or landmarks_file gives the
+    landmarks. The scan is not modified. Raises InputError (bad scan, landmarks,
+    template, or a shape-key target of another topology), SolverFailed, or
+    NativeModuleMissing; nothing is added to the scene then.
+    """
+    request = FitRequest(
+        scan=scan, landmarks=landmarks, landmarks_file=landmarks_file, template_json=template_json,
+        template_object=template_object,
+        settings=fit_job.FitSettings(subdivision_levels=subdivision_levels, mode=mode,
+                                     max_fit_distance=max_fit_distance),
+        heat_map=heat_map, heat_map_max_mm=heat_map_max_mm, add_to=add_to, align_to_basis=align_to_basis,
+        collection=collection, scene=scene)
+    job = prepare(request)
+    job.run()
+    return finish(request, job)
+
+
+def fit_scan_file(scan_path, landmarks_path, y_up=True, scene=None, **options):
+    """Imports a scan file (.obj, .ply, .stl) and fits it with fit_object(landmarks_file=landmarks_path, **options).
+
+    Returns the result object (or the shape-key target). The imported scan object stays
+    in the scene. Raises InputError naming the file for a missing or unreadable file.
+    """
+    from . import scan_import
+    scene = scene or bpy.context.scene
+    if not os.path.isfile(scan_path):
+        raise InputError(f"Scan file not found: {scan_path}")
+    if not os.path.isfile(landmarks_path):
+        raise InputError(f"Landmark file not found: {landmarks_path}")
+    scan = scan_import.import_scan(scan_path, scene.collection, y_up=y_up)
+    try:
+        return fit_object(scan, landmarks_file=landmarks_path, scene=scene, **options)
+    except Exception:
+        mesh = scan.data
+        bpy.data.objects.remove(scan, do_unlink=True)
+        if mesh.users == 0:
+            bpy.data.meshes.remove(mesh)
+        raise
+
+
+def request_from_scene(scene):
+    """The FitRequest the panel's settings describe (`scene.head_recon` and `scene.head_recon_fit`).
+
+    Raises InputError when there is no scan, or the landmarks come from feature points
+    the scan does not have.
+    """
+    from . import fit_properties
+    options = scene.head_recon_fit
+    scan, template_object, template_json, mode, levels = fit_properties.scene_inputs(scene)
+    check_scan(scan)
+    request = FitRequest(
+        scan=scan, template_json=template_json, template_object=template_object,
+        settings=fit_job.FitSettings(subdivision_levels=levels, mode=mode,
+                                     max_fit_distance=options.max_fit_distance),
+        heat_map=options.heat_map, heat_map_max_mm=options.heat_map_max_mm,
+        add_to=options.target_object if options.add_to_existing else None,
+        align_to_basis=options.align_to_basis, scene=scene)
+    if options.add_to_existing and options.target_object is None:
+        raise InputError("Add to Existing Result is on but no result is picked: choose the target object.")
+    if options.landmark_source == 'FILE':
+        if not options.landmarks_file:
+            raise InputError("No landmark file chosen: pick one, or take the landmarks from the feature points.")
+        request.landmarks_file = bpy.path.abspath(options.landmarks_file)
+    else:
+        from . import feature_empties
+        collection = feature_empties.points_collection(scan)
+        if collection is None:
+            raise InputError(f"'{scan.name}' has no feature points: press Place Feature Points, "
+                             f"or take the landmarks from a file.")
+        request.landmarks = feature_empties.landmarks_from_empties(collection)
+    return request

@@ -1,0 +1,218 @@
+"""One fit of the template to a scan, run on a worker thread or synchronously (no bpy).
+
+A FitJob holds everything the native fit needs, copied out of Blender beforehand, so
+its thread never touches bpy. The main thread polls `progress`, may `cancel()`, and
+reads `output` or `error` once `done`. The native fit releases the GIL while it runs,
+so Blender's UI stays live; its progress callback (called with the GIL held between
+stages) records the stage and returns False once cancel() was called, which stops the
+fit with the native Cancelled.
+"""
+
+import dataclasses
+import threading
+import time
+
+import numpy as np
+
+from . import native
+from .errors import HeadReconError, InputError
+
+MODES = ("normal", "cylindrical")
+
+
+class FitCancelled(HeadReconError):
+    """The fit was stopped before it finished (Cancel, ESC, or a failing progress callback)."""
+
+
+@dataclasses.dataclass
+class FitSettings:
+    """How to fit: the options of `_native.fit_head`."""
+
+    subdivision_levels: int = 1
+    mode: str = "normal"
+    max_fit_distance: float = 0.006  # template units (metres for the generic head)
+
+    def check(self):
+        """Raises InputError for values the fit cannot use."""
+        if self.mode not in MODES:
+            raise InputError(f"Projection mode must be one of {', '.join(MODES)}, got '{self.mode}'.")
+        if not 0 <= int(self.subdivision_levels) <= 3:
+            raise InputError(f"Subdivision levels must be 0 to 3, got {self.subdivision_levels}.")
+        if not self.max_fit_distance > 0:
+            raise InputError(f"Max fit distance must be positive, got {self.max_fit_distance}.")
+
+
+@dataclasses.dataclass
+class FitOutput:
+    """A finished fit, in the scan's frame and units.
+
+    V #V by 3; F #F by 4 (-1 padding triangles) with the template's subdivided topology;
+    UV #T by 2 and FUV shaped like F (empty if the template has none); fitted #V (1 where
+    the fine fit moved the vertex onto the scan); groups name -> #V weights in [0, 1] (the
+    template's vertex groups carried through subdivision); face_parent #F (the template
+    face each face lies in); distances #V (each vertex's distance to the scan); report as
+    `_native.fit_head` returns it.
+    """
+
+    V: np.ndarray
+    F: np.ndarray
+    UV: np.ndarray
+    FUV: np.ndarray
+    fitted: np.ndarray
+    groups: dict
+    face_parent: np.ndarray
+    distances: np.ndarray
+    report: dict
+
+
+def subdivided_groups(template, levels):
+    """(groups, face_parent): the template's vertex groups and face ids carried through `levels` subdivisions.
+
+    groups maps each group name to #V' weights: 1 on the group's vertices, the mean of
+    the parents' weights on new vertices (as the subdivision interpolates attributes).
+    face_parent (#F') is the template face each subdivided face lies in; the subdivision
+    writes one child per corner of each parent face, in face order.
+    """
+    mesh = template.mesh
+    names = sorted(template.vertex_groups)
+    weights = np.zeros((len(mesh.V), max(1, len(names))), dtype=np.float64)
+    for column, name in enumerate(names):
+        weights[np.asarray(template.vertex_groups[name], dtype=np.int64), column] = 1.0
+    F = np.asarray(mesh.F)
+    face_parent = np.arange(len(F), dtype=np.int64)
+    if levels > 0:
+        result = native.call("subdivide", mesh, levels=levels, vertex_attributes=weights)
+        weights = np.asarray(result.vertex_attributes)
+        corners = (F >= 0).sum(axis=1) if F.shape[1] == 4 else np.full(len(F), 3)
+        face_parent = np.repeat(face_parent, corners)
+        for _ in range(levels - 1):
+            face_parent = np.repeat(face_parent, 4)  # every child is a quad
+    return {name: weights[:, column] for column, name in enumerate(names)}, face_parent
+
+
+class FitJob:
+    """One fit of `template` (a native HeadTemplate) to `scan` (a native Mesh) from `landmarks` (native Landmarks).
+
+    Call run() to fit on the calling thread, or start() to fit on a worker thread and
+    poll `done`. `progress` is (stage, fraction), `output` a FitOutput once it succeeded,
+    `error` the HeadReconError (InputError, SolverFailed, FitCancelled, NativeModuleMissing)
+    it failed with.
+    """
+
+    def __init__(self, scan, landmarks, template, settings=None, measure_surface=None):
+        self.settings = settings or FitSettings()
+        self.settings.check()
+        self._scan = scan
+        self._landmarks = landmarks
+        self._template = template
+        self._surface = measure_surface
+        self._cancel = threading.Event()
+        self._thread = None
+        self._done = threading.Event()
+        self.progress = ("starting", 0.0)
+        self.output = None
+        self.error = None
+        self.started_at = None
+        self.seconds = 0.0
+
+    # --- Control ---------------------------------------------------------------------
+
+    def start(self):
+        """Fits on a daemon worker thread; returns at once."""
+        if self._thread is not None:
+            raise RuntimeError("FitJob.start: already started")
+        self._thread = threading.Thread(target=self.run, name="head_recon fit", daemon=True)
+        self._thread.start()
+
+    def cancel(self):
+        """Asks the fit to stop after the stage it is in; `error` becomes FitCancelled."""
+        self._cancel.set()
+
+    @property
+    def cancelled(self):
+        return self._cancel.is_set()
+
+    @property
+    def done(self):
+        return self._done.is_set()
+
+    def wait(self, timeout=None):
+        """Waits for a started job; True once it is done."""
+        return self._done.wait(timeout)
+
+    # --- The work ----------------------------------------------------------------------
+
+    def _on_progress(self, stage, fraction):
+        self.progress = (stage, float(fraction))
+        return not self._cancel.is_set()
+
+    def run(self):
+        """Fits on this thread; sets `output` or `error`, never raises (except KeyboardInterrupt)."""
+        self.started_at = time.monotonic()
+        try:
+            if self._cancel.is_set():
+                raise FitCancelled("Fit cancelled before it started.")
+            self.output = self._fit()
+        except HeadReconError as exc:
+            self.error = exc
+        except Exception as exc:  # a native failure that is not one of ours: kept, shown, not raised on a thread
+            self.error = HeadReconError(f"Fit failed: {type(exc).__name__}: {exc}")
+            self.error.__cause__ = exc
+        finally:
+            self.seconds = time.monotonic() - self.started_at
+            self._done.set()
+
+    def _fit(self):
+        core = native.module()
+        s = self.settings
+        try:
+            with native.translated_errors():
+                mesh, fitted, report = core.fit_head(
+                    self._scan, self._landmarks, self._template, subdivision_levels=int(s.subdivision_levels),
+                    mode=s.mode, max_fit_distance=float(s.max_fit_distance), output_in_scan_frame=True,
+                    progress=self._on_progress)
+        except core.Cancelled as exc:
+            raise FitCancelled(_cancel_message(str(exc), self._cancel.is_set())) from exc
+        self.progress = ("carrying vertex groups", 1.0)
+        with native.translated_errors():
+            groups, face_parent = subdivided_groups(self._template, int(s.subdivision_levels))
+            surface = self._surface
+            if surface is None:
+                from .feature_layout import surface_of  # the scan's surface (a point cloud's reconstruction)
+                surface = surface_of(self._scan.V, self._scan.F)
+            distances = np.asarray(core.point_distances(np.asarray(mesh.V), surface))
+        V = np.asarray(mesh.V, dtype=np.float64)
+        F = np.asarray(mesh.F, dtype=np.int32)
+        if F.shape[1] == 3:
+            F = np.column_stack([F, np.full(len(F), -1, dtype=np.int32)])
+        return FitOutput(V=V, F=F, UV=np.asarray(mesh.UV), FUV=np.asarray(mesh.FUV),
+                         fitted=np.asarray(fitted), groups=groups, face_parent=face_parent,
+                         distances=distances, report=report)
+
+
+def _cancel_message(native_message, by_user):
+    if by_user:
+        return "Fit cancelled."
+    return f"Fit stopped: {native_message}"
+
+
+def landmarks_from_dict(points, source=""):
+    """Native Landmarks from name -> (x, y, z); raises InputError for non-finite or badly shaped points."""
+    clean = {}
+    for name, p in points.items():
+        p = np.asarray(p, dtype=np.float64).reshape(-1)
+        if p.shape != (3,) or not np.isfinite(p).all():
+            raise InputError(f"Landmark '{name}' is not three finite coordinates.")
+        clean[str(name)] = p
+    if not clean:
+        raise InputError("No landmarks: place the feature points or choose a landmark file.")
+    return native.module().Landmarks(clean, "", source)
+
+
+def load_landmarks(path, template):
+    """Native Landmarks read from a landmark file (project JSON, iBUG-68/51, ljson, npy, csv).
+
+    The fit estimates missing key points itself. Raises InputError naming the file for a
+    missing or unreadable file.
+    """
+    return native.call("load_landmarks", str(path), template)

@@ -1,0 +1,90 @@
+"""The fit report for people: units, short panel lines, and the fit-error heat map colours (no bpy)."""
+
+import json
+import math
+
+import numpy as np
+
+# Heat map ramp, 0 -> 1: blue, cyan, green, yellow, red (linear RGB).
+RAMP = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 1.0], [0.0, 1.0, 0.0], [1.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
+NO_SCAN_COLOUR = (0.35, 0.35, 0.35, 1.0)  # vertices the fine fit left alone, farther than the ramp's end
+TEMPLATE_UNITS_IN_MM = {"m": 1000.0, "cm": 10.0, "mm": 1.0}
+STAGE_LABELS = {
+    "fill_holes": "Fill holes", "reconstruct": "Reconstruct", "register": "Register",
+    "feature_points": "Feature points", "rough_fit": "Rough fit", "subdivide": "Subdivide",
+    "fine_fit": "Fine fit", "seam_smoothing": "Seam smoothing", "repair": "Repair", "measure": "Measure",
+}
+
+
+def scan_unit_mm(report, template_units="m"):
+    """Millimetres per scan unit, from the registration scale (scan -> template units).
+
+    The template is life-size, so the scale says the scan's unit up to the subject's own
+    size; it is rounded to the nearest power of ten (mm, cm, dm, m), which is what
+    scanners write. Returns 1.0 when the report has no usable scale.
+    """
+    per_template_unit = TEMPLATE_UNITS_IN_MM.get(template_units or "m", 1000.0)
+    scale = float(report.get("registration", {}).get("scale", 0.0) or 0.0)
+    if not math.isfinite(scale) or scale <= 0:
+        return 1.0
+    return 10.0 ** round(math.log10(scale * per_template_unit))
+
+
+def heat_map_colours(distances_mm, max_mm, fitted=None):
+    """#V by 4 RGBA (linear, alpha 1): distance 0 blue through cyan, green, yellow to red at max_mm and beyond.
+
+    distances_mm: #V distances to the scan in millimetres (inf where unknown). A vertex
+    the fine fit did not move onto the scan (fitted == 0) and farther than max_mm has no
+    scan under it and is grey, so the back of the head does not read as a fit error.
+    Raises ValueError unless max_mm > 0.
+    """
+    if not max_mm > 0:
+        raise ValueError(f"The heat map's range must be positive, got {max_mm} mm.")
+    d = np.asarray(distances_mm, dtype=np.float64)
+    t = np.clip(np.nan_to_num(d / max_mm, nan=1.0, posinf=1.0), 0.0, 1.0) * (len(RAMP) - 1)
+    low = np.minimum(t.astype(np.int64), len(RAMP) - 2)
+    w = (t - low)[:, None]
+    rgba = np.ones((len(d), 4), dtype=np.float64)
+    rgba[:, :3] = RAMP[low] * (1.0 - w) + RAMP[low + 1] * w
+    if fitted is not None:
+        no_scan = (np.asarray(fitted) == 0) & ~(d <= max_mm)
+        rgba[no_scan] = NO_SCAN_COLOUR
+    return rgba
+
+
+def _mm(value, unit_mm):
+    return f"{float(value) * unit_mm:.2f} mm"
+
+
+def summary(report, unit_mm=1.0, max_residuals=3):
+    """Short (label, value) rows for the panel: time, per-stage seconds, distances, residuals, repair."""
+    rows = [("Total", f"{report.get('total_seconds', 0.0):.2f} s")]
+    for stage, seconds in report.get("seconds", {}).items():
+        rows.append((STAGE_LABELS.get(stage, stage.replace("_", " ").capitalize()), f"{seconds:.2f} s"))
+    for key, label in (("scan_to_result", "Scan to result"), ("result_to_scan", "Result to scan")):
+        d = report.get(key)
+        if d:
+            rows.append((label, f"mean {_mm(d['mean'], unit_mm)}, p95 {_mm(d['p95'], unit_mm)}, "
+                                f"max {_mm(d['max'], unit_mm)}"))
+    residuals = report.get("landmark_residuals", {})
+    if residuals:
+        values = np.array(list(residuals.values()), dtype=np.float64)
+        rows.append(("Landmarks", f"mean {_mm(values.mean(), unit_mm)}, max {_mm(values.max(), unit_mm)}"))
+        worst = sorted(residuals.items(), key=lambda item: -item[1])[:max_residuals]
+        for name, value in worst:
+            rows.append(("  " + name, _mm(value, unit_mm)))
+    for key, label in (("self_intersections", "Self-intersections"), ("flipped_triangles", "Flipped triangles")):
+        d = report.get(key)
+        if d:
+            rows.append((label, f"{d.get('after', 0)} (before repair {d.get('before_repair', 0)})"))
+    if "topology_identical" in report:
+        rows.append(("Topology", "identical to the template" if report["topology_identical"] else "CHANGED"))
+    return rows
+
+
+def to_json(report, unit_mm=1.0, extra=None):
+    """The report as the JSON text stored on the result object (adds the scan unit and any `extra` keys)."""
+    data = dict(report)
+    data["scan_unit_mm"] = unit_mm
+    data.update(extra or {})
+    return json.dumps(data, sort_keys=True)

@@ -1,0 +1,111 @@
+"""The Fit sub-panel: landmarks, options, Fit Head with its progress and Cancel, the last message and the report."""
+
+import json
+import textwrap
+
+import bpy
+
+from .. import core
+from ..blender import fit
+from ..blender.fit_properties import scene_inputs
+from ..core import report_format
+
+
+def _wrapped(layout, text, width, icon='NONE'):
+    column = layout.column(align=True)
+    for index, line in enumerate(textwrap.wrap(text, width) or [""]):
+        column.label(text=line, icon=icon if index == 0 else 'BLANK1')
+
+
+def _width(context):
+    region = getattr(context, "region", None)
+    width = region.width if region is not None and region.width > 1 else 300
+    scale = context.preferences.system.ui_scale if context.preferences else 1.0
+    return max(16, int((width - 50 * scale) / (7.0 * scale)))
+
+
+def _shown_report(context):
+    """(object, report dict) of the active object if it is a result, else of the last result; (None, None) if none."""
+    candidates = (context.active_object, context.scene.head_recon_fit.result_object)
+    for obj in candidates:
+        if obj is not None and fit.REPORT_PROP in obj:
+            try:
+                return obj, json.loads(obj[fit.REPORT_PROP])
+            except (TypeError, ValueError):
+                continue
+    return None, None
+
+
+class HEADRECON_PT_fit(bpy.types.Panel):
+    """Fit the base mesh to the scan and read how well it fits"""
+
+    bl_idname = "HEADRECON_PT_fit"
+    bl_label = "Fit"
+    bl_space_type = 'VIEW_3D'
+    bl_region_type = 'UI'
+    bl_category = "Head Recon"
+    bl_parent_id = "HEADRECON_PT_main"
+
+    def draw(self, context):
+        layout = self.layout
+        options = context.scene.head_recon_fit
+        state = context.window_manager.head_recon_fit_job
+        width = _width(context)
+        ok = core.native.available()
+
+        column = layout.column()
+        column.enabled = ok and not state.running
+        scan = scene_inputs(context.scene)[0]
+        if not hasattr(context.scene, "head_recon"):
+            column.prop(options, "scan_object")
+        column.prop(options, "landmark_source", expand=True)
+        if options.landmark_source == 'FILE':
+            column.prop(options, "landmarks_file", text="")
+        column.prop(options, "max_fit_distance")
+
+        box = column.box()
+        box.prop(options, "add_to_existing")
+        if options.add_to_existing:
+            box.prop(options, "target_object")
+            box.prop(options, "align_to_basis")
+        else:
+            row = box.row(align=True)
+            row.prop(options, "heat_map")
+            sub = row.row(align=True)
+            sub.enabled = options.heat_map
+            sub.prop(options, "heat_map_max_mm", text="Red")
+
+        if state.running:
+            row = layout.row(align=True)
+            row.prop(state, "progress", text=state.stage.replace("_", " ") or "fitting", slider=True)
+            row.operator("head_recon.cancel_fit", text="", icon='CANCEL')
+            layout.label(text="ESC or the cross cancels", icon='INFO')
+        else:
+            row = layout.row()
+            row.scale_y = 1.5
+            row.enabled = ok and scan is not None
+            label = "Add Shape Key" if options.add_to_existing else "Fit Head"
+            row.operator("head_recon.fit_head", text=label, icon='MOD_SHRINKWRAP')
+            if scan is None:
+                layout.label(text="Pick or import a scan first", icon='INFO')
+
+        if options.message:
+            box = layout.box()
+            box.alert = options.message_is_error
+            _wrapped(box, options.message, width, icon='ERROR' if options.message_is_error else 'CHECKMARK')
+
+        obj, report = _shown_report(context)
+        if report is not None:
+            self._draw_report(layout, obj, report)
+
+    @staticmethod
+    def _draw_report(layout, obj, report):
+        box = layout.box()
+        box.label(text=f"Report: {obj.name}", icon='TEXT')
+        grid = box.grid_flow(row_major=True, columns=2, even_columns=False, align=True)
+        for label, value in report_format.summary(report, report.get("scan_unit_mm", 1.0)):
+            grid.label(text=label)
+            grid.label(text=value)
+        if fit.HEAT_MAP_ATTRIBUTE in obj.data.attributes:
+            box.label(text="Heat map: colour attribute \"fit_error\" (Viewport Shading > Attribute)",
+                      icon='COLOR')
