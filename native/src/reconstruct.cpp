@@ -287,11 +287,10 @@ using PatchMesh = OpenMesh::TriMesh_ArrayKernelT<PatchTraits>;
 OpenMesh::Vec3d to_om(const Eigen::Vector3d& p) { return OpenMesh::Vec3d(p.x(), p.y(), p.z()); }
 Eigen::Vector3d to_eigen(const OpenMesh::Vec3d& p) { return Eigen::Vector3d(p[0], p[1], p[2]); }
 
-using Edge = std::pair<int, int>;
-Edge undirected(int a, int b) { return a < b ? Edge{a, b} : Edge{b, a}; }
-
-// Connectivity of the input triangles needed around the holes: boundary loops, the
-// undirected edge set (so a patch never duplicates an existing edge), vertex neighbours.
+// Connectivity of the input triangles needed around the holes: the directed edges of the
+// triangles grouped by their first vertex (compressed rows, each row sorted by the second
+// vertex), the same edges grouped by their second vertex, and the boundary loops. Built in
+// time linear in the mesh; an edge lookup reads the few edges of one vertex.
 struct Boundary {
   struct Loop {
     std::vector<int> vertices;  // v_k -> v_{k+1} is an edge of triangle faces[k]
@@ -300,46 +299,95 @@ struct Boundary {
     double length = 0.0;
   };
   std::vector<Loop> loops;
-  std::vector<Edge> edges;  // sorted, undirected
-  std::vector<std::vector<int>> neighbours;
+  std::vector<int> out_start;     // #V + 1: edges from v are out_start[v] .. out_start[v + 1) - 1
+  std::vector<int> out_to;        // second vertex of each edge, ascending within a row
+  std::vector<int> out_triangle;  // triangle of each edge
+  std::vector<int> in_start;      // #V + 1: edges into v, as out_start
+  std::vector<int> in_from;       // first vertex of each edge into v
 
-  bool has_edge(int a, int b) const {
-    return std::binary_search(edges.begin(), edges.end(), undirected(a, b));
+  // Directed edges a -> b.
+  int count(int a, int b) const {
+    int n = 0;
+    for (int e = out_start[a]; e < out_start[a + 1]; ++e) n += out_to[e] == b;
+    return n;
+  }
+  // The input has an edge between a and b, in either direction.
+  bool has_edge(int a, int b) const { return count(a, b) > 0 || count(b, a) > 0; }
+  // Vertices sharing an edge with v, ascending.
+  std::vector<int> neighbours(int v) const {
+    std::vector<int> around(out_to.begin() + out_start[v], out_to.begin() + out_start[v + 1]);
+    around.insert(around.end(), in_from.begin() + in_start[v], in_from.begin() + in_start[v + 1]);
+    std::sort(around.begin(), around.end());
+    around.erase(std::unique(around.begin(), around.end()), around.end());
+    return around;
+  }
+  // Triangles with corner v (each once per edge leaving v).
+  std::vector<int> triangles_at(int v) const {
+    return std::vector<int>(out_triangle.begin() + out_start[v],
+                            out_triangle.begin() + out_start[v + 1]);
   }
 };
 
 Boundary find_boundary(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T) {
   Boundary boundary;
-  struct Directed {
-    int from, to, triangle;
-    bool operator<(const Directed& o) const { return from != o.from ? from < o.from : to < o.to; }
-  };
-  std::vector<Directed> directed;
-  directed.reserve(static_cast<size_t>(3 * T.rows()));
+  const size_t n_vertices = static_cast<size_t>(V.rows());
+  const size_t n_edges = static_cast<size_t>(3 * T.rows());
+  boundary.out_start.assign(n_vertices + 1, 0);
+  boundary.in_start.assign(n_vertices + 1, 0);
   for (Eigen::Index t = 0; t < T.rows(); ++t) {
-    for (int k = 0; k < 3; ++k) directed.push_back({T(t, k), T(t, (k + 1) % 3), int(t)});
+    for (int k = 0; k < 3; ++k) {
+      ++boundary.out_start[T(t, k) + 1];
+      ++boundary.in_start[T(t, (k + 1) % 3) + 1];
+    }
   }
-  std::sort(directed.begin(), directed.end());
-  auto count = [&](int a, int b) {
-    const auto range = std::equal_range(directed.begin(), directed.end(), Directed{a, b, 0});
-    return range.second - range.first;
-  };
+  for (size_t v = 0; v < n_vertices; ++v) {
+    boundary.out_start[v + 1] += boundary.out_start[v];
+    boundary.in_start[v + 1] += boundary.in_start[v];
+  }
+  boundary.out_to.resize(n_edges);
+  boundary.out_triangle.resize(n_edges);
+  boundary.in_from.resize(n_edges);
+  {
+    std::vector<int> out_next(boundary.out_start.begin(), boundary.out_start.end() - 1);
+    std::vector<int> in_next(boundary.in_start.begin(), boundary.in_start.end() - 1);
+    for (Eigen::Index t = 0; t < T.rows(); ++t) {
+      for (int k = 0; k < 3; ++k) {
+        const int from = T(t, k), to = T(t, (k + 1) % 3);
+        const int e = out_next[from]++;
+        boundary.out_to[e] = to;
+        boundary.out_triangle[e] = static_cast<int>(t);
+        boundary.in_from[in_next[to]++] = from;
+      }
+    }
+  }
+  // Sort each row by the second vertex (rows are short: insertion sort).
+  for (size_t v = 0; v < n_vertices; ++v) {
+    for (int e = boundary.out_start[v] + 1; e < boundary.out_start[v + 1]; ++e) {
+      const int to = boundary.out_to[e], triangle = boundary.out_triangle[e];
+      int f = e;
+      for (; f > boundary.out_start[v] && boundary.out_to[f - 1] > to; --f) {
+        boundary.out_to[f] = boundary.out_to[f - 1];
+        boundary.out_triangle[f] = boundary.out_triangle[f - 1];
+      }
+      boundary.out_to[f] = to;
+      boundary.out_triangle[f] = triangle;
+    }
+  }
 
-  boundary.neighbours.resize(static_cast<size_t>(V.rows()));
-  boundary.edges.reserve(directed.size());
-  std::vector<Directed> open;  // edges with exactly one face and no face on the other side
-  for (const Directed& e : directed) {
-    boundary.edges.push_back(undirected(e.from, e.to));
-    boundary.neighbours[e.from].push_back(e.to);
-    boundary.neighbours[e.to].push_back(e.from);
-    if (count(e.from, e.to) == 1 && count(e.to, e.from) == 0) open.push_back(e);
-  }
-  std::sort(boundary.edges.begin(), boundary.edges.end());
-  boundary.edges.erase(std::unique(boundary.edges.begin(), boundary.edges.end()),
-                       boundary.edges.end());
-  for (auto& n : boundary.neighbours) {
-    std::sort(n.begin(), n.end());
-    n.erase(std::unique(n.begin(), n.end()), n.end());
+  // Edges with exactly one face and no face on the other side, ordered by (from, to).
+  struct Open {
+    int from, to, triangle;
+  };
+  std::vector<Open> open;
+  for (size_t v = 0; v < n_vertices; ++v) {
+    const int from = static_cast<int>(v);
+    for (int e = boundary.out_start[v]; e < boundary.out_start[v + 1]; ++e) {
+      const int to = boundary.out_to[e];
+      const bool single = (e == boundary.out_start[v] || boundary.out_to[e - 1] != to) &&
+                          (e + 1 == boundary.out_start[v + 1] || boundary.out_to[e + 1] != to);
+      if (single && boundary.count(to, from) == 0)
+        open.push_back({from, to, boundary.out_triangle[e]});
+    }
   }
 
   std::unordered_map<int, std::vector<size_t>> outgoing, incoming;
@@ -376,44 +424,52 @@ Boundary find_boundary(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T) {
 // Minimum-weight triangulation of a boundary loop (Liepa 2003): weights compare the largest
 // dihedral angle first, then the area. Returns triangles as loop positions, oriented
 // against the loop (so they match the faces around it); empty if every triangulation
-// would duplicate an existing edge.
+// would duplicate an existing edge. Angles are compared by their cosines (the largest
+// angle has the smallest cosine), so no arc cosine is taken.
 struct Weight {
-  double angle = std::numeric_limits<double>::infinity();
+  double cosine = -std::numeric_limits<double>::infinity();  // of the largest angle
   double area = std::numeric_limits<double>::infinity();
   bool operator<(const Weight& o) const {
-    return angle != o.angle ? angle < o.angle : area < o.area;
+    return cosine != o.cosine ? cosine > o.cosine : area < o.area;
   }
-  bool finite() const { return std::isfinite(angle); }
+  bool finite() const { return std::isfinite(cosine); }
 };
 
-double dihedral(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-  const double la = a.norm(), lb = b.norm();
-  if (la <= 0.0 || lb <= 0.0) return M_PI;
-  return std::acos(std::clamp(a.dot(b) / (la * lb), -1.0, 1.0));
+// Cosine of the angle between normals a and b of lengths la and lb; -1 (the largest angle)
+// if either is zero.
+double dihedral_cosine(const Eigen::Vector3d& a, double la, const Eigen::Vector3d& b, double lb) {
+  if (la <= 0.0 || lb <= 0.0) return -1.0;
+  return std::clamp(a.dot(b) / (la * lb), -1.0, 1.0);
 }
 
 std::vector<Eigen::Vector3i> triangulate_loop(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T,
                                               const Boundary& boundary,
                                               const Boundary::Loop& loop) {
   const int n = static_cast<int>(loop.vertices.size());
-  std::vector<Eigen::Vector3d> p(n), outside(n);
-  for (int k = 0; k < n; ++k) {
-    p[k] = V.row(loop.vertices[k]).transpose();
-    const Eigen::Vector3d a = V.row(T(loop.faces[k], 0)), b = V.row(T(loop.faces[k], 1)),
-                          c = V.row(T(loop.faces[k], 2));
-    outside[k] = (b - a).cross(c - a);
-  }
+  std::vector<Eigen::Vector3d> p(n);
+  for (int k = 0; k < n; ++k) p[k] = V.row(loop.vertices[k]).transpose();
+  auto at = [n](int i, int j) { return static_cast<size_t>(i) * n + j; };
   std::vector<Weight> W(static_cast<size_t>(n) * n);
   std::vector<int> split(static_cast<size_t>(n) * n, -1);
-  auto at = [n](int i, int j) { return static_cast<size_t>(i) * n + j; };
-  auto normal = [&](int i, int j, int m) {
-    return Eigen::Vector3d((p[j] - p[i]).cross(p[m] - p[i]));
-  };
-  // Normal of the face on the other side of chord (i, j), i < j.
-  auto across = [&](int i, int j) {
-    return j == i + 1 ? outside[i] : normal(i, j, split[at(i, j)]);
-  };
-  for (int i = 0; i + 1 < n; ++i) W[at(i, i + 1)] = Weight{0.0, 0.0};
+  // Normal (and its length) of the face on the other side of chord (i, j), i < j: the
+  // mesh triangle for a loop edge, else the best triangle over the chord once known.
+  std::vector<Eigen::Vector3d> across(static_cast<size_t>(n) * n);
+  std::vector<double> across_length(static_cast<size_t>(n) * n, 0.0);
+  for (int k = 0; k + 1 < n; ++k) {
+    const Eigen::Vector3d a = V.row(T(loop.faces[k], 0)), b = V.row(T(loop.faces[k], 1)),
+                          c = V.row(T(loop.faces[k], 2));
+    across[at(k, k + 1)] = (b - a).cross(c - a);
+    across_length[at(k, k + 1)] = across[at(k, k + 1)].norm();
+    W[at(k, k + 1)] = Weight{1.0, 0.0};
+  }
+  Eigen::Vector3d closing_outside;
+  {
+    const int k = n - 1;
+    const Eigen::Vector3d a = V.row(T(loop.faces[k], 0)), b = V.row(T(loop.faces[k], 1)),
+                          c = V.row(T(loop.faces[k], 2));
+    closing_outside = (b - a).cross(c - a);
+  }
+  const double closing_length = closing_outside.norm();
   for (int span = 2; span < n; ++span) {
     for (int i = 0; i + span < n; ++i) {
       const int j = i + span;
@@ -424,17 +480,26 @@ std::vector<Eigen::Vector3i> triangulate_loop(const Eigen::MatrixXd& V, const Ei
         const Weight& left = W[at(i, m)];
         const Weight& right = W[at(m, j)];
         if (!left.finite() || !right.finite()) continue;
-        const Eigen::Vector3d nt = normal(i, j, m);
-        double angle = std::max(
-            {left.angle, right.angle, dihedral(nt, across(i, m)), dihedral(nt, across(m, j))});
-        if (closing) angle = std::max(angle, dihedral(nt, outside[n - 1]));
-        const Weight w{angle, left.area + right.area + 0.5 * nt.norm()};
+        const Eigen::Vector3d nt = (p[j] - p[i]).cross(p[m] - p[i]);
+        const double length = nt.norm();
+        double cosine = std::min(
+            {left.cosine, right.cosine,
+             dihedral_cosine(nt, length, across[at(i, m)], across_length[at(i, m)]),
+             dihedral_cosine(nt, length, across[at(m, j)], across_length[at(m, j)])});
+        if (closing)
+          cosine = std::min(cosine, dihedral_cosine(nt, length, closing_outside, closing_length));
+        const Weight w{cosine, left.area + right.area + 0.5 * length};
         if (w < best) {
           best = w;
           split[at(i, j)] = m;
         }
       }
       W[at(i, j)] = best;
+      if (best.finite()) {
+        const int m = split[at(i, j)];
+        across[at(i, j)] = (p[j] - p[i]).cross(p[m] - p[i]);
+        across_length[at(i, j)] = across[at(i, j)].norm();
+      }
     }
   }
   std::vector<Eigen::Vector3i> triangles;
@@ -551,15 +616,13 @@ FillHolesResult fill_holes(const Mesh& mesh, const FillHolesOptions& options) {
   const Eigen::MatrixXi T = triangulate(mesh.F, &face_of_triangle);
   const Eigen::MatrixXd& V = mesh.V;
   const Boundary boundary = find_boundary(V, T);
-  std::vector<std::vector<int>> triangles_of(static_cast<size_t>(V.rows()));
-  for (Eigen::Index t = 0; t < T.rows(); ++t)
-    for (int k = 0; k < 3; ++k) triangles_of[T(t, k)].push_back(int(t));
 
   // Edge-length scale per vertex: the mean length of the edges around it.
   auto sigma_of = [&](int v) {
+    const std::vector<int> around = boundary.neighbours(v);
     double sum = 0.0;
-    for (int u : boundary.neighbours[v]) sum += (V.row(u) - V.row(v)).norm();
-    return boundary.neighbours[v].empty() ? 0.0 : sum / double(boundary.neighbours[v].size());
+    for (int u : around) sum += (V.row(u) - V.row(v)).norm();
+    return around.empty() ? 0.0 : sum / double(around.size());
   };
 
   int longest = -1;
@@ -640,7 +703,7 @@ FillHolesResult fill_holes(const Mesh& mesh, const FillHolesOptions& options) {
       }
       std::vector<int> around;
       for (int k = 0; k < n; ++k) {
-        const auto& incident = triangles_of[loop.vertices[k]];
+        const std::vector<int> incident = boundary.triangles_at(loop.vertices[k]);
         around.insert(around.end(), incident.begin(), incident.end());
       }
       std::sort(around.begin(), around.end());
