@@ -93,6 +93,7 @@ def prepare(request):
         if request.add_to == request.scan:
             raise InputError("The shape-key target is the scan itself: pick an earlier result.")
     landmarks = _native_landmarks(request, layout)
+    bpy.context.view_layer.update()  # world matrices of objects moved since the last redraw
     V, F = mesh_to_arrays(request.scan)
     core = native.module()
     with native.translated_errors():

@@ -1,0 +1,129 @@
+"""Fits the generic head (or another template) to a scan with no UI and saves a .blend.
+
+    blender -b -P scripts/fit_blend.py -- --scan S --landmarks L --out OUT.blend
+        [--add-shape-key-to BASE.blend [--target NAME]] [--subdiv N] [--mode normal|cylindrical]
+        [--template DIR_OR_JSON] [--max-fit-distance D] [--no-heat-map] [--heat-map-max-mm MM] [--z-up]
+
+The scan (.obj, .ply, .stl; mesh or point cloud) is imported as an object and the result
+object "<scan> head" is added in the collection "<scan> result", with the template's
+(subdivided) topology, UVs, vertex groups, a "fit_error" colour attribute and the report
+as its custom property "head_recon_fit_report". With --add-shape-key-to, BASE.blend is
+opened instead of an empty scene and the fit becomes a shape key named after the scan on
+its result object (the one named by --target, else the only object with a fit report),
+after checking that the topology is identical. Landmarks are in the scan file's frame.
+
+Exit code 0 on success; on failure one line "fit_blend: error: ..." on stderr and exit
+code 2 (bad arguments, files, landmarks, topology mismatch) or 1 (anything else).
+"""
+
+import argparse
+import os
+import sys
+
+import bpy
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise SystemExit(_fail(f"{message} (usage: blender -b -P scripts/fit_blend.py -- "
+                               f"--scan S --landmarks L --out OUT.blend)", 2))
+
+
+def _fail(message, code):
+    print("fit_blend: error: " + " ".join(str(message).split()), file=sys.stderr)
+    sys.stderr.flush()
+    return code
+
+
+def parse(argv):
+    parser = _Parser(prog="fit_blend.py", description="Fit a head to a scan and save a .blend")
+    parser.add_argument("--scan", required=True, help="scan file (.obj, .ply, .stl)")
+    parser.add_argument("--landmarks", required=True, help="landmark file in the scan's frame")
+    parser.add_argument("--out", required=True, help="the .blend to write")
+    parser.add_argument("--add-shape-key-to", default="", metavar="BASE.blend",
+                        help="add the fit as a shape key of the result in this .blend")
+    parser.add_argument("--target", default="", help="the result object in BASE.blend (default: the only one)")
+    parser.add_argument("--subdiv", type=int, default=1, help="subdivision levels (0-3, default 1)")
+    parser.add_argument("--mode", choices=("normal", "cylindrical"), default="normal")
+    parser.add_argument("--template", default="", help="template directory or JSON (default: the generic head)")
+    parser.add_argument("--max-fit-distance", type=float, default=0.006, help="template units (default 0.006)")
+    parser.add_argument("--no-heat-map", action="store_true", help="no fit_error colour attribute")
+    parser.add_argument("--heat-map-max-mm", type=float, default=2.0, help="distance shown red (default 2 mm)")
+    parser.add_argument("--z-up", action="store_true", help="the scan file is z up (default: y up)")
+    return parser.parse_args(argv)
+
+
+def _import_addon():
+    try:
+        import head_recon  # installed (add-on or extension on sys.path)
+    except ImportError:
+        sys.path.insert(0, os.path.join(REPO, "addon"))
+        import head_recon
+    return head_recon
+
+
+def _target(head_recon, name):
+    report_prop = head_recon.blender.fit.REPORT_PROP
+    if name:
+        obj = bpy.data.objects.get(name)
+        if obj is None:
+            raise head_recon.core.InputError(f"No object '{name}' in {bpy.data.filepath}.")
+        return obj
+    results = [o for o in bpy.data.objects if o.type == 'MESH' and report_prop in o]
+    if len(results) != 1:
+        found = ", ".join(o.name for o in results) or "none"
+        raise head_recon.core.InputError(
+            f"{bpy.data.filepath} must hold exactly one fitted result (found: {found}); name it with --target.")
+    return results[0]
+
+
+def run(args):
+    for path, what in ((args.scan, "Scan"), (args.landmarks, "Landmark")):
+        if not os.path.isfile(path):
+            raise FileNotFoundError(f"{what} file not found: {path}")
+    if args.add_shape_key_to:
+        if not os.path.isfile(args.add_shape_key_to):
+            raise FileNotFoundError(f"Base .blend not found: {args.add_shape_key_to}")
+        bpy.ops.wm.open_mainfile(filepath=os.path.abspath(args.add_shape_key_to))
+    else:
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+    head_recon = _import_addon()
+    from head_recon.blender import fit
+    target = _target(head_recon, args.target) if args.add_shape_key_to else None
+    obj = fit.fit_scan_file(
+        os.path.abspath(args.scan), os.path.abspath(args.landmarks), y_up=not args.z_up,
+        template_json=os.path.abspath(args.template) if args.template else "",
+        subdivision_levels=args.subdiv, mode=args.mode, max_fit_distance=args.max_fit_distance,
+        heat_map=not args.no_heat_map, heat_map_max_mm=args.heat_map_max_mm, add_to=target)
+    out = os.path.abspath(args.out)
+    os.makedirs(os.path.dirname(out), exist_ok=True)
+    bpy.ops.wm.save_as_mainfile(filepath=out, check_existing=False)
+    if target is not None:
+        key = obj.data.shape_keys.key_blocks[-1]
+        print(f"fit_blend: added shape key '{key.name}' to '{obj.name}'; wrote {out}")
+    else:
+        print(f"fit_blend: '{obj.name}' ({len(obj.data.vertices)} vertices, {len(obj.data.polygons)} faces); wrote {out}")
+
+
+def main():
+    argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
+    args = parse(argv)
+    try:
+        head_recon = _import_addon()
+    except ImportError as exc:
+        return _fail(exc, 2)
+    try:
+        run(args)
+    except (head_recon.core.HeadReconError, ValueError, OSError) as exc:
+        return _fail(exc, 2)
+    except Exception as exc:
+        return _fail(f"{type(exc).__name__}: {exc}", 1)
+    return 0
+
+
+if __name__ == "__main__":
+    code = main()
+    sys.stdout.flush()
+    sys.exit(code)
