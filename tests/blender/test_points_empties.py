@@ -225,3 +225,33 @@ def test_surface_cache_follows_an_edited_scan(placed, layout):
     assert feature_empties.scan_surface(placed) is first
     placed.data.vertices.add(1)  # the mesh changed: a new surface
     assert feature_empties.scan_surface(placed) is not first
+
+
+def test_stand_scan_up_turns_the_object_so_the_face_looks_to_the_front(points_scene, scan_file, layout, tmp_path):
+    path, V, _, truth = scan_file
+    bpy.ops.head_recon.import_scan(filepath=path)
+    scan = points_scene.head_recon.scan_object
+    scan.rotation_euler = (0.4, -1.1, 2.0)
+    scan.location = (3.0, -2.0, 1.0)
+    scan.scale = (1000.0, 1000.0, 1000.0)
+    # A scan in another pose: feature points from the true key points in the scan's frame.
+    collection = feature_empties.place_feature_points(
+        points_scene, scan, layout, {n: truth[layout.index[n]] for n in layout.key_names})
+    with pytest.raises(RuntimeError, match="Place or load"):
+        points_scene.head_recon.scan_object = bpy.data.objects.new("other", bpy.data.meshes.new("other"))
+        bpy.context.scene.collection.objects.link(points_scene.head_recon.scan_object)
+        bpy.ops.head_recon.stand_scan_up()
+    points_scene.head_recon.scan_object = scan
+    before = vertex_array(scan).copy()
+    assert bpy.ops.head_recon.stand_scan_up() == {'FINISHED'}
+    bpy.context.view_layer.update()
+    # The face looks to -y (Blender's front view), z up, at the template's size: the key
+    # empties' world positions are the generic's key points stood up (another face: mm off).
+    key_world = np.array([tuple(o.matrix_world.translation) for o in collection.objects
+                          if o.get(feature_empties.KIND_PROP) == "key"])
+    names = [o[feature_empties.POINT_PROP] for o in collection.objects if o.get(feature_empties.KIND_PROP) == "key"]
+    template_world = layout.positions[[layout.index[n] for n in names]] @ feature_empties.VIEW_TO_WORLD.T
+    assert np.median(np.linalg.norm(key_world - template_world, axis=1)) < 0.01
+    front = np.array(scan.matrix_world.to_3x3().normalized()) @ [0.0, 0.0, 1.0]
+    assert front @ [0.0, -1.0, 0.0] > 0.99
+    np.testing.assert_array_equal(vertex_array(scan), before)

@@ -135,16 +135,15 @@ def undo_scene(addon, tmp_path):
     bpy.context.view_layer.objects.active = bpy.data.objects.get(active_name) if active_name else None
 
 
-# Operators run from Python in background Blender push no undo step of their own (their
-# UNDO flag is exercised in the windowed test), so these push the steps around them.
+# An operator called from Python pushes its undo step only when called with undo=True
+# (the third positional argument), and then only if its bl_options hold 'UNDO'.
 
 def test_undo_removes_placed_points_and_keeps_the_scan(undo_scene, scan_file):
     bpy.ops.head_recon.import_scan(filepath=scan_file[0])
     scan_name = undo_scene.head_recon.scan_object.name
     before = vertex_array(bpy.data.objects[scan_name]).copy()
     bpy.ops.ed.undo_push(message="scan imported")
-    assert bpy.ops.head_recon.place_feature_points() == {'FINISHED'}
-    bpy.ops.ed.undo_push(message="points placed")
+    assert bpy.ops.head_recon.place_feature_points('EXEC_DEFAULT', True) == {'FINISHED'}
     assert bpy.data.collections.get(f"{scan_name} feature points") is not None
     bpy.ops.ed.undo()
     assert bpy.data.collections.get(f"{scan_name} feature points") is None
@@ -157,11 +156,11 @@ def test_undo_removes_placed_points_and_keeps_the_scan(undo_scene, scan_file):
 
 
 def test_undo_after_moving_a_key_restores_the_driven_points(undo_scene, scan_file, layout):
-    bpy.ops.head_recon.import_scan(filepath=scan_file[0])
-    bpy.ops.head_recon.place_feature_points()
+    bpy.ops.ed.undo_push(message="start")
+    bpy.ops.head_recon.import_scan('EXEC_DEFAULT', True, filepath=scan_file[0])
+    bpy.ops.head_recon.place_feature_points('EXEC_DEFAULT', True)
     scan_name = undo_scene.head_recon.scan_object.name
     before = positions(bpy.data.objects[scan_name], layout.names)
-    bpy.ops.ed.undo_push(message="placed")
     nose = bpy.data.objects["nose_tip"]
     nose.location.x += 0.005
     bpy.context.view_layer.update()
@@ -174,3 +173,15 @@ def test_undo_after_moving_a_key_restores_the_driven_points(undo_scene, scan_fil
     bpy.data.objects["nose_tip"].location.x += 0.005
     bpy.context.view_layer.update()
     assert np.abs(positions(bpy.data.objects[scan_name], layout.names) - before).max() > 1e-3
+    # Undo the placement, then the import.
+    bpy.ops.ed.undo()
+    assert scan_name in bpy.data.objects and bpy.data.collections.get(f"{scan_name} feature points") is None
+    bpy.ops.ed.undo()
+    assert scan_name not in bpy.data.objects
+
+
+def test_every_points_operator_pushes_an_undo_step(addon):
+    from head_recon.ui import ops_points
+    for operator in ops_points.classes:
+        if operator.bl_idname != "head_recon.frame_feature_views":  # changes the view only
+            assert operator.bl_options >= {'REGISTER', 'UNDO'}, operator.bl_idname

@@ -20,6 +20,7 @@ import math
 import bpy
 import numpy as np
 from bpy.app.handlers import persistent
+from mathutils import Matrix
 
 from ..core import feature_layout, native
 from ..core.errors import HeadReconError, InputError
@@ -350,6 +351,19 @@ def on_back_proportion_changed(scene):
         _busy = False
 
 
+def stand_scan_up(collection):
+    """Sets the scan object's transform so that its face, registered on the template by the key empties, stands
+    in Blender's views as the generic head does (z up, facing -y, template units). The mesh data and the
+    scan-frame positions of the empties are unchanged. Returns the similarity's scale."""
+    layout = layout_of(collection)
+    scan = scan_of(collection)
+    to_generic = layout.registration(dict(zip(layout.names, _read(collection, layout.names))))
+    stand_up = np.eye(4)
+    stand_up[:3, :3] = VIEW_TO_WORLD
+    scan.matrix_world = Matrix([list(row) for row in stand_up @ to_generic.matrix()])
+    return to_generic.scale
+
+
 def save_landmark_file(path, collection, file_format='JSON'):
     """Writes the collection's feature points (scan frame): 'JSON' the project's format with all 128, 'IBUG68' a JSON list of 68."""
     layout = layout_of(collection)
@@ -378,7 +392,10 @@ def _moved_empties(depsgraph):
         for collection in obj.users_collection:
             if SCAN_PROP not in collection:
                 continue
-            seen = _seen.setdefault(collection.name, {})
+            if collection.name not in _seen:  # first look since the data was replaced: nothing moved yet
+                _remember(collection)
+                continue
+            seen = _seen[collection.name]
             if seen.get(obj[POINT_PROP]) != tuple(obj.location):
                 moved.setdefault(collection, []).append(obj[POINT_PROP])
     return moved
@@ -399,11 +416,13 @@ def _on_depsgraph_update(scene, depsgraph):
                 follow(scene, collection, names)
             except (HeadReconError, ValueError, RuntimeError) as exc:
                 _log.warning("Head Recon: feature points not updated: %s", exc)
-                seen = _seen.setdefault(collection.name, {})
-                for name, obj in _empties(collection).items():
-                    seen[name] = tuple(obj.location)
+                _remember(collection)
     finally:
         _busy = False
+
+
+def _remember(collection):
+    _seen[collection.name] = {n: tuple(o.location) for n, o in _empties(collection).items()}
 
 
 @persistent
@@ -411,9 +430,10 @@ def _on_data_replaced(*_args):
     """After undo, redo or loading a file the scene's data was replaced: forget what was cached about it."""
     _surfaces.clear()
     _seen.clear()
-    for collection in bpy.data.collections:
+    collections = getattr(bpy.data, "collections", None)  # restricted while add-ons register at startup
+    for collection in collections if collections is not None else ():
         if SCAN_PROP in collection:
-            _seen[collection.name] = {n: tuple(o.location) for n, o in _empties(collection).items()}
+            _remember(collection)
 
 
 _HANDLERS = (

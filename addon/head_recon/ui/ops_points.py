@@ -177,6 +177,25 @@ class HEADRECON_OT_frame_feature_views(HeadReconOperator):
         return {'FINISHED'}
 
 
+class HEADRECON_OT_stand_scan_up(HeadReconOperator):
+    """Turn, move and scale the scan object (not its mesh) so that its face, registered by the key points, stands like the generic head in the front and side views"""
+
+    bl_idname = "head_recon.stand_scan_up"
+    bl_label = "Stand Scan Up"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    def run(self, context):
+        scan = _picked_scan(context)
+        collection = feature_empties.points_collection(scan)
+        if collection is None:
+            raise InputError("Place or load the feature points first: the key points give the face's pose.")
+        scale = feature_empties.stand_scan_up(collection)
+        context.view_layer.update()
+        frame_views(context, scan)
+        self.report({'INFO'}, f"'{scan.name}' stands up, scaled by {scale:.4g}")
+        return {'FINISHED'}
+
+
 class HEADRECON_OT_load_landmarks(_FileOperator):
     """Move the feature points to a landmark file's points (project JSON, iBUG-68/51 JSON, ljson, npy, csv) in the scan's frame"""
 
@@ -228,6 +247,7 @@ classes = (
     HEADRECON_OT_use_base_mesh,
     HEADRECON_OT_place_feature_points,
     HEADRECON_OT_frame_feature_views,
+    HEADRECON_OT_stand_scan_up,
     HEADRECON_OT_load_landmarks,
     HEADRECON_OT_save_landmarks,
 )

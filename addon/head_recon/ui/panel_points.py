@@ -76,7 +76,9 @@ class HEADRECON_PT_points(bpy.types.Panel):
         column = layout.column(align=True)
         column.prop(settings, "symmetric_eyes", icon='MOD_MIRROR')
         column.prop(settings, "back_of_head_proportion", slider=True)
-        layout.operator("head_recon.frame_feature_views", icon='VIEW_ORTHO')
+        row = layout.row(align=True)
+        row.operator("head_recon.stand_scan_up", icon='ORIENTATION_GLOBAL')
+        row.operator("head_recon.frame_feature_views", text="Front and Side", icon='VIEW_ORTHO')
 
         row = layout.row(align=True)
         row.operator("head_recon.load_landmarks", icon='FILEBROWSER')

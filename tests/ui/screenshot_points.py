@@ -1,0 +1,198 @@
+"""Feature points in a real Blender window: sample scan in, empties placed, a key point moved, screenshots.
+
+    xvfb-run -a -s "-screen 0 1600x1000x24" blender --factory-startup --enable-event-simulate \
+        --window-geometry 0 0 1600 1000 -P tests/ui/screenshot_points.py -- [--out-dir DIR]
+
+Writes the sample scan (samples/make_sample.py, in a background Blender), imports
+face_scan.ply, loads face_landmarks.json onto it, stands the scan up, and saves
+DIR/points_front.png (front view with the empties and the Feature Points panel),
+points_moved.png (after moving nose_tip), points_side.png (side view) and
+points_report.json (what was checked: empties counts, the driven points' motion,
+undo and redo of the operators in the window). Default DIR: out/ui. Exits 0 once
+everything is written, 1 if anything failed.
+"""
+
+import json
+import os
+import subprocess
+import sys
+import traceback
+
+import bpy
+from mathutils import Vector
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+ARGS = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
+OUT_DIR = os.path.abspath(ARGS[ARGS.index("--out-dir") + 1] if "--out-dir" in ARGS else os.path.join(REPO, "out", "ui"))
+SAMPLE_DIR = os.path.join(OUT_DIR, "sample")
+TAB_STEPS = 8
+report = {}
+
+
+def fail(message):
+    print(f"screenshot_points: {message}", file=sys.stderr)
+    sys.stderr.flush()
+    os._exit(1)
+
+
+def view3d():
+    window = bpy.context.window_manager.windows[0]
+    for area in window.screen.areas:
+        if area.type == 'VIEW_3D':
+            return window, area, next(r for r in area.regions if r.type == 'UI'), \
+                next(r for r in area.regions if r.type == 'WINDOW')
+    fail("no 3D Viewport in the startup screen")
+
+
+def override():
+    window, area, _, region = view3d()
+    return bpy.context.temp_override(window=window, screen=window.screen, area=area, region=region)
+
+
+def make_sample():
+    script = os.path.join(REPO, "samples", "make_sample.py")
+    code = ("import sys; sys.argv = [%r, %r]; "
+            "exec(compile(open(%r).read(), %r, 'exec'), {'__file__': %r, '__name__': '__main__'})"
+            % (script, SAMPLE_DIR, script, script, script))
+    result = subprocess.run([bpy.app.binary_path, "-b", "--factory-startup", "--python-exit-code", "1",
+                             "--python-expr", code], capture_output=True, text=True, timeout=300)
+    if result.returncode != 0 or not os.path.isfile(os.path.join(SAMPLE_DIR, "face_scan.ply")):
+        fail("the sample could not be made:\n" + result.stdout + result.stderr)
+
+
+def enable_addon():
+    addon_dir = os.path.join(REPO, "addon")
+    if addon_dir not in sys.path:
+        sys.path.insert(0, addon_dir)
+    import addon_utils
+    if addon_utils.enable("head_recon", default_set=False) is None:
+        fail("could not enable the head_recon add-on")
+
+
+def close_splash():
+    window = view3d()[0]
+    window.event_simulate(type='ESC', value='PRESS')
+    window.event_simulate(type='ESC', value='RELEASE')
+
+
+def show_tab():
+    window, area, sidebar, _ = view3d()
+    x, y = sidebar.x + sidebar.width - 10, sidebar.y + sidebar.height // 2
+    window.event_simulate(type='MOUSEMOVE', value='NOTHING', x=x, y=y)
+    window.event_simulate(type='LEFT_CTRL', value='PRESS', x=x, y=y)
+    for _ in range(TAB_STEPS):
+        window.event_simulate(type='WHEELDOWNMOUSE', value='PRESS', x=x, y=y, ctrl=True)
+    window.event_simulate(type='LEFT_CTRL', value='RELEASE', x=x, y=y)
+    area.tag_redraw()
+
+
+def collection():
+    from head_recon.blender import feature_empties
+    return feature_empties.points_collection(bpy.context.scene.head_recon.scan_object)
+
+
+def positions():
+    return {o["head_recon_point"]: tuple(o.location) for o in collection().objects}
+
+
+def load_scan():
+    for obj in list(bpy.data.objects):  # the startup cube, camera and light
+        bpy.data.objects.remove(obj)
+    with override():
+        bpy.ops.head_recon.import_scan(filepath=os.path.join(SAMPLE_DIR, "face_scan.ply"))
+        bpy.ops.head_recon.load_landmarks(filepath=os.path.join(SAMPLE_DIR, "face_landmarks.json"))
+        bpy.ops.head_recon.stand_scan_up()
+    kinds = {}
+    for obj in collection().objects:
+        kinds[obj["head_recon_kind"]] = kinds.get(obj["head_recon_kind"], 0) + 1
+    report["empties"] = kinds
+    _, area, _, _ = view3d()
+    area.spaces.active.shading.type = 'SOLID'
+    area.spaces.active.overlay.show_floor = False
+
+
+def screenshot(name):
+    window, area, sidebar, _ = view3d()
+    path = os.path.join(OUT_DIR, name)
+    with bpy.context.temp_override(window=window, screen=window.screen, area=area):
+        bpy.ops.screen.screenshot(filepath=path)
+    if not os.path.isfile(path):
+        fail(f"no screenshot written to {path}")
+    report.setdefault("screenshots", {})[name] = {"sidebar": [sidebar.x, sidebar.y, sidebar.width, sidebar.height]}
+    print(f"screenshot_points: wrote {path}")
+
+
+def move_key():
+    before = positions()
+    bpy.ops.ed.undo_push(message="before the move")
+    nose = next(o for o in collection().objects if o["head_recon_point"] == "nose_tip")
+    scan = bpy.context.scene.head_recon.scan_object
+    # 6 mm to the subject's left in the front view, expressed in the scan's frame.
+    step = scan.matrix_world.to_3x3().inverted() @ Vector((0.006, 0.0, 0.0))
+    nose.location = nose.location + step
+    bpy.context.view_layer.update()
+    after = positions()
+    moved = sorted(n for n in after if (Vector(after[n]) - Vector(before[n])).length > 1e-6)
+    report["moved_with_nose_tip"] = moved
+    bpy.ops.ed.undo_push(message="nose tip moved")
+
+
+def undo_redo():
+    bpy.context.window_manager.print_undo_steps()
+    scan_name = bpy.context.scene.head_recon.scan_object.name
+    with override():
+        bpy.ops.ed.undo()  # the move
+        bpy.ops.ed.undo()  # stand up
+        bpy.ops.ed.undo()  # the landmarks load
+    present = bpy.data.collections.get(f"{scan_name} feature points")
+    report["after_undo_empties"] = len(present.objects) if present else 0
+    with override():
+        bpy.ops.ed.redo()
+        bpy.ops.ed.redo()
+        bpy.ops.ed.redo()
+    present = bpy.data.collections.get(f"{scan_name} feature points")
+    report["after_redo_empties"] = len(present.objects) if present else 0
+
+
+def side_view():
+    _, area, _, _ = view3d()
+    r3d = area.spaces.active.region_3d
+    from mathutils import Euler
+    r3d.view_rotation = Euler((1.5707963267948966, 0.0, 1.5707963267948966)).to_quaternion()
+    area.tag_redraw()
+
+
+def write_report():
+    with open(os.path.join(OUT_DIR, "points_report.json"), "w") as f:
+        json.dump(report, f, indent=1, sort_keys=True)
+    sys.stdout.flush()
+    os._exit(0)
+
+
+def step(actions):
+    def tick():
+        try:
+            actions.pop(0)()
+        except Exception:
+            traceback.print_exc()
+            fail("a step failed")
+        return 0.7 if actions else None
+    return tick
+
+
+def main():
+    if bpy.app.background:
+        fail("run with a window (under xvfb-run), not with -b")
+    os.makedirs(OUT_DIR, exist_ok=True)
+    make_sample()
+    enable_addon()
+    _, area, _, _ = view3d()
+    area.spaces.active.show_region_ui = True
+    bpy.app.timers.register(step([
+        close_splash, show_tab, load_scan, lambda: None, lambda: screenshot("points_front.png"),
+        move_key, lambda: None, lambda: screenshot("points_moved.png"),
+        side_view, lambda: None, lambda: screenshot("points_side.png"),
+        undo_redo, write_report]), first_interval=1.0)
+
+
+main()
