@@ -46,6 +46,7 @@ class FitRequest:
     heat_map_max_mm: float = 2.0
     add_to: object = None            # an earlier result: add the fit to it as a shape key
     align_to_basis: bool = True
+    shape_key_name: str = ""         # default: the scan object's name
     collection: object = None        # where a new result goes; default "<scan> result" in the scene
     scene: object = None
 
@@ -201,7 +202,7 @@ def add_to_result(request, output):
     V = output.V @ to_target[:3, :3].T + to_target[:3, 3]
     if request.align_to_basis:
         V = shape_keys.rigidly_aligned(V, shape_keys.basis_positions(target))
-    key = shape_keys.add_shape_key(target, scan.name, V)
+    key = shape_keys.add_shape_key(target, request.shape_key_name or scan.name, V)
     reports = json.loads(target.get(SHAPE_KEY_REPORTS_PROP, "{}"))
     reports[key.name] = json.loads(report_format.to_json(output.report, _unit_mm(output, _layout(request.template_json)),
                                                         {"scan": scan.name}))
@@ -223,11 +224,12 @@ def finish(request, job):
 
 def fit_object(scan, landmarks=None, landmarks_file="", template_json="", template_object=None,
                subdivision_levels=1, mode="normal", max_fit_distance=0.006, heat_map=True, heat_map_max_mm=2.0,
-               add_to=None, align_to_basis=True, collection=None, scene=None):
+               add_to=None, align_to_basis=True, shape_key_name="", collection=None, scene=None):
     """Fits the template to a scan object, synchronously; returns the new result object, or `add_to` with a new shape key.
 
     landmarks (name -> xyz in the scan's local frame) or landmarks_file gives the
-    landmarks. The scan is not modified. Raises InputError (bad scan, landmarks,
+    landmarks. The shape key is named shape_key_name, else after the scan. The scan is
+    not modified. Raises InputError (bad scan, landmarks,
     template, or a shape-key target of another topology), SolverFailed, or
     NativeModuleMissing; nothing is added to the scene then.
     """
@@ -237,7 +239,7 @@ def fit_object(scan, landmarks=None, landmarks_file="", template_json="", templa
         settings=fit_job.FitSettings(subdivision_levels=subdivision_levels, mode=mode,
                                      max_fit_distance=max_fit_distance),
         heat_map=heat_map, heat_map_max_mm=heat_map_max_mm, add_to=add_to, align_to_basis=align_to_basis,
-        collection=collection, scene=scene)
+        shape_key_name=shape_key_name, collection=collection, scene=scene)
     job = prepare(request)
     job.run()
     return finish(request, job)
@@ -246,8 +248,10 @@ def fit_object(scan, landmarks=None, landmarks_file="", template_json="", templa
 def fit_scan_file(scan_path, landmarks_path, y_up=True, scene=None, **options):
     """Imports a scan file (.obj, .ply, .stl) and fits it with fit_object(landmarks_file=landmarks_path, **options).
 
-    Returns the result object (or the shape-key target). The imported scan object stays
-    in the scene. Raises InputError naming the file for a missing or unreadable file.
+    Returns the result object (or the shape-key target, with a key named after the file
+    unless shape_key_name is given). The imported scan object stays in the scene; it is
+    removed again if the fit fails. Raises InputError naming the file for a missing or
+    unreadable file.
     """
     from . import scan_import
     scene = scene or bpy.context.scene
@@ -256,6 +260,7 @@ def fit_scan_file(scan_path, landmarks_path, y_up=True, scene=None, **options):
     if not os.path.isfile(landmarks_path):
         raise InputError(f"Landmark file not found: {landmarks_path}")
     scan = scan_import.import_scan(scan_path, scene.collection, y_up=y_up)
+    options.setdefault("shape_key_name", os.path.splitext(os.path.basename(scan_path))[0])
     try:
         return fit_object(scan, landmarks_file=landmarks_path, scene=scene, **options)
     except Exception:

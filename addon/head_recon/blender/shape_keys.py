@@ -62,7 +62,7 @@ def unique_key_name(obj, name):
     keys = obj.data.shape_keys
     if keys is None or name not in keys.key_blocks:
         return name
-    index = 2
+    index = 1
     while f"{name}.{index:03d}" in keys.key_blocks:
         index += 1
     return f"{name}.{index:03d}"

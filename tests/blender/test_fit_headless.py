@@ -1,0 +1,116 @@
+"""scripts/fit_blend.py as a subprocess: exit codes, one-line errors, and the .blend it writes."""
+
+import json
+import os
+import subprocess
+import sys
+
+import bpy
+import numpy as np
+import pytest
+
+from conftest import REPO
+from fit_scans import make_sample
+from head_recon.blender import fit, shape_keys
+from head_recon.core import feature_layout
+
+SCRIPT = os.path.join(REPO, "scripts", "fit_blend.py")
+
+
+def command(*args):
+    """The headless command: Blender's binary with -b -P, or this Python when bpy is a module (PyPI's bpy)."""
+    binary = bpy.app.binary_path
+    if binary and os.path.basename(binary).startswith("blender"):
+        return [binary, "-b", "--factory-startup", "-P", SCRIPT, "--", *args]
+    return [sys.executable, SCRIPT, "--", *args]
+
+
+def run(*args):
+    environment = {k: v for k, v in os.environ.items() if not k.startswith("HEAD_RECON_")}
+    result = subprocess.run(command(*args), capture_output=True, text=True, timeout=300, env=environment)
+    return result.returncode, result.stdout, result.stderr
+
+
+def error_lines(stderr):
+    return [line for line in stderr.splitlines() if line.startswith("fit_blend: error:")]
+
+
+@pytest.fixture(scope="module")
+def sample(tmp_path_factory):
+    return make_sample(tmp_path_factory.mktemp("headless_sample"))
+
+
+@pytest.fixture(scope="module")
+def base_blend(sample, tmp_path_factory):
+    out = str(tmp_path_factory.mktemp("headless") / "base.blend")
+    code, stdout, stderr = run("--scan", sample[0], "--landmarks", sample[1], "--out", out)
+    assert code == 0, stdout + stderr
+    assert os.path.isfile(out)
+    return out
+
+
+def read_result(path, name="face_scan head"):
+    """(V, face vertex lists, shape key names, report, vertex group names) of an object in a .blend, read by appending it."""
+    before = {kind: set(getattr(bpy.data, kind)) for kind in ("objects", "meshes", "materials", "shape_keys")}
+    with bpy.data.libraries.load(path, link=False) as (source, target):
+        assert name in source.objects, source.objects
+        target.objects = [name]
+    obj = target.objects[0]
+    try:
+        V = np.empty(len(obj.data.vertices) * 3)
+        obj.data.vertices.foreach_get("co", V)
+        total, loops = shape_keys.face_vertex_lists(obj.data)
+        keys = [k.name for k in obj.data.shape_keys.key_blocks] if obj.data.shape_keys else []
+        return (V.reshape(-1, 3), (total, loops), keys, json.loads(obj[fit.REPORT_PROP]),
+                [g.name for g in obj.vertex_groups], list(obj.data.color_attributes.keys()))
+    finally:
+        for kind, old in before.items():
+            collection = getattr(bpy.data, kind)
+            for block in set(collection) - old:
+                if kind != "shape_keys":
+                    collection.remove(block)
+
+
+def test_writes_the_result_with_the_template_topology(base_blend, sample):
+    V, (total, loops), keys, report, groups, colours = read_result(base_blend)
+    reference = fit.native.module().subdivide(feature_layout.layout_for().template.mesh, levels=1).mesh
+    F = np.asarray(reference.F)
+    assert V.shape == np.asarray(reference.V).shape
+    assert np.array_equal(total, (F >= 0).sum(axis=1)) and np.array_equal(loops, F[F >= 0])
+    assert keys == [] and report["topology_identical"]
+    assert "face" in groups and fit.HEAT_MAP_ATTRIBUTE in colours
+
+
+def test_adds_a_shape_key_to_a_saved_result(base_blend, sample, tmp_path):
+    out = str(tmp_path / "with_key.blend")
+    code, stdout, stderr = run("--scan", sample[0], "--landmarks", sample[1], "--out", out,
+                               "--add-shape-key-to", base_blend)
+    assert code == 0, stdout + stderr
+    V, _, keys, _, _, _ = read_result(out)
+    assert keys == ["Basis", "face_scan"]
+    base_V = read_result(base_blend)[0]
+    assert np.array_equal(V, base_V), "the basis stays the first fit"
+
+
+@pytest.mark.parametrize("case", ["missing scan", "bad landmarks", "missing argument", "topology", "mode"])
+def test_failures_exit_non_zero_with_one_line(case, sample, base_blend, tmp_path):
+    out = str(tmp_path / "out.blend")
+    scan, landmarks = sample
+    args = {
+        "missing scan": ["--scan", str(tmp_path / "none.ply"), "--landmarks", landmarks, "--out", out],
+        "bad landmarks": ["--scan", scan, "--landmarks", str(tmp_path / "bad.json"), "--out", out],
+        "missing argument": ["--scan", scan, "--out", out],
+        "topology": ["--scan", scan, "--landmarks", landmarks, "--out", out, "--subdiv", "0",
+                     "--add-shape-key-to", base_blend],
+        "mode": ["--scan", scan, "--landmarks", landmarks, "--out", out, "--mode", "sideways"],
+    }[case]
+    (tmp_path / "bad.json").write_text('{"format": "head_recon.landmarks", "points": [1, 2]}')
+    code, stdout, stderr = run(*args)
+    lines = error_lines(stderr)
+    assert code == 2, stdout + stderr
+    assert len(lines) == 1, stderr
+    assert "Traceback" not in stderr
+    assert not os.path.exists(out)
+    expected = {"missing scan": "none.ply", "bad landmarks": "bad.json", "missing argument": "--landmarks",
+                "topology": "topology differs", "mode": "sideways"}[case]
+    assert expected in lines[0]
