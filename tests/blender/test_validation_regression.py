@@ -1,0 +1,95 @@
+"""Regression of the fit on the validation's synthetic subject, against the pipeline
+issue's targets as fixed thresholds (not figures the code gives today).
+
+The subject needs no benchmark data: the generic head deformed into another face and
+scanned as a front range image (its own tessellation), with holes, noise, a random
+similarity and noisy iBUG-68 landmarks (validation/ground_truth.py). It runs through the
+same harness as the full validation (validation/validate.py run), Shrinkwrap peers
+included, so the bpy side is exercised too. A target the pipeline does not meet yet is
+marked xfail(strict=True) with its figure: that test turns red the day the target is met,
+and the mark must then go.
+"""
+import os
+import sys
+
+import numpy as np
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+if ROOT not in sys.path:
+    sys.path.insert(0, ROOT)
+
+from validation import validate  # noqa: E402
+
+CASE = "synthetic_range_scan"
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory):
+    out = tmp_path_factory.mktemp("validation")
+    res = validate.run(None, str(out), names=[CASE], with_nricp=False, with_render=True, log=lambda *a: None)
+    return out, {c["name"]: c for c in res["cases"]}[CASE]
+
+
+@pytest.fixture(scope="module")
+def ours(results):
+    return results[1]["methods"]["ours"]
+
+
+def test_scan_to_result_mean_over_the_face_at_most_0_2_mm(ours):
+    assert ours["scan_to_result"]["count"] > 1000
+    assert ours["scan_to_result"]["mean"] <= 0.2
+
+
+def test_scan_to_result_p95_over_the_face_at_most_1_mm(ours):
+    assert ours["scan_to_result"]["p95"] <= 1.0
+
+
+@pytest.mark.xfail(strict=True, reason="landmark error <= 2 mm not met yet: max 2.43 mm (chin) on the synthetic subject")
+def test_landmark_error_at_most_2_mm(ours):
+    assert ours["landmarks"]["count"] >= 15
+    assert ours["landmarks"]["max"] <= 2.0
+
+
+def test_no_self_intersections(ours):
+    assert ours["self_intersections"] == 0
+
+
+def test_no_flips(ours):
+    assert ours["flips"] == 0
+
+
+def test_topology_identical(ours):
+    assert ours["topology_identical"] is True
+
+
+def test_the_peers_ran_on_the_same_case_and_the_summary_names_them(results):
+    out, case = results
+    for peer in ("rough_fit", "shrinkwrap_nearest", "shrinkwrap_project"):
+        assert peer in case["methods"]
+        assert case["methods"][peer]["topology_identical"] is True
+    # Shrinkwrap moves only the facial group: the rough fit elsewhere stays, so it is
+    # closer to the scan than the rough fit it started from.
+    assert case["methods"]["shrinkwrap_nearest"]["scan_to_result"]["mean"] < \
+        case["methods"]["rough_fit"]["scan_to_result"]["mean"]
+    summary = open(os.path.join(str(out), "summary.md")).read()
+    assert CASE in summary and "Shrinkwrap" in summary and "4.5" in summary
+
+
+def test_renders_show_the_scan_result_and_heat_map(results):
+    out, case = results
+    assert len(case["images"]) == 6
+    import bpy
+    for rel in case["images"]:
+        image = bpy.data.images.load(os.path.join(str(out), rel))
+        pixels = np.array(image.pixels[:]).reshape(-1, 4)[:, :3]
+        bpy.data.images.remove(image)
+        # Not a blank frame: the head covers part of the picture.
+        background = pixels[0]
+        assert (np.abs(pixels - background).sum(axis=1) > 0.05).mean() > 0.05, rel
+    heat = [r for r in case["images"] if "_heat_front" in r][0]
+    image = bpy.data.images.load(os.path.join(str(out), heat))
+    rgb = np.array(image.pixels[:]).reshape(-1, 4)[:, :3]
+    bpy.data.images.remove(image)
+    # The heat map is coloured: some pixels are far from grey.
+    assert (rgb.max(axis=1) - rgb.min(axis=1) > 0.3).mean() > 0.01
