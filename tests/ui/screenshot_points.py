@@ -98,10 +98,13 @@ def positions():
 def load_scan():
     for obj in list(bpy.data.objects):  # the startup cube, camera and light
         bpy.data.objects.remove(obj)
+    # undo=True (third argument): each operator pushes its own undo step, as from the UI.
     with override():
-        bpy.ops.head_recon.import_scan(filepath=os.path.join(SAMPLE_DIR, "face_scan.ply"))
-        bpy.ops.head_recon.load_landmarks(filepath=os.path.join(SAMPLE_DIR, "face_landmarks.json"))
-        bpy.ops.head_recon.stand_scan_up()
+        bpy.ops.head_recon.import_scan('EXEC_DEFAULT', True, filepath=os.path.join(SAMPLE_DIR, "face_scan.ply"))
+        bpy.ops.head_recon.load_landmarks('EXEC_DEFAULT', True,
+                                          filepath=os.path.join(SAMPLE_DIR, "face_landmarks.json"))
+        bpy.ops.head_recon.stand_scan_up('EXEC_DEFAULT', True)
+        bpy.ops.object.select_all(action='DESELECT')
     kinds = {}
     for obj in collection().objects:
         kinds[obj["head_recon_kind"]] = kinds.get(obj["head_recon_kind"], 0) + 1
@@ -124,7 +127,6 @@ def screenshot(name):
 
 def move_key():
     before = positions()
-    bpy.ops.ed.undo_push(message="before the move")
     nose = next(o for o in collection().objects if o["head_recon_point"] == "nose_tip")
     scan = bpy.context.scene.head_recon.scan_object
     # 6 mm to the subject's left in the front view, expressed in the scan's frame.
@@ -138,7 +140,6 @@ def move_key():
 
 
 def undo_redo():
-    bpy.context.window_manager.print_undo_steps()
     scan_name = bpy.context.scene.head_recon.scan_object.name
     with override():
         bpy.ops.ed.undo()  # the move

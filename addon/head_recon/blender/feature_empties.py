@@ -194,7 +194,7 @@ def _new_empty(name, kind, scan, collection, size):
     obj.empty_display_type = display
     obj.empty_display_size = size
     obj.color = colour
-    obj.show_in_front = True
+    obj.show_in_front = kind != BACK  # the back points sit behind the head
     obj[POINT_PROP] = name
     obj[KIND_PROP] = kind
     collection.objects.link(obj)

@@ -125,7 +125,11 @@ class HEADRECON_OT_use_base_mesh(_FileOperator):
 
 
 def frame_views(context, scan):
-    """Front view in the first 3D viewport, side view (numpad 3) in the second, both framing the scan; nothing without a UI."""
+    """Front view in the first 3D viewport, side view (numpad 3) in the second, both framing the scan; nothing without a UI.
+
+    Relationship lines are hidden in those viewports: every empty is a child of the scan,
+    and the lines to the scan's origin would cross the face.
+    """
     if bpy.app.background or context.screen is None:
         return 0
     corners = [scan.matrix_world @ Vector(c) for c in scan.bound_box]
@@ -140,6 +144,7 @@ def frame_views(context, scan):
         r3d.view_rotation = rotation
         r3d.view_location = centre
         r3d.view_distance = 0.8 * size
+        area.spaces.active.overlay.show_relationship_lines = False
         area.tag_redraw()
     return min(len(areas), 2)
 

@@ -22,17 +22,19 @@ class HEADRECON_PT_scan(bpy.types.Panel):
         layout.enabled = core.native.available()
 
         column = layout.column(align=True)
-        column.prop(settings, "scan_object", icon='OUTLINER_OB_MESH')
+        column.label(text="Scan")
+        column.prop(settings, "scan_object", text="")
         row = column.row(align=True)
-        row.operator("head_recon.import_scan", icon='IMPORT')
+        row.operator("head_recon.import_scan", text="Import", icon='IMPORT')
         row.operator("head_recon.use_active_scan", text="Use Active", icon='RESTRICT_SELECT_OFF')
 
         layout.separator()
         column = layout.column(align=True)
-        column.prop(settings, "template_object")
-        column.prop(settings, "template_json", text="JSON")
+        column.label(text="Base Mesh")
+        column.prop(settings, "template_object", text="")
+        column.prop(settings, "template_json", text="")
         row = column.row(align=True)
-        row.operator("head_recon.add_generic_head", icon='USER')
+        row.operator("head_recon.add_generic_head", text="Generic", icon='USER')
         row.operator("head_recon.use_base_mesh", text="Use Active", icon='RESTRICT_SELECT_OFF')
 
 
@@ -53,7 +55,9 @@ class HEADRECON_PT_points(bpy.types.Panel):
         scan = settings.scan_object
         collection = feature_empties.points_collection(scan) if scan is not None else None
 
-        layout.prop(settings, "landmarks_file", text="First Guess")
+        column = layout.column(align=True)
+        column.label(text="Landmarks (optional)")
+        column.prop(settings, "landmarks_file", text="")
         row = layout.row()
         row.scale_y = 1.4
         row.enabled = scan is not None
@@ -70,16 +74,16 @@ class HEADRECON_PT_points(bpy.types.Panel):
         for obj in collection.objects:
             kind = obj.get(feature_empties.KIND_PROP)
             kinds[kind] = kinds.get(kind, 0) + 1
-        layout.label(text=f"{kinds.get(feature_empties.KEY, 0)} key, {kinds.get(feature_empties.DERIVED, 0)} derived, "
-                          f"{kinds.get(feature_empties.BACK, 0)} back points", icon='OUTLINER_COLLECTION')
+        total = sum(kinds.get(k, 0) for k in (feature_empties.KEY, feature_empties.DERIVED, feature_empties.BACK))
+        layout.label(text=f"{total} points, {kinds.get(feature_empties.KEY, 0)} key", icon='OUTLINER_COLLECTION')
 
         column = layout.column(align=True)
         column.prop(settings, "symmetric_eyes", icon='MOD_MIRROR')
         column.prop(settings, "back_of_head_proportion", slider=True)
         row = layout.row(align=True)
-        row.operator("head_recon.stand_scan_up", icon='ORIENTATION_GLOBAL')
-        row.operator("head_recon.frame_feature_views", text="Front and Side", icon='VIEW_ORTHO')
+        row.operator("head_recon.stand_scan_up", text="Stand Up", icon='ORIENTATION_GLOBAL')
+        row.operator("head_recon.frame_feature_views", text="Views", icon='VIEW_ORTHO')
 
         row = layout.row(align=True)
-        row.operator("head_recon.load_landmarks", icon='FILEBROWSER')
-        row.operator("head_recon.save_landmarks", icon='FILE_TICK')
+        row.operator("head_recon.load_landmarks", text="Load", icon='FILEBROWSER')
+        row.operator("head_recon.save_landmarks", text="Save", icon='FILE_TICK')
