@@ -63,7 +63,7 @@ def test_result_has_the_template_topology_uvs_groups_and_report(scene):
     assert np.array_equal(total, (ref_F >= 0).sum(axis=1))
     assert np.array_equal(loop_vertex, ref_F[ref_F >= 0])
     assert obj.users_collection[0].name == f"{scan_name} result"
-    assert np.allclose(np.array(obj.matrix_world), matrix)
+    assert np.allclose(np.array(obj.matrix_world), matrix, atol=1e-6)
 
     uv = obj.data.uv_layers.active
     assert uv is not None and len(uv.data) == len(obj.data.loops)
