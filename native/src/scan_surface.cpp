@@ -137,9 +137,11 @@ TrianglePoint closest_on_triangle(const Eigen::Vector3d& p, const Eigen::Vector3
 
 struct PointQueryState {
   const double* corners;  // 9 doubles per triangle
+  const double* spheres;  // 4 doubles per triangle: a centre and a radius that bound it
   double pad;             // float rounding of Embree's bounds, added to the search radius
   Eigen::Vector3d query;  // in the caller's coordinates
   double best_d2;
+  double best_d;          // sqrt(best_d2), +inf while there is no bound
   int best = -1;
   TrianglePoint best_point;
 };
@@ -151,6 +153,14 @@ float radius_for(double distance, double pad) {
 
 bool visit_triangle(RTCPointQueryFunctionArguments* args) {
   auto* state = static_cast<PointQueryState*>(args->userPtr);
+  if (state->best_d < std::numeric_limits<double>::infinity()) {
+    // The triangle lies in its bounding sphere: beyond best_d + radius it cannot be closer.
+    const double* sphere = state->spheres + 4 * static_cast<std::size_t>(args->primID);
+    const double reach = state->best_d + sphere[3];
+    const double dx = state->query.x() - sphere[0], dy = state->query.y() - sphere[1],
+                 dz = state->query.z() - sphere[2];
+    if (dx * dx + dy * dy + dz * dz > reach * reach) return false;
+  }
   const double* t = state->corners + 9 * static_cast<std::size_t>(args->primID);
   const Eigen::Map<const Eigen::Vector3d> a(t), b(t + 3), c(t + 6);
   const TrianglePoint q = closest_on_triangle(state->query, a, b, c);
@@ -158,9 +168,10 @@ bool visit_triangle(RTCPointQueryFunctionArguments* args) {
   const bool closer = d2 < state->best_d2 || (state->best < 0 && d2 <= state->best_d2);
   if (!closer) return false;
   state->best_d2 = d2;
+  state->best_d = std::sqrt(d2);
   state->best = static_cast<int>(args->primID);
   state->best_point = q;
-  const float radius = radius_for(std::sqrt(d2), state->pad);
+  const float radius = radius_for(state->best_d, state->pad);
   if (radius < args->query->radius) {
     args->query->radius = radius;
     return true;
@@ -285,11 +296,24 @@ ScanSurface::ScanSurface(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
   const Eigen::Index n_v = V_.rows(), n_t = T_.rows();
 
   corners_.resize(9 * static_cast<std::size_t>(n_t));
-  for (Eigen::Index t = 0; t < n_t; ++t) {
-    for (int k = 0; k < 3; ++k) {
-      for (int d = 0; d < 3; ++d) corners_[9 * t + 3 * k + d] = V_(T_(t, k), d);
+  spheres_.resize(4 * static_cast<std::size_t>(n_t));
+  parallel_for(n_t, [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
+    for (std::ptrdiff_t t = begin; t < end; ++t) {
+      for (int k = 0; k < 3; ++k) {
+        for (int d = 0; d < 3; ++d) corners_[9 * t + 3 * k + d] = V_(T_(t, k), d);
+      }
+      const Eigen::Map<const Eigen::Vector3d> a(&corners_[9 * t]), b(&corners_[9 * t + 3]),
+          c(&corners_[9 * t + 6]);
+      const Eigen::Vector3d centre = (a + b + c) / 3.0;
+      const double radius =
+          std::sqrt(std::max({(a - centre).squaredNorm(), (b - centre).squaredNorm(),
+                              (c - centre).squaredNorm()}));
+      for (int d = 0; d < 3; ++d) spheres_[4 * t + d] = centre[d];
+      // Widened by a relative 1e-12 (and the coordinates' rounding) so that rounding never
+      // leaves a corner outside.
+      spheres_[4 * t + 3] = radius * (1 + 1e-12) + 1e-15 * (centre.cwiseAbs().maxCoeff() + radius);
     }
-  }
+  });
 
   device_ = EmbreeDevice::shared();
   const RTCDevice device = device_->handle();
@@ -463,18 +487,38 @@ ClosestPoints ScanSurface::closest_points(const Eigen::MatrixXd& queries,
   const double extent = (bounds_.max() - centre_).cwiseAbs().maxCoeff();
   const double max_d2 = max_distance * max_distance;
   const std::vector<std::uint32_t> order = spatial_order(queries);
+  // The queries are copied in curve order and the answers kept in that order, then put in
+  // place: the search loop reads and writes memory in sequence, and the scattered reads and
+  // writes happen in tight loops of independent accesses.
+  struct Answer {
+    double point[3];
+    double u, v;
+    double d2;
+    int triangle;
+  };
+  std::vector<double> sorted(3 * static_cast<std::size_t>(n));
+  std::vector<Answer> answers(static_cast<std::size_t>(n));
+  parallel_for(n, [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
+    for (std::ptrdiff_t i = begin; i < end; ++i) {
+      const Eigen::Index q = order[static_cast<std::size_t>(i)];
+      for (int k = 0; k < 3; ++k) sorted[3 * static_cast<std::size_t>(i) + k] = queries(q, k);
+    }
+  });
   const RTCScene scene = scene_.get();
   parallel_for(n, [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
     RTCPointQueryContext context;
     rtcInitPointQueryContext(&context);
     PointQueryState state;
     state.corners = corners_.data();
+    state.spheres = spheres_.data();
     int previous = -1;  // closest triangle of the previous query along the curve
     for (std::ptrdiff_t i = begin; i < end; ++i) {
-      const Eigen::Index q = order[static_cast<std::size_t>(i)];
-      state.query = queries.row(q).transpose();
+      Answer& answer = answers[static_cast<std::size_t>(i)];
+      answer.triangle = -1;
+      state.query = Eigen::Map<const Eigen::Vector3d>(&sorted[3 * static_cast<std::size_t>(i)]);
       state.pad = std::ldexp(std::max(extent, (state.query - centre_).cwiseAbs().maxCoeff()), -21);
       state.best_d2 = max_d2;
+      state.best_d = kInf;
       state.best = -1;
       float radius = radius_for(max_distance, state.pad);
       if (previous >= 0) {
@@ -486,9 +530,10 @@ ClosestPoints ScanSurface::closest_points(const Eigen::MatrixXd& queries,
         const double d2 = (guess.point - state.query).squaredNorm();
         if (d2 <= max_d2) {
           state.best_d2 = d2;
+          state.best_d = std::sqrt(d2);
           state.best = previous;
           state.best_point = guess;
-          radius = radius_for(std::sqrt(d2), state.pad);
+          radius = radius_for(state.best_d, state.pad);
         }
       }
       RTCPointQuery query;
@@ -500,10 +545,23 @@ ClosestPoints ScanSurface::closest_points(const Eigen::MatrixXd& queries,
       rtcPointQuery(scene, &query, &context, &visit_triangle, &state);
       if (state.best < 0) continue;
       previous = state.best;
-      out.points.row(q) = state.best_point.point.transpose();
-      out.distances[q] = std::sqrt(state.best_d2);
-      out.triangles[q] = state.best;
-      out.barycentric.row(q) << state.best_point.u, state.best_point.v;
+      for (int k = 0; k < 3; ++k) answer.point[k] = state.best_point.point[k];
+      answer.u = state.best_point.u;
+      answer.v = state.best_point.v;
+      answer.d2 = state.best_d2;
+      answer.triangle = state.best;
+    }
+  });
+  parallel_for(n, [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
+    for (std::ptrdiff_t i = begin; i < end; ++i) {
+      const Answer& answer = answers[static_cast<std::size_t>(i)];
+      if (answer.triangle < 0) continue;
+      const Eigen::Index q = order[static_cast<std::size_t>(i)];
+      for (int k = 0; k < 3; ++k) out.points(q, k) = answer.point[k];
+      out.distances[q] = std::sqrt(answer.d2);
+      out.triangles[q] = answer.triangle;
+      out.barycentric(q, 0) = answer.u;
+      out.barycentric(q, 1) = answer.v;
     }
   });
   return out;

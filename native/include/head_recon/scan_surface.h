@@ -131,6 +131,7 @@ class ScanSurface {
   Eigen::AlignedBox3d bounds_;
   Eigen::Vector3d centre_ = Eigen::Vector3d::Zero();  ///< Embree sees V - centre_ (floats)
   std::vector<double> corners_;  ///< 9 doubles per triangle: a, b, c, row-major
+  std::vector<double> spheres_;  ///< 4 doubles per triangle: centre and radius of a sphere holding it
   std::shared_ptr<EmbreeDevice> device_;
   ScenePtr scene_;
 };
