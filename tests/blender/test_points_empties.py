@@ -63,11 +63,13 @@ def test_first_guess_lands_on_the_scan_near_the_true_points(placed, layout, scan
     P = positions(placed, layout.names)
     key = layout.key
     error = np.linalg.norm(P - truth, axis=1)
-    # A guess from the bounds and the surface: within 15 mm at the key points of the front
-    # (the scan is of another face), and every front-visible key point on the scan.
+    # A guess from the bounds, aligned to the scan's points: the scan is of another face
+    # (stretched 4 % wide, 2 % short, a fuller nose), so no similarity puts every key point
+    # on its true place; within 4 mm (median) and 10 mm (front key points) of it. The
+    # bounds alone are 25 mm off.
     front_keys = [i for i, n in enumerate(layout.names) if key[i] and layout.view[n] == feature_layout.FRONT]
-    assert np.median(error[key]) < 0.010
-    assert error[front_keys].max() < 0.015
+    assert np.median(error[key]) < 0.004
+    assert error[front_keys].max() < 0.010
     # Each one is on the scan wherever the scan has surface along its front view line (the
     # grid scan has holes where the depth jumps, at the inner eye corners and the silhouette).
     scan = surface(placed)
@@ -255,3 +257,20 @@ def test_stand_scan_up_turns_the_object_so_the_face_looks_to_the_front(points_sc
     front = np.array(scan.matrix_world.to_3x3().normalized()) @ [0.0, 0.0, 1.0]
     assert front @ [0.0, -1.0, 0.0] > 0.99
     np.testing.assert_array_equal(vertex_array(scan), before)
+
+
+def test_place_on_a_point_cloud_snaps_onto_its_reconstruction(points_scene, scan_file, tmp_path, layout):
+    from points_scans import write_mesh
+    V = scan_file[1]
+    bpy.ops.head_recon.import_scan(filepath=write_mesh(tmp_path / "cloud.ply", V))
+    cloud = points_scene.head_recon.scan_object
+    assert len(cloud.data.polygons) == 0
+    assert bpy.ops.head_recon.place_feature_points() == {'FINISHED'}
+    P = positions(cloud, layout.key_names)
+    front = [i for i, n in enumerate(layout.key_names) if layout.view[n] == feature_layout.FRONT]
+    # The key points of the front lie on the surface through the points: within 2 mm of a
+    # scan point (the grid spacing), and the first guess is near the truth.
+    nearest = np.sqrt(((P[front][:, None, :] - V[None, :, :]) ** 2).sum(axis=2)).min(axis=1)
+    assert np.median(nearest) < 0.002
+    truth = scan_file[3][layout.key]
+    assert np.median(np.linalg.norm(P - truth, axis=1)) < 0.004

@@ -228,7 +228,7 @@ def read_landmark_file(path, layout):
 
 def first_guess(scan, layout):
     """Key points (name -> xyz, scan frame): the template scaled to the scan's bounds in Blender's front view, then
-    aligned to the scan's surface by iterated closest points."""
+    aligned to the scan's vertices by iterated closest points."""
     V, _ = mesh_to_arrays(scan)
     M = np.array(scan.matrix_world, dtype=np.float64)
     view_to_local = np.eye(4)
@@ -237,7 +237,7 @@ def first_guess(scan, layout):
     local_to_view = np.linalg.inv(view_to_local)
     V_view = V @ local_to_view[:3, :3].T + local_to_view[:3, 3]
     guess = view_to_local @ layout.first_guess(V_view)
-    refined = layout.fit_to_surface(scan_surface(scan), guess)
+    refined = layout.fit_to_points(V, guess)
     return layout.key_points_from(refined)
 
 

@@ -68,6 +68,7 @@ class FeatureLayout:
 
     def __init__(self, template):
         self.template = template
+        self._surface = None
         points = template.points
         self.names = [p.name for p in points]
         self.index = {name: i for i, name in enumerate(self.names)}
@@ -84,7 +85,7 @@ class FeatureLayout:
         self.json_path = template.json_path
 
     def _visible_views(self):
-        surface = native.call("ScanSurface", self.template.mesh)
+        surface = self.surface()
         front = np.tile([0.0, 0.0, -1.0], (len(self.names), 1))
         _, seen = snap(surface, self.positions, front, VISIBLE_TOLERANCE)
         return {name: FRONT if f else SIDE for name, f in zip(self.names, seen)}
@@ -159,7 +160,7 @@ class FeatureLayout:
 
         A uniform scale making the template's face (its feature points off the ears) as
         wide as the scan, centred on the scan in x and y, the nose tip at the scan's front
-        in z. Rough: refine it with fit_to_surface. Raises InputError for an empty or flat scan.
+        in z. Rough: refine it with fit_to_points. Raises InputError for an empty or flat scan.
         """
         V_view = np.asarray(V_view, dtype=np.float64)
         if V_view.ndim != 2 or V_view.shape[1] != 3 or len(V_view) == 0:
@@ -177,37 +178,41 @@ class FeatureLayout:
                          hi[2] - scale * nose_z]
         return matrix
 
-    def front_face_vertices(self):
-        """Template vertices (#n by 3) of the face that the front view sees: what a front scan holds."""
-        mesh = self.template.mesh
-        V = np.asarray(mesh.V)
-        face = np.asarray(self.template.vertex_groups.get("face", range(len(V))), dtype=np.int64)
-        surface = native.call("ScanSurface", mesh)
-        _, seen = snap(surface, V[face], np.tile([0.0, 0.0, -1.0], (len(face), 1)), VISIBLE_TOLERANCE)
-        return V[face[seen]]
+    def surface(self):
+        """The template mesh's ScanSurface (built on first use)."""
+        if self._surface is None:
+            self._surface = native.call("ScanSurface", self.template.mesh)
+        return self._surface
 
-    def fit_to_surface(self, surface, matrix, iterations=30, trim=2.5):
-        """Refines a 4 by 4 template-to-scan similarity by iterated closest points of the template's front face.
+    def fit_to_points(self, points, matrix, iterations=80, trim=6.0, max_points=20000):
+        """Refines a 4 by 4 template-to-scan similarity by iterated closest points from the scan's points.
 
-        Each round pairs the template's front-face vertices with their closest scan points,
-        drops pairs farther than `trim` times the median distance, and solves the
-        similarity (Umeyama) again. Returns the refined matrix.
+        points: #P by 3 scan vertices or cloud points (a partial scan is a part of a head,
+        so each of its points has a counterpart on the whole template head). Each round maps
+        the points into the template's frame, pairs them with their closest template surface
+        points, drops pairs farther than `trim` times the median distance (only stray points:
+        another person's face is far from the template in places, and those pairs hold the
+        pose) and solves the similarity (Umeyama) again. At most max_points evenly spaced points are used.
+        Returns the refined matrix.
         """
-        source = self.front_face_vertices()
+        points = np.asarray(points, dtype=np.float64)
+        if len(points) > max_points:
+            points = points[np.linspace(0, len(points) - 1, max_points).astype(np.int64)]
         matrix = np.asarray(matrix, dtype=np.float64)
+        surface = self.surface()
         for _ in range(iterations):
-            placed = source @ matrix[:3, :3].T + matrix[:3, 3]
-            near = surface.closest_points(placed)
+            inverse = np.linalg.inv(matrix)
+            in_template = points @ inverse[:3, :3].T + inverse[:3, 3]
+            near = surface.closest_points(in_template)
             distance = near["distances"]
             keep = distance <= trim * max(np.median(distance), 1e-12)
             if keep.sum() < 3:
                 break
-            result = native.call("register_similarity", source[keep], near["points"][keep])
-            updated = result.transform.matrix()
-            if np.abs(updated - matrix).max() < 1e-9 * max(1.0, np.abs(matrix).max()):
-                matrix = updated
-                break
+            updated = native.call("register_similarity", near["points"][keep], points[keep]).transform.matrix()
+            converged = np.abs(updated - matrix).max() < 1e-9 * max(1.0, np.abs(matrix).max())
             matrix = updated
+            if converged:
+                break
         return matrix
 
     def key_points_from(self, matrix):

@@ -124,7 +124,11 @@ class HEADRECON_OT_use_base_mesh(_FileOperator):
         return {'FINISHED'}
 
 
-def frame_views(context, scan):
+FRONT_VIEW = Euler((1.5707963267948966, 0.0, 0.0)).to_quaternion()  # numpad 1
+SIDE_VIEW = Euler((1.5707963267948966, 0.0, 1.5707963267948966)).to_quaternion()  # numpad 3
+
+
+def frame_views(context, scan, views=(FRONT_VIEW, SIDE_VIEW)):
     """Front view in the first 3D viewport, side view (numpad 3) in the second, both framing the scan; nothing without a UI.
 
     Relationship lines are hidden in those viewports: every empty is a child of the scan,
@@ -135,8 +139,6 @@ def frame_views(context, scan):
     corners = [scan.matrix_world @ Vector(c) for c in scan.bound_box]
     centre = sum(corners, Vector()) / 8.0
     size = max((a - b).length for a in corners for b in corners) or 1.0
-    views = (Euler((1.5707963267948966, 0.0, 0.0)).to_quaternion(),
-             Euler((1.5707963267948966, 0.0, 1.5707963267948966)).to_quaternion())
     areas = [a for a in context.screen.areas if a.type == 'VIEW_3D']
     for area, rotation in zip(areas, views):
         r3d = area.spaces.active.region_3d
@@ -171,14 +173,25 @@ class HEADRECON_OT_place_feature_points(HeadReconOperator):
 
 
 class HEADRECON_OT_frame_feature_views(HeadReconOperator):
-    """Show the scan in the front view and, in a second 3D viewport, the side view"""
+    """Frame the scan orthographically: front view (numpad 1) in the first 3D viewport and side view (numpad 3) in a second, or one of them"""
 
     bl_idname = "head_recon.frame_feature_views"
     bl_label = "Front and Side Views"
     bl_options = {'REGISTER'}
 
+    view: EnumProperty(
+        name="View", default='BOTH',
+        items=(('BOTH', "Front and Side", "Front view in the first 3D viewport, side view in the second"),
+               ('FRONT', "Front", "Front view (numpad 1) in every 3D viewport"),
+               ('SIDE', "Side", "Side view from the subject's left (numpad 3) in every 3D viewport")))
+
     def run(self, context):
-        frame_views(context, _picked_scan(context))
+        scan = _picked_scan(context)
+        if self.view == 'BOTH':
+            frame_views(context, scan)
+        else:
+            rotation = FRONT_VIEW if self.view == 'FRONT' else SIDE_VIEW
+            frame_views(context, scan, views=[rotation] * len(context.screen.areas) if context.screen else ())
         return {'FINISHED'}
 
 

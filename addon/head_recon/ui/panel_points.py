@@ -80,9 +80,10 @@ class HEADRECON_PT_points(bpy.types.Panel):
         column = layout.column(align=True)
         column.prop(settings, "symmetric_eyes", icon='MOD_MIRROR')
         column.prop(settings, "back_of_head_proportion", slider=True)
+        layout.operator("head_recon.stand_scan_up", icon='ORIENTATION_GLOBAL')
         row = layout.row(align=True)
-        row.operator("head_recon.stand_scan_up", text="Stand Up", icon='ORIENTATION_GLOBAL')
-        row.operator("head_recon.frame_feature_views", text="Views", icon='VIEW_ORTHO')
+        row.operator("head_recon.frame_feature_views", text="Front", icon='VIEW_ORTHO').view = 'FRONT'
+        row.operator("head_recon.frame_feature_views", text="Side").view = 'SIDE'
 
         row = layout.row(align=True)
         row.operator("head_recon.load_landmarks", text="Load", icon='FILEBROWSER')
