@@ -36,14 +36,13 @@ def test_point_cloud_becomes_vertices_shown_as_points(points_scene, tmp_path, sc
     assert len(cloud.data.vertices) == len(V) and len(cloud.data.polygons) == 0
     (modifier,) = cloud.modifiers
     assert modifier.type == 'NODES'
-    # The evaluated object is a point cloud with one point per vertex; the mesh data is untouched.
-    evaluated = cloud.evaluated_get(bpy.context.evaluated_depsgraph_get())
-    points = [g for g in evaluated.data.attributes] if evaluated.type == 'POINTCLOUD' else None
-    instances = bpy.context.evaluated_depsgraph_get().object_instances
-    clouds = [i.object for i in instances if i.object.type == 'POINTCLOUD' and i.object.original == cloud]
-    assert points is not None or clouds, "the point cloud is not evaluated as points"
-    shown = evaluated if evaluated.type == 'POINTCLOUD' else clouds[0]
-    assert len(shown.data.points) == len(V)
+    # Evaluated, the object is drawn as a point cloud with one point per vertex.
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    shown = [i.object for i in depsgraph.object_instances
+             if i.object.type == 'POINTCLOUD' and i.object.original == cloud]
+    assert shown, "the point cloud is not evaluated as points"
+    assert len(shown[0].data.points) == len(V)
+    np.testing.assert_allclose(vertex_array(cloud), V, atol=1e-6)
 
 
 @pytest.mark.parametrize("content, suffix, message", [
