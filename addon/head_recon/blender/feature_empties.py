@@ -291,13 +291,6 @@ def place_feature_points(scene, scan, layout, landmarks=None):
     return collection
 
 
-def apply_landmarks(scene, collection, points):
-    """Moves the empties to `points` (name -> xyz, scan frame, every key point): given points exactly, the rest derived and snapped."""
-    layout = layout_of(collection)
-    scan = scan_of(collection)
-    return place_feature_points(scene, scan, layout, landmarks=points)
-
-
 def follow(scene, collection, moved):
     """After the empties named in `moved` were moved: snap them, mirror eyes, re-derive driven points, move the back points."""
     layout = layout_of(collection)
