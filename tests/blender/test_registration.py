@@ -10,8 +10,8 @@ import bpy
 import head_recon
 from conftest import ADDON_DIR
 
-CLASS_NAMES = ("HEADRECON_PT_main", "HEADRECON_OT_mesh_info", "HEADRECON_OT_check_native")
-OPERATORS = ("mesh_info", "check_native")
+# Classes the add-on must always have; every class in head_recon.ui.classes is checked.
+REQUIRED_CLASSES = ("HEADRECON_PT_main", "HEADRECON_OT_mesh_info", "HEADRECON_OT_check_native")
 
 
 def operator_exists(name):
@@ -23,24 +23,36 @@ def operator_exists(name):
 
 
 def registered():
-    """Which add-on classes Blender knows, by class name (panels by type, operators by bpy.ops)."""
-    state = {cls.__name__: cls.is_registered for cls in head_recon.ui.classes}
-    state["HEADRECON_PT_main"] &= hasattr(bpy.types, "HEADRECON_PT_main")
-    state["HEADRECON_OT_mesh_info"] &= operator_exists("mesh_info")
-    state["HEADRECON_OT_check_native"] &= operator_exists("check_native")
+    """Which add-on classes Blender knows, by class name: panels by bpy.types, operators
+    by bpy.ops under their bl_idname."""
+    state = {}
+    for cls in head_recon.ui.classes:
+        known = cls.is_registered
+        if issubclass(cls, bpy.types.Panel):
+            known &= hasattr(bpy.types, cls.__name__)
+        elif issubclass(cls, bpy.types.Operator):
+            category, name = cls.bl_idname.split(".")
+            known &= category == "head_recon" and operator_exists(name)
+        state[cls.__name__] = known
     return state
 
 
+def all_classes(value):
+    return {cls.__name__: value for cls in head_recon.ui.classes}
+
+
 def test_register_and_unregister_twice(native):
-    assert registered() == {name: False for name in CLASS_NAMES}
-    assert sorted(cls.__name__ for cls in head_recon.ui.classes) == sorted(CLASS_NAMES)
+    names = [cls.__name__ for cls in head_recon.ui.classes]
+    assert set(REQUIRED_CLASSES) <= set(names)
+    assert len(names) == len(set(names))
+    assert registered() == all_classes(False)
     for _ in range(2):
         head_recon.register()
         try:
-            assert registered() == {name: True for name in CLASS_NAMES}
+            assert registered() == all_classes(True)
         finally:
             head_recon.unregister()
-        assert registered() == {name: False for name in CLASS_NAMES}
+        assert registered() == all_classes(False)
 
 
 def test_panel_lives_in_the_3d_view_sidebar(addon):
@@ -63,7 +75,7 @@ def test_registers_without_the_native_core(native):
     native.reset(module_name="_native_not_built")
     head_recon.register()
     try:
-        assert registered() == {name: True for name in CLASS_NAMES}
+        assert registered() == all_classes(True)
         assert not native.available()
     finally:
         head_recon.unregister()
