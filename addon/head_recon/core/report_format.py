@@ -61,30 +61,33 @@ def summary(report, unit_mm=1.0, max_residuals=3):
     rows = [("Total", f"{report.get('total_seconds', 0.0):.2f} s")]
     for stage, seconds in report.get("seconds", {}).items():
         rows.append((STAGE_LABELS.get(stage, stage.replace("_", " ").capitalize()), f"{seconds:.2f} s"))
-    for key, label in (("scan_to_result", "Scan to result"), ("result_to_scan", "Result to scan")):
+    for key, label in (("scan_to_result", "Scan→result"), ("result_to_scan", "Result→scan")):
         d = report.get(key)
         if d:
-            rows.append((label, f"mean {_mm(d['mean'], unit_mm)}, p95 {_mm(d['p95'], unit_mm)}, "
-                                f"max {_mm(d['max'], unit_mm)}"))
+            rows.append((label, f"{_mm(d['mean'], unit_mm)} mean"))
+            rows.append(("", f"{_mm(d['p95'], unit_mm)} p95, {float(d['max']) * unit_mm:.1f} max"))
     residuals = report.get("landmark_residuals", {})
     if residuals:
         values = np.array(list(residuals.values()), dtype=np.float64)
-        rows.append(("Landmarks", f"mean {_mm(values.mean(), unit_mm)}, max {_mm(values.max(), unit_mm)}"))
+        rows.append(("Landmarks", f"{_mm(values.mean(), unit_mm)} mean"))
         worst = sorted(residuals.items(), key=lambda item: -item[1])[:max_residuals]
         for name, value in worst:
             rows.append(("  " + name, _mm(value, unit_mm)))
-    for key, label in (("self_intersections", "Self-intersections"), ("flipped_triangles", "Flipped triangles")):
+    for key, label in (("self_intersections", "Intersections"), ("flipped_triangles", "Flipped")):
         d = report.get(key)
         if d:
-            rows.append((label, f"{d.get('after', 0)} (before repair {d.get('before_repair', 0)})"))
+            rows.append((label, f"{d.get('after', 0)} ({d.get('before_repair', 0)} before repair)"))
     if "topology_identical" in report:
-        rows.append(("Topology", "identical to the template" if report["topology_identical"] else "CHANGED"))
+        rows.append(("Topology", "as the template" if report["topology_identical"] else "CHANGED"))
     return rows
 
 
 def to_json(report, unit_mm=1.0, extra=None):
-    """The report as the JSON text stored on the result object (adds the scan unit and any `extra` keys)."""
+    """The report as the JSON text stored on the result object (adds the scan unit and any `extra` keys).
+
+    Keys keep the report's order, so the stages read in the order they ran.
+    """
     data = dict(report)
     data["scan_unit_mm"] = unit_mm
     data.update(extra or {})
-    return json.dumps(data, sort_keys=True)
+    return json.dumps(data)

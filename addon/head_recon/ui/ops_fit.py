@@ -115,7 +115,7 @@ class HEADRECON_OT_fit_head(HeadReconOperator):
             self._job.cancel()
             state.stage = "cancelling"
             return {'RUNNING_MODAL'}
-        if event.type != 'TIMER' or event.timer is not self._timer:
+        if event.type != 'TIMER':
             return {'PASS_THROUGH'}
         if state.cancel_requested:
             self._job.cancel()

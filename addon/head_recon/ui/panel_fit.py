@@ -70,7 +70,7 @@ class HEADRECON_PT_fit(bpy.types.Panel):
             box.prop(options, "align_to_basis")
         else:
             row = box.row(align=True)
-            row.prop(options, "heat_map")
+            row.prop(options, "heat_map", text="Heat Map")
             sub = row.row(align=True)
             sub.enabled = options.heat_map
             sub.prop(options, "heat_map_max_mm", text="Red")
@@ -102,10 +102,10 @@ class HEADRECON_PT_fit(bpy.types.Panel):
     def _draw_report(layout, obj, report):
         box = layout.box()
         box.label(text=f"Report: {obj.name}", icon='TEXT')
-        grid = box.grid_flow(row_major=True, columns=2, even_columns=False, align=True)
+        column = box.column(align=True)
         for label, value in report_format.summary(report, report.get("scan_unit_mm", 1.0)):
-            grid.label(text=label)
-            grid.label(text=value)
+            split = column.split(factor=0.45, align=True)
+            split.label(text=label)
+            split.label(text=value)
         if fit.HEAT_MAP_ATTRIBUTE in obj.data.attributes:
-            box.label(text="Heat map: colour attribute \"fit_error\" (Viewport Shading > Attribute)",
-                      icon='COLOR')
+            box.label(text="Heat map: attribute fit_error", icon='COLOR')

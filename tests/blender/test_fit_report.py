@@ -1,0 +1,36 @@
+"""The fit report's units, panel rows and heat map colours (core/report_format.py, no bpy needed)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from head_recon.core import report_format
+
+
+@pytest.mark.parametrize("scale, unit", [(0.000976, 1.0), (0.0102, 10.0), (0.97, 1000.0), (0.0, 1.0)])
+def test_scan_unit_is_the_registration_scale_rounded_to_a_power_of_ten(scale, unit):
+    assert report_format.scan_unit_mm({"registration": {"scale": scale}}) == unit
+
+
+def test_heat_map_runs_blue_green_red_and_greys_vertices_without_scan():
+    rgba = report_format.heat_map_colours([0.0, 1.0, 2.0, 7.0, 7.0, np.inf], 2.0, fitted=[1, 1, 1, 1, 0, 0])
+    assert np.allclose(rgba[:4, :3], [[0, 0, 1], [0, 1, 0], [1, 0, 0], [1, 0, 0]])
+    assert np.allclose(rgba[4:], report_format.NO_SCAN_COLOUR)
+    assert np.all(rgba[:, 3] == 1.0)
+    with pytest.raises(ValueError):
+        report_format.heat_map_colours([0.0], 0.0)
+
+
+def test_summary_and_json_keep_the_stage_order_and_convert_units():
+    report = {"seconds": {"register": 0.1, "fine_fit": 0.2, "repair": 0.3}, "total_seconds": 0.6,
+              "scan_to_result": {"mean": 0.5, "p95": 1.0, "max": 2.0}, "landmark_residuals": {"a": 0.1, "b": 0.3},
+              "flipped_triangles": {"after": 0, "before_repair": 4}, "topology_identical": True}
+    rows = dict(report_format.summary(report, unit_mm=10.0))
+    assert [label for label, _ in report_format.summary(report)][1:4] == ["Register", "Fine fit", "Repair"]
+    assert rows["Scan→result"] == "5.00 mm mean"
+    assert rows["Landmarks"] == "2.00 mm mean"
+    assert rows["Flipped"] == "0 (4 before repair)"
+    data = json.loads(report_format.to_json(report, 10.0, {"scan": "s"}))
+    assert list(data["seconds"]) == ["register", "fine_fit", "repair"]
+    assert data["scan_unit_mm"] == 10.0 and data["scan"] == "s"

@@ -1,0 +1,181 @@
+"""The Fit workflow in a real Blender window: place the feature points, move a key empty, fit with the panel's modal
+operator and save screenshots of the panel with the report and of the result's heat map.
+
+    xvfb-run -a -s "-screen 0 1600x1200x24" blender --factory-startup --enable-event-simulate \
+        --window-geometry 0 0 1600 1200 -P tests/ui/fit_window.py -- --scan S --landmarks L --out DIR
+
+Writes DIR/fit_panel.png, DIR/fit_result.png and DIR/fit_window.json (the sidebar and
+viewport rectangles in window pixels, origin bottom-left; the message after the fit;
+the result's vertex count). Exits 0 once everything is
+written, 1 if any step failed.
+"""
+
+import json
+import os
+import sys
+import traceback
+
+import bpy
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+ARGS = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
+
+
+def arg(name, default=None):
+    return ARGS[ARGS.index(name) + 1] if name in ARGS else default
+
+
+SCAN, LANDMARKS = arg("--scan"), arg("--landmarks")
+OUT = arg("--out", os.path.join(REPO, "out", "ui"))
+TAB_STEPS = 8
+facts = {}
+
+
+def fail(message):
+    print(f"fit_window: {message}", file=sys.stderr)
+    sys.stderr.flush()
+    os._exit(1)
+
+
+def view3d():
+    window = bpy.context.window_manager.windows[0]
+    area = next(a for a in window.screen.areas if a.type == 'VIEW_3D')
+    regions = {r.type: r for r in area.regions}
+    return window, area, regions['UI'], regions['WINDOW']
+
+
+def setup():
+    sys.path.insert(0, os.path.join(REPO, "addon"))
+    import addon_utils
+    if addon_utils.enable("head_recon", default_set=False) is None:
+        fail("could not enable the head_recon add-on")
+    window, area, _, _ = view3d()
+    window.event_simulate(type='ESC', value='PRESS')
+    window.event_simulate(type='ESC', value='RELEASE')
+    area.spaces.active.show_region_ui = True
+    for obj in list(bpy.data.objects):
+        bpy.data.objects.remove(obj)
+
+
+def show_tab():
+    window, area, sidebar, _ = view3d()
+    x, y = sidebar.x + sidebar.width - 10, sidebar.y + sidebar.height // 2
+    window.event_simulate(type='MOUSEMOVE', value='NOTHING', x=x, y=y)
+    window.event_simulate(type='LEFT_CTRL', value='PRESS', x=x, y=y)
+    for _ in range(TAB_STEPS):
+        window.event_simulate(type='WHEELDOWNMOUSE', value='PRESS', x=x, y=y, ctrl=True)
+    window.event_simulate(type='LEFT_CTRL', value='RELEASE', x=x, y=y)
+    area.tag_redraw()
+
+
+def override():
+    window, area, _, region = view3d()
+    return bpy.context.temp_override(window=window, screen=window.screen, area=area, region=region)
+
+
+def place_points():
+    scene = bpy.context.scene
+    with override():
+        bpy.ops.head_recon.import_scan(filepath=SCAN)
+        scene.head_recon.landmarks_file = LANDMARKS
+        bpy.ops.head_recon.place_feature_points()
+    scan = scene.head_recon.scan_object
+    from head_recon.blender import feature_empties
+    collection = feature_empties.points_collection(scan)
+    nose = next(o for o in collection.objects if o.get(feature_empties.POINT_PROP) == "nose_tip")
+    nose.location.x += 0.5  # a key empty moved by the artist (mm, the scan's units); it snaps back onto the scan
+    scene.head_recon_fit.landmark_source = 'EMPTIES'
+
+
+def start_fit():
+    with override():
+        result = bpy.ops.head_recon.fit_head('INVOKE_DEFAULT')
+    if result != {'RUNNING_MODAL'}:
+        fail(f"Fit Head did not start modal: {result} ({bpy.context.scene.head_recon_fit.message})")
+
+
+def wait_for_fit():
+    return bpy.context.window_manager.head_recon_fit_job.running  # True: poll again
+
+
+def show_result():
+    scene = bpy.context.scene
+    options = scene.head_recon_fit
+    facts["message"] = options.message
+    facts["is_error"] = options.message_is_error
+    result = options.result_object
+    if result is None:
+        fail(f"no result: {options.message}")
+    facts["result"] = result.name
+    facts["vertices"] = len(result.data.vertices)
+    for obj in scene.objects:
+        obj.hide_set(obj != result)
+        obj.select_set(obj == result)
+    bpy.context.view_layer.objects.active = result
+    window, area, _, _ = view3d()
+    space = area.spaces.active
+    space.shading.type = 'SOLID'
+    space.shading.color_type = 'VERTEX'
+    space.shading.light = 'STUDIO'
+    region_3d = space.region_3d
+    region_3d.view_perspective = 'ORTHO'
+    from mathutils import Euler
+    region_3d.view_rotation = Euler((1.5707963267948966, 0.0, 0.0)).to_quaternion()
+    with override():
+        bpy.ops.view3d.view_selected()
+    area.tag_redraw()
+
+
+def scroll_sidebar():
+    """Scrolls the sidebar down so the Fit panel and its report are in view."""
+    window, _, sidebar, _ = view3d()
+    x, y = sidebar.x + sidebar.width // 2, sidebar.y + sidebar.height // 2
+    window.event_simulate(type='MOUSEMOVE', value='NOTHING', x=x, y=y)
+    for _ in range(40):
+        window.event_simulate(type='WHEELDOWNMOUSE', value='PRESS', x=x, y=y)
+
+
+def screenshot(name):
+    window, area, sidebar, viewport = view3d()
+    os.makedirs(OUT, exist_ok=True)
+    path = os.path.join(OUT, name)
+    with bpy.context.temp_override(window=window, screen=window.screen, area=area):
+        bpy.ops.screen.screenshot(filepath=path)
+    if not os.path.isfile(path):
+        fail(f"no screenshot written to {path}")
+    facts["sidebar"] = [sidebar.x, sidebar.y, sidebar.width, sidebar.height]
+    facts["viewport"] = [viewport.x, viewport.y, viewport.width - sidebar.width, viewport.height]
+    facts["window"] = [window.width, window.height]
+
+
+def finish():
+    with open(os.path.join(OUT, "fit_window.json"), "w") as f:
+        json.dump(facts, f, indent=1)
+    print(f"fit_window: wrote {OUT}")
+    sys.stdout.flush()
+    os._exit(0)
+
+
+def main():
+    if bpy.app.background:
+        fail("run with a window (under xvfb-run), not with -b")
+    if not SCAN or not LANDMARKS:
+        fail("give --scan and --landmarks")
+    steps = [setup, show_tab, place_points, start_fit, wait_for_fit, show_result, lambda: None, lambda: screenshot("fit_result.png"), scroll_sidebar,
+             lambda: None, lambda: screenshot("fit_panel.png"),
+             finish]
+
+    def tick():
+        try:
+            again = steps[0]()
+            if again is not True:
+                steps.pop(0)
+        except Exception:
+            traceback.print_exc()
+            fail("a step failed")
+        return 0.5 if steps else None
+
+    bpy.app.timers.register(tick, first_interval=1.0)
+
+
+main()
