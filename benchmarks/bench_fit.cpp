@@ -10,12 +10,14 @@
 // reported timing as the peer.
 //
 //   bench_fit [BENCH_DIR [REPO_DIR]] [--landmark-noise MM] [--save DIR] [--only LETTERS]
+//             [--breakdown]
 //
 // BENCH_DIR defaults to <repo>/../shared/bench, the repository to the parent of the
 // directory holding this program. --landmark-noise is the standard deviation of the
 // placement noise of every landmark coordinate (default 0.5 mm). --save writes each scan,
 // truth and result as OBJ to DIR; --only runs the cases whose names start with one of the
-// letters (A-D, S, P). Without the benchmark data the program says so and
+// letters (A-D, S, P); --breakdown prints scan->result and the flips per template vertex
+// group. Without the benchmark data the program says so and
 // exits 0.
 
 #include <sys/resource.h>
@@ -381,11 +383,13 @@ int main(int argc, char** argv) {
   std::vector<std::string> positional;
   double landmark_noise_mm = 0.5;
   std::string save_dir, only;
+  bool breakdown = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--landmark-noise" && i + 1 < argc) landmark_noise_mm = std::atof(argv[++i]);
     else if (a == "--save" && i + 1 < argc) save_dir = argv[++i];
     else if (a == "--only" && i + 1 < argc) only = argv[++i];
+    else if (a == "--breakdown") breakdown = true;
     else positional.push_back(a);
   }
   const fs::path exe = fs::canonical("/proc/self/exe");
@@ -412,6 +416,17 @@ int main(int argc, char** argv) {
       for (int v : it->second) facial_mask[v] = 1;
     }
     const head_recon::SubdivisionResult reference = head_recon::subdivide(t.mesh, so, {}, facial_mask);
+    // The vertex group of every subdivided vertex (the group whose weight carried to it is
+    // largest; "none" for vertices in no group), for --breakdown.
+    std::vector<std::string> group_names = {"none"};
+    for (const auto& [name, ids] : t.vertex_groups) group_names.push_back(name);
+    Eigen::MatrixXd group_weights = Eigen::MatrixXd::Zero(t.mesh.V.rows(), static_cast<Eigen::Index>(group_names.size()));
+    group_weights.col(0).setConstant(0.5);
+    for (std::size_t g = 1; g < group_names.size(); ++g)
+      for (int v : t.vertex_groups.at(group_names[g])) group_weights(v, static_cast<Eigen::Index>(g)) = 1.0;
+    const Eigen::MatrixXd carried = head_recon::subdivide(t.mesh, so, group_weights).vertex_attributes;
+    std::vector<int> vertex_group(static_cast<std::size_t>(carried.rows()));
+    for (Eigen::Index v = 0; v < carried.rows(); ++v) carried.row(v).maxCoeff(&vertex_group[static_cast<std::size_t>(v)]);
 
     double load[3] = {0, 0, 0};
     getloadavg(load, 3);
@@ -473,7 +488,56 @@ int main(int argc, char** argv) {
 
       row.intersections = static_cast<Eigen::Index>(head_recon::self_intersections(fit.mesh.V, fit.mesh.F).size());
       const Eigen::MatrixXd in_generic = r.scan_to_generic.apply(fit.mesh.V);
-      row.flips = head_recon::flipped_faces(in_generic, reference.mesh.V, fit.mesh.F).size();
+      const Eigen::VectorXi flipped = head_recon::flipped_faces(in_generic, reference.mesh.V, fit.mesh.F);
+      row.flips = flipped.size();
+      if (breakdown) {
+        // Where the error is: scan -> result per vertex group of the closest result face's
+        // first corner, and the flipped faces per group.
+        const head_recon::ClosestPoints cp = result_surface.closest_points(s.scan.V);
+        std::vector<std::vector<double>> per_group(group_names.size());
+        for (Eigen::Index i = 0; i < s.scan.V.rows(); ++i) {
+          const int f = result_surface.face_of_triangle()[cp.triangles[i]];
+          per_group[static_cast<std::size_t>(vertex_group[fit.mesh.F(f, 0)])].push_back(cp.distances[i] * to_mm);
+        }
+        std::vector<int> flips_per_group(group_names.size(), 0);
+        for (Eigen::Index k = 0; k < flipped.size(); ++k) ++flips_per_group[static_cast<std::size_t>(vertex_group[fit.mesh.F(flipped[k], 0)])];
+        std::printf("  scan->result by group of the closest result face (mm):");
+        for (std::size_t g = 0; g < group_names.size(); ++g) {
+          if (per_group[g].empty() && flips_per_group[g] == 0) continue;
+          Stats st;
+          if (!per_group[g].empty()) st = mm_stats(Eigen::Map<Eigen::VectorXd>(per_group[g].data(), static_cast<Eigen::Index>(per_group[g].size())), 1.0);
+          const long long over2 = std::count_if(per_group[g].begin(), per_group[g].end(), [](double d) { return d > 2.0; });
+          std::printf("\n    %-10s %6lld pts mean %6.3f P95 %6.3f max %6.2f, >2 mm %5lld | flips %d", group_names[g].c_str(),
+                      static_cast<long long>(per_group[g].size()), st.mean, st.p95, st.max, over2, flips_per_group[g]);
+        }
+        std::printf("\n");
+        // Front-view map (generic frame, 1 cm cells, x left to right as seen, y top down) of
+        // the mean scan->result distance: ' ' no scan, '.' < 0.2 mm, ':' < 0.5, 'o' < 1,
+        // 'O' < 2, '#' >= 2 mm; then the same seen from the left side (z across).
+        const Eigen::MatrixXd G = r.scan_to_generic.apply(s.scan.V);
+        for (int view = 0; view < 2; ++view) {
+          constexpr int kCols = 24, kRows = 30;
+          std::vector<double> sum(kCols * kRows, 0.0);
+          std::vector<int> count(kCols * kRows, 0);
+          for (Eigen::Index i = 0; i < G.rows(); ++i) {
+            const double across = view == 0 ? -G(i, 0) : -G(i, 2);
+            const int c = static_cast<int>(std::floor((across + 0.12) / 0.01)), rr = static_cast<int>(std::floor((0.13 - G(i, 1)) / 0.01));
+            if (c < 0 || c >= kCols || rr < 0 || rr >= kRows) continue;
+            sum[static_cast<std::size_t>(rr * kCols + c)] += cp.distances[i] * to_mm;
+            ++count[static_cast<std::size_t>(rr * kCols + c)];
+          }
+          std::printf("  %s view, mean scan->result per 1 cm cell (x from -12 cm, y from +13 cm down):\n", view == 0 ? "front" : "side");
+          for (int rr = 0; rr < kRows; ++rr) {
+            std::printf("    |");
+            for (int c = 0; c < kCols; ++c) {
+              const int n = count[static_cast<std::size_t>(rr * kCols + c)];
+              const double m = n ? sum[static_cast<std::size_t>(rr * kCols + c)] / n : 0;
+              std::printf("%c", n == 0 ? ' ' : m < 0.2 ? '.' : m < 0.5 ? ':' : m < 1 ? 'o' : m < 2 ? 'O' : '#');
+            }
+            std::printf("|\n");
+          }
+        }
+      }
       row.report_flips = r.flipped;
       row.topology = r.topology_identical && fit.mesh.V.rows() == reference.mesh.V.rows() &&
                      fit.mesh.F == reference.mesh.F && fit.mesh.FUV == reference.mesh.FUV && fit.mesh.UV == reference.mesh.UV;

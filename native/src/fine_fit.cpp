@@ -28,7 +28,8 @@ std::string number(double value) {
   return out.str();
 }
 
-void validate(const Mesh& mesh, const Eigen::VectorXi& region, const FineFitOptions& options) {
+void validate(const Mesh& mesh, const Eigen::VectorXi& region, const ScanSurface& scan,
+              const FineFitOptions& options) {
   validate_mesh(mesh, kWhere);
   if (mesh.F.rows() == 0)
     throw InvalidInput(kWhere + ": the mesh has no faces (vertex normals need faces)");
@@ -49,12 +50,20 @@ void validate(const Mesh& mesh, const Eigen::VectorXi& region, const FineFitOpti
   if (options.smoothing_iterations < 0)
     throw InvalidInput(kWhere + ": smoothing_iterations must be >= 0, got " +
                        std::to_string(options.smoothing_iterations));
+  const Eigen::VectorXi& rejected = options.rejected_triangles;
+  if (rejected.size() != 0 && rejected.size() != scan.n_triangles())
+    throw InvalidInput(kWhere + ": rejected_triangles has " + std::to_string(rejected.size()) +
+                       " entries for " + std::to_string(scan.n_triangles()) + " scan triangles");
+  for (Index t = 0; t < rejected.size(); ++t)
+    if (rejected(t) != 0 && rejected(t) != 1)
+      throw InvalidInput(kWhere + ": rejected_triangles(" + std::to_string(t) + ") is " +
+                         std::to_string(rejected(t)) + "; use 0 or 1");
 }
 
-enum class Outcome : unsigned char { moved, no_hit, too_far, rejected_normal };
+enum class Outcome : unsigned char { moved, no_hit, too_far, rejected_normal, rejected_triangle };
 
 // What one direction's first hit offers, from worst to best.
-enum class Candidate : unsigned char { none, too_far, rejected_normal, accepted };
+enum class Candidate : unsigned char { none, too_far, rejected_normal, rejected_triangle, accepted };
 
 // Vertex neighbours along face sides in compressed rows, each neighbour once (a quad's
 // diagonals are no edges).
@@ -116,7 +125,7 @@ void smooth_displacements(const Eigen::MatrixXi& F, const Eigen::VectorXi& moved
 
 FineFitResult fine_fit(const Mesh& mesh, const Eigen::VectorXi& region, const ScanSurface& scan,
                        const FineFitOptions& options) {
-  validate(mesh, region, options);
+  validate(mesh, region, scan, options);
   const Index vertex_count = mesh.V.rows();
   const MatrixXd N = vertex_normals(mesh.V, mesh.F);
   const bool cylindrical = options.mode == ProjectionMode::cylindrical;
@@ -163,6 +172,7 @@ FineFitResult fine_fit(const Mesh& mesh, const Eigen::VectorXi& region, const Sc
 
   const bool check_angle = options.max_normal_angle_deg < 90.0;
   const double min_abs_cos = std::cos(options.max_normal_angle_deg * M_PI / 180.0);
+  const Eigen::VectorXi& rejected = options.rejected_triangles;
   std::vector<Outcome> outcome(static_cast<std::size_t>(line_count), Outcome::no_hit);
   MatrixXd target(line_count, 3);
   parallel_for(line_count, [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
@@ -175,6 +185,7 @@ FineFitResult fine_fit(const Mesh& mesh, const Eigen::VectorXi& region, const Sc
         if (check_angle && normal.squaredNorm() > 0.0 &&
             std::abs(normal.dot(hits.normals.row(l).transpose())) < min_abs_cos)
           return Candidate::rejected_normal;
+        if (rejected.size() != 0 && rejected(hits.triangles(l)) != 0) return Candidate::rejected_triangle;
         return Candidate::accepted;
       };
       const Candidate out = judge(forward, kInf);
@@ -185,6 +196,8 @@ FineFitResult fine_fit(const Mesh& mesh, const Eigen::VectorXi& region, const Sc
       if (use_out || in == Candidate::accepted) {
         outcome[static_cast<std::size_t>(l)] = Outcome::moved;
         target.row(l) = use_out ? forward.points.row(l) : backward.points.row(l);
+      } else if (out == Candidate::rejected_triangle || in == Candidate::rejected_triangle) {
+        outcome[static_cast<std::size_t>(l)] = Outcome::rejected_triangle;
       } else if (out == Candidate::rejected_normal || in == Candidate::rejected_normal) {
         outcome[static_cast<std::size_t>(l)] = Outcome::rejected_normal;
       } else if (out == Candidate::too_far || in == Candidate::too_far) {
@@ -214,6 +227,9 @@ FineFitResult fine_fit(const Mesh& mesh, const Eigen::VectorXi& region, const Sc
         break;
       case Outcome::rejected_normal:
         ++result.n_rejected_normal;
+        break;
+      case Outcome::rejected_triangle:
+        ++result.n_rejected_triangle;
         break;
     }
   }

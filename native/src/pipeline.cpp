@@ -11,6 +11,7 @@
 #include "head_recon/distance.h"
 #include "head_recon/exceptions.h"
 #include "head_recon/feature_points.h"
+#include "head_recon/nonrigid_fit.h"
 #include "head_recon/rbf.h"
 #include "head_recon/reconstruct.h"
 #include "head_recon/repair.h"
@@ -24,7 +25,7 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 /// Stages fit_head times, for the progress fraction.
-constexpr int kStageCount = 9;
+constexpr int kStageCount = 10;
 
 /// Times one stage into the report and tells the caller's progress callback, which may
 /// stop the fit.
@@ -204,6 +205,7 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
   for (const auto& [name, p] : landmarks.points)
     key.points[name] = reg.transform.apply(p.transpose()).transpose();
   const ScanSurface surface(scan.V, scan.F);
+  const ScanBoundary boundary = find_scan_boundary(surface);
   timer.done("register");
 
   // 3. Feature points: non-key from key by the two-point affine maps, back-projected onto
@@ -234,9 +236,15 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
   BackprojectOptions bo;
   bo.max_distance = 0.02;
   const Backprojection bp = backproject(derived, surface, bo);
+  // Feature points whose target is on the scan (given key points, back-projected hits)
+  // hold the non-rigid fit.
+  std::vector<int> on_scan;
+  for (const FeaturePoint& p : t.points)
+    if (landmarks_in.points.count(p.name) && key.points.count(p.name)) on_scan.push_back(p.index);
   for (size_t i = 0; i < non_key.size(); ++i) {
     if (!bp.hit[static_cast<Eigen::Index>(i)]) continue;
     targets.row(non_key[i]) = bp.points.row(static_cast<Eigen::Index>(i));
+    on_scan.push_back(non_key[i]);
     ++report.feature_points_on_scan;
   }
   Eigen::MatrixXd centres = t.positions();
@@ -264,30 +272,55 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
   rough.N.resize(0, 3);
   timer.done("rough_fit");
 
-  // 5. Subdivision, carrying the facial mask as a label.
+  // 5. Non-rigid closest-point fit of the rough fit (the template's own vertices): the
+  // facial vertices are pulled onto the scan, the rest follows through the stiffness term;
+  // the feature points on the scan hold their targets. On the subdivided mesh it costs
+  // four times as much and leaves more folds for the fine fit to make.
+  const Eigen::VectorXi facial = facial_mask(t);
+  if (options.nonrigid) {
+    Eigen::VectorXi constraint_vertices(static_cast<Eigen::Index>(on_scan.size()));
+    Eigen::MatrixXd constraint_targets(constraint_vertices.size(), 3);
+    for (size_t i = 0; i < on_scan.size(); ++i) {
+      constraint_vertices[static_cast<Eigen::Index>(i)] = t.points[static_cast<size_t>(on_scan[i])].vertex;
+      constraint_targets.row(static_cast<Eigen::Index>(i)) = targets.row(on_scan[i]);
+    }
+    const NonrigidFitResult nr = nonrigid_fit(rough, facial, surface, boundary, constraint_vertices,
+                                              constraint_targets, options.nonrigid_options);
+    rough.V = nr.V;
+    report.nonrigid_matched = nr.n_matched;
+    report.nonrigid_rejected_boundary = nr.n_rejected_boundary;
+    report.nonrigid_rejected_normal = nr.n_rejected_normal;
+    report.nonrigid_rejected_far = nr.n_rejected_far;
+  }
+  timer.done("nonrigid_fit");
+
+  // 6. Subdivision, carrying the facial mask as a label.
   SubdivideOptions so;
   so.levels = options.subdivision_levels;
-  const SubdivisionResult sub = subdivide(rough, so, {}, facial_mask(t));
+  const SubdivisionResult sub = subdivide(rough, so, {}, facial);
+  const Mesh& fitted = sub.mesh;
   timer.done("subdivide");
 
-  // 6. Fine fit of the facial vertices onto the scan.
+  // 7. Fine fit of the facial vertices onto the scan: the last millimetre, never onto the
+  // triangles at the scan's holes and border.
   FineFitOptions ff;
   ff.mode = options.mode;
   ff.max_distance = options.max_fit_distance;
-  const FineFitResult fine = fine_fit(sub.mesh, sub.labels, surface, ff);
+  ff.rejected_triangles = boundary.triangles;
+  const FineFitResult fine = fine_fit(fitted, sub.labels, surface, ff);
   report.fine_fit_moved = fine.n_moved;
   report.fine_fit_no_hit = fine.n_no_hit;
   report.fine_fit_too_far = fine.n_too_far;
   timer.done("fine_fit");
 
-  // 7. Seam smoothing between fitted and unfitted vertices.
+  // 8. Seam smoothing between fitted and unfitted vertices.
   Eigen::MatrixXd V = fine.V;
   if (fine.n_moved > 0 && fine.n_moved < sub.mesh.V.rows()) {
-    V = smooth_seam(sub.mesh.F, sub.mesh.V, fine.V, fine.moved).V;
+    V = smooth_seam(sub.mesh.F, fitted.V, fine.V, fine.moved).V;
   }
   timer.done("seam_smoothing");
 
-  // 8. Repair without changing the topology; the lip contours stay put (mouth open).
+  // 9. Repair without changing the topology; the lip contours stay put (mouth open).
   RepairOptions rep;
   rep.locked = Eigen::VectorXi::Zero(V.rows());
   for (int v : t.lips.contour_upper) rep.locked[v] = 1;
@@ -300,7 +333,7 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
   report.flipped = repaired.flipped_after;
   timer.done("repair");
 
-  // 9. Measures, taken in generic space against the scan's BVH built once above, and
+  // 10. Measures, taken in generic space against the scan's BVH built once above, and
   // scaled into the output frame's units (a similarity scales every distance alike).
   result.mesh = sub.mesh;
   result.mesh.V = V;
@@ -359,6 +392,11 @@ std::string report_json(const FitReport& r, int indent) {
       {"registration", {{"scale", r.scan_to_generic.scale}, {"rms_generic_units", r.registration_rms}}},
       {"estimated_key_points", r.estimated_key_points},
       {"feature_points_on_scan", r.feature_points_on_scan},
+      {"nonrigid_fit",
+       {{"matched", r.nonrigid_matched},
+        {"rejected_boundary", r.nonrigid_rejected_boundary},
+        {"rejected_normal", r.nonrigid_rejected_normal},
+        {"rejected_far", r.nonrigid_rejected_far}}},
       {"fine_fit", {{"moved", r.fine_fit_moved}, {"no_hit", r.fine_fit_no_hit}, {"too_far", r.fine_fit_too_far}}},
       {"vertices", r.result_vertices},
       {"faces", r.result_faces},

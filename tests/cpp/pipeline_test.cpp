@@ -103,7 +103,9 @@ TEST(Pipeline, ReportsProgressAfterEveryStageAndStopsWhenAsked) {
   ASSERT_EQ(calls.size(), fit.report.seconds.size());
   for (size_t i = 0; i < calls.size(); ++i) {
     EXPECT_EQ(calls[i].first, fit.report.seconds[i].stage);
-    if (i > 0) EXPECT_GT(calls[i].second, calls[i - 1].second);
+    if (i > 0) {
+      EXPECT_GT(calls[i].second, calls[i - 1].second);
+    }
   }
   EXPECT_DOUBLE_EQ(calls.back().second, 1.0);
 

@@ -47,6 +47,11 @@ struct FineFitOptions {
   /// its own and its moved neighbours' (face sides, Jacobi order). Damps scan noise; the
   /// moved vertices then lie near, not exactly on, the scan. Unmoved vertices stay put.
   int smoothing_iterations = 0;
+  /// Empty, or one 0/1 entry per scan triangle (ScanSurface::triangles()): a hit on a
+  /// triangle marked 1 is rejected (e.g. ScanBoundary::triangles, the triangles at the
+  /// scan's holes and crop border, where a line grazing the border would pull the vertex
+  /// onto the edge of the hole).
+  Eigen::VectorXi rejected_triangles;
 };
 
 struct FineFitResult {
@@ -61,6 +66,9 @@ struct FineFitResult {
   Eigen::Index n_too_far = 0;
   /// Region vertices whose every hit within max_distance failed the normal-angle test.
   Eigen::Index n_rejected_normal = 0;
+  /// Region vertices whose every hit within max_distance that passed the normal-angle
+  /// test is on a rejected triangle.
+  Eigen::Index n_rejected_triangle = 0;
 };
 
 /// Moves the region's vertices of `mesh` (the subdivided, rough-fitted generic; V #V by 3,
@@ -71,16 +79,18 @@ struct FineFitResult {
 /// its projection line (see ProjectionMode; in cylindrical mode outward without limit and
 /// inward up to the centre line, in normal mode both ways without limit). The first hit
 /// in each direction is a candidate if it is closer than max_distance and its triangle
-/// passes the normal-angle test; the vertex moves to the nearer candidate (the outward /
-/// along-normal one on a tie) and otherwise stays where it is, counted in exactly one of
-/// n_no_hit, n_too_far or n_rejected_normal. Vertices outside the region never move.
+/// passes the normal-angle test and is not on a rejected triangle; the vertex moves to the
+/// nearer candidate (the outward / along-normal one on a tie) and otherwise stays where it
+/// is, counted in exactly one of n_no_hit, n_too_far, n_rejected_normal or
+/// n_rejected_triangle. Vertices outside the region never move.
 /// Vertex normals come from the mesh's faces (mesh.N is not used); a vertex without a
 /// normal (no face area around it) has no line in normal mode and skips the angle test in
 /// cylindrical mode. Rays are cast in parallel batches.
 ///
 /// Throws InvalidInput for a mesh validate_mesh rejects or one without faces, a region of
 /// the wrong size or with values other than 0/1, max_distance <= 0 or NaN, a non-finite
-/// axis_origin, max_normal_angle_deg outside [0, 180] or smoothing_iterations < 0;
+/// axis_origin, max_normal_angle_deg outside [0, 180], smoothing_iterations < 0 or
+/// rejected_triangles neither empty nor one 0/1 per scan triangle;
 /// SolverError if Embree fails.
 FineFitResult fine_fit(const Mesh& mesh, const Eigen::VectorXi& region, const ScanSurface& scan,
                        const FineFitOptions& options = {});

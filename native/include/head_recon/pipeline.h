@@ -13,6 +13,7 @@
 #include "head_recon/head_template.h"
 #include "head_recon/landmarks.h"
 #include "head_recon/mesh.h"
+#include "head_recon/nonrigid_fit.h"
 #include "head_recon/registration.h"
 
 namespace head_recon {
@@ -21,8 +22,15 @@ struct FitOptions {
   int subdivision_levels = 1;                       ///< Catmull-Clark (quads) or Loop levels
   ProjectionMode mode = ProjectionMode::normal;      ///< fine-fit projection
   /// Fine fit distance threshold in generic units (metres): a vertex farther than this
-  /// from the scan along its ray stays where the rough fit put it.
-  double max_fit_distance = 0.006;
+  /// from the scan along its ray stays where the non-rigid fit put it. The non-rigid fit
+  /// leaves the face within a fraction of a millimetre of the scan, so the projection only
+  /// closes the last millimetre; a larger threshold lets rays reach across holes.
+  double max_fit_distance = 0.002;
+  /// Non-rigid closest-point fit of the rough-fitted template's facial vertices, before
+  /// the subdivision (nonrigid_fit.h); false skips it (the fine fit then starts from the
+  /// subdivided rough fit).
+  bool nonrigid = true;
+  NonrigidFitOptions nonrigid_options;
   double back_of_head_proportion = 1.0;  ///< side-view proportion for the 10 back points
   Eigen::Index max_hole_edges = 200;     ///< scan holes bounded by more edges stay open
   int reconstruction_threads = 1;        ///< Open3D Poisson threads for point clouds
@@ -47,6 +55,10 @@ struct FitReport {
   double registration_rms = 0;  ///< in generic units
   std::vector<std::string> estimated_key_points;
   Eigen::Index feature_points_on_scan = 0;  ///< back-projected hits
+  /// Non-rigid fit: facial vertices matched to the scan in its last round, and the pairs
+  /// rejected there (closest point on the scan's boundary, normals disagreeing, too far).
+  Eigen::Index nonrigid_matched = 0, nonrigid_rejected_boundary = 0, nonrigid_rejected_normal = 0,
+               nonrigid_rejected_far = 0;
   Eigen::Index fine_fit_moved = 0, fine_fit_no_hit = 0, fine_fit_too_far = 0;
   Eigen::Index intersections_before_repair = 0, intersections = 0;
   Eigen::Index flipped_before_repair = 0, flipped = 0;

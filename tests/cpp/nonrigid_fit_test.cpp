@@ -1,0 +1,205 @@
+#include "head_recon/nonrigid_fit.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include "head_recon/exceptions.h"
+#include "helpers/meshes.h"
+
+using namespace head_recon;
+
+namespace {
+
+constexpr double kA = 0.11, kB = 0.09, kC = 0.105;  // the scanned ellipsoid (metres)
+constexpr double kR = 0.1;                          // the sphere fitted to it
+
+// The front (z > z_min) of an icosphere stretched to the ellipsoid, without the triangles
+// whose centroid lies within hole_radius of the front pole (0 for no hole): an open scan
+// whose tessellation the lat-long sphere never shares.
+Mesh front_scan(double z_min, double hole_radius) {
+  Mesh sphere = test::make_icosphere(5, 1.0);
+  sphere.V.col(0) *= kA;
+  sphere.V.col(1) *= kB;
+  sphere.V.col(2) *= kC;
+  std::vector<int> kept;
+  for (Eigen::Index f = 0; f < sphere.F.rows(); ++f) {
+    Eigen::RowVector3d centroid = Eigen::RowVector3d::Zero();
+    bool front = true;
+    for (int k = 0; k < 3; ++k) {
+      centroid += sphere.V.row(sphere.F(f, k)) / 3.0;
+      front = front && sphere.V(sphere.F(f, k), 2) > z_min;
+    }
+    const bool in_hole = (centroid - Eigen::RowVector3d(0, 0, kC)).norm() < hole_radius;
+    if (front && !in_hole) kept.push_back(static_cast<int>(f));
+  }
+  Mesh scan;
+  scan.V = sphere.V;
+  scan.F.resize(static_cast<Eigen::Index>(kept.size()), 3);
+  for (std::size_t i = 0; i < kept.size(); ++i) scan.F.row(static_cast<Eigen::Index>(i)) = sphere.F.row(kept[i]);
+  return scan;
+}
+
+// The closed ellipsoid, finely tessellated, to measure distances against.
+const ScanSurface& truth() {
+  static const ScanSurface surface = [] {
+    Mesh m = test::make_icosphere(6, 1.0);
+    m.V.col(0) *= kA;
+    m.V.col(1) *= kB;
+    m.V.col(2) *= kC;
+    return ScanSurface(m.V, m.F);
+  }();
+  return surface;
+}
+
+Eigen::VectorXi front_region(const Mesh& mesh, double z_min) {
+  Eigen::VectorXi region = Eigen::VectorXi::Zero(mesh.V.rows());
+  for (Eigen::Index v = 0; v < mesh.V.rows(); ++v) region(v) = mesh.V(v, 2) > z_min ? 1 : 0;
+  return region;
+}
+
+}  // namespace
+
+TEST(NonrigidFit, BoundaryOfAGridIsItsBorder) {
+  const Mesh grid = test::make_grid(6, 4, false);
+  const ScanSurface scan(grid.V, grid.F);
+  const ScanBoundary b = find_scan_boundary(scan);
+  EXPECT_EQ(b.edges, 2 * (6 + 4));
+  EXPECT_EQ(b.vertices.sum(), 2 * (6 + 4));
+  for (Eigen::Index v = 0; v < grid.V.rows(); ++v) {
+    const double x = grid.V(v, 0), y = grid.V(v, 1);
+    const bool border = x < 1e-9 || y < 1e-9 || x > 1 - 1e-9 || y > 1 - 1e-9;
+    EXPECT_EQ(b.vertices(v), border ? 1 : 0) << v;
+  }
+  // A point on the border edge y = 0 and one just inside.
+  const ClosestPoints on = scan.closest_points((Eigen::MatrixXd(2, 3) << 0.5, -0.1, 0.0, 0.5, 0.1, 0.0).finished());
+  EXPECT_TRUE(on_scan_boundary(scan, b, on.triangles(0), on.barycentric.row(0).transpose()));
+  EXPECT_FALSE(on_scan_boundary(scan, b, on.triangles(1), on.barycentric.row(1).transpose()));
+  // A closed surface has none.
+  const Mesh sphere = test::make_icosphere(2);
+  const ScanSurface closed(sphere.V, sphere.F);
+  EXPECT_EQ(find_scan_boundary(closed).edges, 0);
+}
+
+TEST(NonrigidFit, SphereFitsTheEllipsoidScan) {
+  const Mesh sphere = test::make_ellipsoid(96, 48, kR, kR, kR);
+  const Mesh scan_mesh = front_scan(-0.01, 0.0);
+  const ScanSurface scan(scan_mesh.V, scan_mesh.F);
+  const ScanBoundary boundary = find_scan_boundary(scan);
+  const Eigen::VectorXi region = front_region(sphere, 0.0);
+  const NonrigidFitResult fit = nonrigid_fit(sphere, region, scan, boundary, {}, {});
+  double before = 0, after = 0, worst = 0;
+  int count = 0;
+  for (Eigen::Index v = 0; v < sphere.V.rows(); ++v) {
+    // Away from the region's border (z = 0), where the anchored back holds the front
+    // back by a few tenths of a millimetre over the first centimetres.
+    if (sphere.V(v, 2) < 0.05) continue;
+    before += truth().closest_points(sphere.V.row(v)).distances(0);
+    const double d = truth().closest_points(fit.V.row(v)).distances(0);
+    after += d;
+    worst = std::max(worst, d);
+    ++count;
+  }
+  before /= count;
+  after /= count;
+  EXPECT_GT(before, 0.003);   // the sphere starts millimetres off
+  EXPECT_LT(after, 0.0002);   // and ends within a fifth of a millimetre on average
+  EXPECT_LT(worst, 0.001);
+  EXPECT_GT(fit.n_matched, region.sum() * 8 / 10);
+  EXPECT_EQ(fit.rounds, 12);
+  // The back (no data, no scan behind it) moves, but stays a smooth closed surface: no
+  // vertex of it moves farther than the front's largest displacement.
+  double front_max = 0, back_max = 0;
+  for (Eigen::Index v = 0; v < sphere.V.rows(); ++v) {
+    const double d = (fit.V.row(v) - sphere.V.row(v)).norm();
+    (region(v) ? front_max : back_max) = std::max(region(v) ? front_max : back_max, d);
+  }
+  EXPECT_LE(back_max, front_max);
+}
+
+TEST(NonrigidFit, VerticesOverAHoleStaySmoothInsteadOfJoiningItsBorder) {
+  const Mesh sphere = test::make_ellipsoid(96, 48, kR, kR, kR);
+  constexpr double kHole = 0.025;
+  const Mesh scan_mesh = front_scan(-0.01, kHole);
+  const ScanSurface scan(scan_mesh.V, scan_mesh.F);
+  const ScanBoundary boundary = find_scan_boundary(scan);
+  ASSERT_GT(boundary.edges, 0);
+  const NonrigidFitResult fit = nonrigid_fit(sphere, front_region(sphere, 0.0), scan, boundary, {}, {});
+  EXPECT_GT(fit.n_rejected_boundary, 0);
+  int over_hole = 0;
+  for (Eigen::Index v = 0; v < sphere.V.rows(); ++v) {
+    const Eigen::RowVector3d p = fit.V.row(v);
+    const double from_pole = (p - Eigen::RowVector3d(0, 0, kC)).norm();
+    if (from_pole > 0.6 * kHole) continue;
+    ++over_hole;
+    // Near the ellipsoid the hole was cut from (the smooth continuation), not on the
+    // border of the hole: at least a third of the hole's radius from any scan point.
+    EXPECT_LT(truth().closest_points(p).distances(0), 0.002) << v;
+    EXPECT_GT(scan.closest_points(p).distances(0), kHole / 3) << v;
+  }
+  EXPECT_GT(over_hole, 10);
+}
+
+TEST(NonrigidFit, ConstraintsHoldTheirTargets) {
+  const Mesh sphere = test::make_ellipsoid(48, 24, kR, kR, kR);
+  const Mesh scan_mesh = front_scan(-0.01, 0.0);
+  const ScanSurface scan(scan_mesh.V, scan_mesh.F);
+  // The front pole held 3 mm in front of the scan and a back vertex (no data) held 5 mm
+  // out of the sphere.
+  Eigen::Index front = 0, back = 0;
+  for (Eigen::Index v = 0; v < sphere.V.rows(); ++v) {
+    if (sphere.V(v, 2) > sphere.V(front, 2)) front = v;
+    if (sphere.V(v, 2) < sphere.V(back, 2)) back = v;
+  }
+  Eigen::VectorXi ids(2);
+  ids << static_cast<int>(front), static_cast<int>(back);
+  Eigen::MatrixXd targets(2, 3);
+  targets << 0, 0, kC + 0.003, 0, 0, -kR - 0.005;
+  NonrigidFitOptions options;
+  options.constraint_weight = 1000;
+  const NonrigidFitResult fit =
+      nonrigid_fit(sphere, front_region(sphere, 0.0), scan, find_scan_boundary(scan), ids, targets, options);
+  EXPECT_LT((fit.V.row(front) - targets.row(0)).norm(), 0.0005);
+  EXPECT_LT((fit.V.row(back) - targets.row(1)).norm(), 0.0005);
+}
+
+TEST(NonrigidFit, BadInputIsRejected) {
+  const Mesh sphere = test::make_ellipsoid(24, 12, kR, kR, kR);
+  const Mesh scan_mesh = front_scan(-0.01, 0.0);
+  const ScanSurface scan(scan_mesh.V, scan_mesh.F);
+  const ScanBoundary boundary = find_scan_boundary(scan);
+  const Eigen::VectorXi region = front_region(sphere, 0.0);
+  EXPECT_THROW(nonrigid_fit(sphere, Eigen::VectorXi::Ones(3), scan, boundary, {}, {}), InvalidInput);
+  EXPECT_THROW(nonrigid_fit(sphere, Eigen::VectorXi::Constant(sphere.V.rows(), 2), scan, boundary, {}, {}),
+               InvalidInput);
+  EXPECT_THROW(nonrigid_fit(sphere, region, scan, boundary, Eigen::VectorXi::Constant(1, -1), Eigen::MatrixXd::Zero(1, 3)),
+               InvalidInput);
+  EXPECT_THROW(nonrigid_fit(sphere, region, scan, boundary, Eigen::VectorXi::Zero(1), Eigen::MatrixXd::Zero(2, 3)),
+               InvalidInput);
+  Eigen::MatrixXd nan_target = Eigen::MatrixXd::Zero(1, 3);
+  nan_target(0, 0) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(nonrigid_fit(sphere, region, scan, boundary, Eigen::VectorXi::Zero(1), nan_target), InvalidInput);
+  NonrigidFitOptions o;
+  o.stiffness = {};
+  EXPECT_THROW(nonrigid_fit(sphere, region, scan, boundary, {}, {}, o), InvalidInput);
+  o = {};
+  o.stiffness = {1.0, -1.0};
+  EXPECT_THROW(nonrigid_fit(sphere, region, scan, boundary, {}, {}, o), InvalidInput);
+  o = {};
+  o.max_distance_end = 0.02;  // above the start
+  EXPECT_THROW(nonrigid_fit(sphere, region, scan, boundary, {}, {}, o), InvalidInput);
+  o = {};
+  o.iterations_per_step = 0;
+  EXPECT_THROW(nonrigid_fit(sphere, region, scan, boundary, {}, {}, o), InvalidInput);
+  o = {};
+  o.max_normal_angle_deg = 200;
+  EXPECT_THROW(nonrigid_fit(sphere, region, scan, boundary, {}, {}, o), InvalidInput);
+  Mesh cloud = sphere;
+  cloud.F.resize(0, 3);
+  EXPECT_THROW(nonrigid_fit(cloud, region, scan, boundary, {}, {}), InvalidInput);
+  const Mesh other = test::make_icosphere(1);
+  const ScanSurface other_scan(other.V, other.F);
+  EXPECT_THROW(nonrigid_fit(sphere, region, scan, find_scan_boundary(other_scan), {}, {}), InvalidInput);
+}
