@@ -5,6 +5,7 @@
 
 #include "head_recon/reconstruct.h"
 
+#include <open3d/geometry/KDTreeFlann.h>
 #include <open3d/geometry/KDTreeSearchParam.h>
 #include <open3d/geometry/PointCloud.h>
 #include <open3d/geometry/TriangleMesh.h>
@@ -19,10 +20,12 @@
 #include <cmath>
 #include <memory>
 #include <sstream>
+#include <thread>
 #include <unordered_map>
 #include <utility>
 
 #include "head_recon/exceptions.h"
+#include "head_recon/parallel.h"
 
 namespace head_recon {
 
@@ -151,6 +154,13 @@ void set_normals(open3d::geometry::PointCloud& cloud, const Eigen::MatrixXd& nor
   }
 }
 
+// Threads for Open3D's Poisson solve: 0 means all hardware threads, and more than the
+// hardware has are not used (Open3D 0.16 crashes when asked for more).
+int poisson_threads(int requested) {
+  const int hardware = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  return requested <= 0 ? hardware : std::min(requested, hardware);
+}
+
 }  // namespace
 
 int poisson_depth_for_resolution(double extent, double target_resolution, int max_depth) {
@@ -179,7 +189,7 @@ ReconstructResult reconstruct_surface(const Eigen::MatrixXd& points, const Eigen
   const double diagonal = (hi - lo).norm();
   const double extent = (hi - lo).maxCoeff();
   const double resolution =
-      options.target_resolution > 0.0 ? options.target_resolution : diagonal / 400.0;
+      options.target_resolution > 0.0 ? options.target_resolution : diagonal / 200.0;
   result.depth = options.depth > 0
                      ? options.depth
                      : poisson_depth_for_resolution(extent, resolution, options.max_depth);
@@ -202,7 +212,7 @@ ReconstructResult reconstruct_surface(const Eigen::MatrixXd& points, const Eigen
     start = Clock::now();
     std::tie(surface, density) = open3d::geometry::TriangleMesh::CreateFromPointCloudPoisson(
         cloud, static_cast<size_t>(result.depth), 0.0f, 1.1f, false,
-        options.threads > 0 ? options.threads : -1);
+        poisson_threads(options.threads));
   } catch (const std::exception& error) {
     throw SolverError(std::string("reconstruct_surface: Open3D failed: ") + error.what());
   }
@@ -213,34 +223,56 @@ ReconstructResult reconstruct_surface(const Eigen::MatrixXd& points, const Eigen
 
   start = Clock::now();
   try {
-    if (options.density_trim_quantile > 0.0 && density.size() == surface->vertices_.size()) {
+    // One k-d tree over the input points gives both their spacing and each Poisson
+    // vertex's distance to them; the low-density and the far vertices go in one pass.
+    const size_t n_vertices = surface->vertices_.size();
+    std::vector<bool> remove(n_vertices, false);
+    if (options.density_trim_quantile > 0.0 && density.size() == n_vertices) {
       std::vector<double> sorted = density;
       const size_t k =
           static_cast<size_t>(options.density_trim_quantile * double(sorted.size() - 1));
       std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(k),
                        sorted.end());
       const double threshold = sorted[k];
-      std::vector<bool> low(density.size());
-      for (size_t v = 0; v < density.size(); ++v) low[v] = density[v] < threshold;
-      result.removed_low_density = std::count(low.begin(), low.end(), true);
-      surface->RemoveVerticesByMask(low);
+      for (size_t v = 0; v < n_vertices; ++v) remove[v] = density[v] < threshold;
+      result.removed_low_density = std::count(remove.begin(), remove.end(), true);
     }
 
+    const open3d::geometry::KDTreeFlann tree(cloud);
     double trim = options.trim_distance;
     if (trim <= 0.0) {
-      const std::vector<double> spacing = cloud.ComputeNearestNeighborDistance();
+      const std::ptrdiff_t n_points = static_cast<std::ptrdiff_t>(cloud.points_.size());
+      std::vector<double> spacing(cloud.points_.size(), 0.0);
+      parallel_for(n_points, [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
+        std::vector<int> index;
+        std::vector<double> distance2;
+        for (std::ptrdiff_t i = begin; i < end; ++i) {
+          if (tree.SearchKNN(cloud.points_[i], 2, index, distance2) == 2)
+            spacing[i] = std::sqrt(distance2[1]);
+        }
+      });
       double mean_spacing = 0.0;
       for (double d : spacing) mean_spacing += d;
       mean_spacing /= double(spacing.size());
-      trim = 3.0 * std::max(resolution, mean_spacing);
+      trim = std::max(1.5 * resolution, 3.0 * mean_spacing);
     }
-    open3d::geometry::PointCloud surface_points;
-    surface_points.points_ = surface->vertices_;
-    const std::vector<double> distance = surface_points.ComputePointCloudDistance(cloud);
-    std::vector<bool> far(distance.size());
-    for (size_t v = 0; v < distance.size(); ++v) far[v] = distance[v] > trim;
-    result.removed_far = std::count(far.begin(), far.end(), true);
-    surface->RemoveVerticesByMask(far);
+    std::vector<char> far(n_vertices, 0);
+    parallel_for(static_cast<std::ptrdiff_t>(n_vertices), [&](std::ptrdiff_t begin,
+                                                               std::ptrdiff_t end) {
+      std::vector<int> index;
+      std::vector<double> distance2;
+      for (std::ptrdiff_t v = begin; v < end; ++v) {
+        if (remove[v]) continue;
+        far[v] = tree.SearchKNN(surface->vertices_[v], 1, index, distance2) == 1 &&
+                 std::sqrt(distance2[0]) > trim;
+      }
+    });
+    for (size_t v = 0; v < n_vertices; ++v) {
+      if (!far[v]) continue;
+      remove[v] = true;
+      ++result.removed_far;
+    }
+    surface->RemoveVerticesByMask(remove);
 
     if (!surface->triangles_.empty() && options.min_component_fraction > 0.0) {
       const auto [cluster, cluster_size, cluster_area] = surface->ClusterConnectedTriangles();

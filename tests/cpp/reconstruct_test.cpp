@@ -117,6 +117,31 @@ TEST(Reconstruct, DepthIsTheSmallestWhoseCellMeetsTheResolution) {
   EXPECT_EQ(reconstruct_surface(P, N, options).depth, 6);
 }
 
+TEST(Reconstruct, DefaultResolutionGivesDepthEightForAFaceSizedScan) {
+  // The front of a head-sized ellipsoid (0.15 by 0.19 by 0.115 m, diagonal 0.27 m): the
+  // default resolution, diagonal / 200 = 1.34 mm, is first met by the 0.21 m / 2^8 =
+  // 0.82 mm cells of depth 8 (depth 7's are 1.63 mm).
+  Eigen::MatrixXd P = sphere_points(2000, 1.0, 0.0, nullptr);
+  P = P * Eigen::Vector3d(0.075, 0.095, 0.115).asDiagonal();
+  ReconstructOptions options;
+  options.threads = 1;
+  EXPECT_EQ(reconstruct_surface(P, Eigen::MatrixXd(), options).depth, 8);
+}
+
+TEST(Reconstruct, MoreThreadsThanTheHardwareAreNotUsed) {
+  Eigen::MatrixXd N;
+  const Eigen::MatrixXd P = sphere_points(3000, 1.0, -1.0, &N);
+  ReconstructOptions options;
+  options.depth = 6;
+  options.threads = 64;  // Open3D 0.16 itself crashes when asked for more than the hardware
+  const ReconstructResult result = reconstruct_surface(P, N, options);
+  validate_mesh(result.mesh, "reconstructed");
+  ASSERT_GT(result.mesh.F.rows(), 500);
+  const auto [worst, mean] = sphere_error(result.mesh.V, 1.0);
+  EXPECT_LT(worst, 0.034);
+  EXPECT_LT(mean, 0.01);
+}
+
 TEST(Reconstruct, FullSphereWithGivenNormals) {
   Eigen::MatrixXd N;
   const Eigen::MatrixXd P = sphere_points(3000, 1.0, -1.0, &N);

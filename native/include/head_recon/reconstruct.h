@@ -25,7 +25,12 @@ enum class NormalOrientation {
 struct ReconstructOptions {
   /// Poisson octree depth; 0 chooses it from target_resolution (see reconstruct_surface).
   int depth = 0;
-  /// Desired edge length in the scan's units; 0: 1/400 of the bounding-box diagonal.
+  /// Desired edge length in the scan's units; 0: 1/200 of the bounding-box diagonal. For a
+  /// face scan (diagonal about 0.33 m) that is 1.65 mm, depth 8: about the facial edge
+  /// length of the fit at subdivision 1 (nine in ten of the generic's facial edges are
+  /// 3.2 mm or longer, 1.6 mm once subdivided), and no finer. On the benchmark's 100k-point
+  /// cloud depth 9 took twice as long for the same fit (within 0.01 mm); depth 7 (2 mm
+  /// cells) fitted it worse.
   double target_resolution = 0.0;
   /// Deepest octree ever used; the thesis found 10 sufficient for head scans.
   int max_depth = 10;
@@ -33,8 +38,8 @@ struct ReconstructOptions {
   /// are removed; 0 keeps them all. In [0, 1).
   double density_trim_quantile = 0.02;
   /// Vertices farther than this from every input point are removed (Poisson closes the
-  /// surface behind a front-only scan). 0: 3 times the larger of target_resolution and the
-  /// mean spacing of the points.
+  /// surface behind a front-only scan). 0: 1.5 times the target resolution or 3 times the
+  /// mean spacing of the points, whichever is larger.
   double trim_distance = 0.0;
   /// Connected pieces with fewer triangles than this fraction of the largest piece are
   /// removed. In [0, 1].
@@ -45,7 +50,11 @@ struct ReconstructOptions {
   NormalOrientation orientation = NormalOrientation::towards_viewpoint;
   /// Neighbours used to estimate a normal by a local plane fit (>= 3).
   int normal_neighbours = 30;
-  /// Threads for the Poisson solve; 0: all hardware threads.
+  /// Threads for the Poisson solve; 0: all hardware threads, and never more than the
+  /// hardware has. Open3D's solver uses OpenMP, whose idle threads spin between parallel
+  /// loops unless the process was started with OMP_WAIT_POLICY=passive (libgomp reads it at
+  /// start-up; setting it later has no effect): on a busy machine more than one thread can
+  /// then be slower than one.
   int threads = 0;
 };
 
