@@ -149,10 +149,12 @@ def shrinkwrap(core, rough, mode="nearest"):
     return _copy_mesh(core, rough["to_generic"].inverse().apply(V), mesh), seconds
 
 
-def nricp(core, trimesh, template, rough, landmarks, levels=1, distance_threshold=0.01):
+def nricp(core, trimesh, template, rough, landmarks, levels=1, distance_threshold=0.01, cloud=None):
     """trimesh.registration.nricp_amberg from the generic (its key feature-point vertices
     as source landmarks, the registered key points as their targets) onto the rough fit's
-    surface; default steps, matches farther than distance_threshold (metres) ignored. It
+    surface, or onto the scan's points themselves when cloud (#P by 3, scan frame) is
+    given (nricp_amberg takes point clouds; on the reconstructed surface it is ten times
+    slower); default steps, matches farther than distance_threshold (metres) ignored. It
     runs on the unsubdivided generic (at subdivision 1 it takes minutes per case) and its
     result is subdivided like ours, so both have the same topology. Returns (core.Mesh in
     the scan frame, seconds)."""
@@ -164,8 +166,11 @@ def nricp(core, trimesh, template, rough, landmarks, levels=1, distance_threshol
     start = time.perf_counter()
     generic = template.mesh
     source = trimesh.Trimesh(np.asarray(generic.V), np.asarray(core.triangulate(generic.F)), process=False)
-    target = trimesh.Trimesh(np.asarray(rough["surface"].V), np.asarray(core.triangulate(rough["surface"].F)),
-                             process=False)
+    if cloud is not None:
+        target = trimesh.PointCloud(reg.apply(np.asarray(cloud)))
+    else:
+        target = trimesh.Trimesh(np.asarray(rough["surface"].V), np.asarray(core.triangulate(rough["surface"].F)),
+                                 process=False)
     V = np.asarray(trimesh.registration.nricp_amberg(source, target, source_landmarks=vertices,
                                                      target_positions=targets,
                                                      distance_threshold=distance_threshold))

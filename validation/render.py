@@ -50,10 +50,12 @@ def _shoot(scene, objects, shown, path, view):
     bpy.ops.render.render(write_still=True)
 
 
-def render_case(out_dir, name, scan_V, scan_F, result_V, result_F, distances, facial, centre, resolution=600):
+def render_case(out_dir, name, scan_V, scan_F, result_V, result_F, distances, facial, centre, resolution=600,
+                landmarks=None):
     """Writes NAME_{scan,result,heat}_{front,side}.png to out_dir and returns the paths.
     scan_V/result_V in the head frame (mm); scan_F must have faces (render the
-    reconstructed surface of a point cloud); distances: #result vertices (mm)."""
+    reconstructed surface of a point cloud); distances: #result vertices (mm);
+    landmarks (#L by 3, mm), when given, are drawn as yellow dots on the scan."""
     centre = np.asarray(centre, dtype=float) - np.array([0.0, 0.0, BEHIND_FACE_MM])
     bpy.ops.wm.read_factory_settings(use_empty=True)
     scene = render_generic.setup_scene(resolution)
@@ -63,10 +65,16 @@ def render_case(out_dir, name, scan_V, scan_F, result_V, result_F, distances, fa
     attribute = heat.data.color_attributes.new("distance", "FLOAT_COLOR", "POINT")
     attribute.data.foreach_set("color", heat_colours(distances, facial).astype(np.float32).ravel())
     heat.data.color_attributes.active_color = attribute
+    markers = [render_generic.add_marker("Landmark%02d" % i, tuple((np.asarray(p) - centre)[[0, 2, 1]] *
+                                                                  [0.001, -0.001, 0.001]),
+                                         render_generic.COLOURS["key"], 0.0015)
+               for i, p in enumerate(landmarks if landmarks is not None else [])]
     objects = (scan, result, heat)
     paths = []
     for what, obj in (("scan", scan), ("result", result), ("heat", heat)):
         scene.display.shading.color_type = "VERTEX" if what == "heat" else "OBJECT"
+        for m in markers:
+            m.hide_render = what != "scan"
         for view in VIEWS:
             path = os.path.join(out_dir, "%s_%s_%s.png" % (name, what, view))
             _shoot(scene, objects, obj, path, view)

@@ -110,7 +110,8 @@ def run_case(core, template, ref, case, case_dir, levels=1, with_peers=True, wit
             wrapped, s = peers.shrinkwrap(core, rough, mode)
             peer_meshes["shrinkwrap_" + mode] = (wrapped, rough["seconds"] + s)
         if with_nricp and trimesh is not None:
-            fitted_nricp, s = peers.nricp(core, trimesh, template, rough, landmarks, levels)
+            fitted_nricp, s = peers.nricp(core, trimesh, template, rough, landmarks, levels,
+                                          cloud=case.scan_V if case.is_point_cloud else None)
             peer_meshes["nricp_amberg"] = (fitted_nricp, rough["seconds"] + s)
         for name, (pm, s) in peer_meshes.items():
             pmeasure = metrics.measure(core, case, pm, ref, template)
@@ -191,7 +192,8 @@ def run(bench, out_dir, names=None, fast=False, with_peers=True, with_nricp=True
             paths = render.render_case(case_dir, case.name, surface[0], surface[1],
                                        per_case[case.name]["vertices"]["ours"], np.asarray(ref.mesh.F),
                                        per_case[case.name]["extra"]["heat"], labels,
-                                       case.truth_landmarks.mean(axis=0), 400 if fast else 600)
+                                       case.truth_landmarks.mean(axis=0), 400 if fast else 600,
+                                       case.truth_landmarks)
             entry["images"] = [os.path.relpath(p, out_dir) for p in paths]
         results["cases"].append(entry)
     with open(os.path.join(out_dir, "results.json"), "w") as fh:

@@ -45,7 +45,6 @@ def test_scan_to_result_p95_over_the_face_at_most_1_mm(ours):
     assert ours["scan_to_result"]["p95"] <= 1.0
 
 
-@pytest.mark.xfail(strict=True, reason="landmark error <= 2 mm not met yet: max 2.43 mm (chin) on the synthetic subject")
 def test_landmark_error_at_most_2_mm(ours):
     assert ours["landmarks"]["count"] >= 15
     assert ours["landmarks"]["max"] <= 2.0
