@@ -1,7 +1,8 @@
 // The whole fit against ground truth. Complete heads of the ICT Face Model (MIT, USC ICT;
 // read at run time from ../shared/bench/ict-facekit next to the repository, never part of
 // it) are blended into new identities and expressions, cut into front scans (a plane behind
-// the ears, a cut under the chin, the ears removed, three holes punched), given 0.1 mm of
+// the ears, a cut under the chin, the ears removed, only what a five-view scanner rig sees
+// kept, three holes punched), given 0.1 mm of
 // noise and a random similarity transform. The untouched head is the truth. Each scan, a
 // 200k-triangle version of one of them and a 100k-point cloud of one, is fitted by
 // head_recon::fit_head at subdivision 1; the program prints seconds per stage, peak memory,
@@ -52,6 +53,7 @@
 #include "head_recon/parallel.h"
 #include "head_recon/pipeline.h"
 #include "head_recon/registration.h"
+#include "head_recon/scan_surface.h"
 #include "head_recon/repair.h"
 #include "head_recon/scan_surface.h"
 #include "head_recon/subdivision.h"
@@ -249,6 +251,44 @@ Synthetic make_scan(const Ict& ict, const Case& c, double landmark_noise_mm) {
   std::vector<char> keep(kSkinVertices, 0);
   for (int v = 0; v < kSkinVertices; ++v)
     keep[static_cast<std::size_t>(v)] = head(v, 2) > z_cut && head(v, 1) > y_cut && !ict.ear[static_cast<std::size_t>(v)];
+  // What a scanner sees: a vertex stays only if a sensor of a five-view rig 0.5 m away
+  // (front, 35 degrees left and right, 25 degrees up and down) sees it unoccluded at less
+  // than 80 degrees from its normal. This drops what no scanner captures, such as the
+  // inside of the nostrils and the mouth.
+  {
+    const head_recon::ScanSurface skin(head, ict.F);
+    const Eigen::MatrixXd normals = head_recon::vertex_normals(head, ict.F);
+    const Eigen::RowVector3d centre = 0.5 * (lm(27) + lm(57));
+    const double pi = std::acos(-1.0);
+    std::vector<Eigen::RowVector3d> sensors;
+    for (const auto& [yaw, pitch] : std::vector<std::pair<double, double>>{{0, 0}, {35, 0}, {-35, 0}, {0, 25}, {0, -25}}) {
+      const double a = yaw * pi / 180, b = pitch * pi / 180;
+      sensors.push_back(centre + 0.5 * Eigen::RowVector3d(std::sin(a) * std::cos(b), std::sin(b), std::cos(a) * std::cos(b)));
+    }
+    std::vector<int> candidates;
+    for (int v = 0; v < kSkinVertices; ++v)
+      if (keep[static_cast<std::size_t>(v)]) candidates.push_back(v);
+    std::vector<char> seen(candidates.size(), 0);
+    for (const Eigen::RowVector3d& sensor : sensors) {
+      const Eigen::Index n = static_cast<Eigen::Index>(candidates.size());
+      Eigen::MatrixXd origins(n, 3), directions(n, 3);
+      Eigen::VectorXd reach(n);
+      for (Eigen::Index i = 0; i < n; ++i) {
+        const Eigen::RowVector3d to = head.row(candidates[static_cast<std::size_t>(i)]) - sensor;
+        origins.row(i) = sensor;
+        directions.row(i) = to.normalized();
+        reach[i] = to.norm();
+      }
+      const head_recon::RayHits hits = skin.cast_rays(origins, directions);
+      for (Eigen::Index i = 0; i < n; ++i) {
+        const int v = candidates[static_cast<std::size_t>(i)];
+        const bool facing = -normals.row(v).dot(directions.row(i)) > std::cos(80 * pi / 180);
+        if (facing && hits.distances[i] > reach[i] - 0.0002) seen[static_cast<std::size_t>(i)] = 1;
+      }
+    }
+    for (std::size_t i = 0; i < candidates.size(); ++i)
+      if (!seen[i]) keep[static_cast<std::size_t>(candidates[i])] = 0;
+  }
   Synthetic s;
   for (int v = 0; v < kSkinVertices; ++v)
     if (keep[static_cast<std::size_t>(v)]) s.region.push_back(v);
