@@ -277,7 +277,7 @@ void EmbreeDevice::check(const std::string& what) const {
 
 void ScanSurface::SceneRelease::operator()(RTCScene scene) const { rtcReleaseScene(scene); }
 
-ScanSurface::ScanSurface(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
+ScanSurface::ScanSurface(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, SurfaceBuild build) {
   if (V.rows() > 0 && F.rows() == 0) {
     throw InvalidInput(
         "scan surface: the input has no faces; a point cloud cannot be queried, reconstruct a "
@@ -331,14 +331,16 @@ ScanSurface::ScanSurface(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
   for (Eigen::Index t = 0; t < n_t; ++t) {
     for (int k = 0; k < 3; ++k) indices[3 * t + k] = static_cast<unsigned>(T_(t, k));
   }
-  rtcSetGeometryBuildQuality(geometry.get(), RTC_BUILD_QUALITY_HIGH);
+  const RTCBuildQuality quality =
+      build == SurfaceBuild::few_queries ? RTC_BUILD_QUALITY_LOW : RTC_BUILD_QUALITY_HIGH;
+  rtcSetGeometryBuildQuality(geometry.get(), quality);
   rtcCommitGeometry(geometry.get());
   device_->check("scan surface: committing the Embree geometry");
 
   scene_.reset(rtcNewScene(device));
   device_->check("scan surface: creating the Embree scene");
   rtcSetSceneFlags(scene_.get(), RTC_SCENE_FLAG_ROBUST);
-  rtcSetSceneBuildQuality(scene_.get(), RTC_BUILD_QUALITY_HIGH);
+  rtcSetSceneBuildQuality(scene_.get(), quality);
   rtcAttachGeometry(scene_.get(), geometry.get());
   rtcCommitScene(scene_.get());
   device_->check("scan surface: building the Embree BVH");

@@ -216,6 +216,33 @@ TEST(ScanSurface, ClosestPointsAgreeWithBruteForce) {
   }
 }
 
+TEST(ScanSurface, FewQueriesBuildGivesTheSameAnswers) {
+  const Mesh m = bumpy_ellipsoid();
+  const ScanSurface many(m.V, m.F);
+  const ScanSurface few(m.V, m.F, SurfaceBuild::few_queries);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> box(-2.5, 2.5);
+  const int n = 3000;
+  Eigen::MatrixXd Q(n, 3), D(n, 3);
+  for (int q = 0; q < n; ++q) {
+    Q.row(q) << box(rng), box(rng), box(rng);
+    D.row(q) = -Q.row(q);
+  }
+  const ClosestPoints a = many.closest_points(Q), b = few.closest_points(Q);
+  for (int q = 0; q < n; ++q) {
+    const double expected = brute_distance(m, Q.row(q).transpose());
+    ASSERT_NEAR(b.distances[q], expected, 1e-11) << "query " << q;
+    EXPECT_NEAR(a.distances[q], b.distances[q], 1e-11) << "query " << q;
+  }
+  // Rays towards the centre from inside and outside hit the same triangles at the same place.
+  const RayHits ha = many.cast_rays(Q, D), hb = few.cast_rays(Q, D);
+  ASSERT_EQ(ha.hit.count(), hb.hit.count());
+  for (int q = 0; q < n; ++q) {
+    if (!ha.hit[q]) continue;
+    EXPECT_NEAR(ha.distances[q], hb.distances[q], 1e-9) << "ray " << q;
+  }
+}
+
 TEST(ScanSurface, MaxDistanceLeavesFarQueriesUnmatched) {
   const Mesh grid = test::make_grid(4, 4, /*quads=*/false);
   const ScanSurface surface(grid.V, grid.F);

@@ -72,6 +72,17 @@ struct ClosestPoints {
   Eigen::MatrixXd barycentric;  ///< #Q by 2 (u, v) as in RayHit
 };
 
+/// How much work the BVH build spends to make later queries fast.
+enum class SurfaceBuild {
+  /// Embree's high-quality (spatial-split) build: for a surface asked hundreds of thousands
+  /// of queries. On 299k triangles it builds in 0.16 s of processor time and answers 1M
+  /// closest-point queries about 10% faster than the low-quality build.
+  many_queries,
+  /// Embree's low-quality build: about 3 times faster to build (0.06 s on 299k triangles),
+  /// for a surface asked a few thousand queries (back-projection, fine fitting).
+  few_queries,
+};
+
 /// A triangle (or quad-dominant) mesh with an Embree BVH for ray casts and closest-point
 /// queries. Build once, query many times; queries are const and may run concurrently.
 /// Non-copyable (it owns the Embree scene), movable; a moved-from surface throws on use.
@@ -81,8 +92,9 @@ class ScanSurface {
   /// with -1 padding triangles; quads are split along the 0-2 diagonal). Throws
   /// InvalidInput if V is empty or holds NaN/Inf, if F has no faces (a point cloud cannot
   /// be queried: reconstruct a surface first) or out-of-range indices; SolverError if
-  /// Embree fails.
-  explicit ScanSurface(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F);
+  /// Embree fails. `build` trades build time against query time; answers are the same.
+  explicit ScanSurface(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
+                       SurfaceBuild build = SurfaceBuild::many_queries);
 
   ScanSurface(ScanSurface&&) noexcept = default;
   ScanSurface& operator=(ScanSurface&&) noexcept = default;
