@@ -332,17 +332,20 @@ std::vector<float> triangle_boxes(const Eigen::MatrixXd& V, const Eigen::MatrixX
   return bounds;
 }
 
-// A BVH scene of user boxes (`bounds` must outlive it).
-ScenePtr box_scene(const EmbreeDevice& device, std::vector<float>& bounds) {
+// A BVH scene of user boxes (`bounds` must outlive it), built at the given quality.
+ScenePtr box_scene(const EmbreeDevice& device, std::vector<float>& bounds,
+                   RTCBuildQuality quality) {
   GeometryPtr geometry(rtcNewGeometry(device.handle(), RTC_GEOMETRY_TYPE_USER));
   device.check("self_intersections: creating the Embree geometry");
   rtcSetGeometryUserPrimitiveCount(geometry.get(), static_cast<unsigned>(bounds.size() / 6));
   rtcSetGeometryUserData(geometry.get(), bounds.data());
   rtcSetGeometryBoundsFunction(geometry.get(), &triangle_bounds, nullptr);
+  rtcSetGeometryBuildQuality(geometry.get(), quality);
   rtcCommitGeometry(geometry.get());
   device.check("self_intersections: committing the Embree geometry");
   ScenePtr scene(rtcNewScene(device.handle()));
   device.check("self_intersections: creating the Embree scene");
+  rtcSetSceneBuildQuality(scene.get(), quality);
   rtcAttachGeometry(scene.get(), geometry.get());
   rtcCommitScene(scene.get());
   device.check("self_intersections: building the Embree BVH");
@@ -389,8 +392,12 @@ std::vector<std::pair<int, int>> collide(const Eigen::MatrixXd& V, const Triangu
   state.subset = subset;
   state.candidates = candidates;
   const std::shared_ptr<EmbreeDevice> device = EmbreeDevice::shared();
-  const ScenePtr others_scene = box_scene(*device, others);
-  const ScenePtr part_scene = subset ? box_scene(*device, part) : nullptr;
+  // The whole mesh's BVH is built once per repair at Embree's default quality; the small
+  // BVHs of each round's moved triangles and their surroundings are built with the fast
+  // low-quality builder, which costs less than the collision time it gives away.
+  const RTCBuildQuality quality = subset ? RTC_BUILD_QUALITY_LOW : RTC_BUILD_QUALITY_MEDIUM;
+  const ScenePtr others_scene = box_scene(*device, others, quality);
+  const ScenePtr part_scene = subset ? box_scene(*device, part, quality) : nullptr;
   rtcCollide(subset ? part_scene.get() : others_scene.get(), others_scene.get(), &collide_pairs,
              &state);
   device->check("self_intersections: Embree collision");
