@@ -48,7 +48,7 @@ def parse(argv):
     parser.add_argument("--subdiv", type=int, default=1, help="subdivision levels (0-3, default 1)")
     parser.add_argument("--mode", choices=("normal", "cylindrical"), default="normal")
     parser.add_argument("--template", default="", help="template directory or JSON (default: the generic head)")
-    parser.add_argument("--max-fit-distance", type=float, default=0.006, help="template units (default 0.006)")
+    parser.add_argument("--max-fit-distance", type=float, default=0.002, help="template units (default 0.002)")
     parser.add_argument("--no-heat-map", action="store_true", help="no fit_error colour attribute")
     parser.add_argument("--heat-map-max-mm", type=float, default=2.0, help="distance shown red (default 2 mm)")
     parser.add_argument("--z-up", action="store_true", help="the scan file is z up (default: y up)")

@@ -7,10 +7,18 @@
 HEAD_RECON_BINDINGS(pipeline) {
   namespace py = pybind11;
   using namespace head_recon;
+  py::dict defaults;
+  const FitOptions d;
+  defaults["subdivision_levels"] = d.subdivision_levels;
+  defaults["mode"] = d.mode == ProjectionMode::normal ? "normal" : "cylindrical";
+  defaults["max_fit_distance"] = d.max_fit_distance;
+  defaults["back_of_head_proportion"] = d.back_of_head_proportion;
+  m.attr("FIT_DEFAULTS") = defaults;
   m.def(
       "fit_head",
       [](const Mesh& scan, const Landmarks& landmarks, const HeadTemplate& t, int subdivision_levels,
-         const std::string& mode, double max_fit_distance, bool output_in_scan_frame, py::object progress) {
+         const std::string& mode, double max_fit_distance, bool output_in_scan_frame, py::object progress,
+         double back_of_head_proportion) {
         FitOptions options;
         options.subdivision_levels = subdivision_levels;
         if (mode == "normal") {
@@ -22,6 +30,7 @@ HEAD_RECON_BINDINGS(pipeline) {
         }
         options.max_fit_distance = max_fit_distance;
         options.output_in_scan_frame = output_in_scan_frame;
+        options.back_of_head_proportion = back_of_head_proportion;
         // The callback runs on this thread with the GIL released around the fit: take it
         // back for the call. A callback that raises stops the fit like one returning False.
         std::string callback_error;
@@ -55,6 +64,7 @@ HEAD_RECON_BINDINGS(pipeline) {
       py::arg("scan"), py::arg("landmarks"), py::arg("template"), py::arg("subdivision_levels") = 1,
       py::arg("mode") = "normal", py::arg("max_fit_distance") = FitOptions{}.max_fit_distance,
       py::arg("output_in_scan_frame") = true, py::arg("progress") = py::none(),
+      py::arg("back_of_head_proportion") = FitOptions{}.back_of_head_proportion,
       "The whole fit: the template fitted to a scan (mesh or point cloud) from its landmarks.\n"
       "Returns (mesh, fitted, report): the result with the template's subdivided topology,\n"
       "a #V int array (1 where the fine fit moved the vertex onto the scan) and a report dict\n"

@@ -228,9 +228,15 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
                            " from the scan surface after registration; place it on the face");
   }
   Eigen::MatrixXd targets = derive_feature_points(t, key);
+  // Non-key points the landmarks give (placed by hand) are used as given, not derived;
+  // like the derived ones they are then back-projected onto the scan.
   std::vector<int> non_key;
-  for (const FeaturePoint& p : t.points)
-    if (!p.key && !key.points.count(p.name)) non_key.push_back(p.index);
+  for (const FeaturePoint& p : t.points) {
+    if (p.key) continue;
+    non_key.push_back(p.index);
+    const auto given = key.points.find(p.name);
+    if (given != key.points.end()) targets.row(p.index) = given->second.transpose();
+  }
   Eigen::MatrixXd derived(static_cast<Eigen::Index>(non_key.size()), 3);
   for (size_t i = 0; i < non_key.size(); ++i) derived.row(static_cast<Eigen::Index>(i)) = targets.row(non_key[i]);
   BackprojectOptions bo;
@@ -240,7 +246,7 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
   // hold the non-rigid fit.
   std::vector<int> on_scan;
   for (const FeaturePoint& p : t.points)
-    if (landmarks_in.points.count(p.name) && key.points.count(p.name)) on_scan.push_back(p.index);
+    if (p.key && landmarks_in.points.count(p.name) && key.points.count(p.name)) on_scan.push_back(p.index);
   for (size_t i = 0; i < non_key.size(); ++i) {
     if (!bp.hit[static_cast<Eigen::Index>(i)]) continue;
     targets.row(non_key[i]) = bp.points.row(static_cast<Eigen::Index>(i));

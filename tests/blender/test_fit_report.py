@@ -34,3 +34,11 @@ def test_summary_and_json_keep_the_stage_order_and_convert_units():
     data = json.loads(report_format.to_json(report, 10.0, {"scan": "s"}))
     assert list(data["seconds"]) == ["register", "fine_fit", "repair"]
     assert data["scan_unit_mm"] == 10.0 and data["scan"] == "s"
+
+
+def test_python_fit_defaults_are_the_native_ones():
+    from head_recon.core import fit_job, native
+    defaults = native.module().FIT_DEFAULTS
+    settings = fit_job.FitSettings()
+    for name in ("subdivision_levels", "mode", "max_fit_distance", "back_of_head_proportion"):
+        assert getattr(settings, name) == defaults[name], name

@@ -136,3 +136,31 @@ TEST(Pipeline, ReportJsonHoldsTheMeasures) {
   EXPECT_EQ(json.find('\n'), std::string::npos);
   EXPECT_NE(report_json(r, 2).find('\n'), std::string::npos);
 }
+
+TEST(Pipeline, UsesNonKeyPointsPlacedByHand) {
+  const HeadTemplate& t = generic();
+  Case c = make_case();
+  // A non-key point on the cheek, placed by hand 6 mm below where its drivers put it: the
+  // result's vertex of that point follows the hand, not the derivation.
+  const FeaturePoint* cheek = nullptr;
+  for (const FeaturePoint& p : t.points)
+    if (!p.key && p.position.z() > 0.05 && std::abs(p.position.x()) > 0.03 && std::abs(p.position.x()) < 0.05 &&
+        p.position.y() < 0.0 && p.position.y() > -0.04) {
+      cheek = &p;
+      break;
+    }
+  ASSERT_NE(cheek, nullptr);
+  const FitResult plain = fit_head(c.scan, c.landmarks, t);
+  // The truth surface 6 mm below the plain fit's vertex, in the scan frame.
+  const ScanSurface truth(c.truth, t.mesh.F);
+  const Eigen::RowVector3d plain_generic =
+      c.generic_to_scan.inverse().apply(plain.mesh.V.row(cheek->vertex)) - Eigen::RowVector3d(0, 0.006, 0);
+  const Eigen::RowVector3d placed_generic = truth.closest_points(plain_generic).points.row(0);
+  const Eigen::Vector3d placed = c.generic_to_scan.apply(placed_generic).transpose();
+  c.landmarks.points[cheek->name] = placed;
+  const FitResult moved = fit_head(c.scan, c.landmarks, t);
+  const double to_placed = (moved.mesh.V.row(cheek->vertex).transpose() - placed).norm();
+  const double plain_to_placed = (plain.mesh.V.row(cheek->vertex).transpose() - placed).norm();
+  EXPECT_GT(plain_to_placed, 4.0);  // mm: the derivation alone does not put it there
+  EXPECT_LT(to_placed, 2.0) << cheek->name;  // the pipeline's landmark target
+}

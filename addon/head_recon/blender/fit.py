@@ -223,7 +223,7 @@ def finish(request, job):
 
 
 def fit_object(scan, landmarks=None, landmarks_file="", template_json="", template_object=None,
-               subdivision_levels=1, mode="normal", max_fit_distance=0.006, heat_map=True, heat_map_max_mm=2.0,
+               subdivision_levels=1, mode="normal", max_fit_distance=0.002, heat_map=True, heat_map_max_mm=2.0,
                add_to=None, align_to_basis=True, shape_key_name="", collection=None, scene=None):
     """Fits the template to a scan object, synchronously; returns the new result object, or `add_to` with a new shape key.
 
@@ -284,7 +284,9 @@ def request_from_scene(scene):
     request = FitRequest(
         scan=scan, template_json=template_json, template_object=template_object,
         settings=fit_job.FitSettings(subdivision_levels=levels, mode=mode,
-                                     max_fit_distance=options.max_fit_distance),
+                                     max_fit_distance=options.max_fit_distance,
+                                     back_of_head_proportion=getattr(getattr(scene, "head_recon", None),
+                                                                     "back_of_head_proportion", 1.0)),
         heat_map=options.heat_map, heat_map_max_mm=options.heat_map_max_mm,
         add_to=options.target_object if options.add_to_existing else None,
         align_to_basis=options.align_to_basis, scene=scene)
@@ -300,5 +302,6 @@ def request_from_scene(scene):
         if collection is None:
             raise InputError(f"'{scan.name}' has no feature points: press Place Feature Points, "
                              f"or take the landmarks from a file.")
-        request.landmarks = feature_empties.landmarks_from_empties(collection)
+        # Derived points too: one the user moved by hand is fitted where it was put.
+        request.landmarks = feature_empties.landmarks_from_empties(collection, include_derived=True)
     return request

@@ -28,7 +28,7 @@ class HeadReconFitSettings(bpy.types.PropertyGroup):
         name="Scan", type=bpy.types.Object, poll=_is_mesh,
         description="The scan to fit when the scene has no Head Recon scan setting")
     max_fit_distance: FloatProperty(
-        name="Max Fit Distance", default=0.006, min=0.0005, soft_max=0.03, precision=4,
+        name="Max Fit Distance", default=0.002, min=0.0005, soft_max=0.03, precision=4,
         description="Farthest a vertex is moved onto the scan by the fine fit, in template units (metres for the generic head)")
 
     # --- Output ---

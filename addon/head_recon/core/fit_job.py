@@ -30,7 +30,8 @@ class FitSettings:
 
     subdivision_levels: int = 1
     mode: str = "normal"
-    max_fit_distance: float = 0.006  # template units (metres for the generic head)
+    max_fit_distance: float = 0.002  # template units (metres for the generic head); the native default
+    back_of_head_proportion: float = 1.0  # side-view proportion of the 10 back-of-head points
 
     def check(self):
         """Raises InputError for values the fit cannot use."""
@@ -40,6 +41,8 @@ class FitSettings:
             raise InputError(f"Subdivision levels must be 0 to 3, got {self.subdivision_levels}.")
         if not self.max_fit_distance > 0:
             raise InputError(f"Max fit distance must be positive, got {self.max_fit_distance}.")
+        if not self.back_of_head_proportion >= 0:
+            raise InputError(f"Back-of-head proportion must be 0 or more, got {self.back_of_head_proportion}.")
 
 
 @dataclasses.dataclass
@@ -170,7 +173,7 @@ class FitJob:
                 mesh, fitted, report = core.fit_head(
                     self._scan, self._landmarks, self._template, subdivision_levels=int(s.subdivision_levels),
                     mode=s.mode, max_fit_distance=float(s.max_fit_distance), output_in_scan_frame=True,
-                    progress=self._on_progress)
+                    progress=self._on_progress, back_of_head_proportion=float(s.back_of_head_proportion))
         except core.Cancelled as exc:
             raise FitCancelled(_cancel_message(str(exc), self._cancel.is_set())) from exc
         self.progress = ("carrying vertex groups", 1.0)
