@@ -55,7 +55,8 @@ def comparable_seconds(report):
     return float(sum(s for k, s in report["seconds"].items() if k not in NOT_IN_THESIS_SUM))
 
 
-def _copy_mesh(core, V, like):
+def mesh_like(core, V, like):
+    """A core.Mesh with positions V and the faces, UVs and UV faces of `like`."""
     mesh = core.Mesh(np.asarray(V, dtype=float), np.asarray(like.F))
     mesh.UV = like.UV
     mesh.FUV = like.FUV
@@ -99,7 +100,7 @@ def rough_fit(core, template, scan, landmarks, levels=1):
         displacements = np.vstack([displacements, back - back_centres])
         centre_region = np.concatenate([centre_region, np.full(len(back), 2, dtype=np.int32)])
     rough = core.deform_by_regions(np.asarray(template.mesh.V), vertex_region, centres, displacements, centre_region)
-    sub = core.subdivide(_copy_mesh(core, rough, template.mesh), levels=levels,
+    sub = core.subdivide(mesh_like(core, rough, template.mesh), levels=levels,
                          labels=metrics.facial_mask(template))
     return {"surface": surface, "to_generic": reg, "mesh": sub.mesh, "labels": np.asarray(sub.labels),
             "seconds": time.perf_counter() - start}
@@ -146,7 +147,7 @@ def shrinkwrap(core, rough, mode="nearest"):
         for m in meshes:
             bpy.data.meshes.remove(m)
     V = V.reshape(-1, 3)
-    return _copy_mesh(core, rough["to_generic"].inverse().apply(V), mesh), seconds
+    return mesh_like(core, rough["to_generic"].inverse().apply(V), mesh), seconds
 
 
 def nricp(core, trimesh, template, rough, landmarks, levels=1, distance_threshold=0.01, cloud=None):
@@ -167,13 +168,14 @@ def nricp(core, trimesh, template, rough, landmarks, levels=1, distance_threshol
     generic = template.mesh
     source = trimesh.Trimesh(np.asarray(generic.V), np.asarray(core.triangulate(generic.F)), process=False)
     if cloud is not None:
-        target = trimesh.PointCloud(reg.apply(np.asarray(cloud)))
+        # A Trimesh without faces: trimesh 4.5's nricp_amberg reads .faces of its target.
+        target = trimesh.Trimesh(reg.apply(np.asarray(cloud)), np.zeros((0, 3), dtype=np.int64), process=False)
     else:
         target = trimesh.Trimesh(np.asarray(rough["surface"].V), np.asarray(core.triangulate(rough["surface"].F)),
                                  process=False)
     V = np.asarray(trimesh.registration.nricp_amberg(source, target, source_landmarks=vertices,
                                                      target_positions=targets,
                                                      distance_threshold=distance_threshold))
-    fitted = core.subdivide(_copy_mesh(core, V, generic), levels=levels).mesh
+    fitted = core.subdivide(mesh_like(core, V, generic), levels=levels).mesh
     seconds = time.perf_counter() - start
-    return _copy_mesh(core, reg.inverse().apply(np.asarray(fitted.V)), fitted), seconds
+    return mesh_like(core, reg.inverse().apply(np.asarray(fitted.V)), fitted), seconds

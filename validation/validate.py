@@ -101,7 +101,7 @@ def run_case(core, template, ref, case, case_dir, levels=1, with_peers=True, wit
 
     if with_peers:
         rough = peers.rough_fit(core, template, scan, landmarks, levels)
-        rough_mesh = peers._copy_mesh(core, rough["to_generic"].inverse().apply(np.asarray(rough["mesh"].V)),
+        rough_mesh = peers.mesh_like(core, rough["to_generic"].inverse().apply(np.asarray(rough["mesh"].V)),
                                       rough["mesh"])
         extra["surface_head"] = (case.to_scan.inverse_apply(rough["to_generic"].inverse().apply(
             np.asarray(rough["surface"].V))), np.asarray(rough["surface"].F))
