@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Builds everything (via setup.sh) and runs every test: the C++ tests through CTest, then
-# the Python tests inside Debian's Blender (pytest, run by tests/blender/run_tests.py).
+# the Python tests inside Debian's Blender 3.4 (pytest, run by tests/blender/run_tests.py),
+# then the same tests with PyPI's bpy 4.5 LTS (current Blender; installed by setup.sh).
 # Exits non-zero if any test fails.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -14,3 +15,7 @@ ctest --test-dir "$build_dir" --output-on-failure -j "$(nproc)"
 echo "== Python tests inside Blender =="
 HEAD_RECON_BUILD_DIR="$build_dir" blender -b --factory-startup --python-exit-code 1 \
   -P "$here/tests/blender/run_tests.py" -- "$@"
+
+echo "== Python tests with PyPI's bpy (Blender 4.5 LTS) =="
+HEAD_RECON_BUILD_DIR="$build_dir" "${HEAD_RECON_OPT:-/opt/head_recon}/bpy45/bin/python" \
+  "$here/tests/blender/run_tests_bpy.py" "$@"

@@ -2,7 +2,10 @@
 # Installs every Debian 12 package head_recon needs (as root, idempotent), then configures
 # and builds the native core, the Python module, the CLI and the tests with CMake.
 #   bash scripts/setup.sh            install what is missing, configure, build
-#   HEAD_RECON_SKIP_APT=1 ...        build only (no package check)
+#   HEAD_RECON_SKIP_APT=1 ...        build only (no Debian or PyPI package check)
+# PyPI packages go into folders of their own under /opt/head_recon (HEAD_RECON_OPT), never
+# into Debian's Python: trimesh for the validation's nricp_amberg peer (pydeps/), and PyPI's
+# bpy 4.5 LTS in a venv (bpy45/), which runs the add-on's tests in current Blender.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build_dir="${HEAD_RECON_BUILD_DIR:-$here/build}"
@@ -11,6 +14,7 @@ packages=(
   build-essential cmake ninja-build pkg-config
   libeigen3-dev libopenmesh-dev libembree-dev libopen3d-dev libtbb-dev
   pybind11-dev python3-dev python3-numpy python3-pytest
+  python3-pip python3-venv python3-scipy python3-rtree
   nlohmann-json3-dev libgtest-dev libbenchmark-dev
   blender xvfb xauth imagemagick
 )
@@ -32,6 +36,21 @@ if [ "${HEAD_RECON_SKIP_APT:-0}" != "1" ]; then
     "${sudo_cmd[@]}" apt-get install -y -q "${missing[@]}"
   else
     echo "setup: all ${#packages[@]} Debian packages are installed"
+  fi
+fi
+
+opt="${HEAD_RECON_OPT:-/opt/head_recon}"
+trimesh_version=4.5.3
+bpy_version=4.5.15
+if [ "${HEAD_RECON_SKIP_APT:-0}" != "1" ]; then
+  if ! PYTHONPATH="$opt/pydeps" /usr/bin/python3 -c "import trimesh, sys; sys.exit(trimesh.__version__ != '$trimesh_version')" 2>/dev/null; then
+    echo "setup: installing trimesh $trimesh_version from PyPI into $opt/pydeps"
+    /usr/bin/python3 -m pip install -q --root-user-action=ignore --target "$opt/pydeps" --no-deps --upgrade "trimesh==$trimesh_version"
+  fi
+  if ! "$opt/bpy45/bin/python" -c "import bpy, sys; sys.exit(bpy.app.version[:2] != (4, 5))" 2>/dev/null; then
+    echo "setup: installing bpy $bpy_version (Blender 4.5 LTS as a module) from PyPI into $opt/bpy45"
+    /usr/bin/python3 -m venv "$opt/bpy45"
+    "$opt/bpy45/bin/pip" install -q --root-user-action=ignore "bpy==$bpy_version" "numpy==1.26.4" "pytest==9.2.0"
   fi
 fi
 

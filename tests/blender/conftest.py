@@ -14,6 +14,16 @@ if ADDON_DIR not in sys.path:
 import head_recon  # noqa: E402
 
 
+def blender_binary():
+    """The blender program running these tests, or "" when bpy is PyPI's module (which has none)."""
+    binary = bpy.app.binary_path
+    return binary if binary and os.path.basename(binary).startswith("blender") else ""
+
+
+# For tests that start the blender program (a window under Xvfb, a second Blender).
+needs_blender_binary = pytest.mark.skipif(not blender_binary(), reason="needs the blender program, not the bpy module")
+
+
 @pytest.fixture
 def native():
     """head_recon.core.native, loaded afresh and restored to the real module afterwards."""

@@ -13,7 +13,7 @@ import subprocess
 import bpy
 import numpy as np
 
-from conftest import REPO
+from conftest import REPO, needs_blender_binary
 
 SCRIPT = os.path.join(REPO, "tests", "ui", "screenshot_panel.py")
 
@@ -42,6 +42,7 @@ def screenshot(tmp_path, missing):
 
 
 
+@needs_blender_binary
 def test_panel_draws_both_states_in_a_window(tmp_path):
     present, log = screenshot(tmp_path, missing=False)
     missing, missing_log = screenshot(tmp_path, missing=True)

@@ -12,7 +12,7 @@ import subprocess
 import bpy
 import numpy as np
 
-from conftest import REPO
+from conftest import REPO, needs_blender_binary
 from head_recon.core import feature_layout
 
 SCRIPT = os.path.join(REPO, "tests", "ui", "screenshot_points.py")
@@ -29,6 +29,7 @@ def image_pixels(path):
     return pixels.reshape(height, width, 4)[..., :3]
 
 
+@needs_blender_binary
 def test_points_workflow_in_a_window(tmp_path):
     command = ["xvfb-run", "-a", "-s", "-screen 0 1600x1000x24", bpy.app.binary_path,
                "--factory-startup", "--enable-event-simulate", "--window-geometry", "0", "0", "1600", "1000",

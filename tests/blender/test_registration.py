@@ -8,7 +8,7 @@ import addon_utils
 import bpy
 
 import head_recon
-from conftest import ADDON_DIR
+from conftest import ADDON_DIR, needs_blender_binary
 
 # Classes the add-on must always have; every class in head_recon.ui.classes is checked.
 REQUIRED_CLASSES = ("HEADRECON_PT_main", "HEADRECON_OT_mesh_info", "HEADRECON_OT_check_native")
@@ -101,6 +101,7 @@ def test_version_matches_the_native_core(native):
     assert native.module().version() == ".".join(map(str, head_recon.bl_info["version"]))
 
 
+@needs_blender_binary
 def test_reload_scripts_picks_up_every_layer():
     # In a separate Blender: reloading replaces the project's classes, which would confuse later tests here.
     code = (
