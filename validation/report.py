@@ -94,7 +94,7 @@ def markdown(results):
                         str(ours["self_intersections"]), str(ours["flips"]),
                         "yes" if ours["topology_identical"] else "NO", _f(ours["seconds"], 2)]
                        + ["%s (×%s, t×%s)" % (_f(case["methods"][p]["scan_to_result"]["mean"]),
-                                              _f(ratios(case)[p][0], 1), _f(ratios(case)[p][2], 1))
+                                              _f(ratios(case)[p][0], 2), _f(ratios(case)[p][2], 2))
                           if p in case["methods"] else "-"
                           for p in ("shrinkwrap_nearest", "shrinkwrap_project", "nricp_amberg")]
                        + ["%s (×%s); t×%s" % (_f(tm["in_out_mean"], 4),
