@@ -13,7 +13,8 @@ frame into the scan's. Sources:
   another face (samples/make_sample.py's another_person), scanned as a front range
   image so the scan has its own tessellation.
 
-Every scan is front-only (a plane behind the jaw line, a cut under the chin, no ears),
+Every scan is front-only (a plane behind the jaw line, a cut under the chin, no ears,
+only what a scanner in front or below the sides sees),
 has holes at both eyes, both nostrils and under the chin, 0.1 mm of noise along the
 normals and a random similarity (any rotation, scale 0.8-1.25, translation up to 300 mm).
 No bpy here: NumPy and the native core only.
@@ -181,6 +182,22 @@ def punch_holes(V, keep, holes):
     return inside
 
 
+SCANNER_VIEWS = ((0.0, 0.0, 1.0), (0.45, -0.35, 0.82), (-0.45, -0.35, 0.82))
+
+
+def visible(core, V, F, views=SCANNER_VIEWS, offset=0.05):
+    """#V bool: vertices that a scanner looking from one of the view directions (unit,
+    towards the scanner; front and two from below the sides) sees, i.e. whose ray towards
+    it leaves the surface unhit. Drops what no scanner sees: the inside of the nostrils,
+    of the mouth and of the eye sockets."""
+    surface = core.ScanSurface(V, F)
+    seen = np.zeros(len(V), dtype=bool)
+    for view in views:
+        d = np.tile(np.asarray(view, dtype=float) / np.linalg.norm(view), (len(V), 1))
+        seen |= ~np.asarray(surface.cast_rays(V + offset * d, d)["hit"])
+    return seen
+
+
 def front_scan(core, V, F, lm, extra_removed=None, behind_jaw=30.0, below_chin=20.0):
     """Front-only scan faces of a complete head (mm, head frame): vertices in front of a
     plane behind_jaw mm behind the iBUG 0/16 jaw points, above a cut below_chin mm under
@@ -191,6 +208,7 @@ def front_scan(core, V, F, lm, extra_removed=None, behind_jaw=30.0, below_chin=2
     keep = (V[:, 2] > z_cut) & (V[:, 1] > y_cut)
     if extra_removed is not None:
         keep &= ~extra_removed
+    keep &= visible(core, V, F)
     whole = manifold_piece(faces_inside(F, keep), len(V))
     on_scan = np.zeros(len(V), dtype=bool)
     on_scan[whole[whole >= 0]] = True
