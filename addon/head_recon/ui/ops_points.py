@@ -36,7 +36,39 @@ def _select_only(context, obj):
     context.view_layer.objects.active = obj
 
 
-class _FileOperator(HeadReconOperator):
+def _use_base_mesh(context, obj, layout):
+    settings = _settings(context)
+    settings.template_object = obj
+    settings.template_json = layout.json_path
+
+
+def _points_of(scan, what_to_do):
+    """The scan's feature-point collection; InputError saying `what_to_do` when it has none."""
+    collection = feature_empties.points_collection(scan)
+    if collection is None:
+        raise InputError(what_to_do)
+    return collection
+
+
+def _place_points(context, read_landmarks):
+    """Places the feature points on the picked scan from read_landmarks(layout) (None: a first guess).
+
+    Returns (scan, layout, landmarks, collection).
+    """
+    scan = _picked_scan(context)
+    layout = _layout(context)
+    landmarks = read_landmarks(layout)
+    collection = feature_empties.place_feature_points(context.scene, scan, layout, landmarks)
+    return scan, layout, landmarks, collection
+
+
+class _UndoOperator(HeadReconOperator):
+    """An operator that changes the scene: one undo step each time it runs."""
+
+    bl_options = {'REGISTER', 'UNDO'}
+
+
+class _FileOperator(_UndoOperator):
     filepath: StringProperty(subtype='FILE_PATH', options={'SKIP_SAVE'})
 
     def invoke(self, context, _event):
@@ -54,7 +86,6 @@ class HEADRECON_OT_import_scan(_FileOperator):
 
     bl_idname = "head_recon.import_scan"
     bl_label = "Import Scan"
-    bl_options = {'REGISTER', 'UNDO'}
 
     filter_glob: StringProperty(default="*.obj;*.ply;*.stl", options={'HIDDEN'})
     y_up: BoolProperty(name="Y Up", default=True,
@@ -69,12 +100,11 @@ class HEADRECON_OT_import_scan(_FileOperator):
         return {'FINISHED'}
 
 
-class HEADRECON_OT_use_active_scan(HeadReconOperator):
+class HEADRECON_OT_use_active_scan(_UndoOperator):
     """Use the active mesh object as the scan"""
 
     bl_idname = "head_recon.use_active_scan"
     bl_label = "Use Active as Scan"
-    bl_options = {'REGISTER', 'UNDO'}
 
     def run(self, context):
         obj = active_mesh_object(context)
@@ -85,19 +115,16 @@ class HEADRECON_OT_use_active_scan(HeadReconOperator):
         return {'FINISHED'}
 
 
-class HEADRECON_OT_add_generic_head(HeadReconOperator):
+class HEADRECON_OT_add_generic_head(_UndoOperator):
     """Add the base mesh of the template (the generic head unless another template JSON is set) and use it"""
 
     bl_idname = "head_recon.add_generic_head"
     bl_label = "Add Generic Head"
-    bl_options = {'REGISTER', 'UNDO'}
 
     def run(self, context):
         layout = _layout(context)
         obj = scan_import.build_template_object(layout, context.scene.collection)
-        settings = _settings(context)
-        settings.template_object = obj
-        settings.template_json = layout.json_path
+        _use_base_mesh(context, obj, layout)
         self.report({'INFO'}, f"Added '{obj.name}' ({len(obj.data.vertices)} vertices, "
                               f"{len(obj.vertex_groups)} vertex groups)")
         return {'FINISHED'}
@@ -108,7 +135,6 @@ class HEADRECON_OT_use_base_mesh(_FileOperator):
 
     bl_idname = "head_recon.use_base_mesh"
     bl_label = "Use Active as Base Mesh"
-    bl_options = {'REGISTER', 'UNDO'}
 
     filter_glob: StringProperty(default="*.json", options={'HIDDEN'})
 
@@ -117,9 +143,7 @@ class HEADRECON_OT_use_base_mesh(_FileOperator):
         path = self.path()
         layout = feature_layout.layout_for(path)
         scan_import.check_base_mesh(obj, layout)
-        settings = _settings(context)
-        settings.template_object = obj
-        settings.template_json = layout.json_path
+        _use_base_mesh(context, obj, layout)
         self.report({'INFO'}, f"Base mesh: '{obj.name}' with {os.path.basename(path)}")
         return {'FINISHED'}
 
@@ -151,21 +175,21 @@ def frame_views(context, scan, views=(FRONT_VIEW, SIDE_VIEW)):
     return min(len(areas), 2)
 
 
-class HEADRECON_OT_place_feature_points(HeadReconOperator):
+class HEADRECON_OT_place_feature_points(_UndoOperator):
     """Create the feature-point empties on the scan: key points from the landmark file if one is set, else a first guess from the scan's bounds"""
 
     bl_idname = "head_recon.place_feature_points"
     bl_label = "Place Feature Points"
-    bl_options = {'REGISTER', 'UNDO'}
 
     def run(self, context):
-        scan = _picked_scan(context)
-        layout = _layout(context)
-        settings = _settings(context)
-        landmarks = None
-        if settings.landmarks_file:
-            landmarks = feature_empties.read_landmark_file(bpy.path.abspath(settings.landmarks_file), layout)
-        collection = feature_empties.place_feature_points(context.scene, scan, layout, landmarks)
+        landmarks_file = _settings(context).landmarks_file
+
+        def read_landmarks(layout):
+            if not landmarks_file:
+                return None
+            return feature_empties.read_landmark_file(bpy.path.abspath(landmarks_file), layout)
+
+        scan, layout, landmarks, collection = _place_points(context, read_landmarks)
         frame_views(context, scan)
         source = "the landmark file" if landmarks is not None else "the scan's bounds"
         self.report({'INFO'}, f"Placed {len(layout.names)} feature points in '{collection.name}' from {source}")
@@ -195,18 +219,15 @@ class HEADRECON_OT_frame_feature_views(HeadReconOperator):
         return {'FINISHED'}
 
 
-class HEADRECON_OT_stand_scan_up(HeadReconOperator):
+class HEADRECON_OT_stand_scan_up(_UndoOperator):
     """Turn, move and scale the scan object (not its mesh) so that its face, registered by the key points, stands like the generic head in the front and side views"""
 
     bl_idname = "head_recon.stand_scan_up"
     bl_label = "Stand Scan Up"
-    bl_options = {'REGISTER', 'UNDO'}
 
     def run(self, context):
         scan = _picked_scan(context)
-        collection = feature_empties.points_collection(scan)
-        if collection is None:
-            raise InputError("Place or load the feature points first: the key points give the face's pose.")
+        collection = _points_of(scan, "Place or load the feature points first: the key points give the face's pose.")
         scale = feature_empties.stand_scan_up(collection)
         context.view_layer.update()
         frame_views(context, scan)
@@ -219,15 +240,12 @@ class HEADRECON_OT_load_landmarks(_FileOperator):
 
     bl_idname = "head_recon.load_landmarks"
     bl_label = "Load Landmarks"
-    bl_options = {'REGISTER', 'UNDO'}
 
     filter_glob: StringProperty(default="*.json;*.ljson;*.npy;*.csv;*.txt", options={'HIDDEN'})
 
     def run(self, context):
-        scan = _picked_scan(context)
-        layout = _layout(context)
-        points = feature_empties.read_landmark_file(self.path(), layout)
-        collection = feature_empties.place_feature_points(context.scene, scan, layout, points)
+        _, _, points, collection = _place_points(
+            context, lambda layout: feature_empties.read_landmark_file(self.path(), layout))
         _settings(context).landmarks_file = self.filepath
         self.report({'INFO'}, f"Loaded {len(points)} points into '{collection.name}'")
         return {'FINISHED'}
@@ -238,7 +256,6 @@ class HEADRECON_OT_save_landmarks(_FileOperator):
 
     bl_idname = "head_recon.save_landmarks"
     bl_label = "Save Landmarks"
-    bl_options = {'REGISTER', 'UNDO'}
 
     filter_glob: StringProperty(default="*.json", options={'HIDDEN'})
     file_format: EnumProperty(
@@ -250,9 +267,7 @@ class HEADRECON_OT_save_landmarks(_FileOperator):
         path = self.path()
         if not path.lower().endswith(".json"):
             path += ".json"
-        collection = feature_empties.points_collection(_picked_scan(context))
-        if collection is None:
-            raise InputError("No feature points to save: press Place Feature Points first.")
+        collection = _points_of(_picked_scan(context), "No feature points to save: press Place Feature Points first.")
         feature_empties.save_landmark_file(path, collection, self.file_format)
         self.report({'INFO'}, f"Saved {os.path.basename(path)}")
         return {'FINISHED'}
