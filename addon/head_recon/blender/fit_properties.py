@@ -6,12 +6,10 @@ fallback scan for when it is not.
 """
 
 import bpy
-from bpy.props import (BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty,
+from bpy.props import (BoolProperty, EnumProperty, FloatProperty, PointerProperty,
                        StringProperty)
 
-
-def _is_mesh(_settings, obj):
-    return obj.type == 'MESH'
+from .properties import is_mesh
 
 
 class HeadReconFitSettings(bpy.types.PropertyGroup):
@@ -25,7 +23,7 @@ class HeadReconFitSettings(bpy.types.PropertyGroup):
         name="Landmark File", subtype='FILE_PATH', default="",
         description="Landmark file in the scan's own frame, used when Landmarks is File")
     scan_object: PointerProperty(
-        name="Scan", type=bpy.types.Object, poll=_is_mesh,
+        name="Scan", type=bpy.types.Object, poll=is_mesh,
         description="The scan to fit when the scene has no Head Recon scan setting")
     max_fit_distance: FloatProperty(
         name="Max Fit Distance", default=0.002, min=0.0005, soft_max=0.03, precision=4,
@@ -36,7 +34,7 @@ class HeadReconFitSettings(bpy.types.PropertyGroup):
         name="Add to Existing Result", default=False,
         description="Add the fit as a shape key of an earlier result (same topology) instead of a new object")
     target_object: PointerProperty(
-        name="Result", type=bpy.types.Object, poll=_is_mesh,
+        name="Result", type=bpy.types.Object, poll=is_mesh,
         description="The earlier result the fit is added to as a shape key")
     align_to_basis: BoolProperty(
         name="Align to Basis", default=True,

@@ -8,7 +8,8 @@ import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
 
-def _is_mesh(_settings, obj):
+def is_mesh(_settings, obj):
+    """PointerProperty poll: mesh objects only."""
     return obj.type == 'MESH'
 
 
@@ -29,7 +30,7 @@ class HeadReconSettings(bpy.types.PropertyGroup):
 
     # --- Template: the base mesh and its feature-point JSON ---
     template_object: PointerProperty(
-        name="Base Mesh", type=bpy.types.Object, poll=_is_mesh,
+        name="Base Mesh", type=bpy.types.Object, poll=is_mesh,
         description="The head whose topology every result has (the generic head, or your own base mesh)")
     template_json: StringProperty(
         name="Template JSON", subtype='FILE_PATH', default="",

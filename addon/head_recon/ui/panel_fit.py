@@ -1,7 +1,6 @@
 """The Fit sub-panel: landmarks, options, Fit Head with its progress and Cancel, the last message and the report."""
 
 import json
-import textwrap
 
 import bpy
 
@@ -9,19 +8,7 @@ from .. import core
 from ..blender import fit
 from ..blender.fit_properties import scene_inputs
 from ..core import report_format
-
-
-def _wrapped(layout, text, width, icon='NONE'):
-    column = layout.column(align=True)
-    for index, line in enumerate(textwrap.wrap(text, width) or [""]):
-        column.label(text=line, icon=icon if index == 0 else 'BLANK1')
-
-
-def _width(context):
-    region = getattr(context, "region", None)
-    width = region.width if region is not None and region.width > 1 else 300
-    scale = context.preferences.system.ui_scale if context.preferences else 1.0
-    return max(16, int((width - 50 * scale) / (7.0 * scale)))
+from .panel import SubPanel, label_wrapped, wrap_width
 
 
 def _shown_report(context):
@@ -36,21 +23,17 @@ def _shown_report(context):
     return None, None
 
 
-class HEADRECON_PT_fit(bpy.types.Panel):
+class HEADRECON_PT_fit(SubPanel, bpy.types.Panel):
     """Fit the base mesh to the scan and read how well it fits"""
 
     bl_idname = "HEADRECON_PT_fit"
     bl_label = "Fit"
-    bl_space_type = 'VIEW_3D'
-    bl_region_type = 'UI'
-    bl_category = "Head Recon"
-    bl_parent_id = "HEADRECON_PT_main"
 
     def draw(self, context):
         layout = self.layout
         options = context.scene.head_recon_fit
         state = context.window_manager.head_recon_fit_job
-        width = _width(context)
+        width = wrap_width(context, pixels_per_character=7.0)
         ok = core.native.available()
 
         column = layout.column()
@@ -92,7 +75,7 @@ class HEADRECON_PT_fit(bpy.types.Panel):
         if options.message:
             box = layout.box()
             box.alert = options.message_is_error
-            _wrapped(box, options.message, width, icon='ERROR' if options.message_is_error else 'CHECKMARK')
+            label_wrapped(box, options.message, width, icon='ERROR' if options.message_is_error else 'CHECKMARK')
 
         obj, report = _shown_report(context)
         if report is not None:

@@ -4,17 +4,14 @@ import bpy
 
 from .. import core
 from ..blender import feature_empties
+from .panel import SubPanel
 
 
-class HEADRECON_PT_scan(bpy.types.Panel):
+class HEADRECON_PT_scan(SubPanel, bpy.types.Panel):
     """The scan to fit and the base mesh whose topology the result has"""
 
     bl_idname = "HEADRECON_PT_scan"
     bl_label = "Scan and Base Mesh"
-    bl_space_type = 'VIEW_3D'
-    bl_region_type = 'UI'
-    bl_category = "Head Recon"
-    bl_parent_id = "HEADRECON_PT_main"
 
     def draw(self, context):
         settings = context.scene.head_recon
@@ -38,15 +35,11 @@ class HEADRECON_PT_scan(bpy.types.Panel):
         row.operator("head_recon.use_base_mesh", text="Use Active", icon='RESTRICT_SELECT_OFF')
 
 
-class HEADRECON_PT_points(bpy.types.Panel):
+class HEADRECON_PT_points(SubPanel, bpy.types.Panel):
     """Feature points as empties on the scan"""
 
     bl_idname = "HEADRECON_PT_points"
     bl_label = "Feature Points"
-    bl_space_type = 'VIEW_3D'
-    bl_region_type = 'UI'
-    bl_category = "Head Recon"
-    bl_parent_id = "HEADRECON_PT_main"
 
     def draw(self, context):
         settings = context.scene.head_recon
