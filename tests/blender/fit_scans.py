@@ -3,7 +3,10 @@
 import os
 import subprocess
 
+import bpy
+
 from conftest import REPO
+from head_recon.blender import fit, scan_import
 
 SAMPLE_SCRIPT = os.path.join(REPO, "samples", "make_sample.py")
 
@@ -15,3 +18,20 @@ def make_sample(directory):
     if not os.path.isfile(scan):
         subprocess.run(["/usr/bin/python3", SAMPLE_SCRIPT, directory], check=True, capture_output=True)
     return scan, os.path.join(directory, "face_landmarks.json")
+
+
+def scene_with_sample(scene, sample):
+    """Yields `scene` holding the imported sample scan as the scan, the Fit reading landmarks from its file into a new
+    object; removes the result collections afterwards (a fixture body: `yield from`)."""
+    scan_path, landmarks_path = sample
+    scan = scan_import.import_scan(scan_path, scene.collection)
+    scene.head_recon.scan_object = scan
+    options = scene.head_recon_fit
+    options.landmark_source = 'FILE'
+    options.landmarks_file = landmarks_path
+    options.add_to_existing = False
+    options.target_object = None
+    options.message = ""
+    yield scene
+    for collection in [c for c in bpy.data.collections if fit.RESULT_OF_PROP in c]:
+        bpy.data.collections.remove(collection)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from mathutils import Matrix
 
-from fit_scans import make_sample
+from fit_scans import make_sample, scene_with_sample
 from head_recon.blender import fit, scan_import, shape_keys
 
 
@@ -18,17 +18,7 @@ def sample(tmp_path_factory):
 
 @pytest.fixture
 def scene(addon, clean_scene, sample):
-    scan_path, landmarks_path = sample
-    scan = scan_import.import_scan(scan_path, clean_scene.collection)
-    clean_scene.head_recon.scan_object = scan
-    options = clean_scene.head_recon_fit
-    options.landmark_source = 'FILE'
-    options.landmarks_file = landmarks_path
-    options.add_to_existing = False
-    options.target_object = None
-    yield clean_scene
-    for collection in [c for c in bpy.data.collections if fit.RESULT_OF_PROP in c]:
-        bpy.data.collections.remove(collection)
+    yield from scene_with_sample(clean_scene, sample)
 
 
 def positions(data):
