@@ -2,50 +2,24 @@
 key empty, fits with the modal operator and saves screenshots of the panel with the report and of the heat map."""
 
 import json
-import os
 import shutil
-import subprocess
 
-import bpy
 import numpy as np
 import pytest
 
-from conftest import REPO
+from conftest import blender_binary
 from fit_scans import make_sample
+from window_runner import crop, load_pixels, run_window_script, ui_script
 
-SCRIPT = os.path.join(REPO, "tests", "ui", "fit_window.py")
-pytestmark = pytest.mark.skipif(
-    not (bpy.app.binary_path and os.path.basename(bpy.app.binary_path).startswith("blender"))
-    or shutil.which("xvfb-run") is None, reason="needs the blender binary and xvfb-run")
-
-
-def load_pixels(path):
-    image = bpy.data.images.load(path)
-    try:
-        width, height = image.size
-        pixels = np.empty(width * height * 4, dtype=np.float32)
-        image.pixels.foreach_get(pixels)
-    finally:
-        bpy.data.images.remove(image)
-    return pixels.reshape(height, width, 4)[..., :3]
-
-
-def crop(pixels, rect):
-    x, y, w, h = rect
-    return pixels[y:y + h, x:x + w]
+SCRIPT = ui_script("fit_window.py")
+pytestmark = pytest.mark.skipif(not blender_binary() or shutil.which("xvfb-run") is None,
+                                reason="needs the blender binary and xvfb-run")
 
 
 def test_fit_from_the_panel_in_a_window(tmp_path):
     scan, landmarks = make_sample(tmp_path / "sample")
     out = tmp_path / "ui"
-    command = ["xvfb-run", "-a", "-s", "-screen 0 1600x1200x24", bpy.app.binary_path, "--factory-startup",
-               "--enable-event-simulate", "--window-geometry", "0", "0", "1600", "1200", "-P", SCRIPT, "--",
-               "--scan", scan, "--landmarks", landmarks, "--out", str(out)]
-    environment = {k: v for k, v in os.environ.items() if not k.startswith("HEAD_RECON_")}
-    result = subprocess.run(command, capture_output=True, text=True, timeout=600, env=environment)
-    log = result.stdout + result.stderr
-    assert result.returncode == 0, log
-    assert "Traceback" not in log, log
+    run_window_script(SCRIPT, ["--scan", scan, "--landmarks", landmarks, "--out", str(out)], 1600, 1200, timeout=600)
     facts = json.loads((out / "fit_window.json").read_text())
     assert not facts["is_error"] and facts["message"].startswith("Fitted 'face_scan'")
     assert facts["vertices"] == 25473

@@ -8,38 +8,22 @@ error may be printed.
 
 import json
 import os
-import subprocess
 
-import bpy
 import numpy as np
 
-from conftest import REPO, needs_blender_binary
+from conftest import needs_blender_binary
+from window_runner import crop, load_pixels, run_window_script, ui_script
 
-SCRIPT = os.path.join(REPO, "tests", "ui", "screenshot_panel.py")
+SCRIPT = ui_script("screenshot_panel.py")
 
 
 def screenshot(tmp_path, missing):
     output = str(tmp_path / ("missing.png" if missing else "present.png"))
-    command = ["xvfb-run", "-a", "-s", "-screen 0 1600x1000x24", bpy.app.binary_path,
-               "--factory-startup", "--enable-event-simulate", "--window-geometry", "0", "0", "1600", "1000",
-               "-P", SCRIPT, "--", "--output", output] + (["--missing"] if missing else [])
-    environment = {k: v for k, v in os.environ.items() if not k.startswith("HEAD_RECON_")}
-    result = subprocess.run(command, capture_output=True, text=True, timeout=180, env=environment)
-    log = result.stdout + result.stderr
-    assert result.returncode == 0, log
-    assert "Traceback" not in log, log
+    log = run_window_script(SCRIPT, ["--output", output] + (["--missing"] if missing else []), 1600, 1000,
+                            timeout=180)
     with open(os.path.splitext(output)[0] + ".json") as f:
         layout = json.load(f)
-    image = bpy.data.images.load(output)
-    try:
-        width, height = image.size
-        pixels = np.empty(width * height * 4, dtype=np.float32)
-        image.pixels.foreach_get(pixels)
-    finally:
-        bpy.data.images.remove(image)
-    x, y, w, h = layout["sidebar"]
-    return pixels.reshape(height, width, 4)[y:y + h, x:x + w, :3], log
-
+    return crop(load_pixels(output), layout["sidebar"]), log
 
 
 @needs_blender_binary

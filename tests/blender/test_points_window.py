@@ -6,39 +6,19 @@ report, checked here.
 """
 
 import json
-import os
-import subprocess
 
-import bpy
 import numpy as np
 
-from conftest import REPO, needs_blender_binary
+from conftest import needs_blender_binary
 from head_recon.core import feature_layout
+from window_runner import load_pixels, run_window_script, ui_script
 
-SCRIPT = os.path.join(REPO, "tests", "ui", "screenshot_points.py")
-
-
-def image_pixels(path):
-    image = bpy.data.images.load(path)
-    try:
-        width, height = image.size
-        pixels = np.empty(width * height * 4, dtype=np.float32)
-        image.pixels.foreach_get(pixels)
-    finally:
-        bpy.data.images.remove(image)
-    return pixels.reshape(height, width, 4)[..., :3]
+SCRIPT = ui_script("screenshot_points.py")
 
 
 @needs_blender_binary
 def test_points_workflow_in_a_window(tmp_path):
-    command = ["xvfb-run", "-a", "-s", "-screen 0 1600x1000x24", bpy.app.binary_path,
-               "--factory-startup", "--enable-event-simulate", "--window-geometry", "0", "0", "1600", "1000",
-               "-P", SCRIPT, "--", "--out-dir", str(tmp_path)]
-    environment = {k: v for k, v in os.environ.items() if not k.startswith("HEAD_RECON_")}
-    result = subprocess.run(command, capture_output=True, text=True, timeout=400, env=environment)
-    log = result.stdout + result.stderr
-    assert result.returncode == 0, log
-    assert "Traceback" not in log, log
+    run_window_script(SCRIPT, ["--out-dir", str(tmp_path)], 1600, 1000, timeout=400)
     with open(tmp_path / "points_report.json") as f:
         report = json.load(f)
 
@@ -50,7 +30,7 @@ def test_points_workflow_in_a_window(tmp_path):
     assert derived_moved == set(layout.driven_by(["nose_tip"]))
     assert report["after_undo_empties"] == 0 and report["after_redo_empties"] == 138
 
-    front, moved_shot, side = (image_pixels(str(tmp_path / n))
+    front, moved_shot, side = (load_pixels(str(tmp_path / n))
                                for n in ("points_front.png", "points_moved.png", "points_side.png"))
     x, y, w, h = report["screenshots"]["points_front.png"]["sidebar"]
     viewport = (slice(y, y + h), slice(0, x))

@@ -13,64 +13,25 @@ written, 1 if any step failed.
 import json
 import os
 import sys
-import traceback
 
 import bpy
 
-REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-ARGS = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
-
-
-def arg(name, default=None):
-    return ARGS[ARGS.index(name) + 1] if name in ARGS else default
-
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from window_steps import (REPO, arg, close_splash, enable_addon, fail, override, quit_blender,  # noqa: E402
+                          rectangle, require_window, run_steps, say, screenshot as save_screenshot, show_sidebar,
+                          show_tab, view3d)
 
 SCAN, LANDMARKS = arg("--scan"), arg("--landmarks")
 OUT = arg("--out", os.path.join(REPO, "out", "ui"))
-TAB_STEPS = 8
 facts = {}
 
 
-def fail(message):
-    print(f"fit_window: {message}", file=sys.stderr)
-    sys.stderr.flush()
-    os._exit(1)
-
-
-def view3d():
-    window = bpy.context.window_manager.windows[0]
-    area = next(a for a in window.screen.areas if a.type == 'VIEW_3D')
-    regions = {r.type: r for r in area.regions}
-    return window, area, regions['UI'], regions['WINDOW']
-
-
 def setup():
-    sys.path.insert(0, os.path.join(REPO, "addon"))
-    import addon_utils
-    if addon_utils.enable("head_recon", default_set=False) is None:
-        fail("could not enable the head_recon add-on")
-    window, area, _, _ = view3d()
-    window.event_simulate(type='ESC', value='PRESS')
-    window.event_simulate(type='ESC', value='RELEASE')
-    area.spaces.active.show_region_ui = True
+    enable_addon()
+    close_splash()
+    show_sidebar()
     for obj in list(bpy.data.objects):
         bpy.data.objects.remove(obj)
-
-
-def show_tab():
-    window, area, sidebar, _ = view3d()
-    x, y = sidebar.x + sidebar.width - 10, sidebar.y + sidebar.height // 2
-    window.event_simulate(type='MOUSEMOVE', value='NOTHING', x=x, y=y)
-    window.event_simulate(type='LEFT_CTRL', value='PRESS', x=x, y=y)
-    for _ in range(TAB_STEPS):
-        window.event_simulate(type='WHEELDOWNMOUSE', value='PRESS', x=x, y=y, ctrl=True)
-    window.event_simulate(type='LEFT_CTRL', value='RELEASE', x=x, y=y)
-    area.tag_redraw()
-
-
-def override():
-    window, area, _, region = view3d()
-    return bpy.context.temp_override(window=window, screen=window.screen, area=area, region=region)
 
 
 def place_points():
@@ -136,14 +97,8 @@ def scroll_sidebar():
 
 
 def screenshot(name):
-    window, area, sidebar, viewport = view3d()
-    os.makedirs(OUT, exist_ok=True)
-    path = os.path.join(OUT, name)
-    with bpy.context.temp_override(window=window, screen=window.screen, area=area):
-        bpy.ops.screen.screenshot(filepath=path)
-    if not os.path.isfile(path):
-        fail(f"no screenshot written to {path}")
-    facts["sidebar"] = [sidebar.x, sidebar.y, sidebar.width, sidebar.height]
+    window, sidebar, viewport = save_screenshot(os.path.join(OUT, name))
+    facts["sidebar"] = rectangle(sidebar)
     facts["viewport"] = [viewport.x, viewport.y, viewport.width - sidebar.width, viewport.height]
     facts["window"] = [window.width, window.height]
 
@@ -151,31 +106,18 @@ def screenshot(name):
 def finish():
     with open(os.path.join(OUT, "fit_window.json"), "w") as f:
         json.dump(facts, f, indent=1)
-    print(f"fit_window: wrote {OUT}")
-    sys.stdout.flush()
-    os._exit(0)
+    say(f"wrote {OUT}")
+    quit_blender()
 
 
 def main():
-    if bpy.app.background:
-        fail("run with a window (under xvfb-run), not with -b")
+    require_window()
     if not SCAN or not LANDMARKS:
         fail("give --scan and --landmarks")
-    steps = [setup, show_tab, place_points, start_fit, wait_for_fit, show_result, lambda: None, lambda: screenshot("fit_result.png"), scroll_sidebar,
-             lambda: None, lambda: screenshot("fit_panel.png"),
-             finish]
-
-    def tick():
-        try:
-            again = steps[0]()
-            if again is not True:
-                steps.pop(0)
-        except Exception:
-            traceback.print_exc()
-            fail("a step failed")
-        return 0.5 if steps else None
-
-    bpy.app.timers.register(tick, first_interval=1.0)
+    run_steps([setup, show_tab, place_points, start_fit, wait_for_fit, show_result,
+               lambda: None, lambda: screenshot("fit_result.png"),
+               scroll_sidebar, lambda: None, lambda: screenshot("fit_panel.png"),
+               finish], interval=0.5)
 
 
 main()

@@ -16,37 +16,18 @@ import json
 import os
 import subprocess
 import sys
-import traceback
 
 import bpy
 from mathutils import Vector
 
-REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-ARGS = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
-OUT_DIR = os.path.abspath(ARGS[ARGS.index("--out-dir") + 1] if "--out-dir" in ARGS else os.path.join(REPO, "out", "ui"))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from window_steps import (REPO, arg, close_splash, enable_addon, fail, override, quit_blender,  # noqa: E402
+                          rectangle, require_window, run_steps, say, screenshot as save_screenshot, show_sidebar,
+                          show_tab, view3d)
+
+OUT_DIR = os.path.abspath(arg("--out-dir", os.path.join(REPO, "out", "ui")))
 SAMPLE_DIR = os.path.join(OUT_DIR, "sample")
-TAB_STEPS = 8
 report = {}
-
-
-def fail(message):
-    print(f"screenshot_points: {message}", file=sys.stderr)
-    sys.stderr.flush()
-    os._exit(1)
-
-
-def view3d():
-    window = bpy.context.window_manager.windows[0]
-    for area in window.screen.areas:
-        if area.type == 'VIEW_3D':
-            return window, area, next(r for r in area.regions if r.type == 'UI'), \
-                next(r for r in area.regions if r.type == 'WINDOW')
-    fail("no 3D Viewport in the startup screen")
-
-
-def override():
-    window, area, _, region = view3d()
-    return bpy.context.temp_override(window=window, screen=window.screen, area=area, region=region)
 
 
 def make_sample():
@@ -58,32 +39,6 @@ def make_sample():
                              "--python-expr", code], capture_output=True, text=True, timeout=300)
     if result.returncode != 0 or not os.path.isfile(os.path.join(SAMPLE_DIR, "face_scan.ply")):
         fail("the sample could not be made:\n" + result.stdout + result.stderr)
-
-
-def enable_addon():
-    addon_dir = os.path.join(REPO, "addon")
-    if addon_dir not in sys.path:
-        sys.path.insert(0, addon_dir)
-    import addon_utils
-    if addon_utils.enable("head_recon", default_set=False) is None:
-        fail("could not enable the head_recon add-on")
-
-
-def close_splash():
-    window = view3d()[0]
-    window.event_simulate(type='ESC', value='PRESS')
-    window.event_simulate(type='ESC', value='RELEASE')
-
-
-def show_tab():
-    window, area, sidebar, _ = view3d()
-    x, y = sidebar.x + sidebar.width - 10, sidebar.y + sidebar.height // 2
-    window.event_simulate(type='MOUSEMOVE', value='NOTHING', x=x, y=y)
-    window.event_simulate(type='LEFT_CTRL', value='PRESS', x=x, y=y)
-    for _ in range(TAB_STEPS):
-        window.event_simulate(type='WHEELDOWNMOUSE', value='PRESS', x=x, y=y, ctrl=True)
-    window.event_simulate(type='LEFT_CTRL', value='RELEASE', x=x, y=y)
-    area.tag_redraw()
 
 
 def collection():
@@ -115,14 +70,10 @@ def load_scan():
 
 
 def screenshot(name):
-    window, area, sidebar, _ = view3d()
     path = os.path.join(OUT_DIR, name)
-    with bpy.context.temp_override(window=window, screen=window.screen, area=area):
-        bpy.ops.screen.screenshot(filepath=path)
-    if not os.path.isfile(path):
-        fail(f"no screenshot written to {path}")
-    report.setdefault("screenshots", {})[name] = {"sidebar": [sidebar.x, sidebar.y, sidebar.width, sidebar.height]}
-    print(f"screenshot_points: wrote {path}")
+    _, sidebar, _ = save_screenshot(path)
+    report.setdefault("screenshots", {})[name] = {"sidebar": rectangle(sidebar)}
+    say(f"wrote {path}")
 
 
 def move_key():
@@ -166,34 +117,20 @@ def side_view():
 def write_report():
     with open(os.path.join(OUT_DIR, "points_report.json"), "w") as f:
         json.dump(report, f, indent=1, sort_keys=True)
-    sys.stdout.flush()
-    os._exit(0)
-
-
-def step(actions):
-    def tick():
-        try:
-            actions.pop(0)()
-        except Exception:
-            traceback.print_exc()
-            fail("a step failed")
-        return 0.7 if actions else None
-    return tick
+    quit_blender()
 
 
 def main():
-    if bpy.app.background:
-        fail("run with a window (under xvfb-run), not with -b")
+    require_window()
     os.makedirs(OUT_DIR, exist_ok=True)
     make_sample()
     enable_addon()
-    _, area, _, _ = view3d()
-    area.spaces.active.show_region_ui = True
-    bpy.app.timers.register(step([
+    show_sidebar()
+    run_steps([
         close_splash, show_tab, load_scan, lambda: None, lambda: screenshot("points_front.png"),
         move_key, lambda: None, lambda: screenshot("points_moved.png"),
         side_view, lambda: None, lambda: screenshot("points_side.png"),
-        undo_redo, write_report]), first_interval=1.0)
+        undo_redo, write_report], interval=0.7)
 
 
 main()
