@@ -1,6 +1,7 @@
 """The Fit sub-panel: landmarks, options, Fit Head with its progress and Cancel, the last message and the report."""
 
 import json
+import textwrap
 
 import bpy
 
@@ -21,6 +22,21 @@ def _shown_report(context):
             except (TypeError, ValueError):
                 continue
     return None, None
+
+
+def _draw_rows(column, rows, width, factor=0.45):
+    """(label, value) rows in two columns, none cut short in a `width`-character sidebar: a label too long for its
+    column gets a row of its own, a value too long for its column goes on over the next rows."""
+    label_chars = max(4, int(width * factor))
+    value_chars = max(4, width - label_chars - 1)
+    for label, value in rows:
+        if len(label) > label_chars:
+            column.label(text=label)
+            label = ""
+        for index, line in enumerate(textwrap.wrap(value, value_chars) or [""]):
+            split = column.split(factor=factor, align=True)
+            split.label(text=label if index == 0 else "")
+            split.label(text=line)
 
 
 class HEADRECON_PT_fit(SubPanel, bpy.types.Panel):
@@ -79,16 +95,13 @@ class HEADRECON_PT_fit(SubPanel, bpy.types.Panel):
 
         obj, report = _shown_report(context)
         if report is not None:
-            self._draw_report(layout, obj, report)
+            self._draw_report(layout, obj, report, width)
 
     @staticmethod
-    def _draw_report(layout, obj, report):
+    def _draw_report(layout, obj, report, width):
         box = layout.box()
-        box.label(text=f"Report: {obj.name}", icon='TEXT')
+        label_wrapped(box, f"Report: {obj.name}", width, icon='TEXT')
         column = box.column(align=True)
-        for label, value in report_format.summary(report, report.get("scan_unit_mm", 1.0)):
-            split = column.split(factor=0.45, align=True)
-            split.label(text=label)
-            split.label(text=value)
+        _draw_rows(column, report_format.summary(report, report.get("scan_unit_mm", 1.0)), width)
         if fit.HEAT_MAP_ATTRIBUTE in obj.data.attributes:
-            box.label(text="Heat map: attribute fit_error", icon='COLOR')
+            label_wrapped(box, f"Heat map: attribute {fit.HEAT_MAP_ATTRIBUTE}", width, icon='COLOR')
