@@ -11,14 +11,15 @@
 // reported timing as the peer.
 //
 //   bench_fit [BENCH_DIR [REPO_DIR]] [--landmark-noise MM] [--save DIR] [--only LETTERS]
-//             [--breakdown]
+//             [--breakdown] [--fine-fit-mm MM] [--nonrigid-end-mm MM]
 //
 // BENCH_DIR defaults to <repo>/../shared/bench, the repository to the parent of the
 // directory holding this program. --landmark-noise is the standard deviation of the
 // placement noise of every landmark coordinate (default 0.5 mm). --save writes each scan,
 // truth and result as OBJ to DIR; --only runs the cases whose names start with one of the
 // letters (A-D, S, P); --breakdown prints scan->result and the flips per template vertex
-// group. Without the benchmark data the program says so and
+// group; --fine-fit-mm and --nonrigid-end-mm override the fine fit's distance threshold and
+// the non-rigid fit's last distance threshold. Without the benchmark data the program says so and
 // exits 0.
 
 #include <sys/resource.h>
@@ -424,12 +425,15 @@ int main(int argc, char** argv) {
   double landmark_noise_mm = 0.5;
   std::string save_dir, only;
   bool breakdown = false;
+  double fine_fit_mm = 0, nonrigid_end_mm = 0;  // 0: the pipeline's defaults
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--landmark-noise" && i + 1 < argc) landmark_noise_mm = std::atof(argv[++i]);
     else if (a == "--save" && i + 1 < argc) save_dir = argv[++i];
     else if (a == "--only" && i + 1 < argc) only = argv[++i];
     else if (a == "--breakdown") breakdown = true;
+    else if (a == "--fine-fit-mm" && i + 1 < argc) fine_fit_mm = std::atof(argv[++i]);
+    else if (a == "--nonrigid-end-mm" && i + 1 < argc) nonrigid_end_mm = std::atof(argv[++i]);
     else positional.push_back(a);
   }
   const fs::path exe = fs::canonical("/proc/self/exe");
@@ -447,6 +451,8 @@ int main(int argc, char** argv) {
     head_recon::FitOptions options;
     options.subdivision_levels = 1;
     options.reconstruction_threads = 1;
+    if (fine_fit_mm > 0) options.max_fit_distance = fine_fit_mm * 0.001;
+    if (nonrigid_end_mm > 0) options.nonrigid_options.max_distance_end = nonrigid_end_mm * 0.001;
     head_recon::SubdivideOptions so;
     so.levels = options.subdivision_levels;
     Eigen::VectorXi facial_mask = Eigen::VectorXi::Zero(t.mesh.V.rows());
@@ -555,18 +561,26 @@ int main(int argc, char** argv) {
         // the mean scan->result distance: ' ' no scan, '.' < 0.2 mm, ':' < 0.5, 'o' < 1,
         // 'O' < 2, '#' >= 2 mm; then the same seen from the left side (z across).
         const Eigen::MatrixXd G = r.scan_to_generic.apply(s.scan.V);
-        for (int view = 0; view < 2; ++view) {
+        // Views 2 and 3: the same, only the points counted "over the face".
+        for (int view = 0; view < 4; ++view) {
           constexpr int kCols = 24, kRows = 30;
           std::vector<double> sum(kCols * kRows, 0.0);
           std::vector<int> count(kCols * kRows, 0);
           for (Eigen::Index i = 0; i < G.rows(); ++i) {
-            const double across = view == 0 ? -G(i, 0) : -G(i, 2);
+            if (view >= 2) {
+              const int f = result_surface.face_of_triangle()[cp.triangles[i]];
+              bool face = true;
+              for (int k = 0; k < head_recon::face_size(fit.mesh.F, f); ++k) face = face && reference.labels[fit.mesh.F(f, k)] == 1;
+              if (!face) continue;
+            }
+            const double across = view % 2 == 0 ? -G(i, 0) : -G(i, 2);
             const int c = static_cast<int>(std::floor((across + 0.12) / 0.01)), rr = static_cast<int>(std::floor((0.13 - G(i, 1)) / 0.01));
             if (c < 0 || c >= kCols || rr < 0 || rr >= kRows) continue;
             sum[static_cast<std::size_t>(rr * kCols + c)] += cp.distances[i] * to_mm;
             ++count[static_cast<std::size_t>(rr * kCols + c)];
           }
-          std::printf("  %s view, mean scan->result per 1 cm cell (x from -12 cm, y from +13 cm down):\n", view == 0 ? "front" : "side");
+          std::printf("  %s view%s, mean scan->result per 1 cm cell (x from -12 cm, y from +13 cm down):\n",
+                      view % 2 == 0 ? "front" : "side", view >= 2 ? " (points over the face only)" : "");
           for (int rr = 0; rr < kRows; ++rr) {
             std::printf("    |");
             for (int c = 0; c < kCols; ++c) {
@@ -594,10 +608,13 @@ int main(int argc, char** argv) {
       }
 
       std::printf("%s: %s %lld vertices%s, %d holes punched, scale %.3f; %lld holes filled, "
+                  "non-rigid fit matched %lld (rejected: boundary %lld, normal %lld, far %lld), "
                   "fine fit moved %lld (no hit %lld, too far %lld)\n  seconds:",
                   c.name.c_str(), c.point_cloud ? "point cloud" : "mesh", static_cast<long long>(row.scan_vertices),
                   c.point_cloud ? "" : (" / " + std::to_string(row.scan_triangles) + " triangles").c_str(), s.holes,
-                  s.transform.scale, static_cast<long long>(r.holes_filled), static_cast<long long>(r.fine_fit_moved),
+                  s.transform.scale, static_cast<long long>(r.holes_filled), static_cast<long long>(r.nonrigid_matched),
+                  static_cast<long long>(r.nonrigid_rejected_boundary), static_cast<long long>(r.nonrigid_rejected_normal),
+                  static_cast<long long>(r.nonrigid_rejected_far), static_cast<long long>(r.fine_fit_moved),
                   static_cast<long long>(r.fine_fit_no_hit), static_cast<long long>(r.fine_fit_too_far));
       for (const auto& st : r.seconds) std::printf(" %s %.3f", st.stage.c_str(), st.seconds);
       std::printf("  | total %.3f (processor time of all threads %.3f)\n", r.total_seconds, cpu);

@@ -42,7 +42,7 @@ struct NonrigidFitOptions {
   /// max_distance_start (first step) to max_distance_end (last step). Generic units
   /// (metres); 0 < end <= start.
   double max_distance_start = 0.012;
-  double max_distance_end = 0.003;
+  double max_distance_end = 0.0045;
   /// A pair is rejected if the scan triangle's normal and the vertex normal make a larger
   /// angle than this, ignoring the sign of either (scans do not orient their triangles
   /// consistently). In [0, 180]; 90 or more accepts every pair.
