@@ -207,3 +207,18 @@ def test_cancel_stops_the_fit_with_a_message(scene):
     again.cancel()
     assert again.wait(120)
     assert isinstance(again.error, fit.fit_job.FitCancelled) and again.output is None
+
+
+def test_fit_from_feature_empties_is_as_good_as_from_the_file(scene, sample):
+    """Empties placed from the landmark file, left as placed, give the fit the file's key
+    points: the result is as close to the scan as the fit from the file itself."""
+    from head_recon.blender import feature_empties
+    from_file = json.loads(fit_ok(scene)["head_recon_fit_report"])
+    scan = scene.head_recon.scan_object
+    layout = feature_layout.layout_for()
+    landmarks = feature_empties.read_landmark_file(sample[1], layout)
+    feature_empties.place_feature_points(scene, scan, layout, landmarks=landmarks)
+    scene.head_recon_fit.landmark_source = 'EMPTIES'
+    from_empties = json.loads(fit_ok(scene)["head_recon_fit_report"])
+    assert from_empties["scan_to_result"]["mean"] <= 1.1 * from_file["scan_to_result"]["mean"]
+    assert from_empties["flipped_triangles"]["after"] == 0

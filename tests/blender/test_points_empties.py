@@ -147,6 +147,15 @@ def test_a_derived_empty_moved_by_hand_snaps_and_stays(placed, layout):
     bpy.context.view_layer.update()
     np.testing.assert_array_equal(np.array(point.location), point_before)
     np.testing.assert_array_equal(positions(placed, layout.key_names), others)
+    # The fit gets it as placed, beside the key points; once a key point that drives it
+    # moves, it is derived again and left to the fit.
+    landmarks = feature_empties.landmarks_from_empties(bpy.context.scene)
+    assert sorted(landmarks) == sorted(layout.key_names + [name])
+    np.testing.assert_allclose(landmarks[name], point_before)
+    driver = next(k for k in layout.key_names if name in layout.driven_by([k]))
+    empty(placed, driver).location.x += 0.001
+    bpy.context.view_layer.update()
+    assert sorted(feature_empties.landmarks_from_empties(bpy.context.scene)) == sorted(layout.key_names)
 
 
 def _mirror_check(placed, layout, symmetric):

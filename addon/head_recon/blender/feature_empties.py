@@ -126,17 +126,39 @@ def _write(collection, names, positions):
         seen[name] = tuple(obj.location)
 
 
+# Custom property of a non-key empty the user moved by hand (the fit then uses it as placed).
+PLACED_PROP = "head_recon_placed"
+
+
+def placed_by_hand(collection):
+    """Names of the non-key empties the user moved by hand since they were last derived."""
+    return sorted(name for name, obj in _empties(collection).items() if obj.get(PLACED_PROP))
+
+
+def _mark_placed(collection, names, placed):
+    empties = _empties(collection)
+    for name in names:
+        if placed:
+            empties[name][PLACED_PROP] = True
+        elif PLACED_PROP in empties[name]:
+            del empties[name][PLACED_PROP]
+
+
 def landmarks_from_empties(source, include_derived=False):
     """The feature points of a scene's scan (or of a feature-point collection) as a dict name -> (x, y, z).
 
     Positions are in the scan object's local frame, what `_native.fit_head` takes as
-    landmarks. By default the key points only (the fit derives the others itself);
-    include_derived adds the non-key points. Raises InputError when there is no scan or
-    no feature points.
+    landmarks. By default the key points and the non-key points the user moved by hand
+    (the fit derives the others itself, and uses these as placed); include_derived adds
+    every non-key point. Raises InputError when there is no scan or no feature points.
     """
     collection = _collection_of(source)
     layout = layout_of(collection)
-    names = layout.names if include_derived else layout.key_names
+    if include_derived:
+        names = layout.names
+    else:
+        placed = set(placed_by_hand(collection))
+        names = [n for n in layout.names if layout.key[layout.index[n]] or n in placed]
     return {n: tuple(float(c) for c in p) for n, p in zip(names, _read(collection, names))}
 
 
@@ -317,9 +339,15 @@ def follow(scene, collection, moved):
         derived = layout.derive({n: P[layout.index[n]] for n in layout.key_names})
         rows = [layout.index[n] for n in driven]
         P[rows] = _snap(scan, layout, driven, derived[rows], scale)
+    else:
+        driven = []
     back = layout.back_points(P, scene.head_recon.back_of_head_proportion)
     _write(collection, layout.names, P)
     _write(collection, layout.back_names, back)
+    # Non-key points moved by hand (and their mirrored partners) are fitted where they
+    # are; points re-derived from moved key points are derived again.
+    _mark_placed(collection, [n for n in moved if not layout.key[layout.index[n]]], True)
+    _mark_placed(collection, driven, False)
 
 
 def update_back_points(scene, collection):

@@ -302,6 +302,6 @@ def request_from_scene(scene):
         if collection is None:
             raise InputError(f"'{scan.name}' has no feature points: press Place Feature Points, "
                              f"or take the landmarks from a file.")
-        # Derived points too: one the user moved by hand is fitted where it was put.
-        request.landmarks = feature_empties.landmarks_from_empties(collection, include_derived=True)
+        # Key points, and the non-key points the user moved by hand (fitted where put).
+        request.landmarks = feature_empties.landmarks_from_empties(collection)
     return request
