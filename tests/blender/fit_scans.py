@@ -22,8 +22,10 @@ def make_sample(directory):
 
 def scene_with_sample(scene, sample):
     """Yields `scene` holding the imported sample scan as the scan, the Fit reading landmarks from its file into a new
-    object; removes the result collections afterwards (a fixture body: `yield from`)."""
+    object; removes the result collections and any other collection the test added afterwards (a fixture body:
+    `yield from`)."""
     scan_path, landmarks_path = sample
+    collections = {c.name for c in bpy.data.collections}  # names: undo replaces the data-blocks
     scan = scan_import.import_scan(scan_path, scene.collection)
     scene.head_recon.scan_object = scan
     options = scene.head_recon_fit
@@ -33,5 +35,6 @@ def scene_with_sample(scene, sample):
     options.target_object = None
     options.message = ""
     yield scene
-    for collection in [c for c in bpy.data.collections if fit.RESULT_OF_PROP in c]:
+    # Result collections, and any other a test added (feature points).
+    for collection in [c for c in bpy.data.collections if fit.RESULT_OF_PROP in c or c.name not in collections]:
         bpy.data.collections.remove(collection)
