@@ -112,10 +112,17 @@ void check_stated_units(const Landmarks& landmarks, const HeadTemplate& t, doubl
                      guess + "; correct 'units' or rescale them");
 }
 
+/// The template's facial groups: the surface a front scan shows and the fit pulls onto it.
+constexpr const char* kFacialGroups[] = {"face", "upper_lip", "lower_lip", "eyelids"};
+
+bool is_facial(const std::string& region) {
+  return std::find(std::begin(kFacialGroups), std::end(kFacialGroups), region) != std::end(kFacialGroups);
+}
+
 /// 1 for the vertices of the template's facial groups (face, lips, eyelids), else 0.
 Eigen::VectorXi facial_mask(const HeadTemplate& t) {
   Eigen::VectorXi mask = Eigen::VectorXi::Zero(t.mesh.V.rows());
-  for (const char* group : {"face", "upper_lip", "lower_lip", "eyelids"}) {
+  for (const char* group : kFacialGroups) {
     auto it = t.vertex_groups.find(group);
     if (it == t.vertex_groups.end()) continue;
     for (int v : it->second) mask[v] = 1;
@@ -237,8 +244,15 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
     const auto given = key.points.find(p.name);
     if (given != key.points.end()) targets.row(p.index) = given->second.transpose();
   }
-  Eigen::MatrixXd derived(static_cast<Eigen::Index>(non_key.size()), 3);
-  for (size_t i = 0; i < non_key.size(); ++i) derived.row(static_cast<Eigen::Index>(i)) = targets.row(non_key[i]);
+  // Only the facial points are back-projected along the front view: an ear, the scalp
+  // behind it or the neck is not what the front view sees at its place (the ray's first
+  // hit is the cheek or jaw in front of it, up to 2 cm away), and pulling an ear point there
+  // folds the ear into the scalp.
+  std::vector<int> seen;
+  for (int index : non_key)
+    if (is_facial(t.points[static_cast<size_t>(index)].region)) seen.push_back(index);
+  Eigen::MatrixXd derived(static_cast<Eigen::Index>(seen.size()), 3);
+  for (size_t i = 0; i < seen.size(); ++i) derived.row(static_cast<Eigen::Index>(i)) = targets.row(seen[i]);
   BackprojectOptions bo;
   bo.max_distance = 0.02;
   const Backprojection bp = backproject(derived, surface, bo);
@@ -247,10 +261,10 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
   std::vector<int> on_scan;
   for (const FeaturePoint& p : t.points)
     if (p.key && landmarks_in.points.count(p.name) && key.points.count(p.name)) on_scan.push_back(p.index);
-  for (size_t i = 0; i < non_key.size(); ++i) {
+  for (size_t i = 0; i < seen.size(); ++i) {
     if (!bp.hit[static_cast<Eigen::Index>(i)]) continue;
-    targets.row(non_key[i]) = bp.points.row(static_cast<Eigen::Index>(i));
-    on_scan.push_back(non_key[i]);
+    targets.row(seen[i]) = bp.points.row(static_cast<Eigen::Index>(i));
+    on_scan.push_back(seen[i]);
     ++report.feature_points_on_scan;
   }
   Eigen::MatrixXd centres = t.positions();

@@ -14,12 +14,14 @@
 #include "head_recon/exceptions.h"
 #include "head_recon/head_template.h"
 #include "head_recon/scan_surface.h"
+#include "helpers/meshes.h"
 #include "helpers/synthetic_scan.h"
 
 using namespace head_recon;
 
 using test::another_person;
 using test::generic;
+using test::make_grid;
 using test::range_scan;
 
 namespace {
@@ -163,4 +165,50 @@ TEST(Pipeline, UsesNonKeyPointsPlacedByHand) {
   const double plain_to_placed = (plain.mesh.V.row(cheek->vertex).transpose() - placed).norm();
   EXPECT_GT(plain_to_placed, 4.0);  // mm: the derivation alone does not put it there
   EXPECT_LT(to_placed, 2.0) << cheek->name;  // the pipeline's landmark target
+}
+
+TEST(Pipeline, EarPointsStayOffASurfaceInFrontOfThem) {
+  // Something in front of each ear (a hand, hair, the cheek of a turned head): the front
+  // view's ray through an ear point hits it first. The ear points are no facial points and
+  // are not back-projected, so the ear is not pulled forward onto it.
+  const HeadTemplate& t = generic();
+  Case c = make_case();
+  std::vector<const FeaturePoint*> ear;
+  for (const FeaturePoint& p : t.points)
+    if (!p.key && (p.region == "ears" || p.region == "scalp") && std::abs(p.position.x()) > 0.06) ear.push_back(&p);
+  ASSERT_GE(ear.size(), 4u);
+  // One wall per side, 8 mm in front of the person's ear points, in generic space; 60 by 60
+  // cells, so its border is no hole the fit fills.
+  Mesh scan = c.scan;
+  const Mesh grid = make_grid(60, 60, false);
+  std::vector<double> wall_z;
+  for (double side : {-1.0, 1.0}) {
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e9), hi = -lo;
+    for (const FeaturePoint* p : ear)
+      if (p->position.x() * side > 0) {
+        lo = lo.cwiseMin(c.truth.row(p->vertex).transpose());
+        hi = hi.cwiseMax(c.truth.row(p->vertex).transpose());
+      }
+    const double z = hi.z() + 0.008;
+    wall_z.push_back(z);
+    Eigen::MatrixXd W(grid.V.rows(), 3);
+    for (Eigen::Index v = 0; v < W.rows(); ++v)
+      W.row(v) << lo.x() - 0.005 + grid.V(v, 0) * (hi.x() - lo.x() + 0.01),
+          lo.y() - 0.005 + grid.V(v, 1) * (hi.y() - lo.y() + 0.01), z;
+    W = c.generic_to_scan.apply(W);
+    const Eigen::Index n = scan.V.rows(), m = scan.F.rows();
+    const Eigen::MatrixXi F = triangulate(scan.F);
+    scan.V.conservativeResize(n + W.rows(), 3);
+    scan.V.bottomRows(W.rows()) = W;
+    scan.F.resize(m + grid.F.rows(), 3);
+    scan.F.topRows(m) = F;
+    scan.F.bottomRows(grid.F.rows()) = grid.F.array() + static_cast<int>(n);
+  }
+  scan.N.resize(0, 3);
+  const FitResult fit = fit_head(scan, c.landmarks, t);
+  const Eigen::MatrixXd back = c.generic_to_scan.inverse().apply(fit.mesh.V);
+  for (const FeaturePoint* p : ear) {
+    const double wall = wall_z[p->position.x() > 0 ? 1 : 0];
+    EXPECT_GT(wall - back(p->vertex, 2), 0.004) << p->name << " was pulled onto the surface in front of it";
+  }
 }
