@@ -132,6 +132,15 @@ Eigen::VectorXi facial_mask(const HeadTemplate& t) {
   return mask;
 }
 
+/// 1 for the vertices of the template's eyelids group, else 0.
+Eigen::VectorXi eyelid_mask(const HeadTemplate& t) {
+  Eigen::VectorXi mask = Eigen::VectorXi::Zero(t.mesh.V.rows());
+  const auto it = t.vertex_groups.find("eyelids");
+  if (it != t.vertex_groups.end())
+    for (int v : it->second) mask[v] = 1;
+  return mask;
+}
+
 /// Region label of every template vertex (thesis 3.6.3): lower lip 0, upper lip 1, else 2.
 Eigen::VectorXi lip_regions(const HeadTemplate& t) {
   Eigen::VectorXi region = Eigen::VectorXi::Constant(t.mesh.V.rows(), kElsewhere);
@@ -341,16 +350,31 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
   timer.done("seam_smoothing");
 
   // 9. Repair without changing the topology; the lip contours stay put (mouth open).
+  // First against the fit before the fine fit, so only the fine fit's folds are smoothed;
+  // then against the subdivided generic (whose layout is clean) for what the first pass
+  // cannot see: a face the fit had already turned part of the way and the fine fit turned
+  // past 90 degrees. The eyelids are left alone there: a shut eye turns its lid over.
   RepairOptions rep;
   rep.locked = Eigen::VectorXi::Zero(V.rows());
   for (int v : t.lips.contour_upper) rep.locked[v] = 1;
   for (int v : t.lips.contour_lower) rep.locked[v] = 1;
+  const Eigen::MatrixXd unrepaired = V;
   const RepairResult repaired = repair(V, sub.mesh.V, sub.mesh.F, rep);
   V = repaired.V;
   report.intersections_before_repair = repaired.intersections_before;
   report.intersections = repaired.intersections_after;
-  report.flipped_before_repair = repaired.flipped_before;
-  report.flipped = repaired.flipped_after;
+  const SubdivisionResult generic = subdivide(t.mesh, so, {}, eyelid_mask(t));
+  report.flipped_before_repair = flipped_faces(unrepaired, generic.mesh.V, sub.mesh.F).size();
+  report.flipped = flipped_faces(V, generic.mesh.V, sub.mesh.F).size();
+  if (repaired.intersections_after > 0 || report.flipped > 0) {
+    RepairOptions against_generic = rep;
+    for (Eigen::Index v = 0; v < V.rows(); ++v)
+      if (generic.labels[v] == 1) against_generic.locked[v] = 1;
+    const RepairResult again = repair(V, generic.mesh.V, sub.mesh.F, against_generic);
+    V = again.V;
+    report.intersections = again.intersections_after;
+    report.flipped = again.flipped_after;
+  }
   timer.done("repair");
 
   // 10. Measures, taken in generic space against the scan's BVH built once above, and
@@ -385,10 +409,9 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
     if (!options.output_in_scan_frame) given = reg.transform.apply(p.transpose()).transpose();
     report.landmark_residuals.emplace_back(name, (result.mesh.V.row(v).transpose() - given).norm());
   }
-  const SubdivisionResult reference = subdivide(t.mesh, so);
-  report.topology_identical = reference.mesh.F.rows() == result.mesh.F.rows() &&
-                              reference.mesh.F.cols() == result.mesh.F.cols() && reference.mesh.F == result.mesh.F &&
-                              reference.mesh.V.rows() == result.mesh.V.rows();
+  report.topology_identical = generic.mesh.F.rows() == result.mesh.F.rows() &&
+                              generic.mesh.F.cols() == result.mesh.F.cols() && generic.mesh.F == result.mesh.F &&
+                              generic.mesh.V.rows() == result.mesh.V.rows();
   report.result_vertices = result.mesh.V.rows();
   report.result_faces = result.mesh.F.rows();
   timer.done("measure");

@@ -514,10 +514,11 @@ constexpr double kMinAngle = 1e-4;
 class DefectTracker {
  public:
   DefectTracker(const Eigen::MatrixXd& V_reference, const Eigen::MatrixXi& F,
-                const Triangulation& mesh)
+                const Triangulation& mesh, const Eigen::VectorXi& locked)
       : reference_(V_reference),
         F_(F),
         mesh_(mesh),
+        locked_(locked),
         flipped_(static_cast<std::size_t>(F.rows()), 0),
         thin_(static_cast<std::size_t>(F.rows()), 0),
         area_(F.rows()) {}
@@ -559,11 +560,14 @@ class DefectTracker {
     return static_cast<Eigen::Index>(std::count(flags.begin(), flags.end(), char{1}));
   }
 
-  // The faces to untangle, ascending: defects of V that the reference does not share.
+  // The faces to untangle, ascending: defects of V that the reference does not share and
+  // that moving a free vertex can reach (a face, or for a pair either face, has a corner
+  // that is not locked).
   std::vector<int> offending() {
     std::vector<char> bad = flipped_;
     for (const auto& pair : pairs_)
-      if (!faces_meet(reference_, mesh_, pair.first, pair.second)) {
+      if ((has_free_corner(pair.first) || has_free_corner(pair.second)) &&
+          !faces_meet(reference_, mesh_, pair.first, pair.second)) {
         bad[pair.first] = 1;
         bad[pair.second] = 1;
       }
@@ -580,11 +584,29 @@ class DefectTracker {
     }
     std::vector<int> faces;
     for (std::size_t f = 0; f < bad.size(); ++f)
-      if (bad[f]) faces.push_back(static_cast<int>(f));
+      if (bad[f] && (has_free_corner(static_cast<int>(f)) || in_reachable_pair(static_cast<int>(f), bad)))
+        faces.push_back(static_cast<int>(f));
     return faces;
   }
 
  private:
+  bool has_free_corner(int f) const {
+    if (locked_.size() == 0) return true;
+    for (int k = 0; k < face_size(F_, f); ++k)
+      if (locked_[F_(f, k)] == 0) return true;
+    return false;
+  }
+
+  // A face with only locked corners still offends as part of a pair whose other face can
+  // move; it seeds the region around it, so the free neighbours make room.
+  bool in_reachable_pair(int f, const std::vector<char>& bad) const {
+    for (const auto& pair : pairs_)
+      if ((pair.first == f && bad[pair.second] && has_free_corner(pair.second)) ||
+          (pair.second == f && bad[pair.first] && has_free_corner(pair.first)))
+        return true;
+    return false;
+  }
+
   void examine(const Eigen::MatrixXd& V, int f) {
     bool thin = false;
     area_[f] = face_area_and_angle(V, F_, f, kMinAngle, thin);
@@ -604,6 +626,7 @@ class DefectTracker {
   const Eigen::MatrixXd& reference_;
   const Eigen::MatrixXi& F_;
   const Triangulation& mesh_;
+  const Eigen::VectorXi& locked_;
   std::vector<std::pair<int, int>> pairs_;
   std::vector<char> flipped_, thin_;
   Eigen::VectorXd area_;
@@ -782,7 +805,7 @@ RepairResult repair(const Eigen::MatrixXd& V, const Eigen::MatrixXd& V_reference
   RepairResult result;
   result.V = V;
   const Triangulation mesh(F);
-  DefectTracker defects(V_reference, F, mesh);
+  DefectTracker defects(V_reference, F, mesh, locked);
   defects.detect_all(V);
   result.intersections_before = defects.intersections();
   result.flipped_before = defects.flipped();

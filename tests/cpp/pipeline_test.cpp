@@ -65,6 +65,7 @@ TEST(Pipeline, FitsASyntheticScanWithTheTemplatesTopology) {
   EXPECT_LT(r.scan_to_result_mean, 1.0) << "p95 " << r.scan_to_result_p95;
   EXPECT_LT(r.result_to_scan_mean, 0.2);
   EXPECT_EQ(r.intersections, 0);
+  EXPECT_EQ(r.flipped, 0);  // faces turned over from the subdivided generic
   // The result, taken back to generic space, is close to the truth on the fitted face.
   const Eigen::MatrixXd back = c.generic_to_scan.inverse().apply(fit.mesh.V);
   const ScanSurface truth(c.truth, t.mesh.F);

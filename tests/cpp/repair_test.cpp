@@ -393,6 +393,42 @@ TEST(Repair, LockedRowPulledAcrossItsNeighboursIsUnfolded) {
               static_cast<long long>(result.moved_vertices));
 }
 
+// A sheet with two folds: one among locked vertices only (a locked vertex pushed across
+// its locked neighbours, like a shut eyelid that is left alone), one among free vertices.
+// The free fold is repaired; the locked one is counted but not targeted: the free vertices
+// around it stay bit-exact and the repair stops when the free fold is out.
+TEST(Repair, FoldsAmongLockedVerticesOnlyAreCountedNotTargeted) {
+  const int cells = 30;
+  const double h = 1.0 / cells;
+  const Mesh grid = test::make_grid(cells, cells, true);
+  const Eigen::MatrixXd& reference = grid.V;
+  Eigen::MatrixXd V = reference;
+  auto id = [&](int i, int j) { return j * (cells + 1) + i; };
+  RepairOptions options;
+  options.locked = Eigen::VectorXi::Zero(V.rows());
+  for (int j = 5; j <= 9; ++j)
+    for (int i = 5; i <= 11; ++i) options.locked[id(i, j)] = 1;
+  V(id(8, 7), 0) += 2.5 * h;  // across its locked right neighbour: its faces turn over
+  V(id(22, 20), 0) += 2.5 * h;  // the same among free vertices
+  const Eigen::Index locked_flips = flipped_faces(V, reference, grid.F).size();
+  ASSERT_GT(locked_flips, 0);
+  const RepairResult result = repair(V, reference, grid.F, options);
+  // Only the locked fold is left.
+  Eigen::MatrixXd locked_only = reference;
+  locked_only.row(id(8, 7)) = V.row(id(8, 7));
+  const Eigen::Index expected = flipped_faces(locked_only, reference, grid.F).size();
+  ASSERT_GT(expected, 0);
+  EXPECT_LT(expected, locked_flips);
+  EXPECT_EQ(result.flipped_after, expected);
+  EXPECT_EQ(flipped_faces(result.V, reference, grid.F).size(), expected);
+  // It stops once the free fold is out, instead of running every round at the locked one.
+  EXPECT_LT(result.iterations, options.max_iterations);
+  for (int j = 0; j <= cells; ++j)
+    for (int i = 0; i <= 14; ++i) {
+      EXPECT_TRUE(bit_equal(result.V.row(id(i, j)), V.row(id(i, j)))) << "vertex " << i << ", " << j;
+    }
+}
+
 TEST(Repair, ZeroIterationsOnlyCounts) {
   Eigen::MatrixXd reference;
   const Mesh dented = make_dented_sphere(reference);

@@ -61,6 +61,8 @@ struct FitReport {
                nonrigid_rejected_far = 0;
   Eigen::Index fine_fit_moved = 0, fine_fit_no_hit = 0, fine_fit_too_far = 0;
   Eigen::Index intersections_before_repair = 0, intersections = 0;
+  /// Faces turned by more than 90 degrees from the subdivided generic, before and after
+  /// the repair (a shut eye's lid may stay turned: the repair leaves the eyelids alone).
   Eigen::Index flipped_before_repair = 0, flipped = 0;
   /// Distances in the output frame's units: scan -> result over the scan's vertices,
   /// result -> scan over the result's fitted (facial) vertices.

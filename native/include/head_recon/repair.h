@@ -96,7 +96,8 @@ struct RepairResult {
 /// max_iterations rounds.
 /// Defects V_reference has as well (a face pair intersecting, a face degenerate in both)
 /// are counted in the result but not targeted: pulling towards the reference cannot
-/// remove them. A clean input is returned bit-exact with 0 iterations. Vertices outside
+/// remove them. Nor are defects no free vertex can reach: a flipped or degenerate face
+/// whose corners are all locked, a pair of such faces. A clean input is returned bit-exact with 0 iterations. Vertices outside
 /// the region, and locked vertices, are returned bit-exact.
 /// Throws InvalidInput for invalid meshes, mismatched vertex counts, options out of range
 /// or a locked mask of the wrong size or with values other than 0/1; SolverError if Embree
