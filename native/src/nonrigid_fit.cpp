@@ -96,27 +96,38 @@ Eigen::SparseMatrix<double> edge_laplacian(const Eigen::MatrixXi& F, Index n) {
 }  // namespace
 
 ScanBoundary find_scan_boundary(const ScanSurface& scan) {
+  // Edges bucketed by their smaller vertex (a counting sort, linear in the edges); an edge
+  // whose larger vertex occurs once in its bucket belongs to one triangle only.
   const Eigen::MatrixXi& T = scan.triangles();
-  std::vector<std::pair<std::pair<int, int>, int>> edges;
-  edges.reserve(static_cast<std::size_t>(T.rows()) * 3);
+  const Index n = scan.n_vertices();
+  std::vector<int> start(static_cast<std::size_t>(n) + 1, 0);
+  for (Index t = 0; t < T.rows(); ++t)
+    for (int k = 0; k < 3; ++k) ++start[static_cast<std::size_t>(std::min(T(t, k), T(t, (k + 1) % 3))) + 1];
+  for (std::size_t v = 0; v < static_cast<std::size_t>(n); ++v) start[v + 1] += start[v];
+  std::vector<int> other(static_cast<std::size_t>(start.back()));
+  std::vector<int> next(start.begin(), start.end() - 1);
   for (Index t = 0; t < T.rows(); ++t)
     for (int k = 0; k < 3; ++k) {
       const int a = T(t, k), b = T(t, (k + 1) % 3);
-      edges.push_back({{std::min(a, b), std::max(a, b)}, 1});
+      other[static_cast<std::size_t>(next[static_cast<std::size_t>(std::min(a, b))]++)] = std::max(a, b);
     }
-  std::sort(edges.begin(), edges.end());
   ScanBoundary boundary;
-  boundary.vertices = Eigen::VectorXi::Zero(scan.n_vertices());
+  boundary.vertices = Eigen::VectorXi::Zero(n);
   boundary.triangles = Eigen::VectorXi::Zero(T.rows());
-  for (std::size_t i = 0; i < edges.size();) {
-    std::size_t j = i;
-    while (j < edges.size() && edges[j].first == edges[i].first) ++j;
-    if (j - i == 1) {
-      boundary.vertices(edges[i].first.first) = 1;
-      boundary.vertices(edges[i].first.second) = 1;
-      ++boundary.edges;
+  for (Index v = 0; v < n; ++v) {
+    const auto first = other.begin() + start[static_cast<std::size_t>(v)];
+    const auto last = other.begin() + start[static_cast<std::size_t>(v) + 1];
+    std::sort(first, last);
+    for (auto i = first; i != last;) {
+      auto j = i;
+      while (j != last && *j == *i) ++j;
+      if (j - i == 1) {
+        boundary.vertices(v) = 1;
+        boundary.vertices(*i) = 1;
+        ++boundary.edges;
+      }
+      i = j;
     }
-    i = j;
   }
   for (Index t = 0; t < T.rows(); ++t)
     for (int k = 0; k < 3; ++k)
