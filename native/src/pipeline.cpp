@@ -220,7 +220,9 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
   Landmarks key;
   for (const auto& [name, p] : landmarks.points)
     key.points[name] = reg.transform.apply(p.transpose()).transpose();
-  const ScanSurface surface(scan.V, scan.F);
+  // Few queries are asked of the scan (tens of thousands, against 200k triangles): the
+  // faster build saves more than the queries lose.
+  const ScanSurface surface(scan.V, scan.F, SurfaceBuild::few_queries);
   const ScanBoundary boundary = find_scan_boundary(surface);
   timer.done("register");
 
