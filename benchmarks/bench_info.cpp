@@ -4,6 +4,11 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+// GCC 12 flags OpenMesh's PropertyT<VectorT>::push_back, which appends a default-constructed
+// (deliberately uninitialised) vector, once it is inlined here; the warning is about the
+// library's header, not this program.
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+
 #include <OpenMesh/Core/IO/MeshIO.hh>
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 #include <algorithm>
