@@ -11,7 +11,8 @@
 // reported timing as the peer.
 //
 //   bench_fit [BENCH_DIR [REPO_DIR]] [--landmark-noise MM] [--save DIR] [--only LETTERS]
-//             [--breakdown] [--fine-fit-mm MM] [--nonrigid-end-mm MM]
+//             [--breakdown] [--fine-fit-mm MM] [--nonrigid-end-mm MM] [--anchor-weight W]
+//             [--fine-fit-passes N]
 //
 // BENCH_DIR defaults to <repo>/../shared/bench, the repository to the parent of the
 // directory holding this program. --landmark-noise is the standard deviation of the
@@ -19,8 +20,9 @@
 // truth and result as OBJ to DIR; --only runs the cases whose names start with one of the
 // letters (A-D, S, P); --breakdown prints scan->result and the flips per template vertex
 // group; --fine-fit-mm and --nonrigid-end-mm override the fine fit's distance threshold and
-// the non-rigid fit's last distance threshold. Without the benchmark data the program says so and
-// exits 0.
+// the non-rigid fit's last distance threshold, --anchor-weight its anchor weight,
+// --fine-fit-passes the number of fine-fit passes. Without
+// the benchmark data the program says so and exits 0.
 
 #include <sys/resource.h>
 
@@ -426,6 +428,8 @@ int main(int argc, char** argv) {
   std::string save_dir, only;
   bool breakdown = false;
   double fine_fit_mm = 0, nonrigid_end_mm = 0;  // 0: the pipeline's defaults
+  double anchor_weight = -1;                     // negative: the pipeline's default
+  int fine_fit_passes = 0;                       // 0: the pipeline's default
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--landmark-noise" && i + 1 < argc) landmark_noise_mm = std::atof(argv[++i]);
@@ -434,6 +438,8 @@ int main(int argc, char** argv) {
     else if (a == "--breakdown") breakdown = true;
     else if (a == "--fine-fit-mm" && i + 1 < argc) fine_fit_mm = std::atof(argv[++i]);
     else if (a == "--nonrigid-end-mm" && i + 1 < argc) nonrigid_end_mm = std::atof(argv[++i]);
+    else if (a == "--anchor-weight" && i + 1 < argc) anchor_weight = std::atof(argv[++i]);
+    else if (a == "--fine-fit-passes" && i + 1 < argc) fine_fit_passes = std::atoi(argv[++i]);
     else positional.push_back(a);
   }
   const fs::path exe = fs::canonical("/proc/self/exe");
@@ -453,6 +459,8 @@ int main(int argc, char** argv) {
     options.reconstruction_threads = 1;
     if (fine_fit_mm > 0) options.max_fit_distance = fine_fit_mm * 0.001;
     if (nonrigid_end_mm > 0) options.nonrigid_options.max_distance_end = nonrigid_end_mm * 0.001;
+    if (anchor_weight >= 0) options.nonrigid_options.anchor_weight = anchor_weight;
+    if (fine_fit_passes > 0) options.fine_fit_passes = fine_fit_passes;
     head_recon::SubdivideOptions so;
     so.levels = options.subdivision_levels;
     Eigen::VectorXi facial_mask = Eigen::VectorXi::Zero(t.mesh.V.rows());

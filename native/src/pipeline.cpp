@@ -160,6 +160,7 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
   if (options.subdivision_levels < 0 || options.subdivision_levels > 3)
     throw InvalidInput("fit: subdivision levels must be 0 to 3");
   if (!(options.max_fit_distance > 0)) throw InvalidInput("fit: the fine-fit distance threshold must be positive");
+  if (options.fine_fit_passes < 1) throw InvalidInput("fit: the fine fit needs at least one pass");
 
   // 1. Surface: reconstruct a point cloud, fill small holes of a mesh.
   validate_mesh(scan_in, "scan");
@@ -344,11 +345,30 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
   report.fine_fit_too_far = fine.n_too_far;
   timer.done("fine_fit");
 
-  // 8. Seam smoothing between fitted and unfitted vertices.
+  // 8. Seam smoothing between fitted and unfitted vertices. Each further fine-fit pass
+  // projects the facial vertices left unmoved from where the smoothing carried them (the
+  // border's displacement brought them closer to the scan) and smooths the new seam.
   Eigen::MatrixXd V = fine.V;
-  if (fine.n_moved > 0 && fine.n_moved < sub.mesh.V.rows()) {
-    V = smooth_seam(sub.mesh.F, fitted.V, fine.V, fine.moved).V;
+  Eigen::VectorXi moved = fine.moved;
+  Eigen::Index n_moved = fine.n_moved;
+  if (n_moved > 0 && n_moved < sub.mesh.V.rows()) {
+    V = smooth_seam(sub.mesh.F, fitted.V, fine.V, moved).V;
   }
+  for (int pass = 1; pass < options.fine_fit_passes && n_moved > 0 && n_moved < sub.mesh.V.rows(); ++pass) {
+    Mesh current;
+    current.V = V;
+    current.F = sub.mesh.F;
+    const Eigen::VectorXi rest = (sub.labels.array() == 1 && moved.array() == 0).cast<int>();
+    const FineFitResult more = fine_fit(current, rest, surface, ff);
+    report.fine_fit_no_hit = more.n_no_hit;
+    report.fine_fit_too_far = more.n_too_far;
+    if (more.n_moved == 0) break;
+    for (Eigen::Index v = 0; v < moved.size(); ++v)
+      if (more.moved[v]) moved[v] = 1;
+    n_moved += more.n_moved;
+    V = n_moved < sub.mesh.V.rows() ? smooth_seam(sub.mesh.F, V, more.V, moved).V : more.V;
+  }
+  report.fine_fit_moved = n_moved;
   timer.done("seam_smoothing");
 
   // 9. Repair without changing the topology; the lip contours stay put (mouth open).
@@ -383,7 +403,7 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
   // scaled into the output frame's units (a similarity scales every distance alike).
   result.mesh = sub.mesh;
   result.mesh.V = V;
-  result.fitted = fine.moved;
+  result.fitted = moved;
   const Similarity to_output = options.output_in_scan_frame ? reg.transform.inverse() : Similarity{};
   const double unit = to_output.scale;
   auto store = [unit](const DistanceStats& d, double& mean, double& p95, double& max) {
@@ -395,8 +415,8 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
   store(distance_stats(point_distances(scan.V, result_surface)), report.scan_to_result_mean, report.scan_to_result_p95,
         report.scan_to_result_max);
   std::vector<Eigen::Index> fitted_ids;
-  for (Eigen::Index v = 0; v < fine.moved.size(); ++v)
-    if (fine.moved[v]) fitted_ids.push_back(v);
+  for (Eigen::Index v = 0; v < moved.size(); ++v)
+    if (moved[v]) fitted_ids.push_back(v);
   if (!fitted_ids.empty()) {
     Eigen::MatrixXd P(static_cast<Eigen::Index>(fitted_ids.size()), 3);
     for (size_t i = 0; i < fitted_ids.size(); ++i) P.row(static_cast<Eigen::Index>(i)) = V.row(fitted_ids[i]);

@@ -77,6 +77,50 @@ TEST(Pipeline, FitsASyntheticScanWithTheTemplatesTopology) {
   for (const StageTime& s : r.seconds) std::printf("  %-16s %.3f s\n", s.stage.c_str(), s.seconds);
 }
 
+TEST(Pipeline, LaterFineFitPassesReachVerticesTheFirstLeft) {
+  const HeadTemplate& t = generic();
+  const Case c = make_case();
+  // A threshold tight for the synthetic scan (the non-rigid fit leaves much of the face
+  // 0.3-1 mm off) leaves unmoved vertices between fitted ones, as the 2 mm threshold does
+  // under the nose and chin of real scans.
+  FitOptions one;
+  one.max_fit_distance = 0.0004;
+  one.fine_fit_passes = 1;
+  const FitResult first = fit_head(c.scan, c.landmarks, t, one);
+  FitOptions four = one;
+  four.fine_fit_passes = 4;
+  const FitResult more = fit_head(c.scan, c.landmarks, t, four);
+  // Every vertex the first pass fitted stays fitted; the later passes add vertices the
+  // seam smoothing carried to within the threshold, and those end closer to the scan.
+  std::vector<Eigen::Index> added;
+  for (Eigen::Index v = 0; v < first.fitted.size(); ++v) {
+    if (first.fitted[v]) {
+      ASSERT_EQ(more.fitted[v], 1) << "vertex " << v;
+    } else if (more.fitted[v]) {
+      added.push_back(v);
+    }
+  }
+  EXPECT_EQ(more.report.fine_fit_moved, (more.fitted.array() == 1).count());
+  EXPECT_EQ(more.report.fine_fit_moved, first.report.fine_fit_moved + static_cast<Eigen::Index>(added.size()));
+  std::printf("  first pass %ld, later passes %zu\n", static_cast<long>(first.report.fine_fit_moved), added.size());
+  ASSERT_GT(added.size(), 10u);
+  const ScanSurface scan(c.scan.V, c.scan.F);
+  Eigen::MatrixXd before(static_cast<Eigen::Index>(added.size()), 3), after(before.rows(), 3);
+  for (size_t i = 0; i < added.size(); ++i) {
+    before.row(static_cast<Eigen::Index>(i)) = first.mesh.V.row(added[i]);
+    after.row(static_cast<Eigen::Index>(i)) = more.mesh.V.row(added[i]);
+  }
+  const double mean_before = scan.closest_points(before).distances.mean();
+  const double mean_after = scan.closest_points(after).distances.mean();
+  EXPECT_LT(mean_after, 0.5 * mean_before) << "mm, " << added.size() << " vertices";
+  EXPECT_EQ(more.report.intersections, 0);
+  EXPECT_EQ(more.report.flipped, 0);
+  EXPECT_TRUE(more.report.topology_identical);
+  FitOptions none;
+  none.fine_fit_passes = 0;
+  EXPECT_THROW(fit_head(c.scan, c.landmarks, t, none), InvalidInput);
+}
+
 TEST(Pipeline, BadLandmarksAreClearErrors) {
   const HeadTemplate& t = generic();
   const Case c = make_case();

@@ -26,6 +26,12 @@ struct FitOptions {
   /// leaves the face within a fraction of a millimetre of the scan, so the projection only
   /// closes the last millimetre; a larger threshold lets rays reach across holes.
   double max_fit_distance = 0.002;
+  /// Fine fit passes (>= 1). After the first pass and the seam smoothing, each further
+  /// pass projects the facial vertices still unmoved from their smoothed positions (the
+  /// seam smoothing carries them along with their fitted neighbours, often to within
+  /// max_fit_distance of the scan) and smooths the new seam. Passes stop early when one
+  /// moves no vertex.
+  int fine_fit_passes = 4;
   /// Non-rigid closest-point fit of the rough-fitted template's facial vertices, before
   /// the subdivision (nonrigid_fit.h); false skips it (the fine fit then starts from the
   /// subdivided rough fit).
@@ -59,6 +65,8 @@ struct FitReport {
   /// rejected there (closest point on the scan's boundary, normals disagreeing, too far).
   Eigen::Index nonrigid_matched = 0, nonrigid_rejected_boundary = 0, nonrigid_rejected_normal = 0,
                nonrigid_rejected_far = 0;
+  /// Fine fit: facial vertices moved over all passes; of those left, the ones whose line
+  /// met no scan triangle or met it too far away (last pass).
   Eigen::Index fine_fit_moved = 0, fine_fit_no_hit = 0, fine_fit_too_far = 0;
   Eigen::Index intersections_before_repair = 0, intersections = 0;
   /// Faces turned by more than 90 degrees from the subdivided generic, before and after
