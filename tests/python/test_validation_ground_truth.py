@@ -3,27 +3,13 @@
     blender -b --factory-startup --python-exit-code 1 -P tests/blender/run_tests.py -- -k validation
 """
 import os
-import sys
 
 import numpy as np
 import pytest
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-if ROOT not in sys.path:
-    sys.path.insert(0, ROOT)
-
+from validation_support import ROOT, core  # noqa: E402,F401  (core is a fixture)
 from validation import ground_truth as gt  # noqa: E402
 from validation import metrics  # noqa: E402
-
-
-@pytest.fixture(scope="module")
-def core():
-    try:
-        from head_recon import _native
-    except ImportError:
-        sys.path.insert(0, os.path.join(ROOT, "addon", "head_recon"))
-        import _native
-    return _native
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,21 @@
+"""What the validation tests share: the repository root on sys.path (for `validation`) and
+the native core as a fixture (imported with the add-on when it is on sys.path, else from
+addon/head_recon/ directly)."""
+import os
+import sys
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+if ROOT not in sys.path:
+    sys.path.insert(0, ROOT)
+
+
+@pytest.fixture(scope="module")
+def core():
+    try:
+        from head_recon import _native
+    except ImportError:
+        sys.path.insert(0, os.path.join(ROOT, "addon", "head_recon"))
+        import _native
+    return _native
