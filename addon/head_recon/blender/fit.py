@@ -20,7 +20,7 @@ import numpy as np
 
 from ..core import fit_job, native, report_format
 from ..core.errors import InputError
-from . import shape_keys
+from . import scan_import, shape_keys
 from .mesh import arrays_to_mesh, mesh_to_arrays, new_object
 
 REPORT_PROP = "head_recon_fit_report"
@@ -29,7 +29,6 @@ RESULT_OF_PROP = "head_recon_result_of"
 HEAT_MAP_ATTRIBUTE = "fit_error"
 DISTANCE_ATTRIBUTE = "fit_error_mm"
 FITTED_GROUP = "fitted_to_scan"
-SKIN_MATERIAL = "HeadRecon_Skin"
 
 
 @dataclasses.dataclass
@@ -116,19 +115,11 @@ def _result_collection(request):
     return collection
 
 
-def _skin_material():
-    material = bpy.data.materials.get(SKIN_MATERIAL)
-    if material is None:
-        material = bpy.data.materials.new(SKIN_MATERIAL)
-        material.diffuse_color = (0.80, 0.62, 0.52, 1.0)
-    return material
-
-
 def _add_materials(mesh, template_object, face_parent, template_faces):
     source = template_object.data if template_object is not None and template_object.type == 'MESH' else None
     materials = [m for m in source.materials] if source is not None else []
     if not materials:
-        mesh.materials.append(_skin_material())
+        mesh.materials.append(scan_import.skin_material())
         return
     for material in materials:
         mesh.materials.append(material)
@@ -253,7 +244,6 @@ def fit_scan_file(scan_path, landmarks_path, y_up=True, scene=None, **options):
     removed again if the fit fails. Raises InputError naming the file for a missing or
     unreadable file.
     """
-    from . import scan_import
     scene = scene or bpy.context.scene
     if not os.path.isfile(scan_path):
         raise InputError(f"Scan file not found: {scan_path}")

@@ -51,6 +51,15 @@ def show_as_points(obj):
     return modifier
 
 
+def skin_material():
+    """The shared skin material of base meshes and results, created on first use."""
+    material = bpy.data.materials.get(SKIN_MATERIAL)
+    if material is None:
+        material = bpy.data.materials.new(SKIN_MATERIAL)
+        material.diffuse_color = (0.80, 0.62, 0.52, 1.0)
+    return material
+
+
 def import_scan(path, collection, y_up=True):
     """A new object holding the scan in `path` (.obj, .ply or .stl), linked into `collection`.
 
@@ -93,9 +102,7 @@ def build_template_object(layout, collection, name="HeadRecon_Generic"):
     uv = (mesh_data.UV, mesh_data.FUV) if len(mesh_data.UV) and mesh_data.FUV.shape == mesh_data.F.shape else None
     mesh = arrays_to_mesh(name, mesh_data.V, mesh_data.F, uv=uv)
     mesh.polygons.foreach_set("use_smooth", np.ones(len(mesh.polygons), dtype=bool))
-    material = bpy.data.materials.get(SKIN_MATERIAL) or bpy.data.materials.new(SKIN_MATERIAL)
-    material.diffuse_color = (0.80, 0.62, 0.52, 1.0)
-    mesh.materials.append(material)
+    mesh.materials.append(skin_material())
     obj = new_object(name, mesh, collection)
     obj.rotation_euler = (math.pi / 2.0, 0.0, 0.0)
     for group_name, ids in template.vertex_groups.items():
