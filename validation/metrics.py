@@ -43,10 +43,14 @@ def facial_faces(F, labels):
 def distances_over_face(core, points, V, F, labels):
     """Distances of points (#P by 3) to the mesh (V, F) whose closest point is on a facial
     face; returns (distances, #P bool mask of the points kept)."""
-    surface = core.ScanSurface(np.asarray(V, dtype=float), np.asarray(F))
+    return _over_face(core.ScanSurface(np.asarray(V, dtype=float), np.asarray(F)), facial_faces(F, labels), points)
+
+
+def _over_face(surface, facial, points):
+    """distances_over_face on a built ScanSurface and its #F bool facial faces."""
     cp = surface.closest_points(np.asarray(points, dtype=float))
     face = np.asarray(surface.face_of_triangle)[np.asarray(cp["triangles"])]
-    kept = facial_faces(F, labels)[face]
+    kept = facial[face]
     return np.asarray(cp["distances"])[kept], kept
 
 
@@ -114,10 +118,11 @@ def measure(core, case, result, ref, template, fitted_vertices=None):
     F = np.asarray(result.F)
     labels = np.asarray(ref.labels)
     scan_V = case.to_scan.inverse_apply(case.scan_V)
-    scan_d, _ = distances_over_face(core, scan_V, V, F, labels)
-    truth_d, _ = distances_over_face(core, case.truth_V[case.region], V, F, labels)
-    facial = np.flatnonzero(labels == 1)
-    result_d = vertex_distances(core, V[facial], case.truth_V, case.truth_F)
+    surface, facial_F = core.ScanSurface(V, F), facial_faces(F, labels)
+    scan_d, _ = _over_face(surface, facial_F, scan_V)
+    truth_d, _ = _over_face(surface, facial_F, case.truth_V[case.region])
+    to_truth = vertex_distances(core, V, case.truth_V, case.truth_F)
+    result_d = to_truth[labels == 1]
     lm = landmark_errors(V, template, case.truth_landmarks)
     worst = max(lm, key=lm.get) if lm else ""
     in_ref = to_reference_frame(core, V, ref.mesh.V)
@@ -130,5 +135,5 @@ def measure(core, case, result, ref, template, fitted_vertices=None):
         "self_intersections": int(len(core.self_intersections(V, F))),
         "flips": int(len(core.flipped_faces(in_ref, np.asarray(ref.mesh.V), F))),
         "topology_identical": topology_identical(result, ref.mesh),
-        "vertex_truth_distance": vertex_distances(core, V, case.truth_V, case.truth_F),
+        "vertex_truth_distance": to_truth,
     }
