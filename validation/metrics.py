@@ -105,9 +105,8 @@ def to_reference_frame(core, V, reference_V):
 
 def topology_identical(result, ref_mesh):
     """Same vertex count, faces, UVs and UV faces as the subdivided template."""
-    same = lambda a, b: np.asarray(a).shape == np.asarray(b).shape and np.array_equal(np.asarray(a), np.asarray(b))
-    return bool(np.asarray(result.V).shape == np.asarray(ref_mesh.V).shape and same(result.F, ref_mesh.F)
-                and same(result.UV, ref_mesh.UV) and same(result.FUV, ref_mesh.FUV))
+    return bool(np.asarray(result.V).shape == np.asarray(ref_mesh.V).shape
+                and all(np.array_equal(getattr(result, k), getattr(ref_mesh, k)) for k in ("F", "UV", "FUV")))
 
 
 def measure(core, case, result, ref, template, fitted_vertices=None):
