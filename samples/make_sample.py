@@ -144,14 +144,11 @@ def write_face_scan(out_dir, rng):
     z = hits["points"][:, 2].reshape(gx.shape)
     ids = -np.ones(gx.shape, dtype=np.int64)
     ids[hit] = np.arange(hit.sum())
+    corner = lambda arr, r, c: arr[r:arr.shape[0] - 1 + r, c:arr.shape[1] - 1 + c]  # grid squares' corner (r, c)
     faces = []
     for (a, b, c) in (((0, 0), (0, 1), (1, 1)), ((0, 0), (1, 1), (1, 0))):
-        ia = ids[a[0]:ids.shape[0] - 1 + a[0], a[1]:ids.shape[1] - 1 + a[1]]
-        ib = ids[b[0]:ids.shape[0] - 1 + b[0], b[1]:ids.shape[1] - 1 + b[1]]
-        ic = ids[c[0]:ids.shape[0] - 1 + c[0], c[1]:ids.shape[1] - 1 + c[1]]
-        za = z[a[0]:z.shape[0] - 1 + a[0], a[1]:z.shape[1] - 1 + a[1]]
-        zb = z[b[0]:z.shape[0] - 1 + b[0], b[1]:z.shape[1] - 1 + b[1]]
-        zc = z[c[0]:z.shape[0] - 1 + c[0], c[1]:z.shape[1] - 1 + c[1]]
+        ia, ib, ic = (corner(ids, *k) for k in (a, b, c))
+        za, zb, zc = (corner(z, *k) for k in (a, b, c))
         ok = (ia >= 0) & (ib >= 0) & (ic >= 0)
         ok &= np.maximum(np.maximum(za, zb), zc) - np.minimum(np.minimum(za, zb), zc) < 0.004
         faces.append(np.column_stack([ia[ok], ib[ok], ic[ok]]))
