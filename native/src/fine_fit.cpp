@@ -11,6 +11,7 @@
 #include "head_recon/exceptions.h"
 #include "head_recon/mesh.h"
 #include "head_recon/parallel.h"
+#include "head_recon/seam_smoothing.h"
 
 namespace head_recon {
 
@@ -65,40 +66,10 @@ enum class Outcome : unsigned char { moved, no_hit, too_far, rejected_normal, re
 // What one direction's first hit offers, from worst to best.
 enum class Candidate : unsigned char { none, too_far, rejected_normal, rejected_triangle, accepted };
 
-// Vertex neighbours along face sides in compressed rows, each neighbour once (a quad's
-// diagonals are no edges).
-struct Adjacency {
-  std::vector<Index> start;  // #V + 1
-  std::vector<Index> neighbours;
-};
-
-Adjacency face_side_adjacency(const Eigen::MatrixXi& F, Index vertex_count) {
-  std::vector<std::vector<Index>> lists(static_cast<std::size_t>(vertex_count));
-  for (Index f = 0; f < F.rows(); ++f) {
-    const int n = face_size(F, f);
-    for (int k = 0; k < n; ++k) {
-      const Index a = F(f, k), b = F(f, (k + 1) % n);
-      if (a == b) continue;
-      lists[static_cast<std::size_t>(a)].push_back(b);
-      lists[static_cast<std::size_t>(b)].push_back(a);
-    }
-  }
-  Adjacency adjacency;
-  adjacency.start.reserve(lists.size() + 1);
-  adjacency.start.push_back(0);
-  for (auto& list : lists) {
-    std::sort(list.begin(), list.end());
-    list.erase(std::unique(list.begin(), list.end()), list.end());
-    adjacency.neighbours.insert(adjacency.neighbours.end(), list.begin(), list.end());
-    adjacency.start.push_back(static_cast<Index>(adjacency.neighbours.size()));
-  }
-  return adjacency;
-}
-
 // Jacobi averaging of the displacements D (#V by 3) over the moved vertices.
 void smooth_displacements(const Eigen::MatrixXi& F, const Eigen::VectorXi& moved,
                           const std::vector<Index>& moved_ids, int iterations, MatrixXd& D) {
-  const Adjacency adjacency = face_side_adjacency(F, D.rows());
+  const std::vector<std::vector<Index>> neighbours = face_side_neighbours(F, D.rows());
   MatrixXd next = D;
   for (int pass = 0; pass < iterations; ++pass) {
     parallel_for(static_cast<std::ptrdiff_t>(moved_ids.size()),
@@ -107,9 +78,7 @@ void smooth_displacements(const Eigen::MatrixXi& F, const Eigen::VectorXi& moved
                      const Index v = moved_ids[static_cast<std::size_t>(i)];
                      Eigen::RowVector3d sum = D.row(v);
                      double count = 1.0;
-                     for (Index k = adjacency.start[static_cast<std::size_t>(v)];
-                          k < adjacency.start[static_cast<std::size_t>(v) + 1]; ++k) {
-                       const Index u = adjacency.neighbours[static_cast<std::size_t>(k)];
+                     for (const Index u : neighbours[static_cast<std::size_t>(v)]) {
                        if (moved(u) == 0) continue;
                        sum += D.row(u);
                        count += 1.0;

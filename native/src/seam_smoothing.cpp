@@ -56,25 +56,6 @@ void validate(const Eigen::MatrixXi& F, const MatrixXd& V_before, const MatrixXd
                        "needs 4 centres)");
 }
 
-// Vertex neighbours along face sides (sorted, unique); a quad's diagonals are no edges.
-Neighbours vertex_neighbours(const Eigen::MatrixXi& F, Index vertex_count) {
-  Neighbours neighbours(static_cast<std::size_t>(vertex_count));
-  for (Index f = 0; f < F.rows(); ++f) {
-    const int n = face_size(F, f);
-    for (int k = 0; k < n; ++k) {
-      const Index a = F(f, k), b = F(f, (k + 1) % n);
-      if (a == b) continue;
-      neighbours[static_cast<std::size_t>(a)].push_back(b);
-      neighbours[static_cast<std::size_t>(b)].push_back(a);
-    }
-  }
-  for (auto& list : neighbours) {
-    std::sort(list.begin(), list.end());
-    list.erase(std::unique(list.begin(), list.end()), list.end());
-  }
-  return neighbours;
-}
-
 // Up to `limit` of the given points in farthest-point order from the first, skipping
 // points within `tolerance` of one already chosen. Returns indices into `points`.
 std::vector<Index> farthest_points(const MatrixXd& points, Index limit, double tolerance) {
@@ -93,6 +74,24 @@ std::vector<Index> farthest_points(const MatrixXd& points, Index limit, double t
 
 }  // namespace
 
+std::vector<std::vector<Index>> face_side_neighbours(const Eigen::MatrixXi& F, Index vertex_count) {
+  std::vector<std::vector<Index>> neighbours(static_cast<std::size_t>(vertex_count));
+  for (Index f = 0; f < F.rows(); ++f) {
+    const int n = face_size(F, f);
+    for (int k = 0; k < n; ++k) {
+      const Index a = F(f, k), b = F(f, (k + 1) % n);
+      if (a == b) continue;
+      neighbours[static_cast<std::size_t>(a)].push_back(b);
+      neighbours[static_cast<std::size_t>(b)].push_back(a);
+    }
+  }
+  for (auto& list : neighbours) {
+    std::sort(list.begin(), list.end());
+    list.erase(std::unique(list.begin(), list.end()), list.end());
+  }
+  return neighbours;
+}
+
 SeamSmoothingResult smooth_seam(const Eigen::MatrixXi& F, const MatrixXd& V_before,
                                 const MatrixXd& V_after, const Eigen::VectorXi& refined,
                                 const SeamSmoothingOptions& options) {
@@ -100,7 +99,7 @@ SeamSmoothingResult smooth_seam(const Eigen::MatrixXi& F, const MatrixXd& V_befo
   const Index vertex_count = V_before.rows();
   if ((refined.array() == 1).count() == 0)
     throw InvalidInput(kWhere + ": no vertex is marked refined; mark the fitted vertices");
-  const Neighbours neighbours = vertex_neighbours(F, vertex_count);
+  const Neighbours neighbours = face_side_neighbours(F, vertex_count);
   const auto is_refined = [&](Index v) { return refined(v) == 1; };
 
   std::vector<Index> border;
