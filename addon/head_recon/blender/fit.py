@@ -275,8 +275,7 @@ def request_from_scene(scene):
         scan=scan, template_json=template_json, template_object=template_object,
         settings=fit_job.FitSettings(subdivision_levels=levels, mode=mode,
                                      max_fit_distance=options.max_fit_distance,
-                                     back_of_head_proportion=getattr(getattr(scene, "head_recon", None),
-                                                                     "back_of_head_proportion", 1.0)),
+                                     back_of_head_proportion=scene.head_recon.back_of_head_proportion),
         heat_map=options.heat_map, heat_map_max_mm=options.heat_map_max_mm,
         add_to=options.target_object if options.add_to_existing else None,
         align_to_basis=options.align_to_basis, scene=scene)

@@ -1,8 +1,7 @@
 """The Fit's own settings and results (`scene.head_recon_fit`) and the running fit's progress (`window_manager.head_recon_fit_job`).
 
 What to fit onto what (scan, base mesh, template JSON, projection, subdivision) lives in
-`scene.head_recon` when that is registered; the fields here are the Fit's additions and a
-fallback scan for when it is not.
+`scene.head_recon`, registered with these; the fields here are the Fit's additions.
 """
 
 import bpy
@@ -22,9 +21,6 @@ class HeadReconFitSettings(bpy.types.PropertyGroup):
     landmarks_file: StringProperty(
         name="Landmark File", subtype='FILE_PATH', default="",
         description="Landmark file in the scan's own frame, used when Landmarks is File")
-    scan_object: PointerProperty(
-        name="Scan", type=bpy.types.Object, poll=is_mesh,
-        description="The scan to fit when the scene has no Head Recon scan setting")
     max_fit_distance: FloatProperty(
         name="Max Fit Distance", default=0.002, min=0.0005, soft_max=0.03, precision=4,
         description="Farthest a vertex is moved onto the scan by the fine fit, in template units (metres for the generic head)")
@@ -78,11 +74,7 @@ def detach():
 
 
 def scene_inputs(scene):
-    """(scan, template_object, template_json, mode, subdivision_levels) from `scene.head_recon`, else defaults."""
-    fit = scene.head_recon_fit
-    settings = getattr(scene, "head_recon", None)
-    if settings is None:
-        return fit.scan_object, None, "", "normal", 1
-    scan = settings.scan_object or fit.scan_object
-    return (scan, settings.template_object, bpy.path.abspath(settings.template_json),
+    """(scan, template_object, template_json, mode, subdivision_levels) from `scene.head_recon`."""
+    settings = scene.head_recon
+    return (settings.scan_object, settings.template_object, bpy.path.abspath(settings.template_json),
             settings.mode, settings.subdivision_levels)

@@ -55,8 +55,6 @@ class HEADRECON_PT_fit(SubPanel, bpy.types.Panel):
         column = layout.column()
         column.enabled = ok and not state.running
         scan = scene_inputs(context.scene)[0]
-        if not hasattr(context.scene, "head_recon"):
-            column.prop(options, "scan_object")
         column.prop(options, "landmark_source", expand=True)
         if options.landmark_source == 'FILE':
             column.prop(options, "landmarks_file", text="")
