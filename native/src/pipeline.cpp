@@ -340,7 +340,6 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
   ff.max_distance = options.max_fit_distance;
   ff.rejected_triangles = boundary.triangles;
   const FineFitResult fine = fine_fit(fitted, sub.labels, surface, ff);
-  report.fine_fit_moved = fine.n_moved;
   report.fine_fit_no_hit = fine.n_no_hit;
   report.fine_fit_too_far = fine.n_too_far;
   timer.done("fine_fit");
