@@ -30,11 +30,7 @@ HEAD_RECON_BINDINGS(fine_fit) {
         options.axis_origin = axis_origin;
         options.max_normal_angle_deg = max_normal_angle_deg;
         options.smoothing_iterations = smoothing_iterations;
-        FineFitResult result;
-        {
-          py::gil_scoped_release release;
-          result = fine_fit(mesh, region, scan, options);
-        }
+        auto result = python::without_gil([&] { return fine_fit(mesh, region, scan, options); });
         py::dict d;
         d["V"] = std::move(result.V);
         d["moved"] = std::move(result.moved);

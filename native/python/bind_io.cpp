@@ -42,11 +42,7 @@ HEAD_RECON_BINDINGS(io) {
   m.def(
       "mesh_info",
       [](const Mesh& mesh) {
-        MeshInfo info;
-        {
-          py::gil_scoped_release release;
-          info = mesh_info(mesh);
-        }
+        auto info = python::without_gil([&] { return mesh_info(mesh); });
         py::dict d;
         d["n_vertices"] = info.n_vertices;
         d["n_faces"] = info.n_faces;

@@ -40,12 +40,10 @@ HEAD_RECON_BINDINGS(nonrigid_fit) {
         options.max_normal_angle_deg = max_normal_angle_deg;
         options.constraint_weight = constraint_weight;
         options.anchor_weight = anchor_weight;
-        NonrigidFitResult result;
-        {
-          py::gil_scoped_release release;
-          const ScanBoundary boundary = find_scan_boundary(scan);
-          result = nonrigid_fit(mesh, region, scan, boundary, constraint_vertices, constraint_targets, options);
-        }
+        auto result = python::without_gil([&] {
+          return nonrigid_fit(mesh, region, scan, find_scan_boundary(scan), constraint_vertices,
+                              constraint_targets, options);
+        });
         py::dict d;
         d["V"] = std::move(result.V);
         d["matched"] = std::move(result.matched);

@@ -40,11 +40,9 @@ HEAD_RECON_BINDINGS(reconstruct) {
         }
         options.normal_neighbours = normal_neighbours;
         options.threads = threads;
-        ReconstructResult result;
-        {
-          py::gil_scoped_release release;
-          result = reconstruct_surface(points, normals ? *normals : Eigen::MatrixXd(), options);
-        }
+        auto result = python::without_gil([&] {
+          return reconstruct_surface(points, normals ? *normals : Eigen::MatrixXd(), options);
+        });
         py::dict report;
         report["depth"] = result.depth;
         report["seconds_normals"] = result.seconds_normals;
@@ -80,11 +78,7 @@ HEAD_RECON_BINDINGS(reconstruct) {
         options.fair = fair;
         options.refine = refine;
         options.keep_longest_loop_open = keep_longest_loop_open;
-        FillHolesResult result;
-        {
-          py::gil_scoped_release release;
-          result = fill_holes(mesh, options);
-        }
+        auto result = python::without_gil([&] { return fill_holes(mesh, options); });
         py::list filled;
         for (const FilledHole& hole : result.filled) {
           py::dict entry;

@@ -48,11 +48,8 @@ HEAD_RECON_BINDINGS(scan_surface) {
           "cast_rays",
           [](const ScanSurface& s, const Eigen::MatrixXd& origins,
              const Eigen::MatrixXd& directions, double t_min, double t_max) {
-            RayHits hits;
-            {
-              py::gil_scoped_release release;
-              hits = s.cast_rays(origins, directions, t_min, t_max);
-            }
+            auto hits =
+                python::without_gil([&] { return s.cast_rays(origins, directions, t_min, t_max); });
             py::dict d;
             d["hit"] = std::move(hits.hit);
             d["triangles"] = std::move(hits.triangles);
@@ -70,11 +67,8 @@ HEAD_RECON_BINDINGS(scan_surface) {
       .def(
           "closest_points",
           [](const ScanSurface& s, const Eigen::MatrixXd& queries, double max_distance) {
-            ClosestPoints closest;
-            {
-              py::gil_scoped_release release;
-              closest = s.closest_points(queries, max_distance);
-            }
+            auto closest =
+                python::without_gil([&] { return s.closest_points(queries, max_distance); });
             py::dict d;
             d["points"] = std::move(closest.points);
             d["distances"] = std::move(closest.distances);
@@ -114,11 +108,9 @@ HEAD_RECON_BINDINGS(scan_surface) {
       "one_way_distance",
       [](const Mesh& from, const ScanSurface& to, Eigen::Index samples, unsigned seed,
          double max_distance) {
-        DistanceStats stats;
-        {
-          py::gil_scoped_release release;
-          stats = one_way_distance(from, to, distance_options(samples, seed, max_distance));
-        }
+        auto stats = python::without_gil([&] {
+          return one_way_distance(from, to, distance_options(samples, seed, max_distance));
+        });
         return stats_dict(stats);
       },
       py::arg("mesh"), py::arg("surface"), py::arg("samples") = 0, py::arg("seed") = 1,
@@ -128,11 +120,8 @@ HEAD_RECON_BINDINGS(scan_surface) {
   m.def(
       "two_way_distance",
       [](const Mesh& a, const Mesh& b, Eigen::Index samples, unsigned seed, double max_distance) {
-        TwoWayDistance d;
-        {
-          py::gil_scoped_release release;
-          d = two_way_distance(a, b, distance_options(samples, seed, max_distance));
-        }
+        auto d = python::without_gil(
+            [&] { return two_way_distance(a, b, distance_options(samples, seed, max_distance)); });
         py::dict out;
         out["a_to_b"] = stats_dict(d.a_to_b);
         out["b_to_a"] = stats_dict(d.b_to_a);

@@ -16,6 +16,14 @@ using Binder = void (*)(py::module_&);
 /// Adds a binder to the registry; called from static initialisers only.
 int add_binder(const char* name, Binder binder);
 
+/// The result of f(), run with the GIL released; the GIL is held again on return, so the
+/// caller can turn the (C++-only) result into Python objects.
+template <class F>
+auto without_gil(F&& f) {
+  py::gil_scoped_release release;
+  return f();
+}
+
 }  // namespace head_recon::python
 
 #define HEAD_RECON_BINDINGS(stage)                                                          \
