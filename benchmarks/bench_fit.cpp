@@ -12,17 +12,19 @@
 //
 //   bench_fit [BENCH_DIR [REPO_DIR]] [--landmark-noise MM] [--save DIR] [--only LETTERS]
 //             [--breakdown] [--fine-fit-mm MM] [--nonrigid-end-mm MM] [--anchor-weight W]
-//             [--fine-fit-passes N]
+//             [--fine-fit-passes N] [--repeat N]
 //
 // BENCH_DIR defaults to <repo>/../shared/bench, the repository to the parent of the
 // directory holding this program. --landmark-noise is the standard deviation of the
 // placement noise of every landmark coordinate (default 0.5 mm). --save writes each scan,
-// truth and result as OBJ to DIR; --only runs the cases whose names start with one of the
-// letters (A-D, S, P); --breakdown prints scan->result and the flips per template vertex
-// group; --fine-fit-mm and --nonrigid-end-mm override the fine fit's distance threshold and
-// the non-rigid fit's last distance threshold, --anchor-weight its anchor weight,
-// --fine-fit-passes the number of fine-fit passes. Without
-// the benchmark data the program says so and exits 0.
+// truth and result as OBJ and its landmarks as the project's landmark JSON to DIR; --only
+// runs the cases whose names start with one of the letters (A-D, S, P); --breakdown prints
+// scan->result and the flips per template vertex group; --fine-fit-mm and
+// --nonrigid-end-mm override the fine fit's distance threshold and the non-rigid fit's
+// last distance threshold, --anchor-weight its anchor weight, --fine-fit-passes the number
+// of fine-fit passes. --repeat runs each fit N times (default 3) and reports the run of
+// median total time; the runs must give the same head. Without the benchmark data the
+// program says so and exits 0.
 
 #include <sys/resource.h>
 
@@ -430,6 +432,7 @@ int main(int argc, char** argv) {
   double fine_fit_mm = 0, nonrigid_end_mm = 0;  // 0: the pipeline's defaults
   double anchor_weight = -1;                     // negative: the pipeline's default
   int fine_fit_passes = 0;                       // 0: the pipeline's default
+  int repeat = 3;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--landmark-noise" && i + 1 < argc) landmark_noise_mm = std::atof(argv[++i]);
@@ -440,6 +443,7 @@ int main(int argc, char** argv) {
     else if (a == "--nonrigid-end-mm" && i + 1 < argc) nonrigid_end_mm = std::atof(argv[++i]);
     else if (a == "--anchor-weight" && i + 1 < argc) anchor_weight = std::atof(argv[++i]);
     else if (a == "--fine-fit-passes" && i + 1 < argc) fine_fit_passes = std::atoi(argv[++i]);
+    else if (a == "--repeat" && i + 1 < argc) repeat = std::max(1, std::atoi(argv[++i]));
     else positional.push_back(a);
   }
   const fs::path exe = fs::canonical("/proc/self/exe");
@@ -506,9 +510,22 @@ int main(int argc, char** argv) {
       const head_recon::Landmarks landmarks = head_recon::load_landmarks(lm_path, t);
       fs::remove(lm_path);
 
-      const std::clock_t cpu_start = std::clock();
-      const head_recon::FitResult fit = head_recon::fit_head(s.scan, landmarks, t, options);
-      const double cpu = static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC;
+      // The fit runs `repeat` times; the run of median total time is reported (the
+      // machine's timing noise is larger than most stages), the others must agree with it.
+      std::vector<std::pair<head_recon::FitResult, double>> runs;
+      for (int k = 0; k < repeat; ++k) {
+        const std::clock_t cpu_start = std::clock();
+        head_recon::FitResult run = head_recon::fit_head(s.scan, landmarks, t, options);
+        runs.emplace_back(std::move(run), static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC);
+      }
+      for (const auto& run : runs)
+        if (run.first.mesh.V != runs.front().first.mesh.V)
+          throw std::runtime_error(c.name + ": repeated fits of one scan differ");
+      std::sort(runs.begin(), runs.end(), [](const auto& a, const auto& b) {
+        return a.first.report.total_seconds < b.first.report.total_seconds;
+      });
+      const head_recon::FitResult& fit = runs[runs.size() / 2].first;
+      const double cpu = runs[runs.size() / 2].second;
       const head_recon::FitReport& r = fit.report;
       Row row;
       row.name = c.name;
@@ -613,6 +630,7 @@ int main(int argc, char** argv) {
         truth.F = s.truth_F;
         head_recon::save_mesh(stem + "_truth.obj", truth);
         head_recon::save_mesh(stem + "_result.obj", fit.mesh);
+        head_recon::save_landmarks(stem + "_landmarks.json", landmarks);
       }
 
       std::printf("%s: %s %lld vertices%s, %d holes punched, scale %.3f; %lld holes filled, "

@@ -4,6 +4,7 @@
 #include <cctype>
 #include <chrono>
 #include <cmath>
+#include <future>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -26,6 +27,11 @@ using Clock = std::chrono::steady_clock;
 
 /// Stages fit_head times, for the progress fraction.
 constexpr int kStageCount = 10;
+// Border centres of the field that carries the facial vertices not yet fitted between
+// fine-fit passes: only those vertices are evaluated, so the dense solve dominates, and a
+// subsample of the border (400 of some 700) carries them as well; the last smoothing uses
+// the whole border.
+constexpr Eigen::Index kCarryCentres = 400;
 
 /// Times one stage into the report and tells the caller's progress callback, which may
 /// stop the fit.
@@ -161,6 +167,14 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
     throw InvalidInput("fit: subdivision levels must be 0 to 3");
   if (!(options.max_fit_distance > 0)) throw InvalidInput("fit: the fine-fit distance threshold must be positive");
   if (options.fine_fit_passes < 1) throw InvalidInput("fit: the fine fit needs at least one pass");
+
+  // The subdivided generic (the reference of the flip count and the repair's second pass,
+  // and the topology the result must have) depends on the template alone: it is built on
+  // a second thread while the scan is prepared.
+  SubdivideOptions so;
+  so.levels = options.subdivision_levels;
+  std::future<SubdivisionResult> generic_future =
+      std::async(std::launch::async, [&t, so] { return subdivide(t.mesh, so, {}, eyelid_mask(t)); });
 
   // 1. Surface: reconstruct a point cloud, fill small holes of a mesh.
   validate_mesh(scan_in, "scan");
@@ -327,8 +341,6 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
   timer.done("nonrigid_fit");
 
   // 6. Subdivision, carrying the facial mask as a label.
-  SubdivideOptions so;
-  so.levels = options.subdivision_levels;
   const SubdivisionResult sub = subdivide(rough, so, {}, facial);
   const Mesh& fitted = sub.mesh;
   timer.done("subdivide");
@@ -345,28 +357,34 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
   timer.done("fine_fit");
 
   // 8. Seam smoothing between fitted and unfitted vertices. Each further fine-fit pass
-  // projects the facial vertices left unmoved from where the smoothing carried them (the
-  // border's displacement brought them closer to the scan) and smooths the new seam.
-  Eigen::MatrixXd V = fine.V;
+  // first carries the facial vertices left unmoved by the border's displacement field (it
+  // brings them closer to the scan; only they are evaluated), then projects them; one
+  // smoothing of the whole seam, from the positions before the fine fit, ends the stage.
+  Eigen::MatrixXd V = fine.V;  // moved vertices on the scan, the rest as before the fine fit
   Eigen::VectorXi moved = fine.moved;
   Eigen::Index n_moved = fine.n_moved;
-  if (n_moved > 0 && n_moved < sub.mesh.V.rows()) {
-    V = smooth_seam(sub.mesh.F, fitted.V, fine.V, moved).V;
-  }
-  for (int pass = 1; pass < options.fine_fit_passes && n_moved > 0 && n_moved < sub.mesh.V.rows(); ++pass) {
-    Mesh current;
-    current.V = V;
-    current.F = sub.mesh.F;
-    const Eigen::VectorXi rest = (sub.labels.array() == 1 && moved.array() == 0).cast<int>();
-    const FineFitResult more = fine_fit(current, rest, surface, ff);
+  const auto has_seam = [&] { return n_moved > 0 && n_moved < sub.mesh.V.rows(); };
+  for (int pass = 1; pass < options.fine_fit_passes && has_seam(); ++pass) {
+    SeamSmoothingOptions carry;
+    carry.rings = 0;
+    carry.max_centres = kCarryCentres;
+    carry.followers = (sub.labels.array() == 1 && moved.array() == 0).cast<int>();
+    if (carry.followers.sum() == 0) break;
+    Mesh carried;
+    carried.V = smooth_seam(sub.mesh.F, fitted.V, V, moved, carry).V;
+    carried.F = sub.mesh.F;
+    const FineFitResult more = fine_fit(carried, carry.followers, surface, ff);
     report.fine_fit_no_hit = more.n_no_hit;
     report.fine_fit_too_far = more.n_too_far;
     if (more.n_moved == 0) break;
     for (Eigen::Index v = 0; v < moved.size(); ++v)
-      if (more.moved[v]) moved[v] = 1;
+      if (more.moved[v]) {
+        moved[v] = 1;
+        V.row(v) = more.V.row(v);
+      }
     n_moved += more.n_moved;
-    V = n_moved < sub.mesh.V.rows() ? smooth_seam(sub.mesh.F, V, more.V, moved).V : more.V;
   }
+  if (has_seam()) V = smooth_seam(sub.mesh.F, fitted.V, V, moved).V;
   report.fine_fit_moved = n_moved;
   timer.done("seam_smoothing");
 
@@ -384,11 +402,12 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
   V = repaired.V;
   report.intersections_before_repair = repaired.intersections_before;
   report.intersections = repaired.intersections_after;
-  const SubdivisionResult generic = subdivide(t.mesh, so, {}, eyelid_mask(t));
+  const SubdivisionResult generic = generic_future.get();
   report.flipped_before_repair = flipped_faces(unrepaired, generic.mesh.V, sub.mesh.F).size();
   report.flipped = flipped_faces(V, generic.mesh.V, sub.mesh.F).size();
   if (repaired.intersections_after > 0 || report.flipped > 0) {
     RepairOptions against_generic = rep;
+    against_generic.intersections = repaired.intersecting_pairs;
     for (Eigen::Index v = 0; v < V.rows(); ++v)
       if (generic.labels[v] == 1) against_generic.locked[v] = 1;
     const RepairResult again = repair(V, generic.mesh.V, sub.mesh.F, against_generic);

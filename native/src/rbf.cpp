@@ -97,9 +97,20 @@ void validate_centres(const MatrixXd& centres, const MatrixXd& displacements,
                        "add a point off the plane");
 }
 
-// g(r) = sqrt(log(r^2 + k^2)) from r^2; log1p keeps it accurate near r = 0 when k^2 = 1.
-inline double kernel(double squared_distance, double k2) {
-  return std::sqrt(std::log1p(squared_distance + (k2 - 1.0)));
+// g(r) = sqrt(log(r^2 + k^2)) of the distances from p to every centre, written to `out`
+// (#M). The centres come as three rows (x, y and z of each centre) so the loop runs over
+// contiguous coefficients and vectorises; log1p(s) with s = r^2 + k^2 - 1 is taken as
+// log(u) * s / (u - 1), u = 1 + s (exact where u rounds to 1), which keeps the kernel
+// accurate near r = 0 when k^2 = 1 while using the vectorised log.
+void kernel_row(const Eigen::RowVector3d& p, const Eigen::Matrix<double, 3, Eigen::Dynamic>& centres_xyz,
+                double k2, Eigen::Ref<Eigen::ArrayXd> out) {
+  const Eigen::ArrayXd s = (centres_xyz.row(0).array() - p.x()).square().transpose() +
+                           (centres_xyz.row(1).array() - p.y()).square().transpose() +
+                           (centres_xyz.row(2).array() - p.z()).square().transpose() + (k2 - 1.0);
+  const Eigen::ArrayXd u = 1.0 + s;
+  out = u.log();  // vectorised; Eigen's select is not, so it runs on its own
+  out = (u == 1.0).select(s, out * s / (u - 1.0));
+  out = out.sqrt();
 }
 
 }  // namespace
@@ -118,13 +129,14 @@ void RbfDeformer::fit(const MatrixXd& centres, const MatrixXd& displacements,
   // G = [K + regularization I, P; P^T, 0] with K_ij = g(|c_i - c_j|), P = [1 x y z].
   const Index size = count + 4;
   MatrixXd system = MatrixXd::Zero(size, size);
+  const Eigen::Matrix<double, 3, Eigen::Dynamic> normalised_xyz = normalised.transpose();
   parallel_for(
       count,
       [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
+        Eigen::ArrayXd row(count);
         for (Index i = begin; i < end; ++i) {
-          for (Index j = 0; j < count; ++j)
-            system(i, j) =
-                kernel((normalised.row(i) - normalised.row(j)).squaredNorm(), options.k2);
+          kernel_row(normalised.row(i), normalised_xyz, options.k2, row);
+          system.block(i, 0, 1, count) = row.transpose().matrix();
           system(i, i) += options.regularization;
           system(i, count) = 1.0;
           system.block<1, 3>(i, count + 1) = normalised.row(i);
@@ -165,23 +177,25 @@ MatrixXd RbfDeformer::evaluate(const MatrixXd& points) const {
   require_finite(points, where, "point");
 
   const Index count = normalised_centres_.rows();
+  const Eigen::Matrix<double, 3, Eigen::Dynamic> centres_xyz = normalised_centres_.transpose();
   MatrixXd result(points.rows(), 3);
   parallel_for(
       points.rows(),
       [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
-        MatrixXd basis;  // block rows by #M + 4: kernel values, then 1 x y z
+        // Block rows by #M + 4, one point per column: kernel values, then 1 x y z.
+        MatrixXd basis;
         for (Index first = begin; first < end; first += kEvaluationBlock) {
           const Index rows = std::min<Index>(kEvaluationBlock, end - first);
-          basis.resize(rows, count + 4);
+          basis.resize(count + 4, rows);
           for (Index r = 0; r < rows; ++r) {
             const Eigen::RowVector3d p = (points.row(first + r) - centroid_) / scale_;
-            for (Index j = 0; j < count; ++j)
-              basis(r, j) = kernel((p - normalised_centres_.row(j)).squaredNorm(), options_.k2);
-            basis(r, count) = 1.0;
-            basis.block<1, 3>(r, count + 1) = p;
+            kernel_row(p, centres_xyz, options_.k2, basis.col(r).head(count).array());
+            basis(count, r) = 1.0;
+            basis.block<3, 1>(count + 1, r) = p.transpose();
           }
           result.middleRows(first, rows).noalias() =
-              basis.leftCols(count) * kernel_weights_ + basis.rightCols(4) * polynomial_weights_;
+              basis.topRows(count).transpose() * kernel_weights_ +
+              basis.bottomRows(4).transpose() * polynomial_weights_;
         }
       },
       64);

@@ -19,6 +19,7 @@
 #include <chrono>
 #include <cmath>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <thread>
 #include <unordered_map>
@@ -613,6 +614,198 @@ void refine_patch(PatchMesh& patch, std::vector<double>& sigma, int fixed, const
   }
 }
 
+// One hole's patch in the loop's own numbering: the loop's vertices 0..n-1 in loop order,
+// the new (interior) vertices after them.
+struct Patch {
+  FilledHole filled;
+  std::vector<Eigen::Vector3i> triangles;
+  Eigen::MatrixXd X;                           // interior positions, #interior by 3
+  Eigen::MatrixXd colors;                      // interior colours, when the mesh has them
+  std::vector<Eigen::RowVector2d> corner_uvs;  // one per triangle corner, when it has UVs
+};
+
+// Triangulates, refines and fairs one hole; nothing when it cannot be closed. Reads only
+// its arguments, so the holes of a mesh are filled in parallel.
+std::optional<Patch> fill_loop(const Mesh& mesh, const Eigen::MatrixXi& T,
+                               const Eigen::VectorXi& face_of_triangle, const Boundary& boundary,
+                               const Boundary::Loop& loop, const FillHolesOptions& options) {
+  const Eigen::MatrixXd& V = mesh.V;
+  const bool with_uvs = mesh.has_uvs();
+  const Eigen::Index edges = static_cast<Eigen::Index>(loop.vertices.size());
+  // Edge-length scale per vertex: the mean length of the edges around it.
+  auto sigma_of = [&](int v) {
+    const std::vector<int> around = boundary.neighbours(v);
+    double sum = 0.0;
+    for (int u : around) sum += (V.row(u) - V.row(v)).norm();
+    return around.empty() ? 0.0 : sum / double(around.size());
+  };
+  const std::vector<Eigen::Vector3i> triangles = triangulate_loop(V, T, boundary, loop);
+  if (triangles.empty()) return std::nullopt;
+
+  const int n = static_cast<int>(edges);
+  PatchMesh patch;
+  std::vector<PatchMesh::VertexHandle> handles;
+  std::vector<double> sigma;
+  for (int k = 0; k < n; ++k) {
+    handles.push_back(patch.add_vertex(to_om(V.row(loop.vertices[k]).transpose())));
+    sigma.push_back(sigma_of(loop.vertices[k]) / std::max(options.refine, 1));
+  }
+  bool added = true;
+  for (const auto& t : triangles) {
+    added = added && patch.add_face(handles[t(0)], handles[t(1)], handles[t(2)]).is_valid();
+  }
+  if (!added) return std::nullopt;
+  if (options.refine > 0) refine_patch(patch, sigma, n, boundary, loop.vertices);
+
+  const int count = static_cast<int>(patch.n_vertices());
+  const int interior = count - n;
+
+  Eigen::MatrixXd X(interior, 3);
+  for (int k = n; k < count; ++k)
+    X.row(k - n) = to_eigen(patch.point(patch.vertex_handle(k))).transpose();
+
+  if (options.fair && interior > 0) {
+    // Bi-Laplacian fairing: minimise sum_r |(C x)_r|^2 / A_r over the patch's vertices r
+    // (loop and new), C the cotangent matrix and A_r the barycentric area, both measured
+    // on the unfaired patch and the mesh around the loop. The loop and the ring of mesh
+    // vertices around it stay fixed, so the patch meets the surface tangentially.
+    std::unordered_map<int, int> column_of;  // global vertex outside the patch -> column
+    for (int k = 0; k < n; ++k) column_of.emplace(loop.vertices[k], k);
+    std::vector<int> outer;
+    auto column = [&](int g) {
+      auto [it, inserted] = column_of.emplace(g, count + int(outer.size()));
+      if (inserted) outer.push_back(g);
+      return it->second;
+    };
+    std::vector<Eigen::Vector3i> local;
+    for (auto f : patch.faces()) {
+      Eigen::Vector3i t;
+      int c = 0;
+      for (auto v : patch.fv_range(f)) t(c++) = v.idx();
+      local.push_back(t);
+    }
+    std::vector<int> around;
+    for (int k = 0; k < n; ++k) {
+      const std::vector<int> incident = boundary.triangles_at(loop.vertices[k]);
+      around.insert(around.end(), incident.begin(), incident.end());
+    }
+    std::sort(around.begin(), around.end());
+    around.erase(std::unique(around.begin(), around.end()), around.end());
+    for (int t : around) local.emplace_back(column(T(t, 0)), column(T(t, 1)), column(T(t, 2)));
+
+    const int columns = count + int(outer.size());
+    // The weights are measured on the unfaired patch first, then once more on the faired one.
+    for (int pass = 0; pass < 2; ++pass) {
+      Eigen::MatrixXd P(columns, 3);
+      for (int k = 0; k < n; ++k) P.row(k) = V.row(loop.vertices[k]);
+      P.middleRows(n, interior) = X;
+      for (size_t o = 0; o < outer.size(); ++o) P.row(count + int(o)) = V.row(outer[o]);
+      std::vector<Eigen::Triplet<double>> entries;
+      Eigen::VectorXd area = Eigen::VectorXd::Zero(count);
+      for (const auto& t : local) {
+        for (int c = 0; c < 3; ++c) {
+          const int i = t(c), j = t((c + 1) % 3), o = t((c + 2) % 3);
+          const Eigen::Vector3d u = (P.row(i) - P.row(o)).transpose(),
+                                w = (P.row(j) - P.row(o)).transpose();
+          const double sine = u.cross(w).norm();
+          if (sine <= 0.0) continue;
+          const double weight = 0.5 * u.dot(w) / sine;  // half the cotangent at o
+          if (i < count) entries.insert(entries.end(), {{i, j, weight}, {i, i, -weight}});
+          if (j < count) entries.insert(entries.end(), {{j, i, weight}, {j, j, -weight}});
+          if (t(c) < count) {
+            const Eigen::Vector3d e1 = (P.row(t(1)) - P.row(t(0))).transpose();
+            const Eigen::Vector3d e2 = (P.row(t(2)) - P.row(t(0))).transpose();
+            const double triangle = 0.5 * e1.cross(e2).norm();
+            area(t(c)) += triangle / 3.0;
+          }
+        }
+      }
+      Eigen::SparseMatrix<double> C(count, columns);
+      C.setFromTriplets(entries.begin(), entries.end());
+      Eigen::VectorXd inverse_area(count);
+      for (int r = 0; r < count; ++r) inverse_area(r) = area(r) > 0.0 ? 1.0 / area(r) : 0.0;
+      const Eigen::SparseMatrix<double> Cu = C.middleCols(n, interior);
+      const Eigen::SparseMatrix<double> CuT_W = Cu.transpose() * inverse_area.asDiagonal();
+      Eigen::MatrixXd known = P;
+      known.middleRows(n, interior).setZero();
+      const Eigen::MatrixXd rhs = -(CuT_W * (C * known));
+      const Eigen::SparseMatrix<double> A = CuT_W * Cu;
+      Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(A);
+      if (solver.info() != Eigen::Success)
+        throw SolverError("fill_holes: fairing factorisation failed");
+      X = solver.solve(rhs);
+      if (solver.info() != Eigen::Success || !X.allFinite()) {
+        throw SolverError("fill_holes: fairing solve failed");
+      }
+    }
+  }
+
+  // Colours and UVs of new vertices: harmonic interpolation of the loop's values.
+  Eigen::MatrixXd loop_colors, loop_uvs;
+  if (mesh.has_colors()) {
+    loop_colors.resize(n, mesh.C.cols());
+    for (int k = 0; k < n; ++k) loop_colors.row(k) = mesh.C.row(loop.vertices[k]);
+  }
+  if (with_uvs) {
+    loop_uvs.resize(n, 2);
+    for (int k = 0; k < n; ++k) {
+      const int f = face_of_triangle[loop.faces[k]];
+      for (int c = 0; c < face_size(mesh.F, f); ++c) {
+        if (mesh.F(f, c) == loop.vertices[k]) loop_uvs.row(k) = mesh.UV.row(mesh.FUV(f, c));
+      }
+    }
+  }
+  Eigen::MatrixXd inner_colors, inner_uvs;
+  if (interior > 0 && (mesh.has_colors() || with_uvs)) {
+    std::vector<Eigen::Triplet<double>> uu, uk;
+    for (int r = n; r < count; ++r) {
+      int degree = 0;
+      for (auto u : patch.vv_range(patch.vertex_handle(r))) {
+        ++degree;
+        if (u.idx() >= n)
+          uu.emplace_back(r - n, u.idx() - n, -1.0);
+        else
+          uk.emplace_back(r - n, u.idx(), -1.0);
+      }
+      uu.emplace_back(r - n, r - n, double(degree));
+    }
+    Eigen::SparseMatrix<double> Luu(interior, interior), Luk(interior, n);
+    Luu.setFromTriplets(uu.begin(), uu.end());
+    Luk.setFromTriplets(uk.begin(), uk.end());
+    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> harmonic(Luu);
+    if (harmonic.info() != Eigen::Success)
+      throw SolverError("fill_holes: interpolation factorisation failed");
+    if (mesh.has_colors()) inner_colors = harmonic.solve(-(Luk * loop_colors));
+    if (with_uvs) inner_uvs = harmonic.solve(-(Luk * loop_uvs));
+  }
+
+  Patch out;
+  out.filled.boundary_edges = edges;
+  out.filled.added_vertices = interior;
+  auto position = [&](int k) -> Eigen::Vector3d {
+    return k < n ? Eigen::Vector3d(V.row(loop.vertices[k]).transpose())
+                 : Eigen::Vector3d(X.row(k - n).transpose());
+  };
+  for (auto f : patch.faces()) {
+    Eigen::Vector3i t;
+    int c = 0;
+    for (auto v : patch.fv_range(f)) t(c++) = v.idx();
+    out.filled.area +=
+        0.5 * (position(t(1)) - position(t(0))).cross(position(t(2)) - position(t(0))).norm();
+    out.triangles.push_back(t);
+    if (with_uvs) {
+      for (int k = 0; k < 3; ++k) {
+        out.corner_uvs.push_back(t(k) < n ? Eigen::RowVector2d(loop_uvs.row(t(k)))
+                                          : Eigen::RowVector2d(inner_uvs.row(t(k) - n)));
+      }
+    }
+  }
+  out.filled.added_triangles = static_cast<Eigen::Index>(patch.n_faces());
+  out.X = std::move(X);
+  out.colors = std::move(inner_colors);
+  return out;
+}
+
 }  // namespace
 
 std::vector<std::vector<int>> boundary_loops(const Mesh& mesh) {
@@ -649,14 +842,6 @@ FillHolesResult fill_holes(const Mesh& mesh, const FillHolesOptions& options) {
   const Eigen::MatrixXd& V = mesh.V;
   const Boundary boundary = find_boundary(V, T);
 
-  // Edge-length scale per vertex: the mean length of the edges around it.
-  auto sigma_of = [&](int v) {
-    const std::vector<int> around = boundary.neighbours(v);
-    double sum = 0.0;
-    for (int u : around) sum += (V.row(u) - V.row(v)).norm();
-    return around.empty() ? 0.0 : sum / double(around.size());
-  };
-
   int longest = -1;
   for (size_t l = 0; l < boundary.loops.size(); ++l) {
     if (longest < 0 || boundary.loops[l].length > boundary.loops[longest].length) longest = int(l);
@@ -669,6 +854,7 @@ FillHolesResult fill_holes(const Mesh& mesh, const FillHolesOptions& options) {
   std::vector<Eigen::RowVector2d> new_uvs;  // one per new face corner
   const int base = static_cast<int>(V.rows());
 
+  std::vector<const Boundary::Loop*> holes;
   for (size_t l = 0; l < boundary.loops.size(); ++l) {
     const Boundary::Loop& loop = boundary.loops[l];
     const Eigen::Index edges = static_cast<Eigen::Index>(loop.vertices.size());
@@ -677,184 +863,36 @@ FillHolesResult fill_holes(const Mesh& mesh, const FillHolesOptions& options) {
       ++result.loops_left_open;
       continue;
     }
-    const std::vector<Eigen::Vector3i> triangles = triangulate_loop(V, T, boundary, loop);
-    if (triangles.empty()) {
+    holes.push_back(&loop);
+  }
+  std::vector<std::optional<Patch>> patches(holes.size());
+  parallel_for(
+      static_cast<std::ptrdiff_t>(holes.size()),
+      [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
+        for (std::ptrdiff_t h = begin; h < end; ++h)
+          patches[static_cast<size_t>(h)] =
+              fill_loop(mesh, T, face_of_triangle, boundary, *holes[static_cast<size_t>(h)], options);
+      },
+      2);
+
+  // Patches in loop order: new vertices appended, loop vertices keep their indices.
+  for (size_t h = 0; h < holes.size(); ++h) {
+    if (!patches[h]) {
       ++result.loops_left_open;
       continue;
     }
-
-    const int n = static_cast<int>(edges);
-    PatchMesh patch;
-    std::vector<PatchMesh::VertexHandle> handles;
-    std::vector<double> sigma;
-    for (int k = 0; k < n; ++k) {
-      handles.push_back(patch.add_vertex(to_om(V.row(loop.vertices[k]).transpose())));
-      sigma.push_back(sigma_of(loop.vertices[k]) / std::max(options.refine, 1));
-    }
-    bool added = true;
-    for (const auto& t : triangles) {
-      added = added && patch.add_face(handles[t(0)], handles[t(1)], handles[t(2)]).is_valid();
-    }
-    if (!added) {
-      ++result.loops_left_open;
-      continue;
-    }
-    if (options.refine > 0) refine_patch(patch, sigma, n, boundary, loop.vertices);
-
-    const int count = static_cast<int>(patch.n_vertices());
-    const int interior = count - n;
-    // Patch vertex -> global index: loop vertices keep theirs, new ones are appended.
-    std::vector<int> global(count);
-    for (int k = 0; k < n; ++k) global[k] = loop.vertices[k];
+    const Patch& patch = *patches[h];
+    const std::vector<int>& loop_vertices = holes[h]->vertices;
+    const int n = static_cast<int>(loop_vertices.size());
     const int first_new = base + static_cast<int>(new_points.size());
-    for (int k = n; k < count; ++k) global[k] = first_new + (k - n);
-
-    Eigen::MatrixXd X(interior, 3);
-    for (int k = n; k < count; ++k)
-      X.row(k - n) = to_eigen(patch.point(patch.vertex_handle(k))).transpose();
-
-    if (options.fair && interior > 0) {
-      // Bi-Laplacian fairing: minimise sum_r |(C x)_r|^2 / A_r over the patch's vertices r
-      // (loop and new), C the cotangent matrix and A_r the barycentric area, both measured
-      // on the unfaired patch and the mesh around the loop. The loop and the ring of mesh
-      // vertices around it stay fixed, so the patch meets the surface tangentially.
-      std::unordered_map<int, int> column_of;  // global vertex outside the patch -> column
-      for (int k = 0; k < n; ++k) column_of.emplace(loop.vertices[k], k);
-      std::vector<int> outer;
-      auto column = [&](int g) {
-        auto [it, inserted] = column_of.emplace(g, count + int(outer.size()));
-        if (inserted) outer.push_back(g);
-        return it->second;
-      };
-      std::vector<Eigen::Vector3i> local;
-      for (auto f : patch.faces()) {
-        Eigen::Vector3i t;
-        int c = 0;
-        for (auto v : patch.fv_range(f)) t(c++) = v.idx();
-        local.push_back(t);
-      }
-      std::vector<int> around;
-      for (int k = 0; k < n; ++k) {
-        const std::vector<int> incident = boundary.triangles_at(loop.vertices[k]);
-        around.insert(around.end(), incident.begin(), incident.end());
-      }
-      std::sort(around.begin(), around.end());
-      around.erase(std::unique(around.begin(), around.end()), around.end());
-      for (int t : around) local.emplace_back(column(T(t, 0)), column(T(t, 1)), column(T(t, 2)));
-
-      const int columns = count + int(outer.size());
-      // The weights are measured on the unfaired patch first, then once more on the faired one.
-      for (int pass = 0; pass < 2; ++pass) {
-        Eigen::MatrixXd P(columns, 3);
-        for (int k = 0; k < n; ++k) P.row(k) = V.row(loop.vertices[k]);
-        P.middleRows(n, interior) = X;
-        for (size_t o = 0; o < outer.size(); ++o) P.row(count + int(o)) = V.row(outer[o]);
-        std::vector<Eigen::Triplet<double>> entries;
-        Eigen::VectorXd area = Eigen::VectorXd::Zero(count);
-        for (const auto& t : local) {
-          for (int c = 0; c < 3; ++c) {
-            const int i = t(c), j = t((c + 1) % 3), o = t((c + 2) % 3);
-            const Eigen::Vector3d u = (P.row(i) - P.row(o)).transpose(),
-                                  w = (P.row(j) - P.row(o)).transpose();
-            const double sine = u.cross(w).norm();
-            if (sine <= 0.0) continue;
-            const double weight = 0.5 * u.dot(w) / sine;  // half the cotangent at o
-            if (i < count) entries.insert(entries.end(), {{i, j, weight}, {i, i, -weight}});
-            if (j < count) entries.insert(entries.end(), {{j, i, weight}, {j, j, -weight}});
-            if (t(c) < count) {
-              const Eigen::Vector3d e1 = (P.row(t(1)) - P.row(t(0))).transpose();
-              const Eigen::Vector3d e2 = (P.row(t(2)) - P.row(t(0))).transpose();
-              const double triangle = 0.5 * e1.cross(e2).norm();
-              area(t(c)) += triangle / 3.0;
-            }
-          }
-        }
-        Eigen::SparseMatrix<double> C(count, columns);
-        C.setFromTriplets(entries.begin(), entries.end());
-        Eigen::VectorXd inverse_area(count);
-        for (int r = 0; r < count; ++r) inverse_area(r) = area(r) > 0.0 ? 1.0 / area(r) : 0.0;
-        const Eigen::SparseMatrix<double> Cu = C.middleCols(n, interior);
-        const Eigen::SparseMatrix<double> CuT_W = Cu.transpose() * inverse_area.asDiagonal();
-        Eigen::MatrixXd known = P;
-        known.middleRows(n, interior).setZero();
-        const Eigen::MatrixXd rhs = -(CuT_W * (C * known));
-        const Eigen::SparseMatrix<double> A = CuT_W * Cu;
-        Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(A);
-        if (solver.info() != Eigen::Success)
-          throw SolverError("fill_holes: fairing factorisation failed");
-        X = solver.solve(rhs);
-        if (solver.info() != Eigen::Success || !X.allFinite()) {
-          throw SolverError("fill_holes: fairing solve failed");
-        }
-      }
+    auto global = [&](int k) { return k < n ? loop_vertices[static_cast<size_t>(k)] : first_new + (k - n); };
+    for (const Eigen::Vector3i& t : patch.triangles) new_triangles.emplace_back(global(t(0)), global(t(1)), global(t(2)));
+    new_uvs.insert(new_uvs.end(), patch.corner_uvs.begin(), patch.corner_uvs.end());
+    for (Eigen::Index k = 0; k < patch.X.rows(); ++k) {
+      new_points.push_back(patch.X.row(k).transpose());
+      if (mesh.has_colors()) new_colors.push_back(patch.colors.row(k));
     }
-
-    // Colours and UVs of new vertices: harmonic interpolation of the loop's values.
-    Eigen::MatrixXd loop_colors, loop_uvs;
-    if (mesh.has_colors()) {
-      loop_colors.resize(n, mesh.C.cols());
-      for (int k = 0; k < n; ++k) loop_colors.row(k) = mesh.C.row(loop.vertices[k]);
-    }
-    if (with_uvs) {
-      loop_uvs.resize(n, 2);
-      for (int k = 0; k < n; ++k) {
-        const int f = face_of_triangle[loop.faces[k]];
-        for (int c = 0; c < face_size(mesh.F, f); ++c) {
-          if (mesh.F(f, c) == loop.vertices[k]) loop_uvs.row(k) = mesh.UV.row(mesh.FUV(f, c));
-        }
-      }
-    }
-    Eigen::MatrixXd inner_colors, inner_uvs;
-    if (interior > 0 && (mesh.has_colors() || with_uvs)) {
-      std::vector<Eigen::Triplet<double>> uu, uk;
-      for (int r = n; r < count; ++r) {
-        int degree = 0;
-        for (auto u : patch.vv_range(patch.vertex_handle(r))) {
-          ++degree;
-          if (u.idx() >= n)
-            uu.emplace_back(r - n, u.idx() - n, -1.0);
-          else
-            uk.emplace_back(r - n, u.idx(), -1.0);
-        }
-        uu.emplace_back(r - n, r - n, double(degree));
-      }
-      Eigen::SparseMatrix<double> Luu(interior, interior), Luk(interior, n);
-      Luu.setFromTriplets(uu.begin(), uu.end());
-      Luk.setFromTriplets(uk.begin(), uk.end());
-      Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> harmonic(Luu);
-      if (harmonic.info() != Eigen::Success)
-        throw SolverError("fill_holes: interpolation factorisation failed");
-      if (mesh.has_colors()) inner_colors = harmonic.solve(-(Luk * loop_colors));
-      if (with_uvs) inner_uvs = harmonic.solve(-(Luk * loop_uvs));
-    }
-
-    FilledHole filled;
-    filled.boundary_edges = edges;
-    filled.added_vertices = interior;
-    auto position = [&](int k) -> Eigen::Vector3d {
-      return k < n ? Eigen::Vector3d(V.row(loop.vertices[k]).transpose())
-                   : Eigen::Vector3d(X.row(k - n).transpose());
-    };
-    for (auto f : patch.faces()) {
-      Eigen::Vector3i t;
-      int c = 0;
-      for (auto v : patch.fv_range(f)) t(c++) = v.idx();
-      filled.area +=
-          0.5 * (position(t(1)) - position(t(0))).cross(position(t(2)) - position(t(0))).norm();
-      new_triangles.emplace_back(global[t(0)], global[t(1)], global[t(2)]);
-      if (with_uvs) {
-        for (int k = 0; k < 3; ++k) {
-          new_uvs.push_back(t(k) < n ? Eigen::RowVector2d(loop_uvs.row(t(k)))
-                                     : Eigen::RowVector2d(inner_uvs.row(t(k) - n)));
-        }
-      }
-    }
-    filled.added_triangles = static_cast<Eigen::Index>(patch.n_faces());
-    for (int k = 0; k < interior; ++k) {
-      new_points.push_back(X.row(k).transpose());
-      if (mesh.has_colors()) new_colors.push_back(inner_colors.row(k));
-    }
-    result.filled.push_back(filled);
+    result.filled.push_back(patch.filled);
   }
 
   Mesh& out = result.mesh;

@@ -523,9 +523,9 @@ class DefectTracker {
         thin_(static_cast<std::size_t>(F.rows()), 0),
         area_(F.rows()) {}
 
-  // Examines every face of V.
-  void detect_all(const Eigen::MatrixXd& V) {
-    pairs_ = collide(V, mesh_, nullptr);
+  // Examines every face of V; `known`, when given, are V's self-intersecting pairs.
+  void detect_all(const Eigen::MatrixXd& V, const std::vector<std::pair<int, int>>* known) {
+    pairs_ = known ? *known : collide(V, mesh_, nullptr);
     parallel_for(F_.rows(), [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
       for (std::ptrdiff_t f = begin; f < end; ++f) examine(V, static_cast<int>(f));
     });
@@ -552,6 +552,7 @@ class DefectTracker {
   }
 
   Eigen::Index intersections() const { return static_cast<Eigen::Index>(pairs_.size()); }
+  const std::vector<std::pair<int, int>>& pairs() const { return pairs_; }
   Eigen::Index flipped() const {
     return static_cast<Eigen::Index>(std::count(flipped_.begin(), flipped_.end(), char{1}));
   }
@@ -806,7 +807,7 @@ RepairResult repair(const Eigen::MatrixXd& V, const Eigen::MatrixXd& V_reference
   result.V = V;
   const Triangulation mesh(F);
   DefectTracker defects(V_reference, F, mesh, locked);
-  defects.detect_all(V);
+  defects.detect_all(V, options.intersections ? &*options.intersections : nullptr);
   result.intersections_before = defects.intersections();
   result.flipped_before = defects.flipped();
   result.degenerate_before = defects.degenerate();
@@ -859,6 +860,7 @@ RepairResult repair(const Eigen::MatrixXd& V, const Eigen::MatrixXd& V_reference
   }
 
   result.intersections_after = defects.intersections();
+  result.intersecting_pairs = defects.pairs();
   result.flipped_after = defects.flipped();
   result.degenerate_after = defects.degenerate();
   for (Eigen::Index v = 0; v < V.rows(); ++v)

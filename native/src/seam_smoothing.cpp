@@ -48,6 +48,16 @@ void validate(const Eigen::MatrixXi& F, const MatrixXd& V_before, const MatrixXd
         throw InvalidInput(kWhere + ": face " + std::to_string(f) + " has vertex index " +
                            std::to_string(F(f, k)) + " outside [0, " +
                            std::to_string(V_before.rows()) + ")");
+  if (options.followers.size() != 0) {
+    if (options.followers.size() != V_before.rows())
+      throw InvalidInput(kWhere + ": followers has " + std::to_string(options.followers.size()) +
+                         " entries for " + std::to_string(V_before.rows()) +
+                         " vertices; give one per vertex, or none for all");
+    for (Index v = 0; v < options.followers.size(); ++v)
+      if (options.followers(v) != 0 && options.followers(v) != 1)
+        throw InvalidInput(kWhere + ": followers(" + std::to_string(v) + ") is " +
+                           std::to_string(options.followers(v)) + "; use 0 or 1");
+  }
   if (options.rings < 0) throw InvalidInput(kWhere + ": rings must be >= 0");
   if (options.iterations < 0) throw InvalidInput(kWhere + ": iterations must be >= 0");
   if (options.max_centres < 4)
@@ -137,9 +147,12 @@ SeamSmoothingResult smooth_seam(const Eigen::MatrixXi& F, const MatrixXd& V_befo
                        " distinct border vertices cannot drive the RBF field: " + error.what());
   }
 
-  std::vector<Index> unrefined;
+  const auto follows = [&](Index v) {
+    return !is_refined(v) && (options.followers.size() == 0 || options.followers(v) == 1);
+  };
+  std::vector<Index> unrefined;  // the followers
   for (Index v = 0; v < vertex_count; ++v)
-    if (!is_refined(v)) unrefined.push_back(v);
+    if (follows(v)) unrefined.push_back(v);
   MatrixXd positions(static_cast<Index>(unrefined.size()), 3);
   for (std::size_t k = 0; k < unrefined.size(); ++k)
     positions.row(static_cast<Index>(k)) = V_before.row(unrefined[k]);
@@ -168,8 +181,11 @@ SeamSmoothingResult smooth_seam(const Eigen::MatrixXi& F, const MatrixXd& V_befo
     frontier = std::move(next);
   }
 
-  // Step 2 (thesis 3.8.2): neighbour averaging, ring by ring; refined vertices stay put.
-  for (const auto& members : rings) {
+  // Step 2 (thesis 3.8.2): neighbour averaging, ring by ring; refined vertices (and
+  // non-followers) stay put.
+  for (auto& members : rings) {
+    members.erase(std::remove_if(members.begin(), members.end(), [&](Index v) { return !follows(v); }),
+                  members.end());
     MatrixXd averaged(static_cast<Index>(members.size()), 3);
     for (int pass = 0; pass < options.iterations; ++pass) {
       parallel_for(static_cast<std::ptrdiff_t>(members.size()), [&](std::ptrdiff_t begin,

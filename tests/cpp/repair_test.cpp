@@ -441,6 +441,33 @@ TEST(Repair, ZeroIterationsOnlyCounts) {
             static_cast<Eigen::Index>(self_intersections(dented.V, dented.F).size()));
 }
 
+TEST(Repair, ReportsItsPairsAndTakesKnownOnesForTheSameResult) {
+  Eigen::MatrixXd reference;
+  const Mesh dented = make_dented_sphere(reference);
+  RepairOptions count_only;
+  count_only.max_iterations = 0;
+  const RepairResult counted = repair(dented.V, reference, dented.F, count_only);
+  EXPECT_EQ(counted.intersecting_pairs, self_intersections(dented.V, dented.F));
+  ASSERT_FALSE(counted.intersecting_pairs.empty());
+
+  // Given the pairs of the same V, the repair does what it does when it searches them.
+  RepairOptions known;
+  known.intersections = counted.intersecting_pairs;
+  const RepairResult with_known = repair(counted.V, reference, dented.F, known);
+  const RepairResult searched = repair(counted.V, reference, dented.F);
+  EXPECT_EQ(with_known.intersections_before, searched.intersections_before);
+  EXPECT_EQ(with_known.iterations, searched.iterations);
+  EXPECT_TRUE(bit_equal(with_known.V, searched.V));
+  EXPECT_EQ(searched.intersecting_pairs, self_intersections(searched.V, dented.F));
+  EXPECT_TRUE(searched.intersecting_pairs.empty());
+
+  // The known pairs are what it counts: none given means none is repaired.
+  RepairOptions none;
+  none.intersections = std::vector<std::pair<int, int>>{};
+  none.max_iterations = 0;
+  EXPECT_EQ(repair(dented.V, reference, dented.F, none).intersections_before, 0);
+}
+
 // ----- bad input ----------------------------------------------------------------------------
 
 TEST(Repair, BadInputThrowsInvalidInput) {

@@ -198,6 +198,47 @@ TEST(SeamSmoothing, RbfOnlyMatchesAFieldFittedOnTheBorder) {
   }
 }
 
+TEST(SeamSmoothing, OnlyFollowersMoveAndTheyMoveAsInTheWholeSmoothing) {
+  const Mesh sphere = test::make_icosphere(3);
+  const Seam seam = make_seam(
+      sphere.V, [](const Eigen::RowVector3d& p) { return p.z() + 0.6 * p.x() * p.x() > 0.3; });
+  SeamSmoothingOptions all;
+  all.rings = 2;
+  const SeamSmoothingResult whole = smooth_seam(sphere.F, seam.before, seam.after, seam.refined, all);
+  SeamSmoothingOptions some = all;
+  some.followers = Eigen::VectorXi::Zero(sphere.V.rows());
+  for (Eigen::Index v = 0; v < sphere.V.rows(); ++v)
+    if (sphere.V(v, 1) > 0) some.followers(v) = 1;
+  some.rings = 0;
+  all.rings = 0;
+  const SeamSmoothingResult field_only = smooth_seam(sphere.F, seam.before, seam.after, seam.refined, all);
+  const SeamSmoothingResult part = smooth_seam(sphere.F, seam.before, seam.after, seam.refined, some);
+  Eigen::Index followed = 0, kept = 0;
+  for (Eigen::Index v = 0; v < sphere.V.rows(); ++v) {
+    if (seam.refined(v) || some.followers(v) == 0) {
+      ASSERT_EQ(part.V.row(v), seam.after.row(v)) << "vertex " << v;
+      kept += seam.refined(v) == 0;
+    } else {
+      EXPECT_LT((part.V.row(v) - field_only.V.row(v)).norm(), 1e-12) << "vertex " << v;
+      EXPECT_GT((part.V.row(v) - seam.after.row(v)).norm(), 0.0) << "vertex " << v;
+      ++followed;
+    }
+  }
+  EXPECT_GT(followed, 0);
+  EXPECT_GT(kept, 0);
+  // The border and rings do not depend on who follows.
+  SeamSmoothingOptions ringed = some;
+  ringed.rings = 2;
+  const SeamSmoothingResult part_ringed = smooth_seam(sphere.F, seam.before, seam.after, seam.refined, ringed);
+  EXPECT_EQ(part_ringed.border, whole.border);
+  EXPECT_EQ(part_ringed.ring, whole.ring);
+  for (Eigen::Index v = 0; v < sphere.V.rows(); ++v) {
+    if (!seam.refined(v) && some.followers(v) == 0) {
+      ASSERT_EQ(part_ringed.V.row(v), seam.after.row(v));
+    }
+  }
+}
+
 TEST(SeamSmoothing, LongBorderIsSubsampledAndStillFollows) {
   const Mesh sphere = test::make_icosphere(4);
   const Seam seam = make_seam(
@@ -251,6 +292,15 @@ TEST(SeamSmoothing, RejectsBadInput) {
   SeamSmoothingOptions negative;
   negative.rings = -1;
   expect_invalid([&] { call(grid.F, seam.before, seam.after, seam.refined, negative); }, "rings");
+  SeamSmoothingOptions short_followers;
+  short_followers.followers = Eigen::VectorXi::Ones(3);
+  expect_invalid([&] { call(grid.F, seam.before, seam.after, seam.refined, short_followers); },
+                 "followers has 3");
+  SeamSmoothingOptions bad_followers;
+  bad_followers.followers = Eigen::VectorXi::Ones(seam.refined.size());
+  bad_followers.followers(1) = -1;
+  expect_invalid([&] { call(grid.F, seam.before, seam.after, seam.refined, bad_followers); },
+                 "followers(1) is -1");
   SeamSmoothingOptions too_few;
   too_few.max_centres = 3;
   expect_invalid([&] { call(grid.F, seam.before, seam.after, seam.refined, too_few); },

@@ -26,11 +26,11 @@ struct FitOptions {
   /// leaves the face within a fraction of a millimetre of the scan, so the projection only
   /// closes the last millimetre; a larger threshold lets rays reach across holes.
   double max_fit_distance = 0.002;
-  /// Fine fit passes (>= 1). After the first pass and the seam smoothing, each further
-  /// pass projects the facial vertices still unmoved from their smoothed positions (the
-  /// seam smoothing carries them along with their fitted neighbours, often to within
-  /// max_fit_distance of the scan) and smooths the new seam. Passes stop early when one
-  /// moves no vertex.
+  /// Fine fit passes (>= 1). Each pass after the first carries the facial vertices still
+  /// unmoved by the seam's displacement field (along with their fitted neighbours, often
+  /// to within max_fit_distance of the scan) and projects them from there; one seam
+  /// smoothing of the union of the passes' vertices follows the last pass. Passes stop
+  /// early when one moves no vertex.
   int fine_fit_passes = 4;
   /// Non-rigid closest-point fit of the rough-fitted template's facial vertices, before
   /// the subdivision (nonrigid_fit.h); false skips it (the fine fit then starts from the

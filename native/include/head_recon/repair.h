@@ -6,6 +6,7 @@
 // shape keys); locked vertices (the mouth-slit contour) never move, so the mouth stays open.
 
 #include <Eigen/Core>
+#include <optional>
 #include <utility>
 #include <vector>
 
@@ -63,12 +64,18 @@ struct RepairOptions {
   /// Empty, or #V of 0/1: 1 = never move (e.g. the mouth-slit contour vertices, so the
   /// mouth stays open).
   Eigen::VectorXi locked;
+  /// The self-intersecting pairs of V when the caller knows them already (a previous
+  /// repair's intersecting_pairs, for the V it returned), so the whole mesh is not searched
+  /// again; they must be what self_intersections(V, F) returns.
+  std::optional<std::vector<std::pair<int, int>>> intersections;
 };
 
 struct RepairResult {
   Eigen::MatrixXd V;  ///< #V by 3 repaired positions; F and the vertex order are unchanged
   Eigen::Index intersections_before = 0;  ///< self-intersecting face pairs of the input
   Eigen::Index intersections_after = 0;   ///< ... of the result
+  /// The result's self-intersecting pairs, as self_intersections(V, F) of the result returns.
+  std::vector<std::pair<int, int>> intersecting_pairs;
   Eigen::Index flipped_before = 0;        ///< faces flipped relative to V_reference
   Eigen::Index flipped_after = 0;
   Eigen::Index degenerate_before = 0;  ///< degenerate faces (default thresholds)

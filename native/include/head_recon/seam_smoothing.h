@@ -23,6 +23,10 @@ struct SeamSmoothingOptions {
   Eigen::Index max_centres = 2000;
   /// Kernel options of the RBF field.
   RbfOptions rbf;
+  /// Empty (every un-refined vertex follows), or #V values 0/1: only the un-refined
+  /// vertices marked 1 follow the field and are relaxed in rings; the others stay as in
+  /// V_after and are not evaluated (the field's cost is O(#followers * #centres)).
+  Eigen::VectorXi followers;
 };
 
 struct SeamSmoothingResult {
@@ -46,9 +50,11 @@ struct SeamSmoothingResult {
 ///      neighbours of ring 1 not yet in a ring), and so on up to `rings`: each ring vertex
 ///      is set to the average of its neighbours, `iterations` times per ring (all vertices
 ///      of a ring from the same previous positions).
-/// Refined vertices are returned exactly as in V_after. Coinciding border vertices are
+/// Refined vertices (and un-refined ones options.followers leaves out) are returned exactly
+/// as in V_after; rings count through non-followers too. Coinciding border vertices are
 /// used once. Throws InvalidInput for bad shapes, NaN/Inf, face indices out of range,
-/// refined values other than 0/1, options out of range, no refined vertex, no border
+/// refined or followers values other than 0/1 (or followers of the wrong size), options
+/// out of range, no refined vertex, no border
 /// (every vertex refined, or no refined vertex next to an un-refined one), or a border the
 /// RBF cannot use (fewer than 4 distinct vertices, or all in one plane); SolverError as
 /// RbfDeformer::fit.
