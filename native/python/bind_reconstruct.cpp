@@ -19,7 +19,7 @@ HEAD_RECON_BINDINGS(reconstruct) {
          double target_resolution, int max_depth, double density_trim_quantile,
          double trim_distance, double min_component_fraction,
          std::optional<Eigen::Vector3d> viewpoint, const std::string& orientation,
-         int normal_neighbours, int threads) {
+         int normal_neighbours, int threads, double merge_fraction) {
         ReconstructOptions options;
         options.depth = depth;
         options.target_resolution = target_resolution;
@@ -40,11 +40,13 @@ HEAD_RECON_BINDINGS(reconstruct) {
         }
         options.normal_neighbours = normal_neighbours;
         options.threads = threads;
+        options.merge_fraction = merge_fraction;
         auto result = python::without_gil([&] {
           return reconstruct_surface(points, normals ? *normals : Eigen::MatrixXd(), options);
         });
         py::dict report;
         report["depth"] = result.depth;
+        report["merged_points"] = result.merged_points;
         report["seconds_normals"] = result.seconds_normals;
         report["seconds_poisson"] = result.seconds_poisson;
         report["seconds_trim"] = result.seconds_trim;
@@ -60,11 +62,12 @@ HEAD_RECON_BINDINGS(reconstruct) {
       py::arg("density_trim_quantile") = 0.02, py::arg("trim_distance") = 0.0,
       py::arg("min_component_fraction") = 0.01, py::arg("viewpoint") = py::none(),
       py::arg("orientation") = "towards_viewpoint", py::arg("normal_neighbours") = 30,
-      py::arg("threads") = 0,
+      py::arg("threads") = 0, py::arg("merge_fraction") = 1.0,
       "Triangle mesh through a point cloud (#P by 3) by screened Poisson reconstruction.\n"
       "normals: #P by 3 or None (estimated; oriented towards `viewpoint`, default in front\n"
       "along +z, or 'consistent' for a scan from all sides). depth 0 chooses the octree depth\n"
-      "from target_resolution (default 1/400 of the bounding-box diagonal), at most max_depth.\n"
+      "from target_resolution (default 1/200 of the bounding-box diagonal), at most max_depth.\n"
+      "Points are merged per voxel of merge_fraction times the finest cell (0: all kept).\n"
       "Low-density parts and parts farther than trim_distance from every point are removed.\n"
       "Returns (mesh, report dict). Raises InvalidInput for fewer than 100 points, NaN/Inf,\n"
       "mismatched normals, a collinear or coplanar cloud; SolverError if Open3D fails.");

@@ -138,6 +138,24 @@ Eigen::VectorXi facial_mask(const HeadTemplate& t) {
   return mask;
 }
 
+/// Median length of the edges between facial vertices of the template once subdivided
+/// `levels` times (each level halves an edge), in generic units.
+double facial_edge_length(const HeadTemplate& t, int levels) {
+  const Eigen::VectorXi facial = facial_mask(t);
+  std::vector<double> lengths;
+  const Eigen::MatrixXi& F = t.mesh.F;
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    const int n = face_size(F, f);
+    for (int k = 0; k < n; ++k) {
+      const int a = F(f, k), b = F(f, (k + 1) % n);
+      if (a < b && facial[a] && facial[b]) lengths.push_back((t.mesh.V.row(a) - t.mesh.V.row(b)).norm());
+    }
+  }
+  if (lengths.empty()) throw InvalidInput(t.json_path + ": the template's facial region has no edge");
+  std::nth_element(lengths.begin(), lengths.begin() + static_cast<std::ptrdiff_t>(lengths.size() / 2), lengths.end());
+  return std::ldexp(lengths[lengths.size() / 2], -levels);
+}
+
 /// 1 for the vertices of the template's eyelids group, else 0.
 Eigen::VectorXi eyelid_mask(const HeadTemplate& t) {
   Eigen::VectorXi mask = Eigen::VectorXi::Zero(t.mesh.V.rows());
@@ -176,27 +194,12 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
   std::future<SubdivisionResult> generic_future =
       std::async(std::launch::async, [&t, so] { return subdivide(t.mesh, so, {}, eyelid_mask(t)); });
 
-  // 1. Surface: reconstruct a point cloud, fill small holes of a mesh.
   validate_mesh(scan_in, "scan");
   report.scan_was_point_cloud = scan_in.is_point_cloud();
-  Mesh scan;
-  if (scan_in.is_point_cloud()) {
-    ReconstructOptions ro;
-    ro.threads = options.reconstruction_threads;
-    scan = reconstruct_surface(scan_in.V, scan_in.N, ro).mesh;
-    timer.done("reconstruct");
-  } else {
-    FillHolesOptions fo;
-    fo.max_hole_edges = options.max_hole_edges;
-    FillHolesResult filled = fill_holes(scan_in, fo);
-    report.holes_filled = static_cast<Eigen::Index>(filled.filled.size());
-    scan = std::move(filled.mesh);
-    timer.done("fill_holes");
-  }
-  report.scan_vertices = scan.V.rows();
-  report.scan_faces = scan.F.rows();
 
-  // 2. Landmarks: estimate missing key points, register on the registration landmarks.
+  // 1. Landmarks: estimate missing key points, register on the registration landmarks. The
+  // similarity needs the landmarks only; it is found first so the scan's size can be
+  // checked, and a point cloud's reconstruction resolution chosen, in generic units.
   const Landmarks landmarks = complete_key_points(landmarks_in, t);
   report.estimated_key_points = landmarks.estimated;
   std::vector<std::string> used;
@@ -218,12 +221,13 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
     throw InvalidInput("fit: the registration landmarks do not match the template's layout (RMS " +
                        mm(reg.rms_residual) + " after registration): check the landmark order and names");
   check_stated_units(landmarks_in, t, reg.transform.scale);
-  scan.V = reg.transform.apply(scan.V);
   {
     // The scan registered on the landmarks must be of a head's size: a factor 20 off means
-    // the scan and the landmarks are in different units or frames.
+    // the scan and the landmarks are in different units or frames. (A similarity scales
+    // every extent alike.)
     const double head = (t.mesh.V.colwise().maxCoeff() - t.mesh.V.colwise().minCoeff()).norm();
-    const double extent = (scan.V.colwise().maxCoeff() - scan.V.colwise().minCoeff()).norm();
+    const double extent =
+        reg.transform.scale * (scan_in.V.colwise().maxCoeff() - scan_in.V.colwise().minCoeff()).norm();
     const double ratio = extent / head;
     if (ratio < 0.05 || ratio > 20)
       throw InvalidInput(
@@ -231,6 +235,28 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
           (ratio > 1 ? " larger" : " smaller") +
           " than a head: the scan and the landmarks are in different units or frames");
   }
+
+  // 2. Surface: reconstruct a point cloud, fill small holes of a mesh.
+  Mesh scan;
+  if (scan_in.is_point_cloud()) {
+    ReconstructOptions ro;
+    ro.threads = options.reconstruction_threads;
+    // Poisson cells as fine as the fitted face's edges, and no finer: the fit cannot show
+    // detail its own vertices do not sample.
+    ro.target_resolution = facial_edge_length(t, options.subdivision_levels) / reg.transform.scale;
+    scan = reconstruct_surface(scan_in.V, scan_in.N, ro).mesh;
+    timer.done("reconstruct");
+  } else {
+    FillHolesOptions fo;
+    fo.max_hole_edges = options.max_hole_edges;
+    FillHolesResult filled = fill_holes(scan_in, fo);
+    report.holes_filled = static_cast<Eigen::Index>(filled.filled.size());
+    scan = std::move(filled.mesh);
+    timer.done("fill_holes");
+  }
+  report.scan_vertices = scan.V.rows();
+  report.scan_faces = scan.F.rows();
+  scan.V = reg.transform.apply(scan.V);
   if (scan.has_normals()) scan.N = (scan.N * reg.transform.rotation.transpose()).eval();
   Landmarks key;
   for (const auto& [name, p] : landmarks.points)

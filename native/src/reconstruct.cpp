@@ -18,7 +18,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <future>
 #include <memory>
+#include <numeric>
 #include <optional>
 #include <sstream>
 #include <thread>
@@ -101,6 +103,9 @@ void validate_reconstruct(const Eigen::MatrixXd& points, const Eigen::MatrixXd& 
   if (!(options.density_trim_quantile >= 0.0 && options.density_trim_quantile < 1.0)) {
     throw InvalidInput("reconstruct_surface: density_trim_quantile must be in [0, 1)");
   }
+  if (!(options.merge_fraction >= 0.0 && options.merge_fraction <= 1.0)) {
+    throw InvalidInput("reconstruct_surface: merge_fraction must be in [0, 1]");
+  }
   if (!(options.min_component_fraction >= 0.0 && options.min_component_fraction <= 1.0)) {
     throw InvalidInput("reconstruct_surface: min_component_fraction must be in [0, 1]");
   }
@@ -164,6 +169,39 @@ int poisson_threads(int requested) {
 
 }  // namespace
 
+namespace {
+
+// Connected component of every triangle (triangles sharing a corner are connected), as an
+// index in [0, #triangles): union-find over the corners, linear in the triangle count.
+// Open3D's ClusterConnectedTriangles (edge adjacency through a hash map) took 0.19 s of
+// the 0.27 s trimming on a 200k-triangle Poisson surface.
+std::vector<int> triangle_components(const std::vector<Eigen::Vector3i>& triangles, size_t n_vertices) {
+  std::vector<int> parent(n_vertices);
+  std::iota(parent.begin(), parent.end(), 0);
+  auto root = [&](int v) {
+    while (parent[static_cast<size_t>(v)] != v) {
+      parent[static_cast<size_t>(v)] = parent[static_cast<size_t>(parent[static_cast<size_t>(v)])];
+      v = parent[static_cast<size_t>(v)];
+    }
+    return v;
+  };
+  for (const Eigen::Vector3i& t : triangles)
+    for (int k = 1; k < 3; ++k) {
+      const int a = root(t(0)), b = root(t(k));
+      if (a != b) parent[static_cast<size_t>(std::max(a, b))] = std::min(a, b);
+    }
+  std::vector<int> label(n_vertices, -1), component(triangles.size());
+  int next = 0;
+  for (size_t i = 0; i < triangles.size(); ++i) {
+    int& l = label[static_cast<size_t>(root(triangles[i](0)))];
+    if (l < 0) l = next++;
+    component[i] = l;
+  }
+  return component;
+}
+
+}  // namespace
+
 int poisson_depth_for_resolution(double extent, double target_resolution, int max_depth) {
   if (!(extent > 0.0) || !std::isfinite(extent)) {
     throw InvalidInput("poisson_depth_for_resolution: extent must be finite and > 0");
@@ -204,6 +242,26 @@ ReconstructResult reconstruct_surface(const Eigen::MatrixXd& points, const Eigen
   cloud.points_.resize(static_cast<size_t>(points.rows()));
   for (Eigen::Index i = 0; i < points.rows(); ++i) cloud.points_[i] = points.row(i).transpose();
 
+  // The k-d tree over the input points and their mean spacing (the trimming's measures)
+  // depend on the points alone: they are found on a second thread during the Poisson
+  // solve, which runs on one.
+  std::future<std::pair<std::shared_ptr<open3d::geometry::KDTreeFlann>, double>> points_tree =
+      std::async(std::launch::async, [&cloud, &options] {
+        auto tree = std::make_shared<open3d::geometry::KDTreeFlann>(cloud);
+        double mean_spacing = 0.0;
+        if (options.trim_distance <= 0.0) {
+          const std::ptrdiff_t n_points = static_cast<std::ptrdiff_t>(cloud.points_.size());
+          std::vector<double> spacing(cloud.points_.size(), 0.0);
+          std::vector<int> index;
+          std::vector<double> distance2;
+          for (std::ptrdiff_t i = 0; i < n_points; ++i)
+            if (tree->SearchKNN(cloud.points_[i], 2, index, distance2) == 2) spacing[i] = std::sqrt(distance2[1]);
+          for (double d : spacing) mean_spacing += d;
+          mean_spacing /= double(spacing.size());
+        }
+        return std::make_pair(tree, mean_spacing);
+      });
+
   std::shared_ptr<open3d::geometry::TriangleMesh> surface;
   std::vector<double> density;
   auto start = Clock::now();
@@ -211,8 +269,19 @@ ReconstructResult reconstruct_surface(const Eigen::MatrixXd& points, const Eigen
     set_normals(cloud, normals, viewpoint, options);
     result.seconds_normals = seconds_since(start);
     start = Clock::now();
+    // Points closer together than the finest cells add splatting work, not detail: they
+    // are merged per voxel (positions and normals averaged) before the solve.
+    std::shared_ptr<open3d::geometry::PointCloud> merged;
+    if (options.merge_fraction > 0.0) {
+      const double cell = 1.1 * extent / std::ldexp(1.0, result.depth);
+      merged = cloud.VoxelDownSample(options.merge_fraction * cell);
+      for (auto& n : merged->normals_) n.normalize();
+      result.merged_points = static_cast<Eigen::Index>(merged->points_.size());
+    } else {
+      result.merged_points = static_cast<Eigen::Index>(cloud.points_.size());
+    }
     std::tie(surface, density) = open3d::geometry::TriangleMesh::CreateFromPointCloudPoisson(
-        cloud, static_cast<size_t>(result.depth), 0.0f, 1.1f, false,
+        merged ? *merged : cloud, static_cast<size_t>(result.depth), 0.0f, 1.1f, false,
         poisson_threads(options.threads));
   } catch (const std::exception& error) {
     throw SolverError(std::string("reconstruct_surface: Open3D failed: ") + error.what());
@@ -239,24 +308,10 @@ ReconstructResult reconstruct_surface(const Eigen::MatrixXd& points, const Eigen
       result.removed_low_density = std::count(remove.begin(), remove.end(), true);
     }
 
-    const open3d::geometry::KDTreeFlann tree(cloud);
-    double trim = options.trim_distance;
-    if (trim <= 0.0) {
-      const std::ptrdiff_t n_points = static_cast<std::ptrdiff_t>(cloud.points_.size());
-      std::vector<double> spacing(cloud.points_.size(), 0.0);
-      parallel_for(n_points, [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
-        std::vector<int> index;
-        std::vector<double> distance2;
-        for (std::ptrdiff_t i = begin; i < end; ++i) {
-          if (tree.SearchKNN(cloud.points_[i], 2, index, distance2) == 2)
-            spacing[i] = std::sqrt(distance2[1]);
-        }
-      });
-      double mean_spacing = 0.0;
-      for (double d : spacing) mean_spacing += d;
-      mean_spacing /= double(spacing.size());
-      trim = std::max(1.5 * resolution, 3.0 * mean_spacing);
-    }
+    const auto [tree_pointer, mean_spacing] = points_tree.get();
+    const open3d::geometry::KDTreeFlann& tree = *tree_pointer;
+    const double trim =
+        options.trim_distance > 0.0 ? options.trim_distance : std::max(1.5 * resolution, 3.0 * mean_spacing);
     std::vector<char> far(n_vertices, 0);
     parallel_for(static_cast<std::ptrdiff_t>(n_vertices), [&](std::ptrdiff_t begin,
                                                                std::ptrdiff_t end) {
@@ -276,12 +331,14 @@ ReconstructResult reconstruct_surface(const Eigen::MatrixXd& points, const Eigen
     surface->RemoveVerticesByMask(remove);
 
     if (!surface->triangles_.empty() && options.min_component_fraction > 0.0) {
-      const auto [cluster, cluster_size, cluster_area] = surface->ClusterConnectedTriangles();
+      const std::vector<int> cluster = triangle_components(surface->triangles_, surface->vertices_.size());
+      std::vector<size_t> cluster_size(surface->triangles_.size(), 0);
+      for (int c : cluster) ++cluster_size[static_cast<size_t>(c)];
       const size_t largest = *std::max_element(cluster_size.begin(), cluster_size.end());
       const double keep = options.min_component_fraction * double(largest);
       std::vector<bool> small(cluster.size());
       for (size_t t = 0; t < cluster.size(); ++t)
-        small[t] = double(cluster_size[cluster[t]]) < keep;
+        small[t] = double(cluster_size[static_cast<size_t>(cluster[t])]) < keep;
       result.removed_small_components = std::count(small.begin(), small.end(), true);
       surface->RemoveTrianglesByMask(small);
     }

@@ -163,6 +163,27 @@ TEST(Reconstruct, FullSphereWithGivenNormals) {
   EXPECT_EQ(result.removed_far, 0);
 }
 
+TEST(Reconstruct, DenseCloudIsMergedPerFinestCellAndFitsAsClosely) {
+  Eigen::MatrixXd N;
+  const Eigen::MatrixXd P = sphere_points(40000, 1.0, -1.0, &N);  // spacing about 0.018
+  ReconstructOptions options;
+  options.depth = 6;  // finest cell 0.034: about four samples per cell
+  options.threads = 1;
+  const ReconstructResult merged = reconstruct_surface(P, N, options);
+  options.merge_fraction = 0.0;
+  const ReconstructResult all = reconstruct_surface(P, N, options);
+  EXPECT_EQ(all.merged_points, P.rows());
+  EXPECT_LT(merged.merged_points, P.rows() / 2);
+  EXPECT_GT(merged.merged_points, P.rows() / 8);
+  const auto [worst_merged, mean_merged] = sphere_error(merged.mesh.V, 1.0);
+  const auto [worst_all, mean_all] = sphere_error(all.mesh.V, 1.0);
+  EXPECT_LT(worst_merged, 0.034);
+  EXPECT_LT(mean_merged, 0.01);
+  EXPECT_LT(mean_merged, 1.5 * mean_all + 1e-3);
+  options.merge_fraction = 1.5;
+  EXPECT_THROW(reconstruct_surface(P, N, options), InvalidInput);
+}
+
 TEST(Reconstruct, FullSphereWithEstimatedConsistentNormals) {
   const Eigen::MatrixXd P = sphere_points(3000, 2.0, -1.0, nullptr);
   ReconstructOptions options;

@@ -25,12 +25,11 @@ enum class NormalOrientation {
 struct ReconstructOptions {
   /// Poisson octree depth; 0 chooses it from target_resolution (see reconstruct_surface).
   int depth = 0;
-  /// Desired edge length in the scan's units; 0: 1/200 of the bounding-box diagonal. For a
-  /// face scan (diagonal about 0.33 m) that is 1.65 mm, depth 8: about the facial edge
-  /// length of the fit at subdivision 1 (nine in ten of the generic's facial edges are
-  /// 3.2 mm or longer, 1.6 mm once subdivided), and no finer. On the benchmark's 100k-point
-  /// cloud depth 9 took twice as long for the same fit (within 0.01 mm); depth 7 (2 mm
-  /// cells) fitted it worse.
+  /// Desired edge length in the scan's units; 0: 1/200 of the bounding-box diagonal (for a
+  /// face scan, diagonal about 0.33 m, 1.65 mm: depth 8). fit_head gives the median facial
+  /// edge of the fitted mesh (about 2 mm at subdivision 1) in the scan's units: finer cells
+  /// hold detail the fit's vertices cannot sample. On the benchmark's 100k-point cloud
+  /// that is depth 8; depth 9 took twice as long for the same fit (within 0.01 mm).
   double target_resolution = 0.0;
   /// Deepest octree ever used; the thesis found 10 sufficient for head scans.
   int max_depth = 10;
@@ -41,6 +40,11 @@ struct ReconstructOptions {
   /// surface behind a front-only scan). 0: 1.5 times the target resolution or 3 times the
   /// mean spacing of the points, whichever is larger.
   double trim_distance = 0.0;
+  /// Points are merged per voxel of this fraction of the finest Poisson cell (positions and
+  /// normals averaged) before the solve; 0 keeps every point. In [0, 1]. More than one
+  /// sample per finest cell adds splatting work, not detail: on the benchmark's 100k-point
+  /// cloud 1 keeps 54k points, saves 0.15 s and fits as closely.
+  double merge_fraction = 1.0;
   /// Connected pieces with fewer triangles than this fraction of the largest piece are
   /// removed. In [0, 1].
   double min_component_fraction = 0.01;
@@ -61,6 +65,7 @@ struct ReconstructOptions {
 struct ReconstructResult {
   Mesh mesh;                                  ///< triangles (#F by 3), vertex normals N
   int depth = 0;                              ///< octree depth used
+  Eigen::Index merged_points = 0;             ///< points given to the Poisson solve
   double seconds_normals = 0.0;               ///< normal estimation and orientation
   double seconds_poisson = 0.0;               ///< Poisson solve and surface extraction
   double seconds_trim = 0.0;                  ///< density, distance and component trimming
