@@ -23,8 +23,11 @@
 // --nonrigid-end-mm override the fine fit's distance threshold and the non-rigid fit's
 // last distance threshold, --anchor-weight its anchor weight, --fine-fit-passes the number
 // of fine-fit passes. --repeat runs each fit N times (default 3) and reports the run of
-// median total time; the runs must give the same head. Without the benchmark data the
-// program says so and exits 0.
+// median total time; the runs must give the same head. Each case also prints what its
+// truth allows: the key landmark of the truth farthest from the scan surface (a result on
+// the scan is at least that far from it) and the truth's own faces turned over against the
+// ICT neutral (a shut eye rolls its lid over). Without the benchmark data the program says
+// so and exits 0.
 
 #include <sys/resource.h>
 
@@ -416,6 +419,12 @@ struct Row {
   double landmark_mean = 0, landmark_max = 0;
   std::string landmark_worst;
   Eigen::Index intersections = 0, flips = 0, report_flips = 0;
+  // What the truth itself allows: the farthest key landmark of the truth from the scan
+  // surface (no result on the scan comes closer to it), and the truth's own faces turned
+  // by more than 90 degrees against the ICT neutral (a shut eye rolls its lid over).
+  double landmark_floor = 0;
+  std::string landmark_floor_name;
+  Eigen::Index truth_flips = 0;
   bool topology = false;
   Eigen::Index holes_filled = 0;
 };
@@ -556,6 +565,28 @@ int main(int argc, char** argv) {
         if (d > row.landmark_max) row.landmark_max = d, row.landmark_worst = p.name;
       }
       if (n_landmarks) row.landmark_mean /= n_landmarks;
+      {
+        Eigen::MatrixXd truth_landmarks(n_landmarks, 3);
+        std::vector<std::string> names;
+        for (const head_recon::FeaturePoint& p : t.points) {
+          if (!p.key || p.ibug68 < 0) continue;
+          truth_landmarks.row(static_cast<Eigen::Index>(names.size())) = s.truth.row(ict.ibug[static_cast<std::size_t>(p.ibug68)]);
+          names.push_back(p.name);
+        }
+        Eigen::VectorXd off(n_landmarks);
+        if (c.point_cloud) {
+          for (Eigen::Index i = 0; i < n_landmarks; ++i)
+            off[i] = (s.scan.V.rowwise() - truth_landmarks.row(i)).rowwise().norm().minCoeff();
+        } else {
+          off = head_recon::point_distances(truth_landmarks, head_recon::ScanSurface(s.scan.V, s.scan.F));
+        }
+        Eigen::Index worst = 0;
+        row.landmark_floor = n_landmarks ? off.maxCoeff(&worst) * to_mm : 0.0;
+        if (n_landmarks) row.landmark_floor_name = names[static_cast<std::size_t>(worst)];
+        const Eigen::MatrixXd neutral = kCm * ict.neutral.topRows(kSkinVertices);
+        const Eigen::MatrixXd head = s.transform.inverse().apply(s.truth);
+        row.truth_flips = head_recon::flipped_faces(head, neutral, s.truth_F).size();
+      }
 
       row.intersections = static_cast<Eigen::Index>(head_recon::self_intersections(fit.mesh.V, fit.mesh.F).size());
       const Eigen::MatrixXd in_generic = r.scan_to_generic.apply(fit.mesh.V);
@@ -654,10 +685,13 @@ int main(int argc, char** argv) {
                   r.scan_to_result_mean * to_mm, r.scan_to_result_p95 * to_mm, r.scan_to_result_max * to_mm,
                   r.registration_rms * 1000);
       std::printf("  key landmarks vs truth (%d): mean %.2f max %.2f mm (%s) | self-intersections %lld | flips %lld "
-                  "(pipeline's count %lld) | topology %s | peak RSS %.0f MB\n\n",
+                  "(pipeline's count %lld) | topology %s | peak RSS %.0f MB\n",
                   n_landmarks, row.landmark_mean, row.landmark_max, row.landmark_worst.c_str(),
                   static_cast<long long>(row.intersections), static_cast<long long>(row.flips),
                   static_cast<long long>(row.report_flips), row.topology ? "identical" : "DIFFERENT", row.peak_mb);
+      std::printf("  the truth itself: key landmark farthest from the scan %.2f mm (%s); faces turned over "
+                  "against the ICT neutral %lld\n\n",
+                  row.landmark_floor, row.landmark_floor_name.c_str(), static_cast<long long>(row.truth_flips));
       rows.push_back(row);
     }
 
@@ -700,12 +734,16 @@ int main(int argc, char** argv) {
     for (const Row& row : rows) std::printf(" %5.3f %-8s", row.scan_to_result.p95, verdict(row.scan_to_result.p95 <= kP95TargetMm));
     std::printf("\n  %-24s", "landmarks <= 2 mm (max)");
     for (const Row& row : rows) std::printf(" %5.2f %-8s", row.landmark_max, verdict(row.landmark_max <= kLandmarkTargetMm));
+    std::printf("\n  %-24s", "  truth off the scan");
+    for (const Row& row : rows) std::printf(" %5.2f %-8s", row.landmark_floor, "");
     std::printf("\n  %-24s", "0 self-intersections");
     for (const Row& row : rows) std::printf(" %5lld %-8s", static_cast<long long>(row.intersections), verdict(row.intersections == 0));
     std::printf("\n  %-24s", "0 flips (vs generic)");
     for (const Row& row : rows) std::printf(" %5lld %-8s", static_cast<long long>(row.flips), verdict(row.flips == 0));
     std::printf("\n  %-24s", "  pipeline's flip count");
     for (const Row& row : rows) std::printf(" %5lld %-8s", static_cast<long long>(row.report_flips), verdict(row.report_flips == 0));
+    std::printf("\n  %-24s", "  truth's own flips");
+    for (const Row& row : rows) std::printf(" %5lld %-8s", static_cast<long long>(row.truth_flips), "");
     std::printf("\n  %-24s", "topology identical");
     for (const Row& row : rows) std::printf(" %5s %-8s", row.topology ? "yes" : "no", verdict(row.topology));
     std::printf("\n");
