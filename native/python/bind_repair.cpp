@@ -64,7 +64,9 @@ HEAD_RECON_BINDINGS(repair) {
       .def_readonly("degenerate_after", &RepairResult::degenerate_after)
       .def_readonly("iterations", &RepairResult::iterations, "smoothing rounds run")
       .def_readonly("moved_vertices", &RepairResult::moved_vertices,
-                    "vertices whose position changed");
+                    "vertices whose position changed")
+      .def_readonly("intersecting_pairs", &RepairResult::intersecting_pairs,
+                    "the result's self-intersecting (f, g) face pairs, as self_intersections");
 
   m.def(
       "repair",

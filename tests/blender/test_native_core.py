@@ -113,6 +113,11 @@ def test_fit_head_from_python_keeps_the_template_topology(core, tmp_path):
     assert report["vertices"] == mesh.V.shape[0]
     with pytest.raises(ValueError, match="mode"):
         core.fit_head(scan, landmarks, template, mode="sideways")
+    with pytest.raises(ValueError, match="at least one pass"):
+        core.fit_head(scan, landmarks, template, fine_fit_passes=0)
+    one_pass = core.fit_head(scan, landmarks, template, fine_fit_passes=1)[2]
+    assert one_pass["fine_fit"]["moved"] <= report["fine_fit"]["moved"]
+    assert core.FIT_DEFAULTS["fine_fit_passes"] == 4
 
     stages = []
 
