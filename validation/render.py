@@ -1,4 +1,5 @@
-"""Front and side renders of a case: the scan, the result and a distance heat map (bpy).
+"""Renders of a case: the scan and a distance heat map front and side, the result front,
+side and back (bpy).
 
 Uses the project's render set-up (scripts/render_fit.py's add_object and
 blend_templates/render_generic.py's Workbench scene and orthographic camera). Inputs are
@@ -22,7 +23,10 @@ import render_generic  # noqa: E402
 HEAT_MAX_MM = 2.0
 ORTHO_SCALE = 0.34
 BEHIND_FACE_MM = 75.0  # the view centre lies this far behind the landmarks' centroid
-VIEWS = {"front": (0.0, -1.0, 0.0), "side": (1.0, 0.0, 0.0)}  # Blender frame: face -y, subject's left +x
+# Blender frame: face -y, subject's left +x. The back is shot of the result only (a front
+# scan has none, and the heat map is grey there).
+VIEWS = {"front": (0.0, -1.0, 0.0), "side": (1.0, 0.0, 0.0), "back": (0.0, 1.0, 0.0)}
+RESULT_ONLY_VIEWS = ("back",)
 
 
 def heat_colours(d, facial, d_max=HEAT_MAX_MM):
@@ -52,7 +56,8 @@ def _shoot(scene, objects, shown, path, view):
 
 def render_case(out_dir, name, scan_V, scan_F, result_V, result_F, distances, facial, centre, resolution=600,
                 landmarks=None):
-    """Writes NAME_{scan,result,heat}_{front,side}.png to out_dir and returns the paths.
+    """Writes NAME_{scan,result,heat}_{front,side}.png and NAME_result_back.png to out_dir
+    and returns the paths.
     scan_V/result_V in the head frame (mm); scan_F must have faces (render the
     reconstructed surface of a point cloud); distances: #result vertices (mm);
     landmarks (#L by 3, mm), when given, are drawn as yellow dots on the scan."""
@@ -76,6 +81,8 @@ def render_case(out_dir, name, scan_V, scan_F, result_V, result_F, distances, fa
         for m in markers:
             m.hide_render = what != "scan"
         for view in VIEWS:
+            if view in RESULT_ONLY_VIEWS and what != "result":
+                continue
             path = os.path.join(out_dir, "%s_%s_%s.png" % (name, what, view))
             _shoot(scene, objects, obj, path, view)
             paths.append(path)

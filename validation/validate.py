@@ -5,7 +5,8 @@
         [--no-peers] [--no-nricp] [--no-render] [--subdiv 1] [--landmark-noise 0.5]
 
 Makes the cases (validation/ground_truth.py: the synthetic subject always, the ICT and
-Lee Perry-Smith cases when the benchmark folder is there), fits each with
+Lee Perry-Smith cases when the benchmark folder is there) and fits the benchmark's scans
+without ground truth (validation/raw_scans.py: menpo3d's James, MeshMonk's demo face), fits each with
 head_recon._native.fit_head, runs the peers on the same inputs (Shrinkwrap in both
 modes on the RBF rough fit, trimesh's nricp_amberg), measures all of them
 (validation/metrics.py), renders the scan, our result and a heat map per case, and writes
@@ -29,7 +30,7 @@ PYDEPS = os.environ.get("HEAD_RECON_PYDEPS", "/opt/head_recon/pydeps")
 if os.path.isdir(PYDEPS) and PYDEPS not in sys.path:
     sys.path.append(PYDEPS)
 
-from validation import ground_truth, metrics, peers, report  # noqa: E402
+from validation import ground_truth, metrics, peers, raw_scans, report  # noqa: E402
 
 FAST_CASES = ("synthetic_range_scan", "ict_id000_neutral", "ict_id000_smile")
 
@@ -156,6 +157,7 @@ def run(bench, out_dir, names=None, fast=False, with_peers=True, with_nricp=True
     ref = metrics.reference(core, template, levels)
     labels = np.asarray(ref.labels)
     os.makedirs(out_dir, exist_ok=True)
+    requested = names
     if fast and not names:
         names = FAST_CASES
     trimesh = load_trimesh() if with_peers and with_nricp and not fast else None
@@ -196,10 +198,13 @@ def run(bench, out_dir, names=None, fast=False, with_peers=True, with_nricp=True
                                        case.truth_landmarks)
             entry["images"] = [os.path.relpath(p, out_dir) for p in paths]
         results["cases"].append(entry)
+    results["raw_scans"] = raw_scans.run(core, template, bench, out_dir, requested, levels, with_render,
+                                         400 if fast else 600, log)
     with open(os.path.join(out_dir, "results.json"), "w") as fh:
         json.dump(results, fh, indent=1, default=float)
     with open(os.path.join(out_dir, "summary.md"), "w") as fh:
         fh.write(report.markdown(results))
+        fh.write(raw_scans.markdown(results.get("raw_scans", [])))
     log(report.printed(results))
     log("validate: wrote %s and %s" % (os.path.join(out_dir, "summary.md"), os.path.join(out_dir, "results.json")))
     return results

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <map>
 #include <set>
 #include <sstream>
 #include <utility>
@@ -160,11 +161,76 @@ std::vector<Eigen::Vector3d> json_rows(const std::string& path, const json& list
   return rows;
 }
 
+// The iBUG-68 parts in index order, under the label names menpo's labellers give them
+// (menpo names sides from the image: its "left" eye, points 36-41, is the subject's right).
+struct IbugPart {
+  std::vector<std::string> names;
+  int size;
+};
+const std::vector<IbugPart>& ibug_parts() {
+  static const std::vector<IbugPart> parts = {
+      {{"jaw", "chin"}, 17},         {{"left_eyebrow", "leyebrow"}, 5}, {{"right_eyebrow", "reyebrow"}, 5},
+      {{"nose"}, 9},                 {{"left_eye", "leye"}, 6},         {{"right_eye", "reye"}, 6},
+      {{"mouth"}, 20}};
+  return parts;
+}
+
+// A menpo group's points in iBUG order: a file may list its parts in another order (James's
+// has chin, eyes, left brow, nose, right brow, mouth) and say so in its labels' masks.
+// Without labels, or with labels that name no iBUG part, the points are taken as listed.
+std::vector<Eigen::Vector3d> in_ibug_order(const std::string& path, const std::vector<Eigen::Vector3d>& rows,
+                                           const json* labels) {
+  if (!labels || !labels->is_array() || labels->empty()) return rows;
+  std::map<std::string, std::vector<int>> masks;
+  for (const json& label : *labels) {
+    if (!label.is_object() || !label.contains("label") || !label["label"].is_string() || !label.contains("mask") ||
+        !label["mask"].is_array())
+      fail(path, "menpo label without a 'label' name and a 'mask' list");
+    std::vector<int> mask;
+    for (const json& i : label["mask"]) {
+      if (!i.is_number_integer() || i.get<long long>() < 0 || i.get<long long>() >= static_cast<long long>(rows.size()))
+        fail(path, "menpo label '" + label["label"].get<std::string>() + "' has a mask index outside the " +
+                       std::to_string(rows.size()) + " points");
+      mask.push_back(i.get<int>());
+    }
+    masks[label["label"].get<std::string>()] = mask;
+  }
+  std::vector<int> order;
+  int named = 0;
+  for (const IbugPart& part : ibug_parts()) {
+    const auto found = std::find_if(part.names.begin(), part.names.end(),
+                                    [&](const std::string& n) { return masks.count(n) > 0; });
+    if (found == part.names.end()) continue;
+    ++named;
+    const std::vector<int>& mask = masks.at(*found);
+    if (static_cast<int>(mask.size()) != part.size)
+      fail(path, "menpo label '" + *found + "' has " + std::to_string(mask.size()) + " points; the iBUG part has " +
+                     std::to_string(part.size));
+    order.insert(order.end(), mask.begin(), mask.end());
+  }
+  if (named == 0) return rows;
+  const bool inner = rows.size() == 51 && named == static_cast<int>(ibug_parts().size()) - 1 && !masks.count("jaw") &&
+                     !masks.count("chin");
+  if (!(named == static_cast<int>(ibug_parts().size()) || inner) || order.size() != rows.size())
+    fail(path, "menpo labels name " + std::to_string(named) +
+                   " of the iBUG parts (jaw, eyebrows, nose, eyes, mouth); give all of them, or none");
+  std::vector<char> seen(rows.size(), 0);
+  std::vector<Eigen::Vector3d> ordered;
+  for (int i : order) {
+    if (seen[static_cast<std::size_t>(i)]++) fail(path, "menpo labels give point " + std::to_string(i) + " twice");
+    ordered.push_back(rows[static_cast<std::size_t>(i)]);
+  }
+  return ordered;
+}
+
 Landmarks from_menpo(const std::string& path, const HeadTemplate& t, const json& root) {
   if (const auto lm = root.find("landmarks"); lm != root.end()) {  // version 2
     if (!lm->is_object() || !lm->contains("points"))
       fail(path, "menpo 'landmarks' has no 'points'");
-    return from_ibug_list(path, t, json_rows(path, (*lm)["points"], "landmarks.points"),
+    const auto labels = root.find("labels");
+    return from_ibug_list(path, t,
+                          in_ibug_order(path, json_rows(path, (*lm)["points"], "landmarks.points"),
+                                        labels == root.end() ? nullptr : &*labels),
                           "menpo ljson");
   }
   const auto groups = root.find("groups");
@@ -194,7 +260,8 @@ Landmarks from_menpo(const std::string& path, const HeadTemplate& t, const json&
     }
     if (points && points->is_array() && (points->size() == 68 || points->size() == 51)) {
       candidates.push_back(name);
-      rows = json_rows(path, *points, "groups." + name + ".landmarks.points");
+      rows = in_ibug_order(path, json_rows(path, *points, "groups." + name + ".landmarks.points"),
+                           group.contains("labels") ? &group["labels"] : nullptr);
     }
   }
   if (candidates.size() != 1) {

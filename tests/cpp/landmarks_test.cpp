@@ -163,6 +163,39 @@ TEST(Landmarks, MenpoLjsonVersions) {
         {"other", {{"landmarks", {{"points", json_rows({rows[0], rows[1]})}}}}}}}};
   expect_ibug(load_landmarks(test::write_text(".ljson", v3.dump()), generic()), 68, 0);
 
+  // Parts listed out of iBUG order (as menpo3d's james.ljson lists them), with the labels'
+  // masks saying where each part is: read back in iBUG order.
+  const std::vector<std::pair<std::string, std::pair<int, int>>> file_parts = {
+      {"chin", {0, 17}}, {"leye", {36, 6}}, {"reye", {42, 6}}, {"leyebrow", {17, 5}},
+      {"nose", {27, 9}}, {"reyebrow", {22, 5}}, {"mouth", {48, 20}}};
+  auto shuffled = [&](int first_skipped_part) {
+    json points = json::array(), labels = json::array();
+    int next = 0;
+    for (std::size_t k = static_cast<std::size_t>(first_skipped_part); k < file_parts.size(); ++k) {
+      const auto& [label, span] = file_parts[k];
+      json mask = json::array();
+      for (int i = span.first; i < span.first + span.second; ++i) {
+        const Eigen::Vector3d p = rows[static_cast<std::size_t>(i)];
+        points.push_back({p.x(), p.y(), p.z()});
+        mask.push_back(next++);
+      }
+      labels.push_back({{"label", label}, {"mask", mask}});
+    }
+    return json{{"version", 3},
+                {"groups", {{"LJSON", {{"labels", labels}, {"landmarks", {{"points", points}}}}}}}};
+  };
+  expect_ibug(load_landmarks(test::write_text(".ljson", shuffled(0).dump()), generic()), 68, 0);
+  json v2_shuffled = {{"version", 2},
+                      {"labels", shuffled(0)["groups"]["LJSON"]["labels"]},
+                      {"landmarks", shuffled(0)["groups"]["LJSON"]["landmarks"]}};
+  expect_ibug(load_landmarks(test::write_text(".ljson", v2_shuffled.dump()), generic()), 68, 0);
+  json only_nose = shuffled(0);
+  only_nose["groups"]["LJSON"]["labels"] = json::array({only_nose["groups"]["LJSON"]["labels"][4]});
+  expect_load_error(test::write_text(".ljson", only_nose.dump()), "1 of the iBUG parts");
+  json short_mouth = shuffled(0);
+  short_mouth["groups"]["LJSON"]["labels"][6]["mask"].erase(0);
+  expect_load_error(test::write_text(".ljson", short_mouth.dump()), "'mouth' has 19 points");
+
   json flat = v2;
   for (json& p : flat["landmarks"]["points"]) p.erase(2);
   expect_load_error(test::write_text(".ljson", flat.dump()), "2D");
