@@ -185,16 +185,24 @@ def punch_holes(V, keep, holes):
 SCANNER_VIEWS = ((0.0, 0.0, 1.0), (0.45, -0.35, 0.82), (-0.45, -0.35, 0.82))
 
 
-def visible(core, V, F, views=SCANNER_VIEWS, offset=0.05):
+MAX_INCIDENCE_DEG = 80.0
+
+
+def visible(core, V, F, views=SCANNER_VIEWS, offset=0.05, max_incidence_deg=MAX_INCIDENCE_DEG):
     """#V bool: vertices that a scanner looking from one of the view directions (unit,
-    towards the scanner; front and two from below the sides) sees, i.e. whose ray towards
-    it leaves the surface unhit. Drops what no scanner sees: the inside of the nostrils,
-    of the mouth and of the eye sockets."""
+    towards the scanner; front and two from below the sides) sees: the ray towards it
+    leaves the surface unhit, and the surface faces it at less than max_incidence_deg from
+    its normal (a sensor captures no surface seen edge-on). Drops what no scanner sees: the
+    inside of the nostrils, of the mouth (the inner lips, seen only through the slit at a
+    grazing angle) and of the eye sockets."""
     surface = core.ScanSurface(V, F)
+    normals = np.asarray(core.vertex_normals(V, F))
+    min_cos = np.cos(np.radians(max_incidence_deg))
     seen = np.zeros(len(V), dtype=bool)
     for view in views:
-        d = np.tile(np.asarray(view, dtype=float) / np.linalg.norm(view), (len(V), 1))
-        seen |= ~np.asarray(surface.cast_rays(V + offset * d, d)["hit"])
+        u = np.asarray(view, dtype=float) / np.linalg.norm(view)
+        d = np.tile(u, (len(V), 1))
+        seen |= ~np.asarray(surface.cast_rays(V + offset * d, d)["hit"]) & (normals @ u > min_cos)
     return seen
 
 

@@ -109,6 +109,27 @@ def topology_identical(result, ref_mesh):
                 and all(np.array_equal(getattr(result, k), getattr(ref_mesh, k)) for k in ("F", "UV", "FUV")))
 
 
+def landmark_floor(core, case, template):
+    """(distance in mm, name): the truth's key landmark farthest from the scan (its surface,
+    or its nearest point for a cloud). A result lying on the scan is at least that far from
+    it, so no method's landmark error can be smaller there."""
+    scan_V = case.to_scan.inverse_apply(case.scan_V)
+    names, points = [], []
+    for p in template.points:
+        if p.key and p.ibug68 >= 0:
+            names.append(p.name)
+            points.append(case.truth_landmarks[p.ibug68])
+    if not names:
+        return 0.0, ""
+    points = np.asarray(points, dtype=float)
+    if case.is_point_cloud:
+        d = np.array([np.linalg.norm(scan_V - q, axis=1).min() for q in points])
+    else:
+        d = vertex_distances(core, points, scan_V, case.scan_F)
+    worst = int(np.argmax(d))
+    return float(d[worst]), names[worst]
+
+
 def measure(core, case, result, ref, template, fitted_vertices=None):
     """Everything per case for one result (a core.Mesh in the scan frame): scan->result and
     truth->result over the face, result->truth at the facial vertices, landmark errors,
@@ -124,13 +145,15 @@ def measure(core, case, result, ref, template, fitted_vertices=None):
     result_d = to_truth[labels == 1]
     lm = landmark_errors(V, template, case.truth_landmarks)
     worst = max(lm, key=lm.get) if lm else ""
+    floor, floor_name = landmark_floor(core, case, template)
     in_ref = to_reference_frame(core, V, ref.mesh.V)
     return {
         "scan_to_result": stats(scan_d),
         "truth_to_result": stats(truth_d),
         "result_to_truth": stats(result_d),
         "landmarks": {"mean": float(np.mean(list(lm.values()))) if lm else 0.0,
-                      "max": float(lm[worst]) if lm else 0.0, "worst": worst, "count": len(lm)},
+                      "max": float(lm[worst]) if lm else 0.0, "worst": worst, "count": len(lm),
+                      "truth_off_scan": floor, "truth_off_scan_name": floor_name},
         "self_intersections": int(len(core.self_intersections(V, F))),
         "flips": int(len(core.flipped_faces(in_ref, np.asarray(ref.mesh.V), F))),
         "topology_identical": topology_identical(result, ref.mesh),

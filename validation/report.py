@@ -89,7 +89,8 @@ def markdown(results):
             continue
         cmp = ours.get("thesis_comparable_seconds")
         summary.append([case["name"], _f(ours["scan_to_result"]["mean"]), _f(ours["scan_to_result"]["p95"]),
-                        _f(ours["truth_to_result"]["mean"]), _f(ours["landmarks"]["max"], 2),
+                        _f(ours["truth_to_result"]["mean"]),
+                        "%s (%s)" % (_f(ours["landmarks"]["max"], 2), _f(ours["landmarks"].get("truth_off_scan"), 2)),
                         "-" if not ours.get("drift") else _f(ours["drift"]["mean"]),
                         str(ours["self_intersections"]), str(ours["flips"]),
                         "yes" if ours["topology_identical"] else "NO", _f(ours["seconds"], 2)]
@@ -105,11 +106,13 @@ def markdown(results):
                "t×time ratio peer/ours); the thesis's mean input→output error over Tables 4.5–4.8 with "
                "(×ours/thesis) and the time ratio ours/thesis for registration..repair (Table 4.9, %.1f s).\n"
                % peers.THESIS_FIT_SECONDS)
-    out.append(table(["case", "scan→res mean", "scan→res P95", "truth→res mean", "landmark max", "drift mean",
+    out.append(table(["case", "scan→res mean", "scan→res P95", "truth→res mean", "landmark max (truth off scan)",
+                      "drift mean",
                       "SI", "flips", "topo", "s", "Shrinkwrap nearest", "Shrinkwrap project", "nricp_amberg",
                       "thesis 4.5–4.9"], summary))
     out.append("\nAll distances in mm over the face; targets: scan→result mean ≤ 0.2, P95 ≤ 1, landmarks ≤ 2 "
-               "(max), 0 self-intersections, 0 flips, topology identical.\n")
+               "(max), 0 self-intersections, 0 flips, topology identical. \"Truth off scan\": the truth's key "
+               "landmark farthest from the scan surface, a floor for any result lying on the scan.\n")
     for case in results["cases"]:
         out.append("## %s\n\n%s\n" % (case["name"], case["description"]))
         out.append(table(HEADER, [row(k, m) for k, m in case["methods"].items()]))

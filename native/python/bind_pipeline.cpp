@@ -14,12 +14,13 @@ HEAD_RECON_BINDINGS(pipeline) {
   defaults["max_fit_distance"] = d.max_fit_distance;
   defaults["back_of_head_proportion"] = d.back_of_head_proportion;
   defaults["fine_fit_passes"] = d.fine_fit_passes;
+  defaults["pin_key_points"] = d.pin_key_points;
   m.attr("FIT_DEFAULTS") = defaults;
   m.def(
       "fit_head",
       [](const Mesh& scan, const Landmarks& landmarks, const HeadTemplate& t, int subdivision_levels,
          const std::string& mode, double max_fit_distance, bool output_in_scan_frame, py::object progress,
-         double back_of_head_proportion, int fine_fit_passes) {
+         double back_of_head_proportion, int fine_fit_passes, bool pin_key_points) {
         FitOptions options;
         options.subdivision_levels = subdivision_levels;
         if (mode == "normal") {
@@ -33,6 +34,7 @@ HEAD_RECON_BINDINGS(pipeline) {
         options.output_in_scan_frame = output_in_scan_frame;
         options.back_of_head_proportion = back_of_head_proportion;
         options.fine_fit_passes = fine_fit_passes;
+        options.pin_key_points = pin_key_points;
         // The callback runs on this thread with the GIL released around the fit: take it
         // back for the call. A callback that raises stops the fit like one returning False.
         std::string callback_error;
@@ -68,6 +70,7 @@ HEAD_RECON_BINDINGS(pipeline) {
       py::arg("output_in_scan_frame") = true, py::arg("progress") = py::none(),
       py::arg("back_of_head_proportion") = FitOptions{}.back_of_head_proportion,
       py::arg("fine_fit_passes") = FitOptions{}.fine_fit_passes,
+      py::arg("pin_key_points") = FitOptions{}.pin_key_points,
       "The whole fit: the template fitted to a scan (mesh or point cloud) from its landmarks.\n"
       "Returns (mesh, fitted, report): the result with the template's subdivided topology,\n"
       "a #V int array (1 where the fine fit moved the vertex onto the scan) and a report dict\n"

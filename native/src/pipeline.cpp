@@ -32,6 +32,12 @@ constexpr int kStageCount = 10;
 // subsample of the border (400 of some 700) carries them as well; the last smoothing uses
 // the whole border.
 constexpr Eigen::Index kCarryCentres = 400;
+// Farthest a given key point may be from the scan for its vertex to be put on the scan at
+// the landmark's closest point (generic units: 5 mm).
+constexpr double kPinDistance = 0.005;
+// ... and on the scan's border (a hole's rim, the crop) only when within 1 mm: a landmark
+// on the rim (a nose wing by a nostril hole) is there, one over the hole is not.
+constexpr double kPinOnBorderDistance = 0.001;
 
 /// Times one stage into the report and tells the caller's progress callback, which may
 /// stop the fit.
@@ -389,6 +395,36 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
   Eigen::MatrixXd V = fine.V;  // moved vertices on the scan, the rest as before the fine fit
   Eigen::VectorXi moved = fine.moved;
   Eigen::Index n_moved = fine.n_moved;
+  // The facial key points the landmarks give are correspondences: their vertices go to
+  // the landmark's closest point on the scan (so placement noise off the surface is not
+  // kept), unless that point is farther than kPinDistance, or on the scan's border and
+  // farther than kPinOnBorderDistance.
+  std::vector<int> pinned_vertices;
+  if (options.pin_key_points) {
+    std::vector<int> pinned;
+    for (int index : on_scan) {
+      const FeaturePoint& p = t.points[static_cast<size_t>(index)];
+      if (p.key && is_facial(p.region)) pinned.push_back(index);
+    }
+    Eigen::MatrixXd given(static_cast<Eigen::Index>(pinned.size()), 3);
+    for (size_t i = 0; i < pinned.size(); ++i) given.row(static_cast<Eigen::Index>(i)) = targets.row(pinned[i]);
+    const ClosestPoints near = surface.closest_points(given, kPinDistance);
+    for (size_t i = 0; i < pinned.size(); ++i) {
+      const Eigen::Index k = static_cast<Eigen::Index>(i);
+      if (near.triangles[k] < 0 || !(near.distances[k] <= kPinDistance)) continue;
+      if (near.distances[k] > kPinOnBorderDistance &&
+          on_scan_boundary(surface, boundary, near.triangles[k], near.barycentric.row(k).transpose()))
+        continue;  // a landmark over a hole: its closest point is the hole's rim
+      const int v = t.points[static_cast<size_t>(pinned[i])].vertex;
+      V.row(v) = near.points.row(k);
+      pinned_vertices.push_back(v);
+      if (!moved[v]) {
+        moved[v] = 1;
+        ++n_moved;
+      }
+      ++report.key_points_pinned;
+    }
+  }
   const auto has_seam = [&] { return n_moved > 0 && n_moved < sub.mesh.V.rows(); };
   for (int pass = 1; pass < options.fine_fit_passes && has_seam(); ++pass) {
     SeamSmoothingOptions carry;
@@ -414,7 +450,8 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
   report.fine_fit_moved = n_moved;
   timer.done("seam_smoothing");
 
-  // 9. Repair without changing the topology; the lip contours stay put (mouth open).
+  // 9. Repair without changing the topology; the lip contours (mouth open) and the pinned
+  // key points stay put.
   // First against the fit before the fine fit, so only the fine fit's folds are smoothed;
   // then against the subdivided generic (whose layout is clean) for what the first pass
   // cannot see: a face the fit had already turned part of the way and the fine fit turned
@@ -423,6 +460,7 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
   rep.locked = Eigen::VectorXi::Zero(V.rows());
   for (int v : t.lips.contour_upper) rep.locked[v] = 1;
   for (int v : t.lips.contour_lower) rep.locked[v] = 1;
+  for (int v : pinned_vertices) rep.locked[v] = 1;
   const Eigen::MatrixXd unrepaired = V;
   const RepairResult repaired = repair(V, sub.mesh.V, sub.mesh.F, rep);
   V = repaired.V;
@@ -507,6 +545,7 @@ std::string report_json(const FitReport& r, int indent) {
         {"rejected_normal", r.nonrigid_rejected_normal},
         {"rejected_far", r.nonrigid_rejected_far}}},
       {"fine_fit", {{"moved", r.fine_fit_moved}, {"no_hit", r.fine_fit_no_hit}, {"too_far", r.fine_fit_too_far}}},
+      {"key_points_pinned", r.key_points_pinned},
       {"vertices", r.result_vertices},
       {"faces", r.result_faces},
       {"scan_to_result", {{"mean", r.scan_to_result_mean}, {"p95", r.scan_to_result_p95}, {"max", r.scan_to_result_max}}},

@@ -118,6 +118,8 @@ def test_fit_head_from_python_keeps_the_template_topology(core, tmp_path):
     one_pass = core.fit_head(scan, landmarks, template, fine_fit_passes=1)[2]
     assert one_pass["fine_fit"]["moved"] <= report["fine_fit"]["moved"]
     assert core.FIT_DEFAULTS["fine_fit_passes"] == 4
+    assert report["key_points_pinned"] > 0
+    assert core.fit_head(scan, landmarks, template, pin_key_points=False)[2]["key_points_pinned"] == 0
 
     stages = []
 

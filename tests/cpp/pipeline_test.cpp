@@ -121,6 +121,47 @@ TEST(Pipeline, LaterFineFitPassesReachVerticesTheFirstLeft) {
   EXPECT_THROW(fit_head(c.scan, c.landmarks, t, none), InvalidInput);
 }
 
+TEST(Pipeline, GivenFacialKeyPointsEndAtTheirClosestScanPoint) {
+  const HeadTemplate& t = generic();
+  Case c = make_case();
+  // Placement noise: 0.5 mm off in a different direction for every landmark.
+  int k = 0;
+  for (auto& [name, p] : c.landmarks.points) {
+    const Eigen::Vector3d direction(std::sin(1.3 * k), std::cos(2.1 * k), std::sin(0.7 * k + 1));
+    p += 0.5 * direction.normalized();
+    ++k;
+  }
+  const FitResult pinned = fit_head(c.scan, c.landmarks, t);
+  FitOptions off;
+  off.pin_key_points = false;
+  const FitResult free = fit_head(c.scan, c.landmarks, t, off);
+  EXPECT_EQ(free.report.key_points_pinned, 0);
+  EXPECT_GT(pinned.report.key_points_pinned, 8);
+  const ScanSurface scan(c.scan.V, c.scan.F);
+  double sum_pinned = 0, sum_free = 0;
+  int on_scan = 0;
+  for (const FeaturePoint& p : t.points) {
+    if (!p.key || !c.landmarks.points.count(p.name) || (p.region != "face" && p.region != "upper_lip" &&
+                                                        p.region != "lower_lip" && p.region != "eyelids"))
+      continue;
+    const Eigen::RowVector3d given = c.landmarks.points.at(p.name).transpose();
+    const ClosestPoints near = scan.closest_points(given);
+    if (near.distances[0] > 1.0) continue;  // mm: farther ones may be left to the fit
+    // The vertex is the landmark's closest scan point (the pin is kept through the repair).
+    EXPECT_LT((pinned.mesh.V.row(p.vertex) - near.points.row(0)).norm(), 1e-6) << p.name;
+    sum_pinned += (pinned.mesh.V.row(p.vertex) - given).norm();
+    sum_free += (free.mesh.V.row(p.vertex) - given).norm();
+    ++on_scan;
+  }
+  ASSERT_GT(on_scan, 8);
+  EXPECT_LT(sum_pinned, sum_free);
+  std::printf("  mean landmark residual: pinned %.3f mm, free %.3f mm (%d points)\n", sum_pinned / on_scan,
+              sum_free / on_scan, on_scan);
+  EXPECT_EQ(pinned.report.intersections, 0);
+  EXPECT_EQ(pinned.report.flipped, 0);
+  EXPECT_TRUE(pinned.report.topology_identical);
+}
+
 TEST(Pipeline, BadLandmarksAreClearErrors) {
   const HeadTemplate& t = generic();
   const Case c = make_case();

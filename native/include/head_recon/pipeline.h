@@ -38,6 +38,10 @@ struct FitOptions {
   bool nonrigid = true;
   NonrigidFitOptions nonrigid_options;
   double back_of_head_proportion = 1.0;  ///< side-view proportion for the 10 back points
+  /// The vertices of the facial key points the landmarks give go to the landmark's
+  /// closest point on the scan after the fine fit (when that is within 5 mm and not on the
+  /// scan's border), instead of where the projection along their normal put them.
+  bool pin_key_points = true;
   Eigen::Index max_hole_edges = 200;     ///< scan holes bounded by more edges stay open
   int reconstruction_threads = 1;        ///< Open3D Poisson threads for point clouds
   bool output_in_scan_frame = true;      ///< false: leave the result in generic space
@@ -68,6 +72,8 @@ struct FitReport {
   /// Fine fit: facial vertices moved over all passes; of those left, the ones whose line
   /// met no scan triangle or met it too far away (last pass).
   Eigen::Index fine_fit_moved = 0, fine_fit_no_hit = 0, fine_fit_too_far = 0;
+  /// Facial key points whose vertex was put at the landmark's closest scan point.
+  Eigen::Index key_points_pinned = 0;
   Eigen::Index intersections_before_repair = 0, intersections = 0;
   /// Faces turned by more than 90 degrees from the subdivided generic, before and after
   /// the repair (a shut eye's lid may stay turned: the repair leaves the eyelids alone).
