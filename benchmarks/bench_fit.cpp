@@ -24,8 +24,8 @@
 // last distance threshold, --anchor-weight its anchor weight, --fine-fit-passes the number
 // of fine-fit passes. --repeat runs each fit N times (default 3) and reports the run of
 // median total time; the runs must give the same head. Each case also prints what its
-// truth allows: the key landmark of the truth farthest from the scan surface (a result on
-// the scan is at least that far from it) and the truth's own faces turned over against the
+// truth allows: the key landmark of the truth farthest from the scan surface, among those
+// away from the scan's outer border (a result on the scan is at least that far from it) and the truth's own faces turned over against the
 // ICT neutral (a shut eye rolls its lid over). Without the benchmark data the program says
 // so and exits 0.
 
@@ -60,8 +60,8 @@
 #include "head_recon/mesh.h"
 #include "head_recon/parallel.h"
 #include "head_recon/pipeline.h"
+#include "head_recon/reconstruct.h"
 #include "head_recon/registration.h"
-#include "head_recon/scan_surface.h"
 #include "head_recon/repair.h"
 #include "head_recon/scan_surface.h"
 #include "head_recon/subdivision.h"
@@ -573,12 +573,27 @@ int main(int argc, char** argv) {
           truth_landmarks.row(static_cast<Eigen::Index>(names.size())) = s.truth.row(ict.ibug[static_cast<std::size_t>(p.ibug68)]);
           names.push_back(p.name);
         }
+        // Only the landmarks over the scan: one whose closest scan point touches the outer
+        // border (beyond the crop) is no floor; for a cloud, those within 5 mm.
         Eigen::VectorXd off(n_landmarks);
         if (c.point_cloud) {
           for (Eigen::Index i = 0; i < n_landmarks; ++i)
             off[i] = (s.scan.V.rowwise() - truth_landmarks.row(i)).rowwise().norm().minCoeff();
+          off = (off.array() * to_mm <= 5.0).select(off, 0.0);
         } else {
-          off = head_recon::point_distances(truth_landmarks, head_recon::ScanSurface(s.scan.V, s.scan.F));
+          const head_recon::ScanSurface scan_surface(s.scan.V, s.scan.F);
+          const head_recon::ClosestPoints near = scan_surface.closest_points(truth_landmarks);
+          std::vector<char> crop(static_cast<std::size_t>(s.scan.V.rows()), 0);
+          std::vector<std::vector<int>> loops = head_recon::boundary_loops(s.scan);
+          if (!loops.empty()) {
+            const auto outer = std::max_element(loops.begin(), loops.end(),
+                                                [](const auto& a, const auto& b) { return a.size() < b.size(); });
+            for (int v : *outer) crop[static_cast<std::size_t>(v)] = 1;
+          }
+          off = near.distances;
+          for (Eigen::Index i = 0; i < n_landmarks; ++i)
+            for (int k = 0; k < 3; ++k)
+              if (crop[static_cast<std::size_t>(scan_surface.triangles()(near.triangles[i], k))]) off[i] = 0.0;
         }
         Eigen::Index worst = 0;
         row.landmark_floor = n_landmarks ? off.maxCoeff(&worst) * to_mm : 0.0;

@@ -110,9 +110,12 @@ def topology_identical(result, ref_mesh):
 
 
 def landmark_floor(core, case, template):
-    """(distance in mm, name): the truth's key landmark farthest from the scan (its surface,
-    or its nearest point for a cloud). A result lying on the scan is at least that far from
-    it, so no method's landmark error can be smaller there."""
+    """(distance in mm, name): the truth's key landmark farthest from the scan, among those
+    whose closest scan point is on no triangle touching the outer border (one beyond the
+    crop is no floor; a hole is filled before the fit, so one by a hole counts). A result
+    lying on the scan is at least that far from it, so no method's landmark error can be
+    smaller there. For a cloud, the distance to its nearest point, over every key landmark
+    within 5 mm."""
     scan_V = case.to_scan.inverse_apply(case.scan_V)
     names, points = [], []
     for p in template.points:
@@ -124,10 +127,19 @@ def landmark_floor(core, case, template):
     points = np.asarray(points, dtype=float)
     if case.is_point_cloud:
         d = np.array([np.linalg.norm(scan_V - q, axis=1).min() for q in points])
+        d = np.where(d <= 5.0, d, 0.0)
     else:
-        d = vertex_distances(core, points, scan_V, case.scan_F)
+        mesh = core.Mesh(scan_V, np.asarray(case.scan_F))
+        surface = core.ScanSurface(mesh)
+        near = surface.closest_points(points)
+        loops = core.boundary_loops(mesh)
+        crop = np.zeros(len(scan_V), dtype=bool)
+        if loops:
+            crop[np.asarray(max(loops, key=len))] = True  # the outer border; the rest are holes
+        corners = np.asarray(surface.triangles)[np.asarray(near["triangles"])]
+        d = np.where(crop[corners].any(axis=1), 0.0, np.asarray(near["distances"]))
     worst = int(np.argmax(d))
-    return float(d[worst]), names[worst]
+    return float(d[worst]), names[worst] if d[worst] > 0 else ""
 
 
 def measure(core, case, result, ref, template, fitted_vertices=None):
