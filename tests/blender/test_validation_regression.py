@@ -77,7 +77,8 @@ def test_the_peers_ran_on_the_same_case_and_the_summary_names_them(results):
 
 def test_renders_show_the_scan_result_and_heat_map(results):
     out, case = results
-    assert len(case["images"]) == 6
+    assert len(case["images"]) == 7  # scan, result and heat map front and side; the result's back
+    assert sum(rel.endswith("_result_back.png") for rel in case["images"]) == 1
     import bpy
     for rel in case["images"]:
         image = bpy.data.images.load(os.path.join(str(out), rel))
