@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <future>
+#include <limits>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -38,6 +39,11 @@ constexpr double kPinDistance = 0.005;
 // ... and on the scan's border (a hole's rim, the crop) only when within 1 mm: a landmark
 // on the rim (a nose wing by a nostril hole) is there, one over the hole is not.
 constexpr double kPinOnBorderDistance = 0.001;
+// A point cloud is reconstructed within this margin of the template's facial region
+// (generic units: 2 cm; the non-rigid fit matches within 12 mm at most), and needs this
+// many points there.
+constexpr double kCloudMargin = 0.02;
+constexpr size_t kMinCloudPoints = 100;
 
 /// Times one stage into the report and tells the caller's progress callback, which may
 /// stop the fit.
@@ -250,7 +256,35 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
     // Poisson cells as fine as the fitted face's edges, and no finer: the fit cannot show
     // detail its own vertices do not sample.
     ro.target_resolution = facial_edge_length(t, options.subdivision_levels) / reg.transform.scale;
-    scan = reconstruct_surface(scan_in.V, scan_in.N, ro).mesh;
+    // Only the part of the cloud the fit uses is reconstructed: the points within
+    // kCloudMargin of the template's facial region, registered on the landmarks. The
+    // octree spans them alone, so its cells are finer for the same depth.
+    const Eigen::VectorXi facial = facial_mask(t);
+    Eigen::RowVector3d lo = Eigen::RowVector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+    for (Eigen::Index v = 0; v < facial.size(); ++v)
+      if (facial[v]) {
+        lo = lo.cwiseMin(t.mesh.V.row(v));
+        hi = hi.cwiseMax(t.mesh.V.row(v));
+      }
+    lo.array() -= kCloudMargin;
+    hi.array() += kCloudMargin;
+    const Eigen::MatrixXd in_generic = reg.transform.apply(scan_in.V);
+    std::vector<Eigen::Index> used_points;
+    for (Eigen::Index i = 0; i < in_generic.rows(); ++i)
+      if ((in_generic.row(i).array() >= lo.array()).all() && (in_generic.row(i).array() <= hi.array()).all())
+        used_points.push_back(i);
+    if (used_points.size() < kMinCloudPoints)
+      throw InvalidInput("fit: registered on the landmarks, " + std::to_string(used_points.size()) + " of the cloud's " +
+                         std::to_string(scan_in.V.rows()) +
+                         " points lie at the face; the landmarks are not on this scan, or in another frame");
+    Eigen::MatrixXd points(static_cast<Eigen::Index>(used_points.size()), 3);
+    Eigen::MatrixXd normals(scan_in.has_normals() ? points.rows() : 0, 3);
+    for (size_t i = 0; i < used_points.size(); ++i) {
+      points.row(static_cast<Eigen::Index>(i)) = scan_in.V.row(used_points[i]);
+      if (normals.rows()) normals.row(static_cast<Eigen::Index>(i)) = scan_in.N.row(used_points[i]);
+    }
+    report.cloud_points_used = points.rows();
+    scan = reconstruct_surface(points, normals, ro).mesh;
     timer.done("reconstruct");
   } else {
     FillHolesOptions fo;
@@ -536,6 +570,7 @@ std::string report_json(const FitReport& r, int indent) {
       {"scan_faces", r.scan_faces},
       {"scan_was_point_cloud", r.scan_was_point_cloud},
       {"holes_filled", r.holes_filled},
+      {"cloud_points_used", r.cloud_points_used},
       {"registration", {{"scale", r.scan_to_generic.scale}, {"rms_generic_units", r.registration_rms}}},
       {"estimated_key_points", r.estimated_key_points},
       {"feature_points_on_scan", r.feature_points_on_scan},

@@ -8,6 +8,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <map>
+#include <string>
 #include <vector>
 
 #include "head_recon/distance.h"
@@ -160,6 +161,35 @@ TEST(Pipeline, GivenFacialKeyPointsEndAtTheirClosestScanPoint) {
   EXPECT_EQ(pinned.report.intersections, 0);
   EXPECT_EQ(pinned.report.flipped, 0);
   EXPECT_TRUE(pinned.report.topology_identical);
+}
+
+TEST(Pipeline, PointCloudIsReconstructedAtTheFaceOnly) {
+  const HeadTemplate& t = generic();
+  const Case c = make_case();
+  // The range scan's vertices as a cloud, with a far-off cluster (a second person in the
+  // frame, 1 m away) that the fit has no use for.
+  Mesh cloud;
+  const Eigen::Index n = c.scan.V.rows();
+  cloud.V.resize(n + 500, 3);
+  cloud.V.topRows(n) = c.scan.V;
+  for (Eigen::Index i = 0; i < 500; ++i)
+    cloud.V.row(n + i) = c.scan.V.row(i * 7 % n) + Eigen::RowVector3d(1000.0, 0.0, 0.0);
+  const FitResult fit = fit_head(cloud, c.landmarks, t);
+  EXPECT_TRUE(fit.report.scan_was_point_cloud);
+  EXPECT_GT(fit.report.cloud_points_used, n / 2);
+  EXPECT_LE(fit.report.cloud_points_used, n);
+  EXPECT_TRUE(fit.report.topology_identical);
+  EXPECT_LT(fit.report.scan_to_result_mean, 1.0);  // mm
+
+  // A cloud with nothing at the face the landmarks describe: one line that says so.
+  Mesh away = cloud;
+  away.V.rowwise() += Eigen::RowVector3d(0.0, 800.0, 0.0);
+  try {
+    fit_head(away, c.landmarks, t);
+    ADD_FAILURE() << "no InvalidInput";
+  } catch (const InvalidInput& error) {
+    EXPECT_NE(std::string(error.what()).find("lie at the face"), std::string::npos) << error.what();
+  }
 }
 
 TEST(Pipeline, BadLandmarksAreClearErrors) {

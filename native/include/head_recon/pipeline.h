@@ -61,6 +61,9 @@ struct FitReport {
   Eigen::Index scan_vertices = 0, scan_faces = 0;
   bool scan_was_point_cloud = false;
   Eigen::Index holes_filled = 0;
+  /// Point clouds: the points reconstructed, those within 2 cm of the template's facial
+  /// region once registered on the landmarks.
+  Eigen::Index cloud_points_used = 0;
   Similarity scan_to_generic;  ///< registration of the scan onto the template
   double registration_rms = 0;  ///< in generic units
   std::vector<std::string> estimated_key_points;
