@@ -2,7 +2,7 @@
 
     blender -b -P scripts/fit_blend.py -- --scan S --landmarks L --out OUT.blend
         [--add-shape-key-to BASE.blend [--target NAME]] [--subdiv N] [--mode normal|cylindrical]
-        [--template DIR_OR_JSON] [--max-fit-distance D] [--no-heat-map] [--heat-map-max-mm MM] [--z-up]
+        [--template DIR_OR_JSON] [--max-fit-distance D] [--no-pin] [--no-heat-map] [--heat-map-max-mm MM] [--z-up]
 
 The scan (.obj, .ply, .stl; mesh or point cloud) is imported as an object and the result
 object "<scan> head" is added in the collection "<scan> result", with the template's
@@ -49,6 +49,9 @@ def parse(argv):
     parser.add_argument("--mode", choices=("normal", "cylindrical"), default="normal")
     parser.add_argument("--template", default="", help="template directory or JSON (default: the generic head)")
     parser.add_argument("--max-fit-distance", type=float, default=0.002, help="template units (default 0.002)")
+    parser.add_argument("--no-pin", action="store_true",
+                        help="leave the key points' vertices where the fine fit puts them (default: at the "
+                             "landmark's closest scan point)")
     parser.add_argument("--no-heat-map", action="store_true", help="no fit_error colour attribute")
     parser.add_argument("--heat-map-max-mm", type=float, default=2.0, help="distance shown red (default 2 mm)")
     parser.add_argument("--z-up", action="store_true", help="the scan file is z up (default: y up)")
@@ -96,7 +99,7 @@ def run(args):
         os.path.abspath(args.scan), os.path.abspath(args.landmarks), y_up=not args.z_up,
         template_json=os.path.abspath(args.template) if args.template else "",
         subdivision_levels=args.subdiv, mode=args.mode, max_fit_distance=args.max_fit_distance,
-        heat_map=not args.no_heat_map, heat_map_max_mm=args.heat_map_max_mm, add_to=target)
+        pin_key_points=not args.no_pin, heat_map=not args.no_heat_map, heat_map_max_mm=args.heat_map_max_mm, add_to=target)
     out = os.path.abspath(args.out)
     os.makedirs(os.path.dirname(out), exist_ok=True)
     bpy.ops.wm.save_as_mainfile(filepath=out, check_existing=False)

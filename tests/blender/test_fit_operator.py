@@ -95,6 +95,18 @@ def test_result_has_the_template_topology_uvs_groups_and_report(scene):
     assert not scene.head_recon_fit.message_is_error
 
 
+def test_pin_key_points_setting_reaches_the_fit(scene):
+    assert scene.head_recon_fit.pin_key_points is True  # the default
+    pinned = json.loads(fit_ok(scene)[fit.REPORT_PROP])
+    assert pinned["key_points_pinned"] > 0
+    scene.head_recon_fit.pin_key_points = False
+    free = json.loads(fit_ok(scene)[fit.REPORT_PROP])
+    assert free["key_points_pinned"] == 0
+    # Pinned, the given facial key points end nearer where they were placed.
+    facial = [n for n in pinned["landmark_residuals"] if "ear" not in n and "jaw" not in n]
+    assert sum(pinned["landmark_residuals"][n] for n in facial) < sum(free["landmark_residuals"][n] for n in facial)
+
+
 def test_materials_follow_the_template_objects_faces(scene):
     layout = feature_layout.layout_for()
     template_object = scan_import.build_template_object(layout, scene.collection, name="FitTestBase")

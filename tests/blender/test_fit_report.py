@@ -40,5 +40,5 @@ def test_python_fit_defaults_are_the_native_ones():
     from head_recon.core import fit_job, native
     defaults = native.module().FIT_DEFAULTS
     settings = fit_job.FitSettings()
-    for name in ("subdivision_levels", "mode", "max_fit_distance", "back_of_head_proportion"):
+    for name in ("subdivision_levels", "mode", "max_fit_distance", "back_of_head_proportion", "pin_key_points"):
         assert getattr(settings, name) == defaults[name], name

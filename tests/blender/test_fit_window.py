@@ -23,6 +23,7 @@ def test_fit_from_the_panel_in_a_window(tmp_path):
     facts = json.loads((out / "fit_window.json").read_text())
     assert not facts["is_error"] and facts["message"].startswith("Fitted 'face_scan'")
     assert facts["vertices"] == 25473
+    assert (out / "fit_options.png").is_file()
 
     view = crop(load_pixels(str(out / "fit_result.png")), facts["viewport"])
     r, g, b = view[..., 0], view[..., 1], view[..., 2]

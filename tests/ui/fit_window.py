@@ -4,7 +4,8 @@ operator and save screenshots of the panel with the report and of the result's h
     xvfb-run -a -s "-screen 0 1600x1200x24" blender --factory-startup --enable-event-simulate \
         --window-geometry 0 0 1600 1200 -P tests/ui/fit_window.py -- --scan S --landmarks L --out DIR
 
-Writes DIR/fit_panel.png, DIR/fit_result.png and DIR/fit_window.json (the sidebar and
+Writes DIR/fit_result.png, DIR/fit_options.png (the Fit panel's options), DIR/fit_panel.png
+(its report) and DIR/fit_window.json (the sidebar and
 viewport rectangles in window pixels, origin bottom-left; the message after the fit;
 the result's vertex count). Exits 0 once everything is
 written, 1 if any step failed.
@@ -87,12 +88,12 @@ def show_result():
     area.tag_redraw()
 
 
-def scroll_sidebar():
-    """Scrolls the sidebar down so the Fit panel and its report are in view."""
+def scroll_sidebar(steps=40):
+    """Scrolls the sidebar down by `steps` wheel steps (40: the Fit panel's report is in view)."""
     window, _, sidebar, _ = view3d()
     x, y = sidebar.x + sidebar.width // 2, sidebar.y + sidebar.height // 2
     window.event_simulate(type='MOUSEMOVE', value='NOTHING', x=x, y=y)
-    for _ in range(40):
+    for _ in range(steps):
         window.event_simulate(type='WHEELDOWNMOUSE', value='PRESS', x=x, y=y)
 
 
@@ -116,7 +117,8 @@ def main():
         fail("give --scan and --landmarks")
     run_steps([setup, show_tab, place_points, start_fit, wait_for_fit, show_result,
                lambda: None, lambda: screenshot("fit_result.png"),
-               scroll_sidebar, lambda: None, lambda: screenshot("fit_panel.png"),
+               lambda: scroll_sidebar(16), lambda: None, lambda: screenshot("fit_options.png"),
+               lambda: scroll_sidebar(24), lambda: None, lambda: screenshot("fit_panel.png"),
                finish], interval=0.5)
 
 

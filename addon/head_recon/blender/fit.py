@@ -214,7 +214,8 @@ def finish(request, job):
 
 
 def fit_object(scan, landmarks=None, landmarks_file="", template_json="", template_object=None,
-               subdivision_levels=1, mode="normal", max_fit_distance=0.002, heat_map=True, heat_map_max_mm=2.0,
+               subdivision_levels=1, mode="normal", max_fit_distance=0.002, pin_key_points=True, heat_map=True,
+               heat_map_max_mm=2.0,
                add_to=None, align_to_basis=True, shape_key_name="", collection=None, scene=None):
     """Fits the template to a scan object, synchronously; returns the new result object, or `add_to` with a new shape key.
 
@@ -228,7 +229,7 @@ def fit_object(scan, landmarks=None, landmarks_file="", template_json="", templa
         scan=scan, landmarks=landmarks, landmarks_file=landmarks_file, template_json=template_json,
         template_object=template_object,
         settings=fit_job.FitSettings(subdivision_levels=subdivision_levels, mode=mode,
-                                     max_fit_distance=max_fit_distance),
+                                     max_fit_distance=max_fit_distance, pin_key_points=pin_key_points),
         heat_map=heat_map, heat_map_max_mm=heat_map_max_mm, add_to=add_to, align_to_basis=align_to_basis,
         shape_key_name=shape_key_name, collection=collection, scene=scene)
     job = prepare(request)
@@ -275,7 +276,8 @@ def request_from_scene(scene):
         scan=scan, template_json=template_json, template_object=template_object,
         settings=fit_job.FitSettings(subdivision_levels=levels, mode=mode,
                                      max_fit_distance=options.max_fit_distance,
-                                     back_of_head_proportion=scene.head_recon.back_of_head_proportion),
+                                     back_of_head_proportion=scene.head_recon.back_of_head_proportion,
+                                     pin_key_points=options.pin_key_points),
         heat_map=options.heat_map, heat_map_max_mm=options.heat_map_max_mm,
         add_to=options.target_object if options.add_to_existing else None,
         align_to_basis=options.align_to_basis, scene=scene)

@@ -24,6 +24,10 @@ class HeadReconFitSettings(bpy.types.PropertyGroup):
     max_fit_distance: FloatProperty(
         name="Max Fit Distance", default=0.002, min=0.0005, soft_max=0.03, precision=4,
         description="Farthest a vertex is moved onto the scan by the fine fit, in template units (metres for the generic head)")
+    pin_key_points: BoolProperty(
+        name="Pin Key Points", default=True,
+        description="Put the vertex of every facial key point you placed at that point's closest spot on the scan, "
+                    "instead of where the fine fit's projection takes it")
 
     # --- Output ---
     add_to_existing: BoolProperty(

@@ -32,6 +32,7 @@ class FitSettings:
     mode: str = "normal"
     max_fit_distance: float = 0.002  # template units (metres for the generic head); the native default
     back_of_head_proportion: float = 1.0  # side-view proportion of the 10 back-of-head points
+    pin_key_points: bool = True  # the given facial key points end at their closest scan point
 
     def check(self):
         """Raises InputError for values the fit cannot use."""
@@ -173,7 +174,8 @@ class FitJob:
                 mesh, fitted, report = core.fit_head(
                     self._scan, self._landmarks, self._template, subdivision_levels=int(s.subdivision_levels),
                     mode=s.mode, max_fit_distance=float(s.max_fit_distance), output_in_scan_frame=True,
-                    progress=self._on_progress, back_of_head_proportion=float(s.back_of_head_proportion))
+                    progress=self._on_progress, back_of_head_proportion=float(s.back_of_head_proportion),
+                    pin_key_points=bool(s.pin_key_points))
         except core.Cancelled as exc:
             raise FitCancelled(_cancel_message(str(exc), self._cancel.is_set())) from exc
         self.progress = ("carrying vertex groups", 1.0)

@@ -59,6 +59,7 @@ class HEADRECON_PT_fit(SubPanel, bpy.types.Panel):
         if options.landmark_source == 'FILE':
             column.prop(options, "landmarks_file", text="")
         column.prop(options, "max_fit_distance")
+        column.prop(options, "pin_key_points")
 
         box = column.box()
         box.prop(options, "add_to_existing")
