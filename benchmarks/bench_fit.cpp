@@ -148,6 +148,7 @@ struct Case {
 // A synthetic scan with its truth, both in the scan's (transformed) frame.
 struct Synthetic {
   Mesh scan;
+  Eigen::MatrixXd head;              // #skin by 3: the untouched head in its own frame (metres)
   Eigen::MatrixXd truth;             // #skin by 3: the untouched head
   Eigen::MatrixXi truth_F;           // skin faces
   std::vector<int> region;           // skin ids the scan covers (front cut, no ears)
@@ -337,6 +338,7 @@ Synthetic make_scan(const Ict& ict, const Case& c, double landmark_noise_mm) {
   s.transform.scale = 0.8 * std::pow(1.25 / 0.8, uniform(rng));
   s.transform.translation = Eigen::Vector3d(uniform(rng) - 0.5, uniform(rng) - 0.5, uniform(rng) - 0.5) * 0.6;
   s.scan.V = s.transform.apply(s.scan.V);
+  s.head = head;
   s.truth = s.transform.apply(head);
   s.truth_F = ict.F;
 
@@ -482,16 +484,17 @@ int main(int argc, char** argv) {
       if (it == t.vertex_groups.end()) continue;
       for (int v : it->second) facial_mask[v] = 1;
     }
-    const head_recon::SubdivisionResult reference = head_recon::subdivide(t.mesh, so, {}, facial_mask);
-    // The vertex group of every subdivided vertex (the group whose weight carried to it is
-    // largest; "none" for vertices in no group), for --breakdown.
+    // The subdivided template with the facial mask as its labels and, for --breakdown, the
+    // vertex group of every subdivided vertex (the group whose weight carried to it is
+    // largest; "none" for vertices in no group).
     std::vector<std::string> group_names = {"none"};
     for (const auto& [name, ids] : t.vertex_groups) group_names.push_back(name);
     Eigen::MatrixXd group_weights = Eigen::MatrixXd::Zero(t.mesh.V.rows(), static_cast<Eigen::Index>(group_names.size()));
     group_weights.col(0).setConstant(0.5);
     for (std::size_t g = 1; g < group_names.size(); ++g)
       for (int v : t.vertex_groups.at(group_names[g])) group_weights(v, static_cast<Eigen::Index>(g)) = 1.0;
-    const Eigen::MatrixXd carried = head_recon::subdivide(t.mesh, so, group_weights).vertex_attributes;
+    const head_recon::SubdivisionResult reference = head_recon::subdivide(t.mesh, so, group_weights, facial_mask);
+    const Eigen::MatrixXd& carried = reference.vertex_attributes;
     std::vector<int> vertex_group(static_cast<std::size_t>(carried.rows()));
     for (Eigen::Index v = 0; v < carried.rows(); ++v) carried.row(v).maxCoeff(&vertex_group[static_cast<std::size_t>(v)]);
 
@@ -511,6 +514,7 @@ int main(int argc, char** argv) {
         {"P 100k points (B)", {{"identity001", 0.8}, {"mouthSmile_L", 0.7}, {"mouthSmile_R", 0.7}}, 16, 0, true},
     };
 
+    const Eigen::MatrixXd neutral = kCm * ict.neutral.topRows(kSkinVertices);
     std::vector<Row> rows;
     for (const Case& c : cases) {
       if (!only.empty() && only.find(c.name[0]) == std::string::npos) continue;
@@ -556,23 +560,22 @@ int main(int argc, char** argv) {
       for (std::size_t i = 0; i < s.region.size(); ++i) region.row(static_cast<Eigen::Index>(i)) = s.truth.row(s.region[i]);
       row.truth_to_result = over_face(region, result_surface, fit.mesh.F, reference.labels, to_mm);
 
-      int n_landmarks = 0;
+      std::vector<Eigen::RowVector3d> truth_points;
+      std::vector<std::string> names;
       for (const head_recon::FeaturePoint& p : t.points) {
         if (!p.key || p.ibug68 < 0) continue;
-        const double d = (fit.mesh.V.row(p.vertex) - s.truth.row(ict.ibug[static_cast<std::size_t>(p.ibug68)])).norm() * to_mm;
+        const Eigen::RowVector3d truth_point = s.truth.row(ict.ibug[static_cast<std::size_t>(p.ibug68)]);
+        const double d = (fit.mesh.V.row(p.vertex) - truth_point).norm() * to_mm;
         row.landmark_mean += d;
-        ++n_landmarks;
+        truth_points.push_back(truth_point);
+        names.push_back(p.name);
         if (d > row.landmark_max) row.landmark_max = d, row.landmark_worst = p.name;
       }
+      const int n_landmarks = static_cast<int>(names.size());
       if (n_landmarks) row.landmark_mean /= n_landmarks;
       {
         Eigen::MatrixXd truth_landmarks(n_landmarks, 3);
-        std::vector<std::string> names;
-        for (const head_recon::FeaturePoint& p : t.points) {
-          if (!p.key || p.ibug68 < 0) continue;
-          truth_landmarks.row(static_cast<Eigen::Index>(names.size())) = s.truth.row(ict.ibug[static_cast<std::size_t>(p.ibug68)]);
-          names.push_back(p.name);
-        }
+        for (int i = 0; i < n_landmarks; ++i) truth_landmarks.row(i) = truth_points[static_cast<std::size_t>(i)];
         // Only the landmarks over the scan: one whose closest scan point touches the outer
         // border (beyond the crop) is no floor; for a cloud, those within 5 mm.
         Eigen::VectorXd off(n_landmarks);
@@ -598,9 +601,7 @@ int main(int argc, char** argv) {
         Eigen::Index worst = 0;
         row.landmark_floor = n_landmarks ? off.maxCoeff(&worst) * to_mm : 0.0;
         if (n_landmarks) row.landmark_floor_name = names[static_cast<std::size_t>(worst)];
-        const Eigen::MatrixXd neutral = kCm * ict.neutral.topRows(kSkinVertices);
-        const Eigen::MatrixXd head = s.transform.inverse().apply(s.truth);
-        row.truth_flips = head_recon::flipped_faces(head, neutral, s.truth_F).size();
+        row.truth_flips = head_recon::flipped_faces(s.head, neutral, s.truth_F).size();
       }
 
       row.intersections = static_cast<Eigen::Index>(head_recon::self_intersections(fit.mesh.V, fit.mesh.F).size());

@@ -82,7 +82,7 @@ def _target(head_recon, name):
     return results[0]
 
 
-def run(args):
+def run(args, head_recon):
     for path, what in ((args.scan, "Scan"), (args.landmarks, "Landmark")):
         if not os.path.isfile(path):
             raise FileNotFoundError(f"{what} file not found: {path}")
@@ -92,7 +92,6 @@ def run(args):
         bpy.ops.wm.open_mainfile(filepath=os.path.abspath(args.add_shape_key_to))
     else:
         bpy.ops.wm.read_factory_settings(use_empty=True)
-    head_recon = _import_addon()
     from head_recon.blender import fit
     target = _target(head_recon, args.target) if args.add_shape_key_to else None
     obj = fit.fit_scan_file(
@@ -118,7 +117,7 @@ def main():
     except ImportError as exc:
         return _fail(exc, 2)
     try:
-        run(args)
+        run(args, head_recon)
     except (head_recon.core.HeadReconError, ValueError, OSError) as exc:
         return _fail(exc, 2)
     except Exception as exc:

@@ -50,7 +50,6 @@ class Similarity:
 class Case:
     """One validation case (see the module doc). Distances are measured in the head frame."""
     name: str
-    subject: str
     description: str
     scan_V: np.ndarray             # #S by 3, scan frame
     scan_F: np.ndarray             # #F by 3/4 (-1 pads), empty (0 by 3) for a point cloud
@@ -244,7 +243,7 @@ def point_cloud(core, V, F, count, seed):
     return P, N / np.linalg.norm(N, axis=1, keepdims=True)
 
 
-def finish_case(core, name, subject, description, V, F, whole, holed, n_holes, truth68, seed,
+def finish_case(core, name, description, V, F, whole, holed, n_holes, truth68, seed,
                 cloud_points=0, landmark_noise=0.5, drift_group="", drift_reference=False):
     """Noise, optional point cloud, the random similarity and noisy landmarks."""
     rng = np.random.default_rng(seed)
@@ -257,7 +256,7 @@ def finish_case(core, name, subject, description, V, F, whole, holed, n_holes, t
     to_scan = random_similarity(rng)
     region = np.unique(whole[whole >= 0])
     noisy = truth68 + rng.normal(scale=landmark_noise, size=truth68.shape)
-    return Case(name=name, subject=subject, description=description,
+    return Case(name=name, description=description,
                 scan_V=to_scan.apply(scan_V), scan_F=scan_F.astype(np.int32),
                 scan_N=scan_N @ to_scan.rotation.T if len(scan_N) else scan_N,
                 truth_V=V, truth_F=F, region=region, landmarks=to_scan.apply(noisy),
@@ -321,7 +320,7 @@ def ict_cases(core, template, bench, names=None, landmark_noise=0.5):
         whole, holed, n = front_scan(core, V, ict.F, named(truth68, template), ict.ears)
         what = "ICT " + " + ".join("%g %s" % (w, k) for k, w in weights.items())
         what += ", %dk-point cloud" % (cloud // 1000) if cloud else ", mesh"
-        cases.append(finish_case(core, name, group or name, what, V, ict.F, whole, holed, n, truth68, seed,
+        cases.append(finish_case(core, name, what, V, ict.F, whole, holed, n, truth68, seed,
                                  cloud, landmark_noise, group, reference))
     return cases
 
@@ -388,7 +387,7 @@ def lee_perry_smith_case(core, template, bench, cache_dir, trimesh, landmark_noi
     ears = (np.abs(V[:, 0]) > jaw_x + 4.0) & (V[:, 1] > lm["chin"][1]) & \
            (V[:, 1] < lm["brow_middle_left"][1])
     whole, holed, n = front_scan(core, V, F, lm, ears, behind_jaw=15.0)
-    return finish_case(core, "lee_perry_smith", "lee_perry_smith", "Lee Perry-Smith head scan (eyes closed), mesh",
+    return finish_case(core, "lee_perry_smith", "Lee Perry-Smith head scan (eyes closed), mesh",
                        V, F, whole, holed, n, truth68, 21, 0, landmark_noise)
 
 
@@ -453,7 +452,7 @@ def synthetic_case(core, template, seed=31, landmark_noise=0.5):
     near = core.ScanSurface(P, T).closest_points(V)["distances"]
     region = np.flatnonzero(np.asarray(near) < 0.5)
     noisy = truth68 + rng.normal(scale=landmark_noise, size=truth68.shape)
-    return Case(name="synthetic_range_scan", subject="synthetic",
+    return Case(name="synthetic_range_scan",
                 description="generic deformed into another face, 1.2 mm front range scan (own tessellation)",
                 scan_V=to_scan.apply(scan_V), scan_F=scan_F, scan_N=np.zeros((0, 3)),
                 truth_V=V, truth_F=F, region=region, landmarks=to_scan.apply(noisy),
@@ -462,5 +461,5 @@ def synthetic_case(core, template, seed=31, landmark_noise=0.5):
 
 def write_landmarks(path, case):
     """The case's landmarks as an iBUG-68 JSON list (a format head-recon fit reads)."""
-    with open(path, "w") as fh:
-        json.dump([list(map(float, p)) for p in case.landmarks], fh)
+    from head_recon.core import feature_layout
+    feature_layout.write_ibug68(path, case.landmarks)

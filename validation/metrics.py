@@ -56,8 +56,12 @@ def _over_face(surface, facial, points):
 
 def vertex_distances(core, points, V, F):
     """Distances of points (#P by 3) to the surface (V, F)."""
-    return np.asarray(core.point_distances(np.asarray(points, dtype=float),
-                                           core.ScanSurface(np.asarray(V, dtype=float), np.asarray(F))))
+    return _distances(core, points, core.ScanSurface(np.asarray(V, dtype=float), np.asarray(F)))
+
+
+def _distances(core, points, surface):
+    """vertex_distances on a built ScanSurface."""
+    return np.asarray(core.point_distances(np.asarray(points, dtype=float), surface))
 
 
 def landmark_errors(result_V, template, truth68, key_only=True):
@@ -81,18 +85,28 @@ def surface_points(triangles, barycentric, V, T):
     return (w[:, :, None] * np.asarray(V)[tri]).sum(axis=1)
 
 
-def correspondence_drift(core, reference_result, reference_truth, truth_F, result, truth, vertices):
+def truth_surface(core, truth, truth_F):
+    """The ScanSurface of a truth (#T by 3) with faces truth_F."""
+    return core.ScanSurface(np.asarray(truth, dtype=float), np.asarray(truth_F))
+
+
+def correspondence_drift(core, reference_result, reference_truth, truth_F, result, truth, vertices,
+                         reference_surface=None, surface=None):
     """Drift (distances, #vertices) of one expression against the subject's neutral case:
     each listed result vertex's closest point on the neutral truth, as (triangle,
     barycentric), is carried to the expression's truth (same topology) and compared with
     the closest point on the expression's truth of where the expression's result puts
     that vertex. Both points lie on the truth, so the drift is the slide along the skin;
     the distance off the skin is the truth->result error. Identical results on identical
-    truths, or results that move with their truths, give 0."""
-    reference_surface = core.ScanSurface(np.asarray(reference_truth, dtype=float), np.asarray(truth_F))
+    truths, or results that move with their truths, give 0. reference_surface and surface:
+    the truth_surface of reference_truth and of truth when already built (one pair serves
+    every method of a case)."""
+    if reference_surface is None:
+        reference_surface = truth_surface(core, reference_truth, truth_F)
     cp = reference_surface.closest_points(np.asarray(reference_result, dtype=float)[vertices])
     carried = surface_points(cp["triangles"], cp["barycentric"], truth, reference_surface.triangles)
-    surface = core.ScanSurface(np.asarray(truth, dtype=float), np.asarray(truth_F))
+    if surface is None:
+        surface = truth_surface(core, truth, truth_F)
     landed = np.asarray(surface.closest_points(np.asarray(result, dtype=float)[vertices])["points"])
     return np.linalg.norm(landed - carried, axis=1)
 
@@ -109,14 +123,15 @@ def topology_identical(result, ref_mesh):
                 and all(np.array_equal(getattr(result, k), getattr(ref_mesh, k)) for k in ("F", "UV", "FUV")))
 
 
-def landmark_floor(core, case, template):
+def landmark_floor(core, case, template, scan_V=None):
     """(distance in mm, name): the truth's key landmark farthest from the scan, among those
     whose closest scan point is on no triangle touching the outer border (one beyond the
     crop is no floor; a hole is filled before the fit, so one by a hole counts). A result
     lying on the scan is at least that far from it, so no method's landmark error can be
     smaller there. For a cloud, the distance to its nearest point, over every key landmark
-    within 5 mm."""
-    scan_V = case.to_scan.inverse_apply(case.scan_V)
+    within 5 mm. scan_V: the scan in the head frame, when already at hand."""
+    if scan_V is None:
+        scan_V = case.to_scan.inverse_apply(case.scan_V)
     names, points = [], []
     for p in template.points:
         if p.key and p.ibug68 >= 0:
@@ -142,22 +157,34 @@ def landmark_floor(core, case, template):
     return float(d[worst]), names[worst] if d[worst] > 0 else ""
 
 
-def measure(core, case, result, ref, template, fitted_vertices=None):
+class CaseContext:
+    """What measure needs of a case alone, computed once per case for all its methods: the
+    scan in the head frame, the truth's ScanSurface and the landmark floor."""
+
+    def __init__(self, core, case, template):
+        self.scan_V = case.to_scan.inverse_apply(case.scan_V)
+        self.truth_surface = truth_surface(core, case.truth_V, case.truth_F)
+        self.floor = landmark_floor(core, case, template, self.scan_V)
+
+
+def measure(core, case, result, ref, template, context=None):
     """Everything per case for one result (a core.Mesh in the scan frame): scan->result and
     truth->result over the face, result->truth at the facial vertices, landmark errors,
-    self-intersections, flips against the subdivided template and topology. mm."""
+    self-intersections, flips against the subdivided template and topology. mm.
+    context: the case's CaseContext (built here when not given)."""
+    if context is None:
+        context = CaseContext(core, case, template)
     V = case.to_scan.inverse_apply(np.asarray(result.V))
     F = np.asarray(result.F)
     labels = np.asarray(ref.labels)
-    scan_V = case.to_scan.inverse_apply(case.scan_V)
     surface, facial_F = core.ScanSurface(V, F), facial_faces(F, labels)
-    scan_d, _ = _over_face(surface, facial_F, scan_V)
+    scan_d, _ = _over_face(surface, facial_F, context.scan_V)
     truth_d, _ = _over_face(surface, facial_F, case.truth_V[case.region])
-    to_truth = vertex_distances(core, V, case.truth_V, case.truth_F)
+    to_truth = _distances(core, V, context.truth_surface)
     result_d = to_truth[labels == 1]
     lm = landmark_errors(V, template, case.truth_landmarks)
     worst = max(lm, key=lm.get) if lm else ""
-    floor, floor_name = landmark_floor(core, case, template)
+    floor, floor_name = context.floor
     in_ref = to_reference_frame(core, V, ref.mesh.V)
     return {
         "scan_to_result": stats(scan_d),

@@ -67,8 +67,8 @@ def rough_fit(core, template, scan, landmarks, levels=1):
     """The pipeline's rough fit from the stage bindings. scan: core.Mesh (mesh or cloud);
     landmarks: core.Landmarks in the scan frame. Returns a dict: surface (core.Mesh, the
     filled or reconstructed scan in the generic frame), to_generic (Similarity scan ->
-    generic), mesh (the subdivided rough fit, generic frame), labels (#V facial mask),
-    seconds."""
+    generic), key (the landmarks with their key points completed, scan frame), mesh (the
+    subdivided rough fit, generic frame), labels (#V facial mask), seconds."""
     start = time.perf_counter()
     if scan.is_point_cloud:
         surface = core.reconstruct_surface(np.asarray(scan.V), np.asarray(scan.N), threads=1)[0]
@@ -102,7 +102,7 @@ def rough_fit(core, template, scan, landmarks, levels=1):
     rough = core.deform_by_regions(np.asarray(template.mesh.V), vertex_region, centres, displacements, centre_region)
     sub = core.subdivide(mesh_like(core, rough, template.mesh), levels=levels,
                          labels=metrics.facial_mask(template))
-    return {"surface": surface, "to_generic": reg, "mesh": sub.mesh, "labels": np.asarray(sub.labels),
+    return {"surface": surface, "to_generic": reg, "key": key, "mesh": sub.mesh, "labels": np.asarray(sub.labels),
             "seconds": time.perf_counter() - start}
 
 
@@ -150,7 +150,7 @@ def shrinkwrap(core, rough, mode="nearest"):
     return mesh_like(core, rough["to_generic"].inverse().apply(V), mesh), seconds
 
 
-def nricp(core, trimesh, template, rough, landmarks, levels=1, distance_threshold=0.01, cloud=None):
+def nricp(core, trimesh, template, rough, levels=1, distance_threshold=0.01, cloud=None):
     """trimesh.registration.nricp_amberg from the generic (its key feature-point vertices
     as source landmarks, the registered key points as their targets) onto the rough fit's
     surface, or onto the scan's points themselves when cloud (#P by 3, scan frame) is
@@ -159,8 +159,7 @@ def nricp(core, trimesh, template, rough, landmarks, levels=1, distance_threshol
     runs on the unsubdivided generic (at subdivision 1 it takes minutes per case) and its
     result is subdivided like ours, so both have the same topology. Returns (core.Mesh in
     the scan frame, seconds)."""
-    reg = rough["to_generic"]
-    key = core.complete_key_points(landmarks, template)
+    reg, key = rough["to_generic"], rough["key"]
     names = [p.name for p in template.points if p.key and p.name in key.points]
     vertices = np.array([template.points[template.index_of(n)].vertex for n in names])
     targets = reg.apply(np.array([key.points[n] for n in names]))

@@ -10,7 +10,6 @@ side and back, and a heat map of each result vertex's distance to the scan.
 Nothing of the benchmark folder is copied into the repository: the demo face's five
 points are named at run time into a landmark file in the output folder.
 """
-import json
 import os
 import time
 
@@ -47,7 +46,7 @@ def named_landmarks(csv_path, names, units, scan, out_path, snap_mm=20.0):
     template's, carried onto the scan by the similarity of the given points and snapped
     onto the scan along their view (the first guess the add-on's feature-point empties
     start from, not adjusted by hand). Returns (out_path, names of the guessed points)."""
-    from head_recon.core import feature_layout
+    from head_recon.core import feature_layout, native
     rows = [line.strip() for line in open(csv_path) if line.strip()]
     points = [[float(x) for x in row.split(",")] for row in rows]
     if len(points) != len(names):
@@ -62,14 +61,14 @@ def named_landmarks(csv_path, names, units, scan, out_path, snap_mm=20.0):
                                      [layout.view_direction(n) for n in order], snap_mm)
     points_out = dict(given)
     points_out.update({n: [float(x) for x in p] for n, p in zip(order, snapped)})
-    with open(out_path, "w") as fh:
-        json.dump({"format": "head_recon.landmarks", "version": 1, "units": units, "points": points_out}, fh,
-                  indent=1)
+    core = native.module()
+    core.save_landmarks(out_path, core.Landmarks(points_out, units, csv_path))
     return out_path, order
 
 
-def run_scan(core, template, bench, entry, out_dir, levels=1, with_render=True, resolution=600):
-    """Fits one scan; returns its summary entry (figures from the pipeline's report)."""
+def run_scan(core, template, bench, entry, out_dir, levels=1, with_render=True, resolution=600, ref=None):
+    """Fits one scan; returns its summary entry (figures from the pipeline's report). ref:
+    metrics.reference(core, template, levels), built here when not given."""
     case_dir = os.path.join(out_dir, "raw_scans", entry["name"])
     os.makedirs(case_dir, exist_ok=True)
     scan = core.load_mesh(os.path.join(bench, entry["scan"]))
@@ -84,7 +83,8 @@ def run_scan(core, template, bench, entry, out_dir, levels=1, with_render=True, 
     seconds = time.perf_counter() - start
     core.save_mesh(os.path.join(case_dir, "result.obj"), mesh)
     from validation import metrics
-    ref = metrics.reference(core, template, levels)
+    if ref is None:
+        ref = metrics.reference(core, template, levels)
     facial = np.asarray(ref.labels)
     # Over the face: the scan points whose closest result point is on a facial face (a
     # head-and-shoulders scan's shoulders are no part of a head).
@@ -97,7 +97,7 @@ def run_scan(core, template, bench, entry, out_dir, levels=1, with_render=True, 
         from validation import render
         surface = core.ScanSurface(np.asarray(scan.V), np.asarray(scan.F))
         distances = np.asarray(core.point_distances(np.asarray(mesh.V), surface))
-        given = np.array([p for p in _landmark_points(core, lm_path, template)])
+        given = np.array([np.asarray(p) for p in landmarks.points.values()])
         paths = render.render_case(case_dir, entry["name"], np.asarray(scan.V), np.asarray(scan.F),
                                    np.asarray(mesh.V), np.asarray(mesh.F), distances, facial, given.mean(axis=0),
                                    resolution, given)
@@ -105,20 +105,17 @@ def run_scan(core, template, bench, entry, out_dir, levels=1, with_render=True, 
     return result
 
 
-def _landmark_points(core, path, template):
-    landmarks = core.load_landmarks(path, template)
-    return [np.asarray(p) for p in landmarks.points.values()]
-
-
-def run(core, template, bench, out_dir, names=None, levels=1, with_render=True, resolution=600, log=print):
-    """Every available raw scan (those in names, when given); returns the summary entries."""
+def run(core, template, bench, out_dir, names=None, levels=1, with_render=True, resolution=600, log=print,
+        ref=None):
+    """Every available raw scan (those in names, when given); returns the summary entries.
+    ref: as run_scan's, shared by every scan."""
     results = []
     for entry in available(bench):
         if names and entry["name"] not in names:
             continue
         log("validate: %s (raw scan, no ground truth)" % entry["name"])
         try:
-            results.append(run_scan(core, template, bench, entry, out_dir, levels, with_render, resolution))
+            results.append(run_scan(core, template, bench, entry, out_dir, levels, with_render, resolution, ref))
         except ValueError as error:  # InvalidInput: the scan or its landmarks cannot be fitted
             log("validate: %s could not be fitted: %s" % (entry["name"], error))
             results.append({"name": entry["name"], "description": entry["description"], "error": str(error)})

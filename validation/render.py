@@ -70,10 +70,9 @@ def render_case(out_dir, name, scan_V, scan_F, result_V, result_F, distances, fa
     attribute = heat.data.color_attributes.new("distance", "FLOAT_COLOR", "POINT")
     attribute.data.foreach_set("color", heat_colours(distances, facial).astype(np.float32).ravel())
     heat.data.color_attributes.active_color = attribute
-    markers = [render_generic.add_marker("Landmark%02d" % i, tuple((np.asarray(p) - centre)[[0, 2, 1]] *
-                                                                  [0.001, -0.001, 0.001]),
-                                         render_generic.COLOURS["key"], 0.0015)
-               for i, p in enumerate(landmarks if landmarks is not None else [])]
+    shown = [] if landmarks is None else render_fit.to_blender((np.asarray(landmarks, dtype=float) - centre) * 0.001)
+    markers = [render_generic.add_marker("Landmark%02d" % i, tuple(p), render_generic.COLOURS["key"], 0.0015)
+               for i, p in enumerate(shown)]
     objects = (scan, result, heat)
     paths = []
     for what, obj in (("scan", scan), ("result", result), ("heat", heat)):

@@ -57,9 +57,10 @@ def ratios(case):
 
 def verdicts(m):
     """The pipeline issue's targets for one result: {target: (figure, met)}."""
-    return {"scan→result mean ≤ 0.2 mm": (m["scan_to_result"]["mean"], m["scan_to_result"]["mean"] <= 0.2),
-            "scan→result P95 ≤ 1 mm": (m["scan_to_result"]["p95"], m["scan_to_result"]["p95"] <= 1.0),
-            "landmarks ≤ 2 mm (max)": (m["landmarks"]["max"], m["landmarks"]["max"] <= 2.0),
+    s, lm = m["scan_to_result"], m["landmarks"]
+    return {"scan→result mean ≤ %g mm" % TARGETS["scan_mean"]: (s["mean"], s["mean"] <= TARGETS["scan_mean"]),
+            "scan→result P95 ≤ %g mm" % TARGETS["scan_p95"]: (s["p95"], s["p95"] <= TARGETS["scan_p95"]),
+            "landmarks ≤ %g mm (max)" % TARGETS["landmark_max"]: (lm["max"], lm["max"] <= TARGETS["landmark_max"]),
             "0 self-intersections": (m["self_intersections"], m["self_intersections"] == 0),
             "0 flips": (m["flips"], m["flips"] == 0),
             "topology identical": (m["topology_identical"], m["topology_identical"])}
@@ -88,6 +89,7 @@ def markdown(results):
         if ours is None:
             continue
         cmp = ours.get("thesis_comparable_seconds")
+        r = ratios(case)
         summary.append([case["name"], _f(ours["scan_to_result"]["mean"]), _f(ours["scan_to_result"]["p95"]),
                         _f(ours["truth_to_result"]["mean"]),
                         "%s (%s)" % (_f(ours["landmarks"]["max"], 2), _f(ours["landmarks"].get("truth_off_scan"), 2)),
@@ -95,7 +97,7 @@ def markdown(results):
                         str(ours["self_intersections"]), str(ours["flips"]),
                         "yes" if ours["topology_identical"] else "NO", _f(ours["seconds"], 2)]
                        + ["%s (×%s, t×%s)" % (_f(case["methods"][p]["scan_to_result"]["mean"]),
-                                              _f(ratios(case)[p][0], 2), _f(ratios(case)[p][2], 2))
+                                              _f(r[p][0], 2), _f(r[p][2], 2))
                           if p in case["methods"] else "-"
                           for p in ("shrinkwrap_nearest", "shrinkwrap_project", "nricp_amberg")]
                        + ["%s (×%s); t×%s" % (_f(tm["in_out_mean"], 4),
@@ -110,9 +112,10 @@ def markdown(results):
                       "drift mean",
                       "SI", "flips", "topo", "s", "Shrinkwrap nearest", "Shrinkwrap project", "nricp_amberg",
                       "thesis 4.5–4.9"], summary))
-    out.append("\nAll distances in mm over the face; targets: scan→result mean ≤ 0.2, P95 ≤ 1, landmarks ≤ 2 "
+    out.append("\nAll distances in mm over the face; targets: scan→result mean ≤ %g, P95 ≤ %g, landmarks ≤ %g "
                "(max), 0 self-intersections, 0 flips, topology identical. \"Truth off scan\": the truth's key "
-               "landmark farthest from the scan surface, a floor for any result lying on the scan.\n")
+               "landmark farthest from the scan surface, a floor for any result lying on the scan.\n"
+               % (TARGETS["scan_mean"], TARGETS["scan_p95"], TARGETS["landmark_max"]))
     for case in results["cases"]:
         out.append("## %s\n\n%s\n" % (case["name"], case["description"]))
         out.append(table(HEADER, [row(k, m) for k, m in case["methods"].items()]))

@@ -90,7 +90,8 @@ def run_case(core, template, ref, case, case_dir, levels=1, with_peers=True, wit
     seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
     core.save_mesh(os.path.join(case_dir, "result.obj"), mesh)
     results = {}
-    m = metrics.measure(core, case, mesh, ref, template)
+    context = metrics.CaseContext(core, case, template)
+    m = metrics.measure(core, case, mesh, ref, template, context)
     heat = m.pop("vertex_truth_distance")
     m.update(seconds=seconds, processor_seconds=cpu, stages=dict(fit_report["seconds"]),
              thesis_comparable_seconds=peers.comparable_seconds(fit_report),
@@ -111,11 +112,11 @@ def run_case(core, template, ref, case, case_dir, levels=1, with_peers=True, wit
             wrapped, s = peers.shrinkwrap(core, rough, mode)
             peer_meshes["shrinkwrap_" + mode] = (wrapped, rough["seconds"] + s)
         if with_nricp and trimesh is not None:
-            fitted_nricp, s = peers.nricp(core, trimesh, template, rough, landmarks, levels,
+            fitted_nricp, s = peers.nricp(core, trimesh, template, rough, levels,
                                           cloud=case.scan_V if case.is_point_cloud else None)
             peer_meshes["nricp_amberg"] = (fitted_nricp, rough["seconds"] + s)
         for name, (pm, s) in peer_meshes.items():
-            pmeasure = metrics.measure(core, case, pm, ref, template)
+            pmeasure = metrics.measure(core, case, pm, ref, template, context)
             pmeasure.pop("vertex_truth_distance")
             pmeasure["seconds"] = s
             results[name] = pmeasure
@@ -136,6 +137,9 @@ def add_drift(core, cases, per_case, labels):
         for case in cases:
             if case.drift_group != group or case is ref:
                 continue
+            truth = by_name[case.name].truth_V
+            surfaces = (metrics.truth_surface(core, ref.truth_V, ref.truth_F),
+                        metrics.truth_surface(core, truth, ref.truth_F))
             for method, V in per_case[case.name]["vertices"].items():
                 V_ref = per_case[ref.name]["vertices"].get(method)
                 if V_ref is None:
@@ -143,8 +147,8 @@ def add_drift(core, cases, per_case, labels):
                 use = labels == 1
                 if method == "ours":
                     use &= (per_case[case.name]["extra"]["fitted"] == 1) & (per_case[ref.name]["extra"]["fitted"] == 1)
-                d = metrics.correspondence_drift(core, V_ref, ref.truth_V, ref.truth_F, V, by_name[case.name].truth_V,
-                                                 np.flatnonzero(use))
+                d = metrics.correspondence_drift(core, V_ref, ref.truth_V, ref.truth_F, V, truth, np.flatnonzero(use),
+                                                 *surfaces)
                 per_case[case.name]["methods"][method]["drift"] = dict(metrics.stats(d), reference=ref.name)
 
 
@@ -199,7 +203,7 @@ def run(bench, out_dir, names=None, fast=False, with_peers=True, with_nricp=True
             entry["images"] = [os.path.relpath(p, out_dir) for p in paths]
         results["cases"].append(entry)
     results["raw_scans"] = raw_scans.run(core, template, bench, out_dir, requested, levels, with_render,
-                                         400 if fast else 600, log)
+                                         400 if fast else 600, log, ref)
     with open(os.path.join(out_dir, "results.json"), "w") as fh:
         json.dump(results, fh, indent=1, default=float)
     with open(os.path.join(out_dir, "summary.md"), "w") as fh:

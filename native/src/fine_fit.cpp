@@ -1,6 +1,5 @@
 #include "head_recon/fine_fit.h"
 
-#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <limits>
@@ -11,7 +10,6 @@
 #include "head_recon/exceptions.h"
 #include "head_recon/mesh.h"
 #include "head_recon/parallel.h"
-#include "head_recon/seam_smoothing.h"
 
 namespace head_recon {
 

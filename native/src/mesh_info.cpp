@@ -6,33 +6,11 @@
 #include <numeric>
 #include <vector>
 
+#include "disjoint_sets.h"
+
 namespace head_recon {
 
 namespace {
-
-// Union-find with path halving over 0..n-1.
-class DisjointSets {
- public:
-  explicit DisjointSets(size_t n) : parent_(n) {
-    std::iota(parent_.begin(), parent_.end(), std::uint32_t{0});
-  }
-
-  std::uint32_t find(std::uint32_t x) {
-    while (parent_[x] != x) {
-      parent_[x] = parent_[parent_[x]];
-      x = parent_[x];
-    }
-    return x;
-  }
-  void unite(std::uint32_t a, std::uint32_t b) {
-    a = find(a);
-    b = find(b);
-    if (a != b) parent_[std::max(a, b)] = std::min(a, b);
-  }
-
- private:
-  std::vector<std::uint32_t> parent_;
-};
 
 // One side of an edge: the face corners it runs from and to (corner = 4 * face + slot).
 struct HalfEdge {

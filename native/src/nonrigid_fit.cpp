@@ -5,12 +5,12 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
-#include <map>
 #include <sstream>
 #include <string>
 #include <utility>
 
 #include "head_recon/exceptions.h"
+#include "head_recon/mesh.h"
 #include "head_recon/parallel.h"
 
 namespace head_recon {
@@ -68,17 +68,11 @@ void validate(const Mesh& mesh, const Eigen::VectorXi& region, const Eigen::Vect
 /// Graph Laplacian of the face sides (a quad's diagonals are no edges), with an explicit
 /// diagonal entry for every vertex.
 Eigen::SparseMatrix<double> edge_laplacian(const Eigen::MatrixXi& F, Index n) {
-  std::vector<std::pair<int, int>> edges;
-  edges.reserve(static_cast<std::size_t>(F.rows()) * 4);
-  for (Index f = 0; f < F.rows(); ++f) {
-    const int k_count = face_size(F, f);
-    for (int k = 0; k < k_count; ++k) {
-      const int a = F(f, k), b = F(f, (k + 1) % k_count);
-      if (a != b) edges.emplace_back(std::min(a, b), std::max(a, b));
-    }
-  }
-  std::sort(edges.begin(), edges.end());
-  edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
+  const std::vector<std::vector<Index>> neighbours = face_side_neighbours(F, n);
+  std::vector<std::pair<int, int>> edges;  // a < b, ascending
+  for (Index v = 0; v < n; ++v)
+    for (const Index u : neighbours[static_cast<std::size_t>(v)])
+      if (u > v) edges.emplace_back(static_cast<int>(v), static_cast<int>(u));
   std::vector<Eigen::Triplet<double>> triplets;
   triplets.reserve(edges.size() * 4 + static_cast<std::size_t>(n));
   for (Index v = 0; v < n; ++v) triplets.emplace_back(static_cast<int>(v), static_cast<int>(v), 0.0);
@@ -198,7 +192,7 @@ NonrigidFitResult nonrigid_fit(const Mesh& mesh, const Eigen::VectorXi& region, 
       MatrixXd queries(m, 3);
       for (Index i = 0; i < m; ++i) queries.row(i) = result.V.row(region_ids[static_cast<std::size_t>(i)]);
       const ClosestPoints cp = scan.closest_points(queries, threshold);
-      const MatrixXd N = vertex_normals(result.V, mesh.F);
+      const MatrixXd N = check_angle ? vertex_normals(result.V, mesh.F) : MatrixXd();
       parallel_for(m, [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
         for (std::ptrdiff_t i = begin; i < end; ++i) {
           const int tri = cp.triangles(i);

@@ -4,6 +4,7 @@
 #include <cctype>
 #include <chrono>
 #include <cmath>
+#include <cstddef>
 #include <future>
 #include <limits>
 #include <sstream>
@@ -137,23 +138,29 @@ bool is_facial(const std::string& region) {
   return std::find(std::begin(kFacialGroups), std::end(kFacialGroups), region) != std::end(kFacialGroups);
 }
 
-/// 1 for the vertices of the template's facial groups (face, lips, eyelids), else 0.
-Eigen::VectorXi facial_mask(const HeadTemplate& t) {
+/// 1 for the vertices of the template's vertex groups `groups` (those it has), else 0.
+template <std::size_t N>
+Eigen::VectorXi group_mask(const HeadTemplate& t, const char* const (&groups)[N]) {
   Eigen::VectorXi mask = Eigen::VectorXi::Zero(t.mesh.V.rows());
-  for (const char* group : kFacialGroups) {
-    auto it = t.vertex_groups.find(group);
+  for (const char* group : groups) {
+    const auto it = t.vertex_groups.find(group);
     if (it == t.vertex_groups.end()) continue;
     for (int v : it->second) mask[v] = 1;
   }
+  return mask;
+}
+
+/// 1 for the vertices of the template's facial groups (face, lips, eyelids), else 0.
+Eigen::VectorXi facial_mask(const HeadTemplate& t) {
+  Eigen::VectorXi mask = group_mask(t, kFacialGroups);
   if (mask.sum() == 0)
     throw InvalidInput(t.json_path + ": vertex_groups has no 'face' group (the facial region to fit)");
   return mask;
 }
 
 /// Median length of the edges between facial vertices of the template once subdivided
-/// `levels` times (each level halves an edge), in generic units.
-double facial_edge_length(const HeadTemplate& t, int levels) {
-  const Eigen::VectorXi facial = facial_mask(t);
+/// `levels` times (each level halves an edge), in generic units. facial is facial_mask(t).
+double facial_edge_length(const HeadTemplate& t, const Eigen::VectorXi& facial, int levels) {
   std::vector<double> lengths;
   const Eigen::MatrixXi& F = t.mesh.F;
   for (Eigen::Index f = 0; f < F.rows(); ++f) {
@@ -169,13 +176,7 @@ double facial_edge_length(const HeadTemplate& t, int levels) {
 }
 
 /// 1 for the vertices of the template's eyelids group, else 0.
-Eigen::VectorXi eyelid_mask(const HeadTemplate& t) {
-  Eigen::VectorXi mask = Eigen::VectorXi::Zero(t.mesh.V.rows());
-  const auto it = t.vertex_groups.find("eyelids");
-  if (it != t.vertex_groups.end())
-    for (int v : it->second) mask[v] = 1;
-  return mask;
-}
+Eigen::VectorXi eyelid_mask(const HeadTemplate& t) { return group_mask(t, {"eyelids"}); }
 
 /// Region label of every template vertex (thesis 3.6.3): lower lip 0, upper lip 1, else 2.
 Eigen::VectorXi lip_regions(const HeadTemplate& t) {
@@ -249,17 +250,21 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
   }
 
   // 2. Surface: reconstruct a point cloud, fill small holes of a mesh.
+  // The template's facial mask, found once where it is first needed (a point cloud's
+  // reconstruction, else the non-rigid fit): a template without facial groups throws there.
+  Eigen::VectorXi facial;
   Mesh scan;
   if (scan_in.is_point_cloud()) {
     ReconstructOptions ro;
     ro.threads = options.reconstruction_threads;
+    facial = facial_mask(t);
     // Poisson cells as fine as the fitted face's edges, and no finer: the fit cannot show
     // detail its own vertices do not sample.
-    ro.target_resolution = facial_edge_length(t, options.subdivision_levels) / reg.transform.scale;
+    ro.target_resolution =
+        facial_edge_length(t, facial, options.subdivision_levels) / reg.transform.scale;
     // Only the part of the cloud the fit uses is reconstructed: the points within
     // kCloudMargin of the template's facial region, registered on the landmarks. The
     // octree spans them alone, so its cells are finer for the same depth.
-    const Eigen::VectorXi facial = facial_mask(t);
     Eigen::RowVector3d lo = Eigen::RowVector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
     for (Eigen::Index v = 0; v < facial.size(); ++v)
       if (facial[v]) {
@@ -388,7 +393,7 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
   // facial vertices are pulled onto the scan, the rest follows through the stiffness term;
   // the feature points on the scan hold their targets. On the subdivided mesh it costs
   // four times as much and leaves more folds for the fine fit to make.
-  const Eigen::VectorXi facial = facial_mask(t);
+  if (facial.size() == 0) facial = facial_mask(t);
   if (options.nonrigid) {
     Eigen::VectorXi constraint_vertices(static_cast<Eigen::Index>(on_scan.size()));
     Eigen::MatrixXd constraint_targets(constraint_vertices.size(), 3);
@@ -495,13 +500,12 @@ FitResult fit_head(const Mesh& scan_in, const Landmarks& landmarks_in, const Hea
   for (int v : t.lips.contour_upper) rep.locked[v] = 1;
   for (int v : t.lips.contour_lower) rep.locked[v] = 1;
   for (int v : pinned_vertices) rep.locked[v] = 1;
-  const Eigen::MatrixXd unrepaired = V;
+  const SubdivisionResult generic = generic_future.get();
+  report.flipped_before_repair = flipped_faces(V, generic.mesh.V, sub.mesh.F).size();
   const RepairResult repaired = repair(V, sub.mesh.V, sub.mesh.F, rep);
   V = repaired.V;
   report.intersections_before_repair = repaired.intersections_before;
   report.intersections = repaired.intersections_after;
-  const SubdivisionResult generic = generic_future.get();
-  report.flipped_before_repair = flipped_faces(unrepaired, generic.mesh.V, sub.mesh.F).size();
   report.flipped = flipped_faces(V, generic.mesh.V, sub.mesh.F).size();
   if (repaired.intersections_after > 0 || report.flipped > 0) {
     RepairOptions against_generic = rep;

@@ -7,6 +7,7 @@
 #include <numeric>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "head_recon/exceptions.h"
@@ -129,7 +130,7 @@ void RbfDeformer::fit(const MatrixXd& centres, const MatrixXd& displacements,
   // G = [K + regularization I, P; P^T, 0] with K_ij = g(|c_i - c_j|), P = [1 x y z].
   const Index size = count + 4;
   MatrixXd system = MatrixXd::Zero(size, size);
-  const Eigen::Matrix<double, 3, Eigen::Dynamic> normalised_xyz = normalised.transpose();
+  Eigen::Matrix<double, 3, Eigen::Dynamic> normalised_xyz = normalised.transpose();
   parallel_for(
       count,
       [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
@@ -162,7 +163,7 @@ void RbfDeformer::fit(const MatrixXd& centres, const MatrixXd& displacements,
   }
 
   centres_ = centres;
-  normalised_centres_ = normalised;
+  normalised_centres_ = std::move(normalised_xyz);
   centroid_ = centroid;
   scale_ = scale;
   options_ = options;
@@ -176,8 +177,7 @@ MatrixXd RbfDeformer::evaluate(const MatrixXd& points) const {
   require_rows_of_3(points, where, "points");
   require_finite(points, where, "point");
 
-  const Index count = normalised_centres_.rows();
-  const Eigen::Matrix<double, 3, Eigen::Dynamic> centres_xyz = normalised_centres_.transpose();
+  const Index count = normalised_centres_.cols();
   MatrixXd result(points.rows(), 3);
   parallel_for(
       points.rows(),
@@ -189,7 +189,7 @@ MatrixXd RbfDeformer::evaluate(const MatrixXd& points) const {
           basis.resize(count + 4, rows);
           for (Index r = 0; r < rows; ++r) {
             const Eigen::RowVector3d p = (points.row(first + r) - centroid_) / scale_;
-            kernel_row(p, centres_xyz, options_.k2, basis.col(r).head(count).array());
+            kernel_row(p, normalised_centres_, options_.k2, basis.col(r).head(count).array());
             basis(count, r) = 1.0;
             basis.block<3, 1>(count + 1, r) = p.transpose();
           }

@@ -18,9 +18,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <future>
 #include <memory>
-#include <numeric>
 #include <optional>
 #include <sstream>
 #include <thread>
@@ -29,6 +29,8 @@
 
 #include "head_recon/exceptions.h"
 #include "head_recon/parallel.h"
+
+#include "disjoint_sets.h"
 
 namespace head_recon {
 
@@ -167,33 +169,19 @@ int poisson_threads(int requested) {
   return requested <= 0 ? hardware : std::min(requested, hardware);
 }
 
-}  // namespace
-
-namespace {
-
 // Connected component of every triangle (triangles sharing a corner are connected), as an
 // index in [0, #triangles): union-find over the corners, linear in the triangle count.
 // Open3D's ClusterConnectedTriangles (edge adjacency through a hash map) took 0.19 s of
 // the 0.27 s trimming on a 200k-triangle Poisson surface.
 std::vector<int> triangle_components(const std::vector<Eigen::Vector3i>& triangles, size_t n_vertices) {
-  std::vector<int> parent(n_vertices);
-  std::iota(parent.begin(), parent.end(), 0);
-  auto root = [&](int v) {
-    while (parent[static_cast<size_t>(v)] != v) {
-      parent[static_cast<size_t>(v)] = parent[static_cast<size_t>(parent[static_cast<size_t>(v)])];
-      v = parent[static_cast<size_t>(v)];
-    }
-    return v;
-  };
+  DisjointSets sets(n_vertices);
   for (const Eigen::Vector3i& t : triangles)
-    for (int k = 1; k < 3; ++k) {
-      const int a = root(t(0)), b = root(t(k));
-      if (a != b) parent[static_cast<size_t>(std::max(a, b))] = std::min(a, b);
-    }
+    for (int k = 1; k < 3; ++k)
+      sets.unite(static_cast<std::uint32_t>(t(0)), static_cast<std::uint32_t>(t(k)));
   std::vector<int> label(n_vertices, -1), component(triangles.size());
   int next = 0;
   for (size_t i = 0; i < triangles.size(); ++i) {
-    int& l = label[static_cast<size_t>(root(triangles[i](0)))];
+    int& l = label[sets.find(static_cast<std::uint32_t>(triangles[i](0)))];
     if (l < 0) l = next++;
     component[i] = l;
   }
@@ -251,13 +239,12 @@ ReconstructResult reconstruct_surface(const Eigen::MatrixXd& points, const Eigen
         double mean_spacing = 0.0;
         if (options.trim_distance <= 0.0) {
           const std::ptrdiff_t n_points = static_cast<std::ptrdiff_t>(cloud.points_.size());
-          std::vector<double> spacing(cloud.points_.size(), 0.0);
           std::vector<int> index;
           std::vector<double> distance2;
           for (std::ptrdiff_t i = 0; i < n_points; ++i)
-            if (tree->SearchKNN(cloud.points_[i], 2, index, distance2) == 2) spacing[i] = std::sqrt(distance2[1]);
-          for (double d : spacing) mean_spacing += d;
-          mean_spacing /= double(spacing.size());
+            if (tree->SearchKNN(cloud.points_[i], 2, index, distance2) == 2)
+              mean_spacing += std::sqrt(distance2[1]);
+          mean_spacing /= double(n_points);
         }
         return std::make_pair(tree, mean_spacing);
       });
@@ -545,20 +532,18 @@ std::vector<Eigen::Vector3i> triangulate_loop(const Eigen::MatrixXd& V, const Ei
   // mesh triangle for a loop edge, else the best triangle over the chord once known.
   std::vector<Eigen::Vector3d> across(static_cast<size_t>(n) * n);
   std::vector<double> across_length(static_cast<size_t>(n) * n, 0.0);
-  for (int k = 0; k + 1 < n; ++k) {
+  // Normal of the mesh triangle on the other side of loop edge k (from k to k + 1).
+  auto outside_normal = [&](int k) -> Eigen::Vector3d {
     const Eigen::Vector3d a = V.row(T(loop.faces[k], 0)), b = V.row(T(loop.faces[k], 1)),
                           c = V.row(T(loop.faces[k], 2));
-    across[at(k, k + 1)] = (b - a).cross(c - a);
+    return (b - a).cross(c - a);
+  };
+  for (int k = 0; k + 1 < n; ++k) {
+    across[at(k, k + 1)] = outside_normal(k);
     across_length[at(k, k + 1)] = across[at(k, k + 1)].norm();
     W[at(k, k + 1)] = Weight{1.0, 0.0};
   }
-  Eigen::Vector3d closing_outside;
-  {
-    const int k = n - 1;
-    const Eigen::Vector3d a = V.row(T(loop.faces[k], 0)), b = V.row(T(loop.faces[k], 1)),
-                          c = V.row(T(loop.faces[k], 2));
-    closing_outside = (b - a).cross(c - a);
-  }
+  const Eigen::Vector3d closing_outside = outside_normal(n - 1);
   const double closing_length = closing_outside.norm();
   for (int span = 2; span < n; ++span) {
     for (int i = 0; i + span < n; ++i) {

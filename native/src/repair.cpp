@@ -518,10 +518,17 @@ class DefectTracker {
       : reference_(V_reference),
         F_(F),
         mesh_(mesh),
-        locked_(locked),
+        free_(static_cast<std::size_t>(F.rows()), 1),
         flipped_(static_cast<std::size_t>(F.rows()), 0),
         thin_(static_cast<std::size_t>(F.rows()), 0),
-        area_(F.rows()) {}
+        area_(F.rows()) {
+    if (locked.size() == 0) return;
+    for (Eigen::Index f = 0; f < F.rows(); ++f) {
+      bool free = false;
+      for (int k = 0; k < face_size(F, f) && !free; ++k) free = locked[F(f, k)] == 0;
+      free_[static_cast<std::size_t>(f)] = free;
+    }
+  }
 
   // Examines every face of V; `known`, when given, are V's self-intersecting pairs.
   void detect_all(const Eigen::MatrixXd& V, const std::vector<std::pair<int, int>>* known) {
@@ -567,7 +574,7 @@ class DefectTracker {
   std::vector<int> offending() {
     std::vector<char> bad = flipped_;
     for (const auto& pair : pairs_)
-      if ((has_free_corner(pair.first) || has_free_corner(pair.second)) &&
+      if ((free_[pair.first] || free_[pair.second]) &&
           !faces_meet(reference_, mesh_, pair.first, pair.second)) {
         bad[pair.first] = 1;
         bad[pair.second] = 1;
@@ -583,31 +590,20 @@ class DefectTracker {
       for (std::size_t f = 0; f < degenerate.size(); ++f)
         if (degenerate[f] && !reference_degenerate_[f]) bad[f] = 1;
     }
+    // A face with only locked corners still offends as part of a pair whose other face can
+    // move; it seeds the region around it, so the free neighbours make room.
+    std::vector<char> reachable = free_;
+    for (const auto& pair : pairs_) {
+      if (bad[pair.second] && free_[pair.second]) reachable[pair.first] = 1;
+      if (bad[pair.first] && free_[pair.first]) reachable[pair.second] = 1;
+    }
     std::vector<int> faces;
     for (std::size_t f = 0; f < bad.size(); ++f)
-      if (bad[f] && (has_free_corner(static_cast<int>(f)) || in_reachable_pair(static_cast<int>(f), bad)))
-        faces.push_back(static_cast<int>(f));
+      if (bad[f] && reachable[f]) faces.push_back(static_cast<int>(f));
     return faces;
   }
 
  private:
-  bool has_free_corner(int f) const {
-    if (locked_.size() == 0) return true;
-    for (int k = 0; k < face_size(F_, f); ++k)
-      if (locked_[F_(f, k)] == 0) return true;
-    return false;
-  }
-
-  // A face with only locked corners still offends as part of a pair whose other face can
-  // move; it seeds the region around it, so the free neighbours make room.
-  bool in_reachable_pair(int f, const std::vector<char>& bad) const {
-    for (const auto& pair : pairs_)
-      if ((pair.first == f && bad[pair.second] && has_free_corner(pair.second)) ||
-          (pair.second == f && bad[pair.first] && has_free_corner(pair.first)))
-        return true;
-    return false;
-  }
-
   void examine(const Eigen::MatrixXd& V, int f) {
     bool thin = false;
     area_[f] = face_area_and_angle(V, F_, f, kMinAngle, thin);
@@ -627,7 +623,7 @@ class DefectTracker {
   const Eigen::MatrixXd& reference_;
   const Eigen::MatrixXi& F_;
   const Triangulation& mesh_;
-  const Eigen::VectorXi& locked_;
+  std::vector<char> free_;  // per face: a corner is not locked
   std::vector<std::pair<int, int>> pairs_;
   std::vector<char> flipped_, thin_;
   Eigen::VectorXd area_;

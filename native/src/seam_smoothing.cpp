@@ -84,24 +84,6 @@ std::vector<Index> farthest_points(const MatrixXd& points, Index limit, double t
 
 }  // namespace
 
-std::vector<std::vector<Index>> face_side_neighbours(const Eigen::MatrixXi& F, Index vertex_count) {
-  std::vector<std::vector<Index>> neighbours(static_cast<std::size_t>(vertex_count));
-  for (Index f = 0; f < F.rows(); ++f) {
-    const int n = face_size(F, f);
-    for (int k = 0; k < n; ++k) {
-      const Index a = F(f, k), b = F(f, (k + 1) % n);
-      if (a == b) continue;
-      neighbours[static_cast<std::size_t>(a)].push_back(b);
-      neighbours[static_cast<std::size_t>(b)].push_back(a);
-    }
-  }
-  for (auto& list : neighbours) {
-    std::sort(list.begin(), list.end());
-    list.erase(std::unique(list.begin(), list.end()), list.end());
-  }
-  return neighbours;
-}
-
 SeamSmoothingResult smooth_seam(const Eigen::MatrixXi& F, const MatrixXd& V_before,
                                 const MatrixXd& V_after, const Eigen::VectorXi& refined,
                                 const SeamSmoothingOptions& options) {

@@ -81,7 +81,7 @@ def vertex_array(obj):
 
 
 @pytest.fixture
-def points_scene(addon, clean_scene, tmp_path):
+def points_scene(addon, clean_scene):
     """The registered add-on with default settings; removes the collections, node groups and materials a test adds."""
     scene = bpy.context.scene
     collections = set(bpy.data.collections)

@@ -2,19 +2,12 @@
 
     blender -b --factory-startup --python-exit-code 1 -P tests/blender/run_tests.py -- -k validation
 """
-import os
-
 import numpy as np
 import pytest
 
-from validation_support import ROOT, core  # noqa: E402,F401  (core is a fixture)
+from validation_support import core, template  # noqa: E402,F401  (fixtures)
 from validation import ground_truth as gt  # noqa: E402
 from validation import metrics  # noqa: E402
-
-
-@pytest.fixture(scope="module")
-def template(core):
-    return core.load_template(os.path.join(ROOT, "blend_templates"))
 
 
 @pytest.fixture(scope="module")

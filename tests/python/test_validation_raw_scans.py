@@ -3,19 +3,13 @@
     blender -b --factory-startup --python-exit-code 1 -P tests/blender/run_tests.py -- -k raw_scans
 """
 import json
-import os
 
 import numpy as np
 import pytest
 
-from validation_support import ROOT, core  # noqa: E402,F401  (core is a fixture)
+from validation_support import core, template  # noqa: E402,F401  (fixtures)
 from validation import ground_truth as gt  # noqa: E402
 from validation import raw_scans  # noqa: E402
-
-
-@pytest.fixture(scope="module")
-def template(core):
-    return core.load_template(os.path.join(ROOT, "blend_templates"))
 
 
 def test_nothing_is_available_without_the_benchmark_files(tmp_path):
@@ -26,7 +20,7 @@ def test_nothing_is_available_without_the_benchmark_files(tmp_path):
 def test_five_points_are_completed_on_the_scan_and_fit(core, template, tmp_path):
     case = gt.synthetic_case(core, template)
     scan = core.Mesh(case.to_scan.inverse_apply(case.scan_V), case.scan_F)  # head frame: y up, face +z, mm
-    truth = {name: case.truth_landmarks[i] for i, name in template.ibug68.items()}
+    truth = gt.named(case.truth_landmarks, template)
     five = np.array([truth[name] for name in raw_scans.DEMOFACE_NAMES])
     csv = tmp_path / "five.csv"
     np.savetxt(csv, five, delimiter=",")

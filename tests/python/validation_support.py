@@ -1,6 +1,6 @@
-"""What the validation tests share: the repository root on sys.path (for `validation`) and
-the native core as a fixture (imported with the add-on when it is on sys.path, else from
-addon/head_recon/ directly)."""
+"""What the validation tests share: the repository root on sys.path (for `validation`), the
+native core as a fixture (imported with the add-on when it is on sys.path, else from
+addon/head_recon/ directly) and the generic head template as a fixture."""
 import os
 import sys
 
@@ -19,3 +19,8 @@ def core():
         sys.path.insert(0, os.path.join(ROOT, "addon", "head_recon"))
         import _native
     return _native
+
+
+@pytest.fixture(scope="module")
+def template(core):
+    return core.load_template(os.path.join(ROOT, "blend_templates"))

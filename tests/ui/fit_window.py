@@ -81,8 +81,8 @@ def show_result():
     space.shading.light = 'STUDIO'
     region_3d = space.region_3d
     region_3d.view_perspective = 'ORTHO'
-    from mathutils import Euler
-    region_3d.view_rotation = Euler((1.5707963267948966, 0.0, 0.0)).to_quaternion()
+    from head_recon.ui.ops_points import FRONT_VIEW
+    region_3d.view_rotation = FRONT_VIEW
     with override():
         bpy.ops.view3d.view_selected()
     area.tag_redraw()

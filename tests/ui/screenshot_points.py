@@ -109,8 +109,8 @@ def undo_redo():
 def side_view():
     _, area, _, _ = view3d()
     r3d = area.spaces.active.region_3d
-    from mathutils import Euler
-    r3d.view_rotation = Euler((1.5707963267948966, 0.0, 1.5707963267948966)).to_quaternion()
+    from head_recon.ui.ops_points import SIDE_VIEW
+    r3d.view_rotation = SIDE_VIEW
     area.tag_redraw()
 
 

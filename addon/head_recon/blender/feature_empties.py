@@ -14,6 +14,7 @@ empties its key point drives follow (eq. 3.2), the other eye mirrors it when Sym
 Eyes is on, and the back-of-head empties follow the side-view proportion.
 """
 
+import contextlib
 import logging
 import math
 
@@ -48,6 +49,17 @@ VIEW_TO_WORLD = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
 _surfaces = {}  # scan object name -> (fingerprint, ScanSurface)
 _seen = {}      # collection name -> {point name: (x, y, z)} as last written or read
 _busy = False
+
+
+@contextlib.contextmanager
+def _not_following():
+    """Empties moved inside are the add-on's own edits: the depsgraph handler does not follow them."""
+    global _busy
+    _busy = True
+    try:
+        yield
+    finally:
+        _busy = False
 
 
 # --- Collections and empties -------------------------------------------------------------
@@ -105,9 +117,9 @@ def _is_identity(matrix):
     return all(abs(matrix[i][j] - (i == j)) < 1e-12 for i in range(4) for j in range(4))
 
 
-def _read(collection, names):
+def _read(collection, names, empties=None):
     scan = scan_of(collection)
-    empties = _empties(collection)
+    empties = _empties(collection) if empties is None else empties
     missing = [n for n in names if n not in empties]
     if missing:
         raise InputError(f"'{collection.name}' lacks the empties {', '.join(missing[:5])}"
@@ -115,8 +127,8 @@ def _read(collection, names):
     return np.array([_location(empties[n], scan) for n in names], dtype=np.float64)
 
 
-def _write(collection, names, positions):
-    empties = _empties(collection)
+def _write(collection, names, positions, empties=None):
+    empties = _empties(collection) if empties is None else empties
     seen = _seen.setdefault(collection.name, {})
     for name, p in zip(names, positions):
         p = tuple(float(c) for c in p)
@@ -135,8 +147,7 @@ def placed_by_hand(collection):
     return sorted(name for name, obj in _empties(collection).items() if obj.get(PLACED_PROP))
 
 
-def _mark_placed(collection, names, placed):
-    empties = _empties(collection)
+def _mark_placed(empties, names, placed):
     for name in names:
         if placed:
             empties[name][PLACED_PROP] = True
@@ -174,9 +185,9 @@ def scan_surface(scan):
     A point cloud's surface is its Poisson reconstruction. Raises InputError for a scan
     that is not a mesh or has no vertices.
     """
-    cached = _surfaces.get(scan.name)
-    if cached is not None and cached[0] == _fingerprint(scan):
-        return cached[1]
+    surface = cached_surface(scan)
+    if surface is not None:
+        return surface
     V, F = mesh_to_arrays(scan)
     if len(V) == 0:
         raise InputError(f"'{scan.name}' has no vertices.")
@@ -185,8 +196,12 @@ def scan_surface(scan):
     return surface
 
 
-def forget_surfaces():
-    _surfaces.clear()
+def cached_surface(scan):
+    """The ScanSurface scan_surface() built for the scan's current mesh, or None if there is none (never builds one)."""
+    cached = _surfaces.get(scan.name)
+    if cached is not None and cached[0] == _fingerprint(scan):
+        return cached[1]
+    return None
 
 
 def _view_to_local(scan):
@@ -298,9 +313,7 @@ def place_feature_points(scene, scan, layout, landmarks=None):
         collection[SCAN_PROP] = scan
     _clear(collection)
     collection[TEMPLATE_PROP] = layout.json_path
-    global _busy
-    _busy = True
-    try:
+    with _not_following():
         for name in layout.names:
             kind = KEY if layout.key[layout.index[name]] else DERIVED
             _new_empty(name, kind, scan, collection, LOOK[kind][1] / scale)
@@ -308,8 +321,6 @@ def place_feature_points(scene, scan, layout, landmarks=None):
             _new_empty(name, BACK, scan, collection, LOOK[BACK][1] / scale)
         _write(collection, layout.names, P)
         _write(collection, layout.back_names, back)
-    finally:
-        _busy = False
     return collection
 
 
@@ -319,7 +330,8 @@ def follow(scene, collection, moved):
     moved = [n for n in moved if n in layout.index]
     if not moved:
         return
-    P = _read(collection, layout.names)
+    empties = _empties(collection)
+    P = _read(collection, layout.names, empties)
     scale = layout.registration(dict(zip(layout.names, P))).scale
     rows = [layout.index[n] for n in moved]
     scan = scan_of(collection)
@@ -342,12 +354,12 @@ def follow(scene, collection, moved):
     else:
         driven = []
     back = layout.back_points(P, scene.head_recon.back_of_head_proportion)
-    _write(collection, layout.names, P)
-    _write(collection, layout.back_names, back)
+    _write(collection, layout.names, P, empties)
+    _write(collection, layout.back_names, back, empties)
     # Non-key points moved by hand (and their mirrored partners) are fitted where they
     # are; points re-derived from moved key points are derived again.
-    _mark_placed(collection, [n for n in moved if not layout.key[layout.index[n]]], True)
-    _mark_placed(collection, driven, False)
+    _mark_placed(empties, [n for n in moved if not layout.key[layout.index[n]]], True)
+    _mark_placed(empties, driven, False)
 
 
 def update_back_points(scene, collection):
@@ -362,14 +374,11 @@ def on_back_proportion_changed(scene):
     collection = points_collection(scan) if scan is not None else None
     if collection is None:
         return
-    global _busy
-    _busy = True
-    try:
-        update_back_points(scene, collection)
-    except (HeadReconError, ValueError, RuntimeError) as exc:
-        _log.warning("Head Recon: back-of-head points not updated: %s", exc)
-    finally:
-        _busy = False
+    with _not_following():
+        try:
+            update_back_points(scene, collection)
+        except (HeadReconError, ValueError, RuntimeError) as exc:
+            _log.warning("Head Recon: back-of-head points not updated: %s", exc)
 
 
 def stand_scan_up(collection):
@@ -424,22 +433,18 @@ def _moved_empties(depsgraph):
 
 @persistent
 def _on_depsgraph_update(scene, depsgraph):
-    global _busy
     if _busy:
         return
     moved = _moved_empties(depsgraph)
     if not moved:
         return
-    _busy = True
-    try:
+    with _not_following():
         for collection, names in moved.items():
             try:
                 follow(scene, collection, names)
             except (HeadReconError, ValueError, RuntimeError) as exc:
                 _log.warning("Head Recon: feature points not updated: %s", exc)
                 _remember(collection)
-    finally:
-        _busy = False
 
 
 def _remember(collection):

@@ -21,7 +21,7 @@ import numpy as np
 from ..core import fit_job, native, report_format
 from ..core.errors import InputError
 from . import scan_import, shape_keys
-from .mesh import arrays_to_mesh, mesh_to_arrays, new_object
+from .mesh import mesh_to_arrays, new_object, smooth_mesh
 
 REPORT_PROP = "head_recon_fit_report"
 SHAPE_KEY_REPORTS_PROP = "head_recon_shape_key_reports"
@@ -82,6 +82,8 @@ def prepare(request):
 
     Reads the scan's mesh in its local frame, the landmarks and the template; checks a
     shape-key target up front by its vertex count (its faces are checked in finish()).
+    The job measures the result's distances on the scan surface the feature points
+    cached for the scan, if any, instead of building that surface again.
     """
     native.module()
     check_scan(request.scan)
@@ -98,7 +100,9 @@ def prepare(request):
     core = native.module()
     with native.translated_errors():
         scan_mesh = core.Mesh(V, F if len(F) else np.empty((0, 3), dtype=np.int32))
-    return fit_job.FitJob(scan_mesh, landmarks, layout.template, request.settings)
+    from . import feature_empties  # loaded lazily: needs the native core
+    return fit_job.FitJob(scan_mesh, landmarks, layout.template, request.settings,
+                          measure_surface=feature_empties.cached_surface(request.scan))
 
 
 def _result_collection(request):
@@ -164,10 +168,8 @@ def build_result(request, output):
     """A new object from a finished fit: the template's subdivided topology, UVs, vertex groups, materials, report."""
     layout = _layout(request.template_json)
     scan = request.scan
-    uv = (output.UV, output.FUV) if len(output.UV) and output.FUV.shape == output.F.shape else None
     name = f"{scan.name} head"
-    mesh = arrays_to_mesh(name, output.V, output.F, uv=uv)
-    mesh.polygons.foreach_set("use_smooth", np.ones(len(mesh.polygons), dtype=bool))
+    mesh = smooth_mesh(name, output.V, output.F, output.UV, output.FUV)
     _add_materials(mesh, request.template_object, output.face_parent, len(layout.template.mesh.F))
     unit_mm = _unit_mm(output, layout)
     if request.heat_map:
@@ -195,8 +197,8 @@ def add_to_result(request, output):
         V = shape_keys.rigidly_aligned(V, shape_keys.basis_positions(target))
     key = shape_keys.add_shape_key(target, request.shape_key_name or scan.name, V)
     reports = json.loads(target.get(SHAPE_KEY_REPORTS_PROP, "{}"))
-    reports[key.name] = json.loads(report_format.to_json(output.report, _unit_mm(output, _layout(request.template_json)),
-                                                        {"scan": scan.name}))
+    reports[key.name] = report_format.to_dict(output.report, _unit_mm(output, _layout(request.template_json)),
+                                              {"scan": scan.name})
     target[SHAPE_KEY_REPORTS_PROP] = json.dumps(reports, sort_keys=True)
     return key
 

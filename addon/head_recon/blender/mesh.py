@@ -91,7 +91,8 @@ def _check_arrays(V, F):
 
 
 def arrays_to_mesh(name, V, F, uv=None):
-    """A new bpy mesh datablock named `name` from V (#V by 3) and F (#F by 3, or #F by 4 with -1 padding).
+    """A new bpy mesh datablock named `name` from V (#V by 3) and F (#F by 3, or #F by 4 with -1 padding; no rows:
+    vertices only).
 
     `uv`, if given, is (UV, FUV): UV #T by 2 texture coordinates and FUV per-corner
     indices into UV shaped like F. Raises InputError on bad shapes, NaN/Inf or
@@ -100,7 +101,7 @@ def arrays_to_mesh(name, V, F, uv=None):
     V, F = _check_arrays(V, F)
     corner_mask = F >= 0
     total = corner_mask.sum(axis=1).astype(np.int32)
-    start = np.concatenate(([0], np.cumsum(total)[:-1])).astype(np.int32)
+    start = (np.cumsum(total) - total).astype(np.int32)
     loop_vertex = F[corner_mask]
     if uv is not None:
         UV, FUV = (np.asarray(a) for a in uv)
@@ -122,7 +123,15 @@ def arrays_to_mesh(name, V, F, uv=None):
     if uv is not None:
         layer = mesh.uv_layers.new(name="UVMap")
         layer.data.foreach_set("uv", UV[corner_uv].astype(np.float32).ravel())
-    mesh.update(calc_edges=True)
+    mesh.update(calc_edges=len(F) > 0)  # a vertices-only mesh gets no (empty) edge layers
+    return mesh
+
+
+def smooth_mesh(name, V, F, UV, FUV):
+    """arrays_to_mesh(name, V, F) with every face smooth-shaded, and the UVs when UV is not empty and FUV is shaped like F."""
+    uv = (UV, FUV) if len(UV) and FUV.shape == F.shape else None
+    mesh = arrays_to_mesh(name, V, F, uv=uv)
+    mesh.polygons.foreach_set("use_smooth", np.ones(len(mesh.polygons), dtype=bool))
     return mesh
 
 

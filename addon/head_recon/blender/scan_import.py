@@ -14,7 +14,7 @@ import numpy as np
 
 from ..core import native
 from ..core.errors import InputError
-from .mesh import arrays_to_mesh, new_object
+from .mesh import arrays_to_mesh, new_object, smooth_mesh
 
 SCAN_EXTENSIONS = (".obj", ".ply", ".stl")
 POINTS_NODE_GROUP = "HeadRecon_ShowPoints"
@@ -71,13 +71,7 @@ def import_scan(path, collection, y_up=True):
     scan = native.call("load_mesh", path)
     name = os.path.splitext(os.path.basename(path))[0]
     F = scan.F
-    if len(F):
-        mesh = arrays_to_mesh(name, scan.V, F)
-    else:  # vertices only (arrays_to_mesh needs at least one face)
-        mesh = bpy.data.meshes.new(name)
-        mesh.vertices.add(len(scan.V))
-        mesh.vertices.foreach_set("co", np.asarray(scan.V, dtype=np.float32).ravel())
-        mesh.update()
+    mesh = arrays_to_mesh(name, scan.V, F)
     if len(scan.C) == len(scan.V) and len(scan.V):
         layer = mesh.color_attributes.new("Col", 'FLOAT_COLOR', 'POINT')
         rgba = np.column_stack([scan.C, np.ones(len(scan.C))]).astype(np.float32)
@@ -99,9 +93,7 @@ def build_template_object(layout, collection, name="HeadRecon_Generic"):
     """
     template = layout.template
     mesh_data = template.mesh
-    uv = (mesh_data.UV, mesh_data.FUV) if len(mesh_data.UV) and mesh_data.FUV.shape == mesh_data.F.shape else None
-    mesh = arrays_to_mesh(name, mesh_data.V, mesh_data.F, uv=uv)
-    mesh.polygons.foreach_set("use_smooth", np.ones(len(mesh.polygons), dtype=bool))
+    mesh = smooth_mesh(name, mesh_data.V, mesh_data.F, mesh_data.UV, mesh_data.FUV)
     mesh.materials.append(skin_material())
     obj = new_object(name, mesh, collection)
     obj.rotation_euler = (math.pi / 2.0, 0.0, 0.0)

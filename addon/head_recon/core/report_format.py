@@ -82,12 +82,17 @@ def summary(report, unit_mm=1.0, max_residuals=3):
     return rows
 
 
-def to_json(report, unit_mm=1.0, extra=None):
-    """The report as the JSON text stored on the result object (adds the scan unit and any `extra` keys).
+def to_dict(report, unit_mm=1.0, extra=None):
+    """The report as stored on the result object: a copy with the scan unit and any `extra` keys added.
 
     Keys keep the report's order, so the stages read in the order they ran.
     """
     data = dict(report)
     data["scan_unit_mm"] = unit_mm
     data.update(extra or {})
-    return json.dumps(data)
+    return data
+
+
+def to_json(report, unit_mm=1.0, extra=None):
+    """to_dict() as the JSON text stored on the result object."""
+    return json.dumps(to_dict(report, unit_mm, extra))

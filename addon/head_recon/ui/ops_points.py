@@ -1,5 +1,6 @@
 """Operators for the scan, the base mesh and the feature-point empties."""
 
+import itertools
 import os
 
 import bpy
@@ -153,13 +154,14 @@ SIDE_VIEW = Euler((1.5707963267948966, 0.0, 1.5707963267948966)).to_quaternion()
 
 
 def frame_views(context, scan, views=(FRONT_VIEW, SIDE_VIEW)):
-    """Front view in the first 3D viewport, side view (numpad 3) in the second, both framing the scan; nothing without a UI.
+    """Front view in the first 3D viewport, side view (numpad 3) in the second (or `views`, one rotation per 3D
+    viewport in order), framing the scan; nothing without a UI.
 
     Relationship lines are hidden in those viewports: every empty is a child of the scan,
     and the lines to the scan's origin would cross the face.
     """
     if bpy.app.background or context.screen is None:
-        return 0
+        return
     corners = [scan.matrix_world @ Vector(c) for c in scan.bound_box]
     centre = sum(corners, Vector()) / 8.0
     size = max((a - b).length for a in corners for b in corners) or 1.0
@@ -172,7 +174,6 @@ def frame_views(context, scan, views=(FRONT_VIEW, SIDE_VIEW)):
         r3d.view_distance = 0.8 * size
         area.spaces.active.overlay.show_relationship_lines = False
         area.tag_redraw()
-    return min(len(areas), 2)
 
 
 class HEADRECON_OT_place_feature_points(_UndoOperator):
@@ -215,7 +216,7 @@ class HEADRECON_OT_frame_feature_views(HeadReconOperator):
             frame_views(context, scan)
         else:
             rotation = FRONT_VIEW if self.view == 'FRONT' else SIDE_VIEW
-            frame_views(context, scan, views=[rotation] * len(context.screen.areas) if context.screen else ())
+            frame_views(context, scan, views=itertools.repeat(rotation))
         return {'FINISHED'}
 
 

@@ -1,5 +1,6 @@
 """The Fit sub-panel: landmarks, options, Fit Head with its progress and Cancel, the last message and the report."""
 
+import functools
 import json
 import textwrap
 
@@ -12,13 +13,19 @@ from ..core import report_format
 from .panel import SubPanel, label_wrapped, wrap_width
 
 
+@functools.lru_cache(maxsize=4)
+def _parsed(report_json):
+    """json.loads, remembered: the panel redraws every 0.1 s during a fit. Callers must not change the dict."""
+    return json.loads(report_json)
+
+
 def _shown_report(context):
     """(object, report dict) of the active object if it is a result, else of the last result; (None, None) if none."""
     candidates = (context.active_object, context.scene.head_recon_fit.result_object)
     for obj in candidates:
         if obj is not None and fit.REPORT_PROP in obj:
             try:
-                return obj, json.loads(obj[fit.REPORT_PROP])
+                return obj, _parsed(obj[fit.REPORT_PROP])
             except (TypeError, ValueError):
                 continue
     return None, None

@@ -60,8 +60,9 @@ class RbfDeformer {
   const RbfOptions& options() const { return options_; }
 
  private:
-  Eigen::MatrixXd centres_;             // #M by 3, original units
-  Eigen::MatrixXd normalised_centres_;  // #M by 3
+  Eigen::MatrixXd centres_;  // #M by 3, original units
+  // 3 by #M: the normalised centres, one row per coordinate (x, y, z).
+  Eigen::Matrix<double, 3, Eigen::Dynamic> normalised_centres_;
   Eigen::RowVector3d centroid_ = Eigen::RowVector3d::Zero();
   double scale_ = 1.0;
   RbfOptions options_;

@@ -62,10 +62,4 @@ SeamSmoothingResult smooth_seam(const Eigen::MatrixXi& F, const Eigen::MatrixXd&
                                 const Eigen::MatrixXd& V_after, const Eigen::VectorXi& refined,
                                 const SeamSmoothingOptions& options = {});
 
-/// Neighbours of every vertex (#V = vertex_count lists, each ascending, no repeats) along
-/// the face sides of F (#F by 3 or #F by 4, -1 in the last column pads a triangle; a
-/// quad's diagonals are no edges). The adjacency smooth_seam and fine_fit average over.
-std::vector<std::vector<Eigen::Index>> face_side_neighbours(const Eigen::MatrixXi& F,
-                                                             Eigen::Index vertex_count);
-
 }  // namespace head_recon
