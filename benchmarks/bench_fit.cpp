@@ -54,13 +54,13 @@
 #include <vector>
 
 #include "head_recon/distance.h"
+#include "head_recon/fill_holes.h"
 #include "head_recon/head_template.h"
 #include "head_recon/io.h"
 #include "head_recon/landmarks.h"
 #include "head_recon/mesh.h"
 #include "head_recon/parallel.h"
 #include "head_recon/pipeline.h"
-#include "head_recon/reconstruct.h"
 #include "head_recon/registration.h"
 #include "head_recon/repair.h"
 #include "head_recon/scan_surface.h"

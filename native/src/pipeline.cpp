@@ -14,6 +14,7 @@
 #include "head_recon/distance.h"
 #include "head_recon/exceptions.h"
 #include "head_recon/feature_points.h"
+#include "head_recon/fill_holes.h"
 #include "head_recon/nonrigid_fit.h"
 #include "head_recon/rbf.h"
 #include "head_recon/reconstruct.h"

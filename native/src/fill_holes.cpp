@@ -1,0 +1,640 @@
+// OpenMesh default-constructs a new vertex's Vec3d position uninitialised
+// (PropertyT::push_back) before assigning it; GCC's -Wmaybe-uninitialized reports the copy
+// inside libstdc++, first included through Eigen, so the diagnostic is set before any include.
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+
+#include "head_recon/fill_holes.h"
+
+#include <Eigen/Geometry>
+#include <Eigen/SparseCholesky>
+#include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <optional>
+#include <unordered_map>
+#include <utility>
+
+#include "head_recon/exceptions.h"
+#include "head_recon/parallel.h"
+
+namespace head_recon {
+
+namespace {
+
+struct PatchTraits : public OpenMesh::DefaultTraits {
+  using Point = OpenMesh::Vec3d;
+  using Normal = OpenMesh::Vec3d;
+};
+using PatchMesh = OpenMesh::TriMesh_ArrayKernelT<PatchTraits>;
+
+OpenMesh::Vec3d to_om(const Eigen::Vector3d& p) { return OpenMesh::Vec3d(p.x(), p.y(), p.z()); }
+Eigen::Vector3d to_eigen(const OpenMesh::Vec3d& p) { return Eigen::Vector3d(p[0], p[1], p[2]); }
+
+// Connectivity of the input triangles needed around the holes: the directed edges of the
+// triangles grouped by their first vertex (compressed rows, each row sorted by the second
+// vertex), the same edges grouped by their second vertex, and the boundary loops. Built in
+// time linear in the mesh; an edge lookup reads the few edges of one vertex.
+struct Boundary {
+  struct Loop {
+    std::vector<int> vertices;  // v_k -> v_{k+1} is an edge of triangle faces[k]
+    std::vector<int> faces;     // index into the triangle list
+    bool manifold = true;
+    double length = 0.0;
+  };
+  std::vector<Loop> loops;
+  std::vector<int> out_start;     // #V + 1: edges from v are out_start[v] .. out_start[v + 1) - 1
+  std::vector<int> out_to;        // second vertex of each edge, ascending within a row
+  std::vector<int> out_triangle;  // triangle of each edge
+  std::vector<int> in_start;      // #V + 1: edges into v, as out_start
+  std::vector<int> in_from;       // first vertex of each edge into v
+
+  // Directed edges a -> b.
+  int count(int a, int b) const {
+    int n = 0;
+    for (int e = out_start[a]; e < out_start[a + 1]; ++e) n += out_to[e] == b;
+    return n;
+  }
+  // The input has an edge between a and b, in either direction.
+  bool has_edge(int a, int b) const { return count(a, b) > 0 || count(b, a) > 0; }
+  // Vertices sharing an edge with v, ascending.
+  std::vector<int> neighbours(int v) const {
+    std::vector<int> around(out_to.begin() + out_start[v], out_to.begin() + out_start[v + 1]);
+    around.insert(around.end(), in_from.begin() + in_start[v], in_from.begin() + in_start[v + 1]);
+    std::sort(around.begin(), around.end());
+    around.erase(std::unique(around.begin(), around.end()), around.end());
+    return around;
+  }
+  // Triangles with corner v (each once per edge leaving v).
+  std::vector<int> triangles_at(int v) const {
+    return std::vector<int>(out_triangle.begin() + out_start[v],
+                            out_triangle.begin() + out_start[v + 1]);
+  }
+};
+
+Boundary find_boundary(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T) {
+  Boundary boundary;
+  const size_t n_vertices = static_cast<size_t>(V.rows());
+  const size_t n_edges = static_cast<size_t>(3 * T.rows());
+  boundary.out_start.assign(n_vertices + 1, 0);
+  boundary.in_start.assign(n_vertices + 1, 0);
+  for (Eigen::Index t = 0; t < T.rows(); ++t) {
+    for (int k = 0; k < 3; ++k) {
+      ++boundary.out_start[T(t, k) + 1];
+      ++boundary.in_start[T(t, (k + 1) % 3) + 1];
+    }
+  }
+  for (size_t v = 0; v < n_vertices; ++v) {
+    boundary.out_start[v + 1] += boundary.out_start[v];
+    boundary.in_start[v + 1] += boundary.in_start[v];
+  }
+  boundary.out_to.resize(n_edges);
+  boundary.out_triangle.resize(n_edges);
+  boundary.in_from.resize(n_edges);
+  {
+    std::vector<int> out_next(boundary.out_start.begin(), boundary.out_start.end() - 1);
+    std::vector<int> in_next(boundary.in_start.begin(), boundary.in_start.end() - 1);
+    for (Eigen::Index t = 0; t < T.rows(); ++t) {
+      for (int k = 0; k < 3; ++k) {
+        const int from = T(t, k), to = T(t, (k + 1) % 3);
+        const int e = out_next[from]++;
+        boundary.out_to[e] = to;
+        boundary.out_triangle[e] = static_cast<int>(t);
+        boundary.in_from[in_next[to]++] = from;
+      }
+    }
+  }
+  // Sort each row by the second vertex (rows are short: insertion sort).
+  for (size_t v = 0; v < n_vertices; ++v) {
+    for (int e = boundary.out_start[v] + 1; e < boundary.out_start[v + 1]; ++e) {
+      const int to = boundary.out_to[e], triangle = boundary.out_triangle[e];
+      int f = e;
+      for (; f > boundary.out_start[v] && boundary.out_to[f - 1] > to; --f) {
+        boundary.out_to[f] = boundary.out_to[f - 1];
+        boundary.out_triangle[f] = boundary.out_triangle[f - 1];
+      }
+      boundary.out_to[f] = to;
+      boundary.out_triangle[f] = triangle;
+    }
+  }
+
+  // Edges with exactly one face and no face on the other side, ordered by (from, to).
+  struct Open {
+    int from, to, triangle;
+  };
+  std::vector<Open> open;
+  for (size_t v = 0; v < n_vertices; ++v) {
+    const int from = static_cast<int>(v);
+    for (int e = boundary.out_start[v]; e < boundary.out_start[v + 1]; ++e) {
+      const int to = boundary.out_to[e];
+      const bool single = (e == boundary.out_start[v] || boundary.out_to[e - 1] != to) &&
+                          (e + 1 == boundary.out_start[v + 1] || boundary.out_to[e + 1] != to);
+      if (single && boundary.count(to, from) == 0)
+        open.push_back({from, to, boundary.out_triangle[e]});
+    }
+  }
+
+  std::unordered_map<int, std::vector<size_t>> outgoing, incoming;
+  for (size_t e = 0; e < open.size(); ++e) {
+    outgoing[open[e].from].push_back(e);
+    incoming[open[e].to].push_back(e);
+  }
+  std::vector<bool> used(open.size(), false);
+  for (size_t first = 0; first < open.size(); ++first) {
+    if (used[first]) continue;
+    Boundary::Loop loop;
+    size_t e = first;
+    for (;;) {
+      used[e] = true;
+      loop.vertices.push_back(open[e].from);
+      loop.faces.push_back(open[e].triangle);
+      loop.length += (V.row(open[e].to) - V.row(open[e].from)).norm();
+      const int v = open[e].to;
+      const auto& out = outgoing[v];
+      if (out.size() != 1 || incoming[v].size() != 1) loop.manifold = false;
+      if (v == open[first].from && std::find(out.begin(), out.end(), first) != out.end()) break;
+      const auto next = std::find_if(out.begin(), out.end(), [&](size_t o) { return !used[o]; });
+      if (next == out.end()) {
+        loop.manifold = false;  // does not close: a chain through a non-manifold vertex
+        break;
+      }
+      e = *next;
+    }
+    boundary.loops.push_back(std::move(loop));
+  }
+  return boundary;
+}
+
+// Minimum-weight triangulation of a boundary loop (Liepa 2003): weights compare the largest
+// dihedral angle first, then the area. Returns triangles as loop positions, oriented
+// against the loop (so they match the faces around it); empty if every triangulation
+// would duplicate an existing edge. Angles are compared by their cosines (the largest
+// angle has the smallest cosine), so no arc cosine is taken.
+struct Weight {
+  double cosine = -std::numeric_limits<double>::infinity();  // of the largest angle
+  double area = std::numeric_limits<double>::infinity();
+  bool operator<(const Weight& o) const {
+    return cosine != o.cosine ? cosine > o.cosine : area < o.area;
+  }
+  bool finite() const { return std::isfinite(cosine); }
+};
+
+// Cosine of the angle between normals a and b of lengths la and lb; -1 (the largest angle)
+// if either is zero.
+double dihedral_cosine(const Eigen::Vector3d& a, double la, const Eigen::Vector3d& b, double lb) {
+  if (la <= 0.0 || lb <= 0.0) return -1.0;
+  return std::clamp(a.dot(b) / (la * lb), -1.0, 1.0);
+}
+
+std::vector<Eigen::Vector3i> triangulate_loop(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T,
+                                              const Boundary& boundary,
+                                              const Boundary::Loop& loop) {
+  const int n = static_cast<int>(loop.vertices.size());
+  std::vector<Eigen::Vector3d> p(n);
+  for (int k = 0; k < n; ++k) p[k] = V.row(loop.vertices[k]).transpose();
+  auto at = [n](int i, int j) { return static_cast<size_t>(i) * n + j; };
+  std::vector<Weight> W(static_cast<size_t>(n) * n);
+  std::vector<int> split(static_cast<size_t>(n) * n, -1);
+  // Normal (and its length) of the face on the other side of chord (i, j), i < j: the
+  // mesh triangle for a loop edge, else the best triangle over the chord once known.
+  std::vector<Eigen::Vector3d> across(static_cast<size_t>(n) * n);
+  std::vector<double> across_length(static_cast<size_t>(n) * n, 0.0);
+  // Normal of the mesh triangle on the other side of loop edge k (from k to k + 1).
+  auto outside_normal = [&](int k) -> Eigen::Vector3d {
+    const Eigen::Vector3d a = V.row(T(loop.faces[k], 0)), b = V.row(T(loop.faces[k], 1)),
+                          c = V.row(T(loop.faces[k], 2));
+    return (b - a).cross(c - a);
+  };
+  for (int k = 0; k + 1 < n; ++k) {
+    across[at(k, k + 1)] = outside_normal(k);
+    across_length[at(k, k + 1)] = across[at(k, k + 1)].norm();
+    W[at(k, k + 1)] = Weight{1.0, 0.0};
+  }
+  const Eigen::Vector3d closing_outside = outside_normal(n - 1);
+  const double closing_length = closing_outside.norm();
+  for (int span = 2; span < n; ++span) {
+    for (int i = 0; i + span < n; ++i) {
+      const int j = i + span;
+      const bool closing = (i == 0 && j == n - 1);
+      if (!closing && boundary.has_edge(loop.vertices[i], loop.vertices[j])) continue;
+      Weight best;
+      for (int m = i + 1; m < j; ++m) {
+        const Weight& left = W[at(i, m)];
+        const Weight& right = W[at(m, j)];
+        if (!left.finite() || !right.finite()) continue;
+        const Eigen::Vector3d nt = (p[j] - p[i]).cross(p[m] - p[i]);
+        const double length = nt.norm();
+        double cosine = std::min(
+            {left.cosine, right.cosine,
+             dihedral_cosine(nt, length, across[at(i, m)], across_length[at(i, m)]),
+             dihedral_cosine(nt, length, across[at(m, j)], across_length[at(m, j)])});
+        if (closing)
+          cosine = std::min(cosine, dihedral_cosine(nt, length, closing_outside, closing_length));
+        const Weight w{cosine, left.area + right.area + 0.5 * length};
+        if (w < best) {
+          best = w;
+          split[at(i, j)] = m;
+        }
+      }
+      W[at(i, j)] = best;
+      if (best.finite()) {
+        const int m = split[at(i, j)];
+        across[at(i, j)] = (p[j] - p[i]).cross(p[m] - p[i]);
+        across_length[at(i, j)] = across[at(i, j)].norm();
+      }
+    }
+  }
+  std::vector<Eigen::Vector3i> triangles;
+  if (!W[at(0, n - 1)].finite()) return triangles;
+  std::vector<std::pair<int, int>> stack{{0, n - 1}};
+  while (!stack.empty()) {
+    const auto [i, j] = stack.back();
+    stack.pop_back();
+    if (j - i < 2) continue;
+    const int m = split[at(i, j)];
+    triangles.emplace_back(i, j, m);
+    stack.emplace_back(i, m);
+    stack.emplace_back(m, j);
+  }
+  return triangles;
+}
+
+double corner_angle(const OpenMesh::Vec3d& at, const OpenMesh::Vec3d& a, const OpenMesh::Vec3d& b) {
+  const Eigen::Vector3d u = to_eigen(a - at), v = to_eigen(b - at);
+  return std::atan2(u.cross(v).norm(), u.dot(v));
+}
+
+// Liepa's refinement: split triangles whose centroid is farther (times sqrt 2) from each
+// corner than the local edge-length scale sigma, then flip edges to Delaunay, until no
+// triangle is split. The first `fixed` vertices are the loop (sigma from the mesh around).
+void refine_patch(PatchMesh& patch, std::vector<double>& sigma, int fixed, const Boundary& boundary,
+                  const std::vector<int>& loop_vertices) {
+  const double alpha = std::sqrt(2.0);
+  auto relax = [&]() {
+    for (int pass = 0; pass < 50; ++pass) {
+      bool flipped = false;
+      for (auto e : patch.edges()) {
+        if (patch.is_boundary(e)) continue;
+        const auto h0 = patch.halfedge_handle(e, 0), h1 = patch.halfedge_handle(e, 1);
+        const auto a = patch.from_vertex_handle(h0), b = patch.to_vertex_handle(h0);
+        const auto c = patch.to_vertex_handle(patch.next_halfedge_handle(h0));
+        const auto d = patch.to_vertex_handle(patch.next_halfedge_handle(h1));
+        const double opposite = corner_angle(patch.point(c), patch.point(a), patch.point(b)) +
+                                corner_angle(patch.point(d), patch.point(a), patch.point(b));
+        if (opposite <= M_PI + 1e-9 || !patch.is_flip_ok(e)) continue;
+        if (c.idx() < fixed && d.idx() < fixed &&
+            boundary.has_edge(loop_vertices[c.idx()], loop_vertices[d.idx()])) {
+          continue;
+        }
+        patch.flip(e);
+        flipped = true;
+      }
+      if (!flipped) return;
+    }
+  };
+  relax();
+  const size_t max_vertices = 200000;
+  for (int round = 0; round < 100 && patch.n_vertices() < max_vertices; ++round) {
+    std::vector<std::pair<PatchMesh::FaceHandle, OpenMesh::Vec3d>> splits;
+    for (auto f : patch.faces()) {
+      OpenMesh::Vec3d centroid(0, 0, 0);
+      double scale = 0.0;
+      for (auto v : patch.fv_range(f)) {
+        centroid += patch.point(v);
+        scale += sigma[v.idx()];
+      }
+      centroid /= 3.0;
+      scale /= 3.0;
+      bool split = true;
+      for (auto v : patch.fv_range(f)) {
+        const double reach = alpha * (centroid - patch.point(v)).norm();
+        if (reach <= scale || reach <= sigma[v.idx()]) split = false;
+      }
+      if (split) splits.emplace_back(f, centroid);
+    }
+    if (splits.empty()) return;
+    for (const auto& [f, centroid] : splits) {
+      double scale = 0.0;
+      for (auto v : patch.fv_range(f)) scale += sigma[v.idx()];
+      patch.split(f, centroid);
+      sigma.push_back(scale / 3.0);
+    }
+    relax();
+  }
+}
+
+// One hole's patch in the loop's own numbering: the loop's vertices 0..n-1 in loop order,
+// the new (interior) vertices after them.
+struct Patch {
+  FilledHole filled;
+  std::vector<Eigen::Vector3i> triangles;
+  Eigen::MatrixXd X;                           // interior positions, #interior by 3
+  Eigen::MatrixXd colors;                      // interior colours, when the mesh has them
+  std::vector<Eigen::RowVector2d> corner_uvs;  // one per triangle corner, when it has UVs
+};
+
+// Triangulates, refines and fairs one hole; nothing when it cannot be closed. Reads only
+// its arguments, so the holes of a mesh are filled in parallel.
+std::optional<Patch> fill_loop(const Mesh& mesh, const Eigen::MatrixXi& T,
+                               const Eigen::VectorXi& face_of_triangle, const Boundary& boundary,
+                               const Boundary::Loop& loop, const FillHolesOptions& options) {
+  const Eigen::MatrixXd& V = mesh.V;
+  const bool with_uvs = mesh.has_uvs();
+  const Eigen::Index edges = static_cast<Eigen::Index>(loop.vertices.size());
+  // Edge-length scale per vertex: the mean length of the edges around it.
+  auto sigma_of = [&](int v) {
+    const std::vector<int> around = boundary.neighbours(v);
+    double sum = 0.0;
+    for (int u : around) sum += (V.row(u) - V.row(v)).norm();
+    return around.empty() ? 0.0 : sum / double(around.size());
+  };
+  const std::vector<Eigen::Vector3i> triangles = triangulate_loop(V, T, boundary, loop);
+  if (triangles.empty()) return std::nullopt;
+
+  const int n = static_cast<int>(edges);
+  PatchMesh patch;
+  std::vector<PatchMesh::VertexHandle> handles;
+  std::vector<double> sigma;
+  for (int k = 0; k < n; ++k) {
+    handles.push_back(patch.add_vertex(to_om(V.row(loop.vertices[k]).transpose())));
+    sigma.push_back(sigma_of(loop.vertices[k]) / std::max(options.refine, 1));
+  }
+  bool added = true;
+  for (const auto& t : triangles) {
+    added = added && patch.add_face(handles[t(0)], handles[t(1)], handles[t(2)]).is_valid();
+  }
+  if (!added) return std::nullopt;
+  if (options.refine > 0) refine_patch(patch, sigma, n, boundary, loop.vertices);
+
+  const int count = static_cast<int>(patch.n_vertices());
+  const int interior = count - n;
+
+  Eigen::MatrixXd X(interior, 3);
+  for (int k = n; k < count; ++k)
+    X.row(k - n) = to_eigen(patch.point(patch.vertex_handle(k))).transpose();
+
+  if (options.fair && interior > 0) {
+    // Bi-Laplacian fairing: minimise sum_r |(C x)_r|^2 / A_r over the patch's vertices r
+    // (loop and new), C the cotangent matrix and A_r the barycentric area, both measured
+    // on the unfaired patch and the mesh around the loop. The loop and the ring of mesh
+    // vertices around it stay fixed, so the patch meets the surface tangentially.
+    std::unordered_map<int, int> column_of;  // global vertex outside the patch -> column
+    for (int k = 0; k < n; ++k) column_of.emplace(loop.vertices[k], k);
+    std::vector<int> outer;
+    auto column = [&](int g) {
+      auto [it, inserted] = column_of.emplace(g, count + int(outer.size()));
+      if (inserted) outer.push_back(g);
+      return it->second;
+    };
+    std::vector<Eigen::Vector3i> local;
+    for (auto f : patch.faces()) {
+      Eigen::Vector3i t;
+      int c = 0;
+      for (auto v : patch.fv_range(f)) t(c++) = v.idx();
+      local.push_back(t);
+    }
+    std::vector<int> around;
+    for (int k = 0; k < n; ++k) {
+      const std::vector<int> incident = boundary.triangles_at(loop.vertices[k]);
+      around.insert(around.end(), incident.begin(), incident.end());
+    }
+    std::sort(around.begin(), around.end());
+    around.erase(std::unique(around.begin(), around.end()), around.end());
+    for (int t : around) local.emplace_back(column(T(t, 0)), column(T(t, 1)), column(T(t, 2)));
+
+    const int columns = count + int(outer.size());
+    // The weights are measured on the unfaired patch first, then once more on the faired one.
+    for (int pass = 0; pass < 2; ++pass) {
+      Eigen::MatrixXd P(columns, 3);
+      for (int k = 0; k < n; ++k) P.row(k) = V.row(loop.vertices[k]);
+      P.middleRows(n, interior) = X;
+      for (size_t o = 0; o < outer.size(); ++o) P.row(count + int(o)) = V.row(outer[o]);
+      std::vector<Eigen::Triplet<double>> entries;
+      Eigen::VectorXd area = Eigen::VectorXd::Zero(count);
+      for (const auto& t : local) {
+        for (int c = 0; c < 3; ++c) {
+          const int i = t(c), j = t((c + 1) % 3), o = t((c + 2) % 3);
+          const Eigen::Vector3d u = (P.row(i) - P.row(o)).transpose(),
+                                w = (P.row(j) - P.row(o)).transpose();
+          const double sine = u.cross(w).norm();
+          if (sine <= 0.0) continue;
+          const double weight = 0.5 * u.dot(w) / sine;  // half the cotangent at o
+          if (i < count) entries.insert(entries.end(), {{i, j, weight}, {i, i, -weight}});
+          if (j < count) entries.insert(entries.end(), {{j, i, weight}, {j, j, -weight}});
+          if (t(c) < count) {
+            const Eigen::Vector3d e1 = (P.row(t(1)) - P.row(t(0))).transpose();
+            const Eigen::Vector3d e2 = (P.row(t(2)) - P.row(t(0))).transpose();
+            const double triangle = 0.5 * e1.cross(e2).norm();
+            area(t(c)) += triangle / 3.0;
+          }
+        }
+      }
+      Eigen::SparseMatrix<double> C(count, columns);
+      C.setFromTriplets(entries.begin(), entries.end());
+      Eigen::VectorXd inverse_area(count);
+      for (int r = 0; r < count; ++r) inverse_area(r) = area(r) > 0.0 ? 1.0 / area(r) : 0.0;
+      const Eigen::SparseMatrix<double> Cu = C.middleCols(n, interior);
+      const Eigen::SparseMatrix<double> CuT_W = Cu.transpose() * inverse_area.asDiagonal();
+      Eigen::MatrixXd known = P;
+      known.middleRows(n, interior).setZero();
+      const Eigen::MatrixXd rhs = -(CuT_W * (C * known));
+      const Eigen::SparseMatrix<double> A = CuT_W * Cu;
+      Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(A);
+      if (solver.info() != Eigen::Success)
+        throw SolverError("fill_holes: fairing factorisation failed");
+      X = solver.solve(rhs);
+      if (solver.info() != Eigen::Success || !X.allFinite()) {
+        throw SolverError("fill_holes: fairing solve failed");
+      }
+    }
+  }
+
+  // Colours and UVs of new vertices: harmonic interpolation of the loop's values.
+  Eigen::MatrixXd loop_colors, loop_uvs;
+  if (mesh.has_colors()) {
+    loop_colors.resize(n, mesh.C.cols());
+    for (int k = 0; k < n; ++k) loop_colors.row(k) = mesh.C.row(loop.vertices[k]);
+  }
+  if (with_uvs) {
+    loop_uvs.resize(n, 2);
+    for (int k = 0; k < n; ++k) {
+      const int f = face_of_triangle[loop.faces[k]];
+      for (int c = 0; c < face_size(mesh.F, f); ++c) {
+        if (mesh.F(f, c) == loop.vertices[k]) loop_uvs.row(k) = mesh.UV.row(mesh.FUV(f, c));
+      }
+    }
+  }
+  Eigen::MatrixXd inner_colors, inner_uvs;
+  if (interior > 0 && (mesh.has_colors() || with_uvs)) {
+    std::vector<Eigen::Triplet<double>> uu, uk;
+    for (int r = n; r < count; ++r) {
+      int degree = 0;
+      for (auto u : patch.vv_range(patch.vertex_handle(r))) {
+        ++degree;
+        if (u.idx() >= n)
+          uu.emplace_back(r - n, u.idx() - n, -1.0);
+        else
+          uk.emplace_back(r - n, u.idx(), -1.0);
+      }
+      uu.emplace_back(r - n, r - n, double(degree));
+    }
+    Eigen::SparseMatrix<double> Luu(interior, interior), Luk(interior, n);
+    Luu.setFromTriplets(uu.begin(), uu.end());
+    Luk.setFromTriplets(uk.begin(), uk.end());
+    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> harmonic(Luu);
+    if (harmonic.info() != Eigen::Success)
+      throw SolverError("fill_holes: interpolation factorisation failed");
+    if (mesh.has_colors()) inner_colors = harmonic.solve(-(Luk * loop_colors));
+    if (with_uvs) inner_uvs = harmonic.solve(-(Luk * loop_uvs));
+  }
+
+  Patch out;
+  out.filled.boundary_edges = edges;
+  out.filled.added_vertices = interior;
+  auto position = [&](int k) -> Eigen::Vector3d {
+    return k < n ? Eigen::Vector3d(V.row(loop.vertices[k]).transpose())
+                 : Eigen::Vector3d(X.row(k - n).transpose());
+  };
+  for (auto f : patch.faces()) {
+    Eigen::Vector3i t;
+    int c = 0;
+    for (auto v : patch.fv_range(f)) t(c++) = v.idx();
+    out.filled.area +=
+        0.5 * (position(t(1)) - position(t(0))).cross(position(t(2)) - position(t(0))).norm();
+    out.triangles.push_back(t);
+    if (with_uvs) {
+      for (int k = 0; k < 3; ++k) {
+        out.corner_uvs.push_back(t(k) < n ? Eigen::RowVector2d(loop_uvs.row(t(k)))
+                                          : Eigen::RowVector2d(inner_uvs.row(t(k) - n)));
+      }
+    }
+  }
+  out.filled.added_triangles = static_cast<Eigen::Index>(patch.n_faces());
+  out.X = std::move(X);
+  out.colors = std::move(inner_colors);
+  return out;
+}
+
+}  // namespace
+
+std::vector<std::vector<int>> boundary_loops(const Mesh& mesh) {
+  validate_mesh(mesh, "boundary_loops");
+  if (mesh.F.rows() == 0) throw InvalidInput("boundary_loops: the mesh has no faces");
+  const Boundary boundary = find_boundary(mesh.V, triangulate(mesh.F));
+  std::vector<std::vector<int>> loops;
+  for (const auto& loop : boundary.loops) loops.push_back(loop.vertices);
+  return loops;
+}
+
+FillHolesResult fill_holes(const Mesh& mesh, const FillHolesOptions& options) {
+  validate_mesh(mesh, "fill_holes");
+  if (mesh.F.rows() == 0) throw InvalidInput("fill_holes: the mesh has no faces (a point cloud)");
+  if (options.max_hole_edges < 3 || options.max_hole_edges > 1000) {
+    throw InvalidInput("fill_holes: max_hole_edges must be in [3, 1000]");
+  }
+  if (options.refine < 0 || options.refine > 16)
+    throw InvalidInput("fill_holes: refine must be in [0, 16]");
+  if (mesh.has_normals() && mesh.N.rows() != mesh.V.rows()) {
+    throw InvalidInput("fill_holes: N must have one row per vertex");
+  }
+  if (mesh.has_colors() && mesh.C.rows() != mesh.V.rows()) {
+    throw InvalidInput("fill_holes: C must have one row per vertex");
+  }
+  const bool with_uvs = mesh.has_uvs();
+  if (with_uvs && (mesh.FUV.rows() != mesh.F.rows() || mesh.FUV.cols() != mesh.F.cols() ||
+                   mesh.UV.cols() != 2)) {
+    throw InvalidInput("fill_holes: UV must be #T by 2 and FUV shaped like F");
+  }
+
+  Eigen::VectorXi face_of_triangle;
+  const Eigen::MatrixXi T = triangulate(mesh.F, &face_of_triangle);
+  const Eigen::MatrixXd& V = mesh.V;
+  const Boundary boundary = find_boundary(V, T);
+
+  int longest = -1;
+  for (size_t l = 0; l < boundary.loops.size(); ++l) {
+    if (longest < 0 || boundary.loops[l].length > boundary.loops[longest].length) longest = int(l);
+  }
+
+  FillHolesResult result;
+  std::vector<Eigen::Vector3d> new_points;
+  std::vector<Eigen::Vector3i> new_triangles;  // global vertex indices
+  std::vector<Eigen::RowVectorXd> new_colors;
+  std::vector<Eigen::RowVector2d> new_uvs;  // one per new face corner
+  const int base = static_cast<int>(V.rows());
+
+  std::vector<const Boundary::Loop*> holes;
+  for (size_t l = 0; l < boundary.loops.size(); ++l) {
+    const Boundary::Loop& loop = boundary.loops[l];
+    const Eigen::Index edges = static_cast<Eigen::Index>(loop.vertices.size());
+    if ((options.keep_longest_loop_open && int(l) == longest) || !loop.manifold ||
+        edges > options.max_hole_edges || edges < 3) {
+      ++result.loops_left_open;
+      continue;
+    }
+    holes.push_back(&loop);
+  }
+  std::vector<std::optional<Patch>> patches(holes.size());
+  parallel_for(
+      static_cast<std::ptrdiff_t>(holes.size()),
+      [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
+        for (std::ptrdiff_t h = begin; h < end; ++h)
+          patches[static_cast<size_t>(h)] =
+              fill_loop(mesh, T, face_of_triangle, boundary, *holes[static_cast<size_t>(h)], options);
+      },
+      2);
+
+  // Patches in loop order: new vertices appended, loop vertices keep their indices.
+  for (size_t h = 0; h < holes.size(); ++h) {
+    if (!patches[h]) {
+      ++result.loops_left_open;
+      continue;
+    }
+    const Patch& patch = *patches[h];
+    const std::vector<int>& loop_vertices = holes[h]->vertices;
+    const int n = static_cast<int>(loop_vertices.size());
+    const int first_new = base + static_cast<int>(new_points.size());
+    auto global = [&](int k) { return k < n ? loop_vertices[static_cast<size_t>(k)] : first_new + (k - n); };
+    for (const Eigen::Vector3i& t : patch.triangles) new_triangles.emplace_back(global(t(0)), global(t(1)), global(t(2)));
+    new_uvs.insert(new_uvs.end(), patch.corner_uvs.begin(), patch.corner_uvs.end());
+    for (Eigen::Index k = 0; k < patch.X.rows(); ++k) {
+      new_points.push_back(patch.X.row(k).transpose());
+      if (mesh.has_colors()) new_colors.push_back(patch.colors.row(k));
+    }
+    result.filled.push_back(patch.filled);
+  }
+
+  Mesh& out = result.mesh;
+  out = mesh;
+  const Eigen::Index added_v = static_cast<Eigen::Index>(new_points.size());
+  const Eigen::Index added_f = static_cast<Eigen::Index>(new_triangles.size());
+  out.V.conservativeResize(V.rows() + added_v, 3);
+  for (Eigen::Index k = 0; k < added_v; ++k) out.V.row(V.rows() + k) = new_points[k].transpose();
+  out.F.conservativeResize(mesh.F.rows() + added_f, mesh.F.cols());
+  for (Eigen::Index k = 0; k < added_f; ++k) {
+    out.F.row(mesh.F.rows() + k).head<3>() = new_triangles[k].transpose();
+    if (mesh.F.cols() == 4) out.F(mesh.F.rows() + k, 3) = -1;
+  }
+  if (mesh.has_colors()) {
+    out.C.conservativeResize(out.V.rows(), mesh.C.cols());
+    for (Eigen::Index k = 0; k < added_v; ++k) out.C.row(V.rows() + k) = new_colors[k];
+  }
+  if (with_uvs) {
+    const Eigen::Index uv_base = mesh.UV.rows();
+    out.UV.conservativeResize(uv_base + Eigen::Index(new_uvs.size()), 2);
+    for (size_t k = 0; k < new_uvs.size(); ++k) out.UV.row(uv_base + Eigen::Index(k)) = new_uvs[k];
+    out.FUV.conservativeResize(out.F.rows(), mesh.FUV.cols());
+    for (Eigen::Index k = 0; k < added_f; ++k) {
+      for (int c = 0; c < 3; ++c) out.FUV(mesh.F.rows() + k, c) = int(uv_base + 3 * k + c);
+      if (mesh.FUV.cols() == 4) out.FUV(mesh.F.rows() + k, 3) = -1;
+    }
+  }
+  if (mesh.has_normals()) {
+    const Eigen::MatrixXd normals = vertex_normals(out.V, out.F);
+    out.N.conservativeResize(out.V.rows(), 3);
+    out.N.bottomRows(added_v) = normals.bottomRows(added_v);
+  }
+  return result;
+}
+
+}  // namespace head_recon
