@@ -64,6 +64,7 @@
 #include "head_recon/registration.h"
 #include "head_recon/repair.h"
 #include "head_recon/scan_surface.h"
+#include "head_recon/self_intersections.h"
 #include "head_recon/subdivision.h"
 
 namespace fs = std::filesystem;

@@ -5,6 +5,8 @@
 
 #include "bindings.h"
 #include "head_recon/repair.h"
+#include "head_recon/self_intersections.h"
+#include "head_recon/triangle_intersection.h"
 
 HEAD_RECON_BINDINGS(repair) {
   namespace py = pybind11;

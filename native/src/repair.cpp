@@ -1,419 +1,24 @@
 #include "head_recon/repair.h"
 
-#include <embree3/rtcore.h>
-
 #include <Eigen/Geometry>
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 #include <algorithm>
 #include <cmath>
-#include <exception>
 #include <limits>
-#include <memory>
-#include <mutex>
 #include <sstream>
 #include <string>
 
 #include "head_recon/exceptions.h"
 #include "head_recon/mesh.h"
 #include "head_recon/parallel.h"
-#include "head_recon/scan_surface.h"
+#include "head_recon/self_intersections.h"
 
 namespace head_recon {
 
 namespace {
 
 using Vec3 = Eigen::Vector3d;
-using Vec2 = Eigen::Vector2d;
-
-// ----- orientation predicates -----------------------------------------------------------
-
-// Six times the signed volume of (a, b, c, d): > 0 if d lies on the side of plane (a, b, c)
-// its normal (b - a) x (c - a) points to.
-double orient3d(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
-  return (b - a).cross(c - a).dot(d - a);
-}
-
-double orient2d(const Vec2& a, const Vec2& b, const Vec2& c) {
-  const Vec2 u = b - a, v = c - a;
-  return u.x() * v.y() - u.y() * v.x();
-}
-
-int sign(double x) { return (x > 0) - (x < 0); }
-
-// The coordinates of p other than `axis`.
-Vec2 drop_axis(const Vec3& p, int axis) {
-  return axis == 0 ? Vec2(p.y(), p.z()) : axis == 1 ? Vec2(p.x(), p.z()) : Vec2(p.x(), p.y());
-}
-
-// ----- 2D tests (closed sets) -------------------------------------------------------------
-
-// r lies within the bounding box of segment pq (used once r is known to be on its line).
-bool within_box(const Vec2& p, const Vec2& q, const Vec2& r) {
-  return std::min(p.x(), q.x()) <= r.x() && r.x() <= std::max(p.x(), q.x()) &&
-         std::min(p.y(), q.y()) <= r.y() && r.y() <= std::max(p.y(), q.y());
-}
-
-bool segments_meet_2d(const Vec2& p, const Vec2& q, const Vec2& r, const Vec2& s) {
-  const int o1 = sign(orient2d(p, q, r)), o2 = sign(orient2d(p, q, s));
-  const int o3 = sign(orient2d(r, s, p)), o4 = sign(orient2d(r, s, q));
-  if (o1 * o2 < 0 && o3 * o4 < 0) return true;
-  return (o1 == 0 && within_box(p, q, r)) || (o2 == 0 && within_box(p, q, s)) ||
-         (o3 == 0 && within_box(r, s, p)) || (o4 == 0 && within_box(r, s, q));
-}
-
-// p inside or on a triangle of non-zero area.
-bool point_in_triangle_2d(const Vec2& p, const Vec2& a, const Vec2& b, const Vec2& c) {
-  const int d1 = sign(orient2d(a, b, p)), d2 = sign(orient2d(b, c, p)),
-            d3 = sign(orient2d(c, a, p));
-  const bool negative = d1 < 0 || d2 < 0 || d3<0, positive = d1> 0 || d2 > 0 || d3 > 0;
-  return !(negative && positive);
-}
-
-bool segment_meets_triangle_2d(const Vec2& p, const Vec2& q, const Vec2& a, const Vec2& b,
-                               const Vec2& c) {
-  if (segments_meet_2d(p, q, a, b) || segments_meet_2d(p, q, b, c) || segments_meet_2d(p, q, c, a))
-    return true;
-  // Neither endpoint crosses an edge: the segment is inside or outside as a whole.
-  return orient2d(a, b, c) != 0 && point_in_triangle_2d(p, a, b, c);
-}
-
-bool triangles_meet_2d(const Vec2 (&a)[3], const Vec2 (&b)[3]) {
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j)
-      if (segments_meet_2d(a[i], a[(i + 1) % 3], b[j], b[(j + 1) % 3])) return true;
-  // No edges cross: one triangle contains the other or they are apart.
-  if (orient2d(b[0], b[1], b[2]) != 0 && point_in_triangle_2d(a[0], b[0], b[1], b[2])) return true;
-  return orient2d(a[0], a[1], a[2]) != 0 && point_in_triangle_2d(b[0], a[0], a[1], a[2]);
-}
-
-// ----- 3D tests ------------------------------------------------------------------------------
-
-// Sets in one plane meet iff their projections meet on all three coordinate planes: at
-// least one projection is one-to-one on the plane, and meeting in 3D implies meeting in
-// every projection.
-bool coplanar_triangles_meet(const Vec3 (&a)[3], const Vec3 (&b)[3]) {
-  for (int axis = 0; axis < 3; ++axis) {
-    const Vec2 pa[3] = {drop_axis(a[0], axis), drop_axis(a[1], axis), drop_axis(a[2], axis)};
-    const Vec2 pb[3] = {drop_axis(b[0], axis), drop_axis(b[1], axis), drop_axis(b[2], axis)};
-    if (!triangles_meet_2d(pa, pb)) return false;
-  }
-  return true;
-}
-
-bool segments_meet_3d(const Vec3& p, const Vec3& q, const Vec3& r, const Vec3& s) {
-  if (orient3d(p, q, r, s) != 0) return false;
-  for (int axis = 0; axis < 3; ++axis)
-    if (!segments_meet_2d(drop_axis(p, axis), drop_axis(q, axis), drop_axis(r, axis),
-                          drop_axis(s, axis)))
-      return false;
-  return true;
-}
-
-// The longest side of a triangle: its whole point set when the corners are collinear.
-void longest_edge(const Vec3 (&t)[3], Vec3& p, Vec3& q) {
-  int best = 0;
-  double best_length = -1;
-  for (int i = 0; i < 3; ++i) {
-    const double length = (t[(i + 1) % 3] - t[i]).squaredNorm();
-    if (length > best_length) {
-      best_length = length;
-      best = i;
-    }
-  }
-  p = t[best];
-  q = t[(best + 1) % 3];
-}
-
-bool is_degenerate(const Vec3 (&t)[3]) { return (t[1] - t[0]).cross(t[2] - t[0]).isZero(0); }
-
-// Closed segment pq against a closed triangle t of any shape.
-bool segment_meets_triangle(const Vec3& p, const Vec3& q, const Vec3 (&t)[3]) {
-  if (is_degenerate(t)) {
-    Vec3 r, s;
-    longest_edge(t, r, s);
-    return segments_meet_3d(p, q, r, s);
-  }
-  const int sp = sign(orient3d(t[0], t[1], t[2], p)), sq = sign(orient3d(t[0], t[1], t[2], q));
-  if (sp * sq > 0) return false;
-  if (sp == 0 && sq == 0) {
-    for (int axis = 0; axis < 3; ++axis)
-      if (!segment_meets_triangle_2d(drop_axis(p, axis), drop_axis(q, axis), drop_axis(t[0], axis),
-                                     drop_axis(t[1], axis), drop_axis(t[2], axis)))
-        return false;
-    return true;
-  }
-  // The endpoints are on both sides of (or on) the plane: the segment meets the triangle iff
-  // its line passes every edge on the same side.
-  const int s0 = sign(orient3d(p, q, t[0], t[1])), s1 = sign(orient3d(p, q, t[1], t[2])),
-            s2 = sign(orient3d(p, q, t[2], t[0]));
-  const bool negative = s0 < 0 || s1 < 0 || s2<0, positive = s0> 0 || s1 > 0 || s2 > 0;
-  return !(negative && positive);
-}
-
-// Extent along `line` of the points where triangle t meets a plane, given the corners'
-// orientations d against that plane (not all of one sign, not all zero).
-void chord_interval(const Vec3 (&t)[3], const double (&d)[3], const Vec3& line, double& lo,
-                    double& hi) {
-  lo = std::numeric_limits<double>::infinity();
-  hi = -lo;
-  auto add = [&](double x) {
-    lo = std::min(lo, x);
-    hi = std::max(hi, x);
-  };
-  for (int i = 0; i < 3; ++i) {
-    if (d[i] == 0) add(line.dot(t[i]));
-    const int j = (i + 1) % 3;
-    if ((d[i] > 0 && d[j] < 0) || (d[i] < 0 && d[j] > 0)) {
-      const double s = d[i] / (d[i] - d[j]);
-      add(line.dot(t[i] + s * (t[j] - t[i])));
-    }
-  }
-}
-
-bool triangles_meet(const Vec3 (&a)[3], const Vec3 (&b)[3]) {
-  const bool flat_a = is_degenerate(a), flat_b = is_degenerate(b);
-  if (flat_a || flat_b) {
-    Vec3 p, q;
-    if (flat_a && flat_b) {
-      Vec3 r, s;
-      longest_edge(a, p, q);
-      longest_edge(b, r, s);
-      return segments_meet_3d(p, q, r, s);
-    }
-    longest_edge(flat_a ? a : b, p, q);
-    return segment_meets_triangle(p, q, flat_a ? b : a);
-  }
-  double db[3], da[3];
-  for (int i = 0; i < 3; ++i) db[i] = orient3d(a[0], a[1], a[2], b[i]);
-  if ((db[0] > 0 && db[1] > 0 && db[2] > 0) || (db[0] < 0 && db[1] < 0 && db[2] < 0)) return false;
-  for (int i = 0; i < 3; ++i) da[i] = orient3d(b[0], b[1], b[2], a[i]);
-  if ((da[0] > 0 && da[1] > 0 && da[2] > 0) || (da[0] < 0 && da[1] < 0 && da[2] < 0)) return false;
-  const bool coplanar_b = db[0] == 0 && db[1] == 0 && db[2] == 0;
-  const bool coplanar_a = da[0] == 0 && da[1] == 0 && da[2] == 0;
-  const Vec3 line = (a[1] - a[0]).cross(a[2] - a[0]).cross((b[1] - b[0]).cross(b[2] - b[0]));
-  if (coplanar_a || coplanar_b || line.isZero(0)) return coplanar_triangles_meet(a, b);
-  // Both triangles cross the line where the planes meet; they meet iff their chords overlap.
-  double a_lo, a_hi, b_lo, b_hi;
-  chord_interval(a, da, line, a_lo, a_hi);
-  chord_interval(b, db, line, b_lo, b_hi);
-  return std::max(a_lo, b_lo) <= std::min(a_hi, b_hi);
-}
-
-// ----- self-intersection search ----------------------------------------------------------
-
-struct GeometryRelease {
-  void operator()(RTCGeometry geometry) const { rtcReleaseGeometry(geometry); }
-};
-struct SceneRelease {
-  void operator()(RTCScene scene) const { rtcReleaseScene(scene); }
-};
-using GeometryPtr = std::unique_ptr<RTCGeometryTy, GeometryRelease>;
-using ScenePtr = std::unique_ptr<RTCSceneTy, SceneRelease>;
-
-// A mesh triangulated once, with the triangles of each face.
-struct Triangulation {
-  Eigen::MatrixXi T;
-  Eigen::VectorXi face_of_triangle;
-  std::vector<int> first;  // triangles of face f: first[f] .. first[f + 1] - 1
-
-  explicit Triangulation(const Eigen::MatrixXi& F) {
-    T = triangulate(F, &face_of_triangle);
-    first.assign(static_cast<std::size_t>(F.rows()) + 1, 0);
-    for (Eigen::Index t = 0; t < T.rows(); ++t) ++first[face_of_triangle[t] + 1];
-    for (std::size_t f = 1; f < first.size(); ++f) first[f] += first[f - 1];
-  }
-};
-
-struct CollideState {
-  const Eigen::MatrixXd* V;
-  const Triangulation* mesh;
-  const std::vector<int>* subset;      // scene 0's primitive i is triangle (*subset)[i]
-  const std::vector<int>* candidates;  // scene 1's primitive i is triangle (*candidates)[i]
-  std::mutex mutex;
-  std::vector<std::pair<int, int>> pairs;  // face ids, f < g (duplicates possible)
-  std::exception_ptr error;
-};
-
-// The geometry's user pointer is its boxes: 6 floats per primitive, lower xyz, upper xyz.
-void triangle_bounds(const RTCBoundsFunctionArguments* args) {
-  const float* b =
-      static_cast<const float*>(args->geometryUserPtr) + 6 * static_cast<std::size_t>(args->primID);
-  RTCBounds* out = args->bounds_o;
-  out->lower_x = b[0];
-  out->lower_y = b[1];
-  out->lower_z = b[2];
-  out->upper_x = b[3];
-  out->upper_y = b[4];
-  out->upper_z = b[5];
-}
-
-void corners(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, int t, Vec3 (&out)[3]) {
-  for (int k = 0; k < 3; ++k) out[k] = V.row(T(t, k)).transpose();
-}
-
-// The neighbour rule of self_intersections for triangles s and t of one mesh.
-bool mesh_triangles_meet(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, int s, int t) {
-  int shared = 0, shared_s = -1, shared_t = -1;
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j)
-      if (T(s, i) == T(t, j)) {
-        ++shared;
-        shared_s = i;
-        shared_t = j;
-      }
-  if (shared >= 2) return false;
-  Vec3 a[3], b[3];
-  corners(V, T, s, a);
-  corners(V, T, t, b);
-  if (shared == 0) return triangles_meet(a, b);
-  // One shared corner p: they meet beyond p iff the side opposite p of one meets the other.
-  return segment_meets_triangle(a[(shared_s + 1) % 3], a[(shared_s + 2) % 3], b) ||
-         segment_meets_triangle(b[(shared_t + 1) % 3], b[(shared_t + 2) % 3], a);
-}
-
-// Faces f and g (f != g) meet under the neighbour rule in shape V.
-bool faces_meet(const Eigen::MatrixXd& V, const Triangulation& mesh, int f, int g) {
-  for (int s = mesh.first[f]; s < mesh.first[f + 1]; ++s)
-    for (int t = mesh.first[g]; t < mesh.first[g + 1]; ++t)
-      if (mesh_triangles_meet(V, mesh.T, s, t)) return true;
-  return false;
-}
-
-void collide_pairs(void* user, RTCCollision* collisions, unsigned int count) {
-  auto* state = static_cast<CollideState*>(user);
-  try {
-    const Eigen::VectorXi& face_of_triangle = state->mesh->face_of_triangle;
-    std::vector<std::pair<int, int>> found;
-    for (unsigned int c = 0; c < count; ++c) {
-      int s = static_cast<int>(collisions[c].primID0);
-      if (state->subset) s = (*state->subset)[static_cast<std::size_t>(s)];
-      int t = static_cast<int>(collisions[c].primID1);
-      if (state->candidates) t = (*state->candidates)[static_cast<std::size_t>(t)];
-      if (s == t) continue;
-      const int f = face_of_triangle[s], g = face_of_triangle[t];
-      if (f == g) continue;
-      if (mesh_triangles_meet(*state->V, state->mesh->T, s, t))
-        found.emplace_back(std::min(f, g), std::max(f, g));
-    }
-    if (found.empty()) return;
-    std::lock_guard<std::mutex> lock(state->mutex);
-    state->pairs.insert(state->pairs.end(), found.begin(), found.end());
-  } catch (...) {
-    std::lock_guard<std::mutex> lock(state->mutex);
-    if (!state->error) state->error = std::current_exception();
-  }
-}
-
-// Boxes of the triangles `ids` of T (all triangles when ids is null), in single precision
-// relative to `centre`, each rounded outwards so it still holds the double-precision
-// triangle.
-std::vector<float> triangle_boxes(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T,
-                                  const std::vector<int>* ids, const Eigen::RowVector3d& centre) {
-  const std::ptrdiff_t count =
-      ids ? static_cast<std::ptrdiff_t>(ids->size()) : static_cast<std::ptrdiff_t>(T.rows());
-  std::vector<float> bounds(6 * static_cast<std::size_t>(count));
-  constexpr float kInf = std::numeric_limits<float>::infinity();
-  parallel_for(count, [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
-    for (std::ptrdiff_t i = begin; i < end; ++i) {
-      const int t = ids ? (*ids)[static_cast<std::size_t>(i)] : static_cast<int>(i);
-      Eigen::RowVector3d lo = V.row(T(t, 0)) - centre, hi = lo;
-      for (int k = 1; k < 3; ++k) {
-        lo = lo.cwiseMin(V.row(T(t, k)) - centre);
-        hi = hi.cwiseMax(V.row(T(t, k)) - centre);
-      }
-      float* b = bounds.data() + 6 * i;
-      for (int k = 0; k < 3; ++k) {
-        b[k] = std::nextafter(static_cast<float>(lo[k]), -kInf);
-        b[3 + k] = std::nextafter(static_cast<float>(hi[k]), kInf);
-      }
-    }
-  });
-  return bounds;
-}
-
-// A BVH scene of user boxes (`bounds` must outlive it), built at the given quality.
-ScenePtr box_scene(const EmbreeDevice& device, std::vector<float>& bounds,
-                   RTCBuildQuality quality) {
-  GeometryPtr geometry(rtcNewGeometry(device.handle(), RTC_GEOMETRY_TYPE_USER));
-  device.check("self_intersections: creating the Embree geometry");
-  rtcSetGeometryUserPrimitiveCount(geometry.get(), static_cast<unsigned>(bounds.size() / 6));
-  rtcSetGeometryUserData(geometry.get(), bounds.data());
-  rtcSetGeometryBoundsFunction(geometry.get(), &triangle_bounds, nullptr);
-  rtcSetGeometryBuildQuality(geometry.get(), quality);
-  rtcCommitGeometry(geometry.get());
-  device.check("self_intersections: committing the Embree geometry");
-  ScenePtr scene(rtcNewScene(device.handle()));
-  device.check("self_intersections: creating the Embree scene");
-  rtcSetSceneBuildQuality(scene.get(), quality);
-  rtcAttachGeometry(scene.get(), geometry.get());
-  rtcCommitScene(scene.get());
-  device.check("self_intersections: building the Embree BVH");
-  return scene;
-}
-
-// The triangles of T whose bounding boxes meet the bounding box of the triangles `subset`:
-// the only ones that can meet a triangle of the subset.
-std::vector<int> triangles_near(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T,
-                                const std::vector<int>& subset) {
-  Eigen::RowVector3d lo = V.row(T(subset.front(), 0)), hi = lo;
-  for (int t : subset)
-    for (int k = 0; k < 3; ++k) {
-      lo = lo.cwiseMin(V.row(T(t, k)));
-      hi = hi.cwiseMax(V.row(T(t, k)));
-    }
-  std::vector<int> near;
-  for (Eigen::Index t = 0; t < T.rows(); ++t) {
-    bool outside = false;
-    for (int axis = 0; axis < 3 && !outside; ++axis) {
-      const double a = V(T(t, 0), axis), b = V(T(t, 1), axis), c = V(T(t, 2), axis);
-      outside = std::max({a, b, c}) < lo[axis] || std::min({a, b, c}) > hi[axis];
-    }
-    if (!outside) near.push_back(static_cast<int>(t));
-  }
-  return near;
-}
-
-// Self-intersecting face pairs with at least one triangle in `subset` (every pair when
-// subset is null), sorted and unique.
-std::vector<std::pair<int, int>> collide(const Eigen::MatrixXd& V, const Triangulation& mesh,
-                                         const std::vector<int>* subset) {
-  if (mesh.T.rows() < 2 || (subset && subset->empty())) return {};
-  const Eigen::RowVector3d centre = 0.5 * (V.colwise().minCoeff() + V.colwise().maxCoeff());
-  const std::vector<int> near = subset ? triangles_near(V, mesh.T, *subset) : std::vector<int>{};
-  const std::vector<int>* candidates = subset ? &near : nullptr;
-  std::vector<float> others = triangle_boxes(V, mesh.T, candidates, centre);
-  std::vector<float> part =
-      subset ? triangle_boxes(V, mesh.T, subset, centre) : std::vector<float>{};
-
-  CollideState state;
-  state.V = &V;
-  state.mesh = &mesh;
-  state.subset = subset;
-  state.candidates = candidates;
-  const std::shared_ptr<EmbreeDevice> device = EmbreeDevice::shared();
-  // The whole mesh's BVH is built once per repair at Embree's default quality; the small
-  // BVHs of each round's moved triangles and their surroundings are built with the fast
-  // low-quality builder, which costs less than the collision time it gives away.
-  const RTCBuildQuality quality = subset ? RTC_BUILD_QUALITY_LOW : RTC_BUILD_QUALITY_MEDIUM;
-  const ScenePtr others_scene = box_scene(*device, others, quality);
-  const ScenePtr part_scene = subset ? box_scene(*device, part, quality) : nullptr;
-  rtcCollide(subset ? part_scene.get() : others_scene.get(), others_scene.get(), &collide_pairs,
-             &state);
-  device->check("self_intersections: Embree collision");
-  if (state.error) std::rethrow_exception(state.error);
-
-  std::vector<std::pair<int, int>>& pairs = state.pairs;
-  std::sort(pairs.begin(), pairs.end());
-  pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
-  return std::move(pairs);
-}
-
-std::vector<std::pair<int, int>> find_self_intersections(const Eigen::MatrixXd& V,
-                                                         const Eigen::MatrixXi& F) {
-  const Triangulation mesh(F);
-  return collide(V, mesh, nullptr);
-}
 
 void validate(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const std::string& what) {
   Mesh mesh;
@@ -514,7 +119,7 @@ constexpr double kMinAngle = 1e-4;
 class DefectTracker {
  public:
   DefectTracker(const Eigen::MatrixXd& V_reference, const Eigen::MatrixXi& F,
-                const Triangulation& mesh, const Eigen::VectorXi& locked)
+                const FaceTriangulation& mesh, const Eigen::VectorXi& locked)
       : reference_(V_reference),
         F_(F),
         mesh_(mesh),
@@ -532,7 +137,7 @@ class DefectTracker {
 
   // Examines every face of V; `known`, when given, are V's self-intersecting pairs.
   void detect_all(const Eigen::MatrixXd& V, const std::vector<std::pair<int, int>>* known) {
-    pairs_ = known ? *known : collide(V, mesh_, nullptr);
+    pairs_ = known ? *known : self_intersecting_pairs(V, mesh_, nullptr);
     parallel_for(F_.rows(), [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
       for (std::ptrdiff_t f = begin; f < end; ++f) examine(V, static_cast<int>(f));
     });
@@ -550,7 +155,7 @@ class DefectTracker {
                  [&](std::ptrdiff_t begin, std::ptrdiff_t end) {
                    for (std::ptrdiff_t i = begin; i < end; ++i) examine(V, changed[i]);
                  });
-    std::vector<std::pair<int, int>> pairs = collide(V, mesh_, &triangles);
+    std::vector<std::pair<int, int>> pairs = self_intersecting_pairs(V, mesh_, &triangles);
     for (const auto& pair : pairs_)
       if (!is_changed[pair.first] && !is_changed[pair.second]) pairs.push_back(pair);
     std::sort(pairs.begin(), pairs.end());
@@ -575,7 +180,7 @@ class DefectTracker {
     std::vector<char> bad = flipped_;
     for (const auto& pair : pairs_)
       if ((free_[pair.first] || free_[pair.second]) &&
-          !faces_meet(reference_, mesh_, pair.first, pair.second)) {
+          !faces_intersect(reference_, mesh_, pair.first, pair.second)) {
         bad[pair.first] = 1;
         bad[pair.second] = 1;
       }
@@ -622,7 +227,7 @@ class DefectTracker {
 
   const Eigen::MatrixXd& reference_;
   const Eigen::MatrixXi& F_;
-  const Triangulation& mesh_;
+  const FaceTriangulation& mesh_;
   std::vector<char> free_;  // per face: a corner is not locked
   std::vector<std::pair<int, int>> pairs_;
   std::vector<char> flipped_, thin_;
@@ -740,19 +345,6 @@ Eigen::MatrixXd smooth_displacement(const std::vector<int>& members,
 
 }  // namespace
 
-bool triangles_intersect(const Eigen::Vector3d& a0, const Eigen::Vector3d& a1,
-                         const Eigen::Vector3d& a2, const Eigen::Vector3d& b0,
-                         const Eigen::Vector3d& b1, const Eigen::Vector3d& b2) {
-  const Vec3 a[3] = {a0, a1, a2}, b[3] = {b0, b1, b2};
-  return triangles_meet(a, b);
-}
-
-std::vector<std::pair<int, int>> self_intersections(const Eigen::MatrixXd& V,
-                                                    const Eigen::MatrixXi& F) {
-  validate(V, F, "self_intersections");
-  return find_self_intersections(V, F);
-}
-
 Eigen::VectorXi flipped_faces(const Eigen::MatrixXd& V, const Eigen::MatrixXd& V_reference,
                               const Eigen::MatrixXi& F, double min_cos) {
   validate_pair(V, V_reference, F, "flipped_faces");
@@ -801,7 +393,7 @@ RepairResult repair(const Eigen::MatrixXd& V, const Eigen::MatrixXd& V_reference
 
   RepairResult result;
   result.V = V;
-  const Triangulation mesh(F);
+  const FaceTriangulation mesh(F);
   DefectTracker defects(V_reference, F, mesh, locked);
   defects.detect_all(V, options.intersections ? &*options.intersections : nullptr);
   result.intersections_before = defects.intersections();

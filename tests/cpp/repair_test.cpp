@@ -4,22 +4,19 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <limits>
-#include <random>
 #include <utility>
 #include <vector>
 
 #include "head_recon/exceptions.h"
+#include "head_recon/self_intersections.h"
 #include "helpers/meshes.h"
 
 using namespace head_recon;
 
 namespace {
-
-using Pairs = std::vector<std::pair<int, int>>;
 
 bool bit_equal(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
   return a.rows() == b.rows() && a.cols() == b.cols() && (a.array() == b.array()).all();
@@ -54,157 +51,7 @@ std::vector<int> vertex_neighbours_of(const Eigen::MatrixXi& F, int v) {
   return out;
 }
 
-Eigen::Vector3d row(const Eigen::MatrixXd& V, int v) { return V.row(v).transpose(); }
-
-// Every pair of a triangle soup (no shared vertices) tested with triangles_intersect.
-Pairs brute_force_pairs(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
-  Pairs pairs;
-  for (int f = 0; f < F.rows(); ++f)
-    for (int g = f + 1; g < F.rows(); ++g)
-      if (triangles_intersect(row(V, F(f, 0)), row(V, F(f, 1)), row(V, F(f, 2)), row(V, F(g, 0)),
-                              row(V, F(g, 1)), row(V, F(g, 2))))
-        pairs.emplace_back(f, g);
-  return pairs;
-}
-
-// n triangles with their own corners: random in the unit cube, a quarter of them lying
-// exactly in the plane z = 0.5 (coplanar contacts), edges up to 0.3 long.
-Mesh make_soup(int n, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> unit(0.0, 1.0), offset(-0.15, 0.15);
-  Mesh soup;
-  soup.V.resize(3 * n, 3);
-  soup.F.resize(n, 3);
-  for (int t = 0; t < n; ++t) {
-    const Eigen::RowVector3d centre(unit(rng), unit(rng), unit(rng));
-    const bool flat = t % 4 == 0;
-    for (int k = 0; k < 3; ++k) {
-      Eigen::RowVector3d p = centre + Eigen::RowVector3d(offset(rng), offset(rng), offset(rng));
-      if (flat) p.z() = 0.5;
-      soup.V.row(3 * t + k) = p;
-      soup.F(t, k) = 3 * t + k;
-    }
-  }
-  return soup;
-}
-
 }  // namespace
-
-// ----- the triangle-triangle test --------------------------------------------------------
-
-TEST(TrianglesIntersect, KnownConfigurations) {
-  const Eigen::Vector3d a0(0, 0, 0), a1(1, 0, 0), a2(0, 1, 0);
-  struct Case {
-    Eigen::Vector3d b0, b1, b2;
-    bool expected;
-  };
-  const std::vector<Case> cases = {
-      // a vertical triangle through the segment x = y = 0.25: pierces A
-      {{0.25, 0.25, -1}, {0.25, 0.25, 1}, {2, 2, 0}, true},
-      // the same through x = y = 0.6 (outside A, x + y > 1): misses
-      {{0.6, 0.6, -1}, {0.6, 0.6, 1}, {2, 2, 0}, false},
-      // the first one moved away
-      {{5.25, 0.25, -1}, {5.25, 0.25, 1}, {7, 2, 0}, false},
-      // parallel to A, just above it
-      {{0, 0, 1e-9}, {1, 0, 1e-9}, {0, 1, 1e-9}, false},
-      // touching A only at its corner (1, 0, 0)
-      {{1, 0, 0}, {2, 0, 1}, {2, 0, -1}, true},
-      // touching A's hypotenuse at its midpoint with a corner
-      {{0.5, 0.5, 0}, {1, 1, 1}, {1, 1, -1}, true},
-      // coplanar, overlapping
-      {{0.2, 0.2, 0}, {1.2, 0.2, 0}, {0.2, 1.2, 0}, true},
-      // coplanar, inside A
-      {{0.1, 0.1, 0}, {0.2, 0.1, 0}, {0.1, 0.2, 0}, true},
-      // coplanar, apart
-      {{2, 2, 0}, {3, 2, 0}, {2, 3, 0}, false},
-      // degenerate (a segment) crossing A
-      {{0.3, 0.3, -1}, {0.3, 0.3, 1}, {0.3, 0.3, 0.5}, true},
-      // degenerate (a segment) passing beside A
-      {{0.8, 0.8, -1}, {0.8, 0.8, 1}, {0.8, 0.8, 0.5}, false},
-  };
-  for (std::size_t c = 0; c < cases.size(); ++c) {
-    const Case& k = cases[c];
-    EXPECT_EQ(triangles_intersect(a0, a1, a2, k.b0, k.b1, k.b2), k.expected) << "case " << c;
-    EXPECT_EQ(triangles_intersect(k.b0, k.b1, k.b2, a0, a1, a2), k.expected)
-        << "case " << c << " swapped";
-    EXPECT_EQ(triangles_intersect(a2, a0, a1, k.b1, k.b0, k.b2), k.expected)
-        << "case " << c << " reordered";
-  }
-}
-
-// ----- self-intersections ----------------------------------------------------------------
-
-TEST(SelfIntersections, CleanClosedMeshesReportNoNeighbourPairs) {
-  const Mesh sphere = test::make_icosphere(3);
-  EXPECT_TRUE(self_intersections(sphere.V, sphere.F).empty());
-  const Mesh cube = test::make_cube_quads();
-  EXPECT_TRUE(self_intersections(cube.V, cube.F).empty());
-  const Mesh grid = test::make_grid(6, 5, false);
-  EXPECT_TRUE(self_intersections(grid.V, grid.F).empty());
-}
-
-TEST(SelfIntersections, CollisionAgreesWithBruteForceOnRandomSoups) {
-  for (unsigned seed : {1u, 2u, 3u}) {
-    const Mesh soup = make_soup(400, seed);
-    const Pairs expected = brute_force_pairs(soup.V, soup.F);
-    const Pairs found = self_intersections(soup.V, soup.F);
-    EXPECT_GT(expected.size(), 50u) << "seed " << seed;
-    EXPECT_EQ(found, expected) << "seed " << seed;
-  }
-}
-
-TEST(SelfIntersections, SharedVertexPairsOnlyWhenMeetingBeyondIt) {
-  // Triangle 0 in z = 0; triangle 1 shares corner 0 and pierces triangle 0 along the
-  // segment from the origin to (0.3, 0.3, 0); triangle 2 shares corner 0 and touches
-  // nothing else; triangle 3 shares the edge 0-1 with triangle 0, folded under it.
-  Eigen::MatrixXd V(7, 3);
-  V << 0, 0, 0,      //
-      1, 0, 0,       //
-      0, 1, 0,       //
-      0.3, 0.3, -1,  //
-      0.3, 0.3, 1,   //
-      -1, -1, 1,     //
-      0.5, 0.2, -0.01;
-  Eigen::MatrixXi F(4, 3);
-  F << 0, 1, 2,  //
-      0, 3, 4,   //
-      0, 5, 4,   // shares the edge 0-4 with triangle 1 (skipped), touches 0 only at 0
-      1, 0, 6;   // shares the edge 0-1 with triangle 0 (skipped), touches 1 only at 0
-  const Pairs found = self_intersections(V, F);
-  EXPECT_EQ(found, (Pairs{{0, 1}}));
-}
-
-TEST(SelfIntersections, DentedSphereIntersectsItselfAndQuadFacesAreReportedById) {
-  Eigen::MatrixXd reference;
-  const Mesh dented = make_dented_sphere(reference);
-  const Pairs pairs = self_intersections(dented.V, dented.F);
-  ASSERT_FALSE(pairs.empty());
-  for (const auto& [f, g] : pairs) {
-    EXPECT_LT(f, g);
-    EXPECT_LT(g, dented.F.rows());
-  }
-  EXPECT_TRUE(std::is_sorted(pairs.begin(), pairs.end()));
-
-  // A cube with a corner pushed through the opposite face: quads are reported as faces.
-  Mesh cube = test::make_cube_quads();
-  const Eigen::RowVector3d centre = cube.V.colwise().mean();
-  cube.V.row(0) = centre + 2.5 * (centre - cube.V.row(0));
-  const Pairs cube_pairs = self_intersections(cube.V, cube.F);
-  ASSERT_FALSE(cube_pairs.empty());
-  for (const auto& [f, g] : cube_pairs) EXPECT_LT(g, cube.F.rows());
-}
-
-TEST(SelfIntersections, DetectionTimeOn100kTriangles) {
-  const Mesh ellipsoid = test::make_ellipsoid(250, 201, 1.0, 1.3, 0.9);
-  ASSERT_EQ(ellipsoid.F.rows(), 100000);
-  const auto start = std::chrono::steady_clock::now();
-  const Pairs pairs = self_intersections(ellipsoid.V, ellipsoid.F);
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  std::printf("self_intersections: %lld triangles in %.3f s (%zu pairs)\n",
-              static_cast<long long>(ellipsoid.F.rows()), seconds, pairs.size());
-  EXPECT_TRUE(pairs.empty());
-}
 
 // ----- flipped and degenerate faces -----------------------------------------------------
 

@@ -1,9 +1,10 @@
 #pragma once
 // Mesh defect repair after the fine fit (thesis 3.9 as amended by the design brief): find
-// self-intersecting triangle pairs, faces flipped relative to a reference shape and
-// degenerate faces, and untangle them by moving vertices only. Vertex count, vertex order
-// and faces never change, so every repaired head keeps the generic's topology (and its
-// shape keys); locked vertices (the mouth-slit contour) never move, so the mouth stays open.
+// self-intersecting face pairs (self_intersections.h), faces flipped relative to a reference
+// shape and degenerate faces, and untangle them by moving vertices only. Vertex count,
+// vertex order and faces never change, so every repaired head keeps the generic's topology
+// (and its shape keys); locked vertices (the mouth-slit contour) never move, so the mouth
+// stays open.
 
 #include <Eigen/Core>
 #include <optional>
@@ -11,30 +12,6 @@
 #include <vector>
 
 namespace head_recon {
-
-/// True if the closed triangles (a0, a1, a2) and (b0, b1, b2) share at least one point
-/// (touching counts). Orientation signs decide which side of each other's plane the corners
-/// lie on, the two triangles' chords on the common line are compared for overlap (Moller's
-/// interval test), and coplanar triangles are tested edge against edge and corner in
-/// triangle in their plane. Degenerate triangles (collinear corners) are treated as
-/// coplanar with anything through their line. Computed in double; never throws.
-bool triangles_intersect(const Eigen::Vector3d& a0, const Eigen::Vector3d& a1,
-                         const Eigen::Vector3d& a2, const Eigen::Vector3d& b0,
-                         const Eigen::Vector3d& b1, const Eigen::Vector3d& b2);
-
-/// Self-intersecting face pairs of a mesh. V is #V by 3; F is #F by 3 or #F by 4
-/// (quad-dominant, -1 in the last column pads a triangle; quads are split along 0-2 as in
-/// triangulate). Candidate triangle pairs come from Embree's BVH collision (rtcCollide of the
-/// mesh's user-geometry scene with itself); each is confirmed by triangles_intersect.
-/// Rule for neighbours: triangles sharing two or three vertex ids (an edge) are never
-/// reported; triangles sharing exactly one vertex id p are reported only if they meet
-/// beyond p, i.e. the edge opposite p of either one meets the other triangle. Triangles of
-/// the same face are never paired. Vertices with distinct ids at one position count as
-/// touching. Returns (f, g) face ids of F with f < g, each pair once, sorted. Safe to call
-/// from several threads. Throws InvalidInput for the meshes validate_mesh rejects;
-/// SolverError if Embree fails.
-std::vector<std::pair<int, int>> self_intersections(const Eigen::MatrixXd& V,
-                                                    const Eigen::MatrixXi& F);
 
 /// Faces whose normal turned by more than acos(min_cos) between V_reference and V: the unit
 /// normals (sum of the face's triangle normals) have dot < min_cos. min_cos = 0 finds faces
