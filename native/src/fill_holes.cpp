@@ -333,139 +333,152 @@ struct Patch {
   std::vector<Eigen::RowVector2d> corner_uvs;  // one per triangle corner, when it has UVs
 };
 
-// Triangulates, refines and fairs one hole; nothing when it cannot be closed. Reads only
-// its arguments, so the holes of a mesh are filled in parallel.
-std::optional<Patch> fill_loop(const Mesh& mesh, const Eigen::MatrixXi& T,
-                               const Eigen::VectorXi& face_of_triangle, const Boundary& boundary,
-                               const Boundary::Loop& loop, const FillHolesOptions& options) {
-  const Eigen::MatrixXd& V = mesh.V;
-  const bool with_uvs = mesh.has_uvs();
-  const Eigen::Index edges = static_cast<Eigen::Index>(loop.vertices.size());
-  // Edge-length scale per vertex: the mean length of the edges around it.
-  auto sigma_of = [&](int v) {
-    const std::vector<int> around = boundary.neighbours(v);
-    double sum = 0.0;
-    for (int u : around) sum += (V.row(u) - V.row(v)).norm();
-    return around.empty() ? 0.0 : sum / double(around.size());
-  };
-  const std::vector<Eigen::Vector3i> triangles = triangulate_loop(V, T, boundary, loop);
-  if (triangles.empty()) return std::nullopt;
+// Edge-length scale of vertex v: the mean length of the edges around it.
+double edge_scale(const Eigen::MatrixXd& V, const Boundary& boundary, int v) {
+  const std::vector<int> around = boundary.neighbours(v);
+  double sum = 0.0;
+  for (int u : around) sum += (V.row(u) - V.row(v)).norm();
+  return around.empty() ? 0.0 : sum / double(around.size());
+}
 
-  const int n = static_cast<int>(edges);
-  PatchMesh patch;
+// The loop's triangles as an OpenMesh patch (loop vertex k is patch vertex k), refined
+// towards 1/refine of the surrounding edge length when refine > 0. False if OpenMesh
+// rejects a triangle.
+bool build_patch(const Eigen::MatrixXd& V, const Boundary& boundary, const Boundary::Loop& loop,
+                 const std::vector<Eigen::Vector3i>& triangles, int refine, PatchMesh& patch) {
+  const int n = static_cast<int>(loop.vertices.size());
   std::vector<PatchMesh::VertexHandle> handles;
   std::vector<double> sigma;
   for (int k = 0; k < n; ++k) {
     handles.push_back(patch.add_vertex(to_om(V.row(loop.vertices[k]).transpose())));
-    sigma.push_back(sigma_of(loop.vertices[k]) / std::max(options.refine, 1));
+    sigma.push_back(edge_scale(V, boundary, loop.vertices[k]) / std::max(refine, 1));
   }
   bool added = true;
   for (const auto& t : triangles) {
     added = added && patch.add_face(handles[t(0)], handles[t(1)], handles[t(2)]).is_valid();
   }
-  if (!added) return std::nullopt;
-  if (options.refine > 0) refine_patch(patch, sigma, n, boundary, loop.vertices);
+  if (!added) return false;
+  if (refine > 0) refine_patch(patch, sigma, n, boundary, loop.vertices);
+  return true;
+}
 
+// Positions of the patch's vertices after the first n (the new ones), #interior by 3.
+Eigen::MatrixXd interior_positions(const PatchMesh& patch, int n) {
   const int count = static_cast<int>(patch.n_vertices());
-  const int interior = count - n;
-
-  Eigen::MatrixXd X(interior, 3);
+  Eigen::MatrixXd X(count - n, 3);
   for (int k = n; k < count; ++k)
     X.row(k - n) = to_eigen(patch.point(patch.vertex_handle(k))).transpose();
+  return X;
+}
 
-  if (options.fair && interior > 0) {
-    // Bi-Laplacian fairing: minimise sum_r |(C x)_r|^2 / A_r over the patch's vertices r
-    // (loop and new), C the cotangent matrix and A_r the barycentric area, both measured
-    // on the unfaired patch and the mesh around the loop. The loop and the ring of mesh
-    // vertices around it stay fixed, so the patch meets the surface tangentially.
-    std::unordered_map<int, int> column_of;  // global vertex outside the patch -> column
-    for (int k = 0; k < n; ++k) column_of.emplace(loop.vertices[k], k);
-    std::vector<int> outer;
-    auto column = [&](int g) {
-      auto [it, inserted] = column_of.emplace(g, count + int(outer.size()));
-      if (inserted) outer.push_back(g);
-      return it->second;
-    };
-    std::vector<Eigen::Vector3i> local;
-    for (auto f : patch.faces()) {
-      Eigen::Vector3i t;
-      int c = 0;
-      for (auto v : patch.fv_range(f)) t(c++) = v.idx();
-      local.push_back(t);
-    }
-    std::vector<int> around;
-    for (int k = 0; k < n; ++k) {
-      const std::vector<int> incident = boundary.triangles_at(loop.vertices[k]);
-      around.insert(around.end(), incident.begin(), incident.end());
-    }
-    std::sort(around.begin(), around.end());
-    around.erase(std::unique(around.begin(), around.end()), around.end());
-    for (int t : around) local.emplace_back(column(T(t, 0)), column(T(t, 1)), column(T(t, 2)));
+// The triangles the fairing energy sums over, by column: the patch's own (column = patch
+// vertex) and the mesh triangles at the loop, whose corners off the loop get the columns
+// from #patch vertices on, in the order `outer` lists their mesh vertices.
+std::vector<Eigen::Vector3i> fairing_triangles(const PatchMesh& patch, const Eigen::MatrixXi& T,
+                                               const Boundary& boundary,
+                                               const Boundary::Loop& loop,
+                                               std::vector<int>& outer) {
+  const int n = static_cast<int>(loop.vertices.size());
+  const int count = static_cast<int>(patch.n_vertices());
+  std::unordered_map<int, int> column_of;  // global vertex outside the patch -> column
+  for (int k = 0; k < n; ++k) column_of.emplace(loop.vertices[k], k);
+  auto column = [&](int g) {
+    auto [it, inserted] = column_of.emplace(g, count + int(outer.size()));
+    if (inserted) outer.push_back(g);
+    return it->second;
+  };
+  std::vector<Eigen::Vector3i> local;
+  for (auto f : patch.faces()) {
+    Eigen::Vector3i t;
+    int c = 0;
+    for (auto v : patch.fv_range(f)) t(c++) = v.idx();
+    local.push_back(t);
+  }
+  std::vector<int> around;
+  for (int k = 0; k < n; ++k) {
+    const std::vector<int> incident = boundary.triangles_at(loop.vertices[k]);
+    around.insert(around.end(), incident.begin(), incident.end());
+  }
+  std::sort(around.begin(), around.end());
+  around.erase(std::unique(around.begin(), around.end()), around.end());
+  for (int t : around) local.emplace_back(column(T(t, 0)), column(T(t, 1)), column(T(t, 2)));
+  return local;
+}
 
-    const int columns = count + int(outer.size());
-    // The weights are measured on the unfaired patch first, then once more on the faired one.
-    for (int pass = 0; pass < 2; ++pass) {
-      Eigen::MatrixXd P(columns, 3);
-      for (int k = 0; k < n; ++k) P.row(k) = V.row(loop.vertices[k]);
-      P.middleRows(n, interior) = X;
-      for (size_t o = 0; o < outer.size(); ++o) P.row(count + int(o)) = V.row(outer[o]);
-      std::vector<Eigen::Triplet<double>> entries;
-      Eigen::VectorXd area = Eigen::VectorXd::Zero(count);
-      for (const auto& t : local) {
-        for (int c = 0; c < 3; ++c) {
-          const int i = t(c), j = t((c + 1) % 3), o = t((c + 2) % 3);
-          const Eigen::Vector3d u = (P.row(i) - P.row(o)).transpose(),
-                                w = (P.row(j) - P.row(o)).transpose();
-          const double sine = u.cross(w).norm();
-          if (sine <= 0.0) continue;
-          const double weight = 0.5 * u.dot(w) / sine;  // half the cotangent at o
-          if (i < count) entries.insert(entries.end(), {{i, j, weight}, {i, i, -weight}});
-          if (j < count) entries.insert(entries.end(), {{j, i, weight}, {j, j, -weight}});
-          if (t(c) < count) {
-            const Eigen::Vector3d e1 = (P.row(t(1)) - P.row(t(0))).transpose();
-            const Eigen::Vector3d e2 = (P.row(t(2)) - P.row(t(0))).transpose();
-            const double triangle = 0.5 * e1.cross(e2).norm();
-            area(t(c)) += triangle / 3.0;
-          }
-        }
-      }
-      Eigen::SparseMatrix<double> C(count, columns);
-      C.setFromTriplets(entries.begin(), entries.end());
-      Eigen::VectorXd inverse_area(count);
-      for (int r = 0; r < count; ++r) inverse_area(r) = area(r) > 0.0 ? 1.0 / area(r) : 0.0;
-      const Eigen::SparseMatrix<double> Cu = C.middleCols(n, interior);
-      const Eigen::SparseMatrix<double> CuT_W = Cu.transpose() * inverse_area.asDiagonal();
-      Eigen::MatrixXd known = P;
-      known.middleRows(n, interior).setZero();
-      const Eigen::MatrixXd rhs = -(CuT_W * (C * known));
-      const Eigen::SparseMatrix<double> A = CuT_W * Cu;
-      Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(A);
-      if (solver.info() != Eigen::Success)
-        throw SolverError("fill_holes: fairing factorisation failed");
-      X = solver.solve(rhs);
-      if (solver.info() != Eigen::Success || !X.allFinite()) {
-        throw SolverError("fill_holes: fairing solve failed");
+// One fairing solve: the interior positions minimising sum_r |(C x)_r|^2 / A_r over the
+// patch's `count` vertices r, C the cotangent matrix and A_r the barycentric area, both
+// measured with the interior at X; the loop and the `outer` ring stay where V has them.
+Eigen::MatrixXd fairing_solve(const Eigen::MatrixXd& V, const Boundary::Loop& loop,
+                              const std::vector<int>& outer,
+                              const std::vector<Eigen::Vector3i>& local, int count,
+                              const Eigen::MatrixXd& X) {
+  const int n = static_cast<int>(loop.vertices.size());
+  const int interior = count - n;
+  const int columns = count + int(outer.size());
+  Eigen::MatrixXd P(columns, 3);
+  for (int k = 0; k < n; ++k) P.row(k) = V.row(loop.vertices[k]);
+  P.middleRows(n, interior) = X;
+  for (size_t o = 0; o < outer.size(); ++o) P.row(count + int(o)) = V.row(outer[o]);
+  std::vector<Eigen::Triplet<double>> entries;
+  Eigen::VectorXd area = Eigen::VectorXd::Zero(count);
+  for (const auto& t : local) {
+    for (int c = 0; c < 3; ++c) {
+      const int i = t(c), j = t((c + 1) % 3), o = t((c + 2) % 3);
+      const Eigen::Vector3d u = (P.row(i) - P.row(o)).transpose(),
+                            w = (P.row(j) - P.row(o)).transpose();
+      const double sine = u.cross(w).norm();
+      if (sine <= 0.0) continue;
+      const double weight = 0.5 * u.dot(w) / sine;  // half the cotangent at o
+      if (i < count) entries.insert(entries.end(), {{i, j, weight}, {i, i, -weight}});
+      if (j < count) entries.insert(entries.end(), {{j, i, weight}, {j, j, -weight}});
+      if (t(c) < count) {
+        const Eigen::Vector3d e1 = (P.row(t(1)) - P.row(t(0))).transpose();
+        const Eigen::Vector3d e2 = (P.row(t(2)) - P.row(t(0))).transpose();
+        const double triangle = 0.5 * e1.cross(e2).norm();
+        area(t(c)) += triangle / 3.0;
       }
     }
   }
+  Eigen::SparseMatrix<double> C(count, columns);
+  C.setFromTriplets(entries.begin(), entries.end());
+  Eigen::VectorXd inverse_area(count);
+  for (int r = 0; r < count; ++r) inverse_area(r) = area(r) > 0.0 ? 1.0 / area(r) : 0.0;
+  const Eigen::SparseMatrix<double> Cu = C.middleCols(n, interior);
+  const Eigen::SparseMatrix<double> CuT_W = Cu.transpose() * inverse_area.asDiagonal();
+  Eigen::MatrixXd known = P;
+  known.middleRows(n, interior).setZero();
+  const Eigen::MatrixXd rhs = -(CuT_W * (C * known));
+  const Eigen::SparseMatrix<double> A = CuT_W * Cu;
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(A);
+  if (solver.info() != Eigen::Success)
+    throw SolverError("fill_holes: fairing factorisation failed");
+  Eigen::MatrixXd faired = solver.solve(rhs);
+  if (solver.info() != Eigen::Success || !faired.allFinite()) {
+    throw SolverError("fill_holes: fairing solve failed");
+  }
+  return faired;
+}
 
-  // Colours and UVs of new vertices: harmonic interpolation of the loop's values.
-  Eigen::MatrixXd loop_colors, loop_uvs;
-  if (mesh.has_colors()) {
-    loop_colors.resize(n, mesh.C.cols());
-    for (int k = 0; k < n; ++k) loop_colors.row(k) = mesh.C.row(loop.vertices[k]);
-  }
-  if (with_uvs) {
-    loop_uvs.resize(n, 2);
-    for (int k = 0; k < n; ++k) {
-      const int f = face_of_triangle[loop.faces[k]];
-      for (int c = 0; c < face_size(mesh.F, f); ++c) {
-        if (mesh.F(f, c) == loop.vertices[k]) loop_uvs.row(k) = mesh.UV.row(mesh.FUV(f, c));
-      }
-    }
-  }
-  Eigen::MatrixXd inner_colors, inner_uvs;
-  if (interior > 0 && (mesh.has_colors() || with_uvs)) {
+// Bi-Laplacian fairing of the patch's interior X: the loop and the ring of mesh vertices
+// around it stay fixed, so the patch meets the surface tangentially. The weights are
+// measured on the unfaired patch first, then once more on the faired one.
+Eigen::MatrixXd fair_patch(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T,
+                           const Boundary& boundary, const Boundary::Loop& loop,
+                           const PatchMesh& patch, Eigen::MatrixXd X) {
+  std::vector<int> outer;
+  const std::vector<Eigen::Vector3i> local = fairing_triangles(patch, T, boundary, loop, outer);
+  const int count = static_cast<int>(patch.n_vertices());
+  for (int pass = 0; pass < 2; ++pass) X = fairing_solve(V, loop, outer, local, count, X);
+  return X;
+}
+
+// Harmonic interpolation (uniform weights) over the patch of values given at its first n
+// vertices (the loop): the values of the new vertices. Factorised once for several values.
+class HarmonicFill {
+ public:
+  HarmonicFill(const PatchMesh& patch, int n) {
+    const int count = static_cast<int>(patch.n_vertices());
+    const int interior = count - n;
     std::vector<Eigen::Triplet<double>> uu, uk;
     for (int r = n; r < count; ++r) {
       int degree = 0;
@@ -478,19 +491,55 @@ std::optional<Patch> fill_loop(const Mesh& mesh, const Eigen::MatrixXi& T,
       }
       uu.emplace_back(r - n, r - n, double(degree));
     }
-    Eigen::SparseMatrix<double> Luu(interior, interior), Luk(interior, n);
+    Eigen::SparseMatrix<double> Luu(interior, interior);
     Luu.setFromTriplets(uu.begin(), uu.end());
-    Luk.setFromTriplets(uk.begin(), uk.end());
-    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> harmonic(Luu);
-    if (harmonic.info() != Eigen::Success)
+    Luk_.resize(interior, n);
+    Luk_.setFromTriplets(uk.begin(), uk.end());
+    solver_.compute(Luu);
+    if (solver_.info() != Eigen::Success)
       throw SolverError("fill_holes: interpolation factorisation failed");
-    if (mesh.has_colors()) inner_colors = harmonic.solve(-(Luk * loop_colors));
-    if (with_uvs) inner_uvs = harmonic.solve(-(Luk * loop_uvs));
   }
 
-  Patch out;
-  out.filled.boundary_edges = edges;
-  out.filled.added_vertices = interior;
+  // Values of the new vertices (#interior rows) from the loop's (n rows).
+  Eigen::MatrixXd operator()(const Eigen::MatrixXd& loop_values) const {
+    return solver_.solve(-(Luk_ * loop_values));
+  }
+
+ private:
+  Eigen::SparseMatrix<double> Luk_;
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver_;
+};
+
+// Colours of the loop's vertices, one row each.
+Eigen::MatrixXd loop_colors(const Mesh& mesh, const Boundary::Loop& loop) {
+  const int n = static_cast<int>(loop.vertices.size());
+  Eigen::MatrixXd colors(n, mesh.C.cols());
+  for (int k = 0; k < n; ++k) colors.row(k) = mesh.C.row(loop.vertices[k]);
+  return colors;
+}
+
+// UVs of the loop's vertices, one row each: the corner's UV in the face of the loop edge
+// that starts at it.
+Eigen::MatrixXd loop_uvs(const Mesh& mesh, const Eigen::VectorXi& face_of_triangle,
+                         const Boundary::Loop& loop) {
+  const int n = static_cast<int>(loop.vertices.size());
+  Eigen::MatrixXd uvs(n, 2);
+  for (int k = 0; k < n; ++k) {
+    const int f = face_of_triangle[loop.faces[k]];
+    for (int c = 0; c < face_size(mesh.F, f); ++c) {
+      if (mesh.F(f, c) == loop.vertices[k]) uvs.row(k) = mesh.UV.row(mesh.FUV(f, c));
+    }
+  }
+  return uvs;
+}
+
+// The patch's triangles in loop numbering into out.triangles, their area into
+// out.filled.area and, when uvs_at_loop is not empty, one UV per corner into out.corner_uvs
+// (the loop's for loop vertices, uvs_inside's for new ones).
+void add_triangles(const Eigen::MatrixXd& V, const Boundary::Loop& loop, const PatchMesh& patch,
+                   const Eigen::MatrixXd& X, const Eigen::MatrixXd& uvs_at_loop,
+                   const Eigen::MatrixXd& uvs_inside, Patch& out) {
+  const int n = static_cast<int>(loop.vertices.size());
   auto position = [&](int k) -> Eigen::Vector3d {
     return k < n ? Eigen::Vector3d(V.row(loop.vertices[k]).transpose())
                  : Eigen::Vector3d(X.row(k - n).transpose());
@@ -502,16 +551,151 @@ std::optional<Patch> fill_loop(const Mesh& mesh, const Eigen::MatrixXi& T,
     out.filled.area +=
         0.5 * (position(t(1)) - position(t(0))).cross(position(t(2)) - position(t(0))).norm();
     out.triangles.push_back(t);
-    if (with_uvs) {
-      for (int k = 0; k < 3; ++k) {
-        out.corner_uvs.push_back(t(k) < n ? Eigen::RowVector2d(loop_uvs.row(t(k)))
-                                          : Eigen::RowVector2d(inner_uvs.row(t(k) - n)));
-      }
+    if (uvs_at_loop.size() == 0) continue;
+    for (int k = 0; k < 3; ++k) {
+      out.corner_uvs.push_back(t(k) < n ? Eigen::RowVector2d(uvs_at_loop.row(t(k)))
+                                        : Eigen::RowVector2d(uvs_inside.row(t(k) - n)));
     }
   }
+}
+
+// Triangulates, refines and fairs one hole; nothing when it cannot be closed. Reads only
+// its arguments, so the holes of a mesh are filled in parallel.
+std::optional<Patch> fill_loop(const Mesh& mesh, const Eigen::MatrixXi& T,
+                               const Eigen::VectorXi& face_of_triangle, const Boundary& boundary,
+                               const Boundary::Loop& loop, const FillHolesOptions& options) {
+  const Eigen::MatrixXd& V = mesh.V;
+  const std::vector<Eigen::Vector3i> triangles = triangulate_loop(V, T, boundary, loop);
+  if (triangles.empty()) return std::nullopt;
+  PatchMesh patch;
+  if (!build_patch(V, boundary, loop, triangles, options.refine, patch)) return std::nullopt;
+
+  const int n = static_cast<int>(loop.vertices.size());
+  Eigen::MatrixXd X = interior_positions(patch, n);
+  if (options.fair && X.rows() > 0) X = fair_patch(V, T, boundary, loop, patch, std::move(X));
+
+  Patch out;
+  // Colours and UVs of new vertices: harmonic interpolation of the loop's values.
+  Eigen::MatrixXd uvs_at_loop, uvs_inside;
+  if (mesh.has_uvs()) uvs_at_loop = loop_uvs(mesh, face_of_triangle, loop);
+  if (X.rows() > 0 && (mesh.has_colors() || mesh.has_uvs())) {
+    const HarmonicFill harmonic(patch, n);
+    if (mesh.has_colors()) out.colors = harmonic(loop_colors(mesh, loop));
+    if (mesh.has_uvs()) uvs_inside = harmonic(uvs_at_loop);
+  }
+  add_triangles(V, loop, patch, X, uvs_at_loop, uvs_inside, out);
+  out.filled.boundary_edges = n;
+  out.filled.added_vertices = X.rows();
   out.filled.added_triangles = static_cast<Eigen::Index>(patch.n_faces());
   out.X = std::move(X);
-  out.colors = std::move(inner_colors);
+  return out;
+}
+
+void validate_fill_holes(const Mesh& mesh, const FillHolesOptions& options) {
+  validate_mesh(mesh, "fill_holes");
+  if (mesh.F.rows() == 0) throw InvalidInput("fill_holes: the mesh has no faces (a point cloud)");
+  if (options.max_hole_edges < 3 || options.max_hole_edges > 1000) {
+    throw InvalidInput("fill_holes: max_hole_edges must be in [3, 1000]");
+  }
+  if (options.refine < 0 || options.refine > 16)
+    throw InvalidInput("fill_holes: refine must be in [0, 16]");
+  if (mesh.has_normals() && mesh.N.rows() != mesh.V.rows()) {
+    throw InvalidInput("fill_holes: N must have one row per vertex");
+  }
+  if (mesh.has_colors() && mesh.C.rows() != mesh.V.rows()) {
+    throw InvalidInput("fill_holes: C must have one row per vertex");
+  }
+  if (mesh.has_uvs() && (mesh.FUV.rows() != mesh.F.rows() || mesh.FUV.cols() != mesh.F.cols() ||
+                         mesh.UV.cols() != 2)) {
+    throw InvalidInput("fill_holes: UV must be #T by 2 and FUV shaped like F");
+  }
+}
+
+// The loops to close, in loop order: not the longest one when it stays open, no loop through
+// a non-manifold vertex, none with fewer than 3 or more than max_hole_edges edges; those
+// are counted in left_open.
+std::vector<const Boundary::Loop*> holes_to_fill(const Boundary& boundary,
+                                                 const FillHolesOptions& options,
+                                                 Eigen::Index& left_open) {
+  int longest = -1;
+  for (size_t l = 0; l < boundary.loops.size(); ++l) {
+    if (longest < 0 || boundary.loops[l].length > boundary.loops[longest].length) longest = int(l);
+  }
+  std::vector<const Boundary::Loop*> holes;
+  for (size_t l = 0; l < boundary.loops.size(); ++l) {
+    const Boundary::Loop& loop = boundary.loops[l];
+    const Eigen::Index edges = static_cast<Eigen::Index>(loop.vertices.size());
+    if ((options.keep_longest_loop_open && int(l) == longest) || !loop.manifold ||
+        edges > options.max_hole_edges || edges < 3) {
+      ++left_open;
+      continue;
+    }
+    holes.push_back(&loop);
+  }
+  return holes;
+}
+
+// What the patches add to a mesh, in its numbering.
+struct Additions {
+  std::vector<Eigen::Vector3d> points;     // new vertices, numbered after the mesh's
+  std::vector<Eigen::Vector3i> triangles;  // global vertex indices
+  std::vector<Eigen::RowVectorXd> colors;  // one per new vertex, when the mesh has colours
+  std::vector<Eigen::RowVector2d> uvs;     // one per new face corner, when it has UVs
+};
+
+// Adds the patch of the loop `loop_vertices`: its new vertices after those of the mesh
+// (`base` of them) and of the patches before; loop vertices keep their indices.
+void add_patch(const Patch& patch, const std::vector<int>& loop_vertices, int base,
+               bool with_colors, Additions& added) {
+  const int n = static_cast<int>(loop_vertices.size());
+  const int first_new = base + static_cast<int>(added.points.size());
+  auto global = [&](int k) {
+    return k < n ? loop_vertices[static_cast<size_t>(k)] : first_new + (k - n);
+  };
+  for (const Eigen::Vector3i& t : patch.triangles)
+    added.triangles.emplace_back(global(t(0)), global(t(1)), global(t(2)));
+  added.uvs.insert(added.uvs.end(), patch.corner_uvs.begin(), patch.corner_uvs.end());
+  for (Eigen::Index k = 0; k < patch.X.rows(); ++k) {
+    added.points.push_back(patch.X.row(k).transpose());
+    if (with_colors) added.colors.push_back(patch.colors.row(k));
+  }
+}
+
+// The mesh with the additions appended: new triangles padded with -1 when F has 4 columns,
+// their UVs and FUV rows when the mesh has UVs, the new vertices' normals when it has normals.
+Mesh with_additions(const Mesh& mesh, const Additions& added) {
+  const Eigen::MatrixXd& V = mesh.V;
+  Mesh out = mesh;
+  const Eigen::Index added_v = static_cast<Eigen::Index>(added.points.size());
+  const Eigen::Index added_f = static_cast<Eigen::Index>(added.triangles.size());
+  out.V.conservativeResize(V.rows() + added_v, 3);
+  for (Eigen::Index k = 0; k < added_v; ++k)
+    out.V.row(V.rows() + k) = added.points[k].transpose();
+  out.F.conservativeResize(mesh.F.rows() + added_f, mesh.F.cols());
+  for (Eigen::Index k = 0; k < added_f; ++k) {
+    out.F.row(mesh.F.rows() + k).head<3>() = added.triangles[k].transpose();
+    if (mesh.F.cols() == 4) out.F(mesh.F.rows() + k, 3) = -1;
+  }
+  if (mesh.has_colors()) {
+    out.C.conservativeResize(out.V.rows(), mesh.C.cols());
+    for (Eigen::Index k = 0; k < added_v; ++k) out.C.row(V.rows() + k) = added.colors[k];
+  }
+  if (mesh.has_uvs()) {
+    const Eigen::Index uv_base = mesh.UV.rows();
+    out.UV.conservativeResize(uv_base + Eigen::Index(added.uvs.size()), 2);
+    for (size_t k = 0; k < added.uvs.size(); ++k)
+      out.UV.row(uv_base + Eigen::Index(k)) = added.uvs[k];
+    out.FUV.conservativeResize(out.F.rows(), mesh.FUV.cols());
+    for (Eigen::Index k = 0; k < added_f; ++k) {
+      for (int c = 0; c < 3; ++c) out.FUV(mesh.F.rows() + k, c) = int(uv_base + 3 * k + c);
+      if (mesh.FUV.cols() == 4) out.FUV(mesh.F.rows() + k, 3) = -1;
+    }
+  }
+  if (mesh.has_normals()) {
+    const Eigen::MatrixXd normals = vertex_normals(out.V, out.F);
+    out.N.conservativeResize(out.V.rows(), 3);
+    out.N.bottomRows(added_v) = normals.bottomRows(added_v);
+  }
   return out;
 }
 
@@ -527,53 +711,14 @@ std::vector<std::vector<int>> boundary_loops(const Mesh& mesh) {
 }
 
 FillHolesResult fill_holes(const Mesh& mesh, const FillHolesOptions& options) {
-  validate_mesh(mesh, "fill_holes");
-  if (mesh.F.rows() == 0) throw InvalidInput("fill_holes: the mesh has no faces (a point cloud)");
-  if (options.max_hole_edges < 3 || options.max_hole_edges > 1000) {
-    throw InvalidInput("fill_holes: max_hole_edges must be in [3, 1000]");
-  }
-  if (options.refine < 0 || options.refine > 16)
-    throw InvalidInput("fill_holes: refine must be in [0, 16]");
-  if (mesh.has_normals() && mesh.N.rows() != mesh.V.rows()) {
-    throw InvalidInput("fill_holes: N must have one row per vertex");
-  }
-  if (mesh.has_colors() && mesh.C.rows() != mesh.V.rows()) {
-    throw InvalidInput("fill_holes: C must have one row per vertex");
-  }
-  const bool with_uvs = mesh.has_uvs();
-  if (with_uvs && (mesh.FUV.rows() != mesh.F.rows() || mesh.FUV.cols() != mesh.F.cols() ||
-                   mesh.UV.cols() != 2)) {
-    throw InvalidInput("fill_holes: UV must be #T by 2 and FUV shaped like F");
-  }
-
+  validate_fill_holes(mesh, options);
   Eigen::VectorXi face_of_triangle;
   const Eigen::MatrixXi T = triangulate(mesh.F, &face_of_triangle);
-  const Eigen::MatrixXd& V = mesh.V;
-  const Boundary boundary = find_boundary(V, T);
-
-  int longest = -1;
-  for (size_t l = 0; l < boundary.loops.size(); ++l) {
-    if (longest < 0 || boundary.loops[l].length > boundary.loops[longest].length) longest = int(l);
-  }
+  const Boundary boundary = find_boundary(mesh.V, T);
 
   FillHolesResult result;
-  std::vector<Eigen::Vector3d> new_points;
-  std::vector<Eigen::Vector3i> new_triangles;  // global vertex indices
-  std::vector<Eigen::RowVectorXd> new_colors;
-  std::vector<Eigen::RowVector2d> new_uvs;  // one per new face corner
-  const int base = static_cast<int>(V.rows());
-
-  std::vector<const Boundary::Loop*> holes;
-  for (size_t l = 0; l < boundary.loops.size(); ++l) {
-    const Boundary::Loop& loop = boundary.loops[l];
-    const Eigen::Index edges = static_cast<Eigen::Index>(loop.vertices.size());
-    if ((options.keep_longest_loop_open && int(l) == longest) || !loop.manifold ||
-        edges > options.max_hole_edges || edges < 3) {
-      ++result.loops_left_open;
-      continue;
-    }
-    holes.push_back(&loop);
-  }
+  const std::vector<const Boundary::Loop*> holes =
+      holes_to_fill(boundary, options, result.loops_left_open);
   std::vector<std::optional<Patch>> patches(holes.size());
   parallel_for(
       static_cast<std::ptrdiff_t>(holes.size()),
@@ -585,55 +730,17 @@ FillHolesResult fill_holes(const Mesh& mesh, const FillHolesOptions& options) {
       2);
 
   // Patches in loop order: new vertices appended, loop vertices keep their indices.
+  Additions added;
+  const int base = static_cast<int>(mesh.V.rows());
   for (size_t h = 0; h < holes.size(); ++h) {
     if (!patches[h]) {
       ++result.loops_left_open;
       continue;
     }
-    const Patch& patch = *patches[h];
-    const std::vector<int>& loop_vertices = holes[h]->vertices;
-    const int n = static_cast<int>(loop_vertices.size());
-    const int first_new = base + static_cast<int>(new_points.size());
-    auto global = [&](int k) { return k < n ? loop_vertices[static_cast<size_t>(k)] : first_new + (k - n); };
-    for (const Eigen::Vector3i& t : patch.triangles) new_triangles.emplace_back(global(t(0)), global(t(1)), global(t(2)));
-    new_uvs.insert(new_uvs.end(), patch.corner_uvs.begin(), patch.corner_uvs.end());
-    for (Eigen::Index k = 0; k < patch.X.rows(); ++k) {
-      new_points.push_back(patch.X.row(k).transpose());
-      if (mesh.has_colors()) new_colors.push_back(patch.colors.row(k));
-    }
-    result.filled.push_back(patch.filled);
+    add_patch(*patches[h], holes[h]->vertices, base, mesh.has_colors(), added);
+    result.filled.push_back(patches[h]->filled);
   }
-
-  Mesh& out = result.mesh;
-  out = mesh;
-  const Eigen::Index added_v = static_cast<Eigen::Index>(new_points.size());
-  const Eigen::Index added_f = static_cast<Eigen::Index>(new_triangles.size());
-  out.V.conservativeResize(V.rows() + added_v, 3);
-  for (Eigen::Index k = 0; k < added_v; ++k) out.V.row(V.rows() + k) = new_points[k].transpose();
-  out.F.conservativeResize(mesh.F.rows() + added_f, mesh.F.cols());
-  for (Eigen::Index k = 0; k < added_f; ++k) {
-    out.F.row(mesh.F.rows() + k).head<3>() = new_triangles[k].transpose();
-    if (mesh.F.cols() == 4) out.F(mesh.F.rows() + k, 3) = -1;
-  }
-  if (mesh.has_colors()) {
-    out.C.conservativeResize(out.V.rows(), mesh.C.cols());
-    for (Eigen::Index k = 0; k < added_v; ++k) out.C.row(V.rows() + k) = new_colors[k];
-  }
-  if (with_uvs) {
-    const Eigen::Index uv_base = mesh.UV.rows();
-    out.UV.conservativeResize(uv_base + Eigen::Index(new_uvs.size()), 2);
-    for (size_t k = 0; k < new_uvs.size(); ++k) out.UV.row(uv_base + Eigen::Index(k)) = new_uvs[k];
-    out.FUV.conservativeResize(out.F.rows(), mesh.FUV.cols());
-    for (Eigen::Index k = 0; k < added_f; ++k) {
-      for (int c = 0; c < 3; ++c) out.FUV(mesh.F.rows() + k, c) = int(uv_base + 3 * k + c);
-      if (mesh.FUV.cols() == 4) out.FUV(mesh.F.rows() + k, 3) = -1;
-    }
-  }
-  if (mesh.has_normals()) {
-    const Eigen::MatrixXd normals = vertex_normals(out.V, out.F);
-    out.N.conservativeResize(out.V.rows(), 3);
-    out.N.bottomRows(added_v) = normals.bottomRows(added_v);
-  }
+  result.mesh = with_additions(mesh, added);
   return result;
 }
 
