@@ -12,7 +12,7 @@
 //
 //   bench_fit [BENCH_DIR [REPO_DIR]] [--landmark-noise MM] [--save DIR] [--only LETTERS]
 //             [--breakdown] [--fine-fit-mm MM] [--nonrigid-end-mm MM] [--anchor-weight W]
-//             [--fine-fit-passes N] [--repeat N]
+//             [--fine-fit-passes N] [--repeat N] [--set NAME=VALUE ...]
 //
 // BENCH_DIR defaults to <repo>/../shared/bench, the repository to the parent of the
 // directory holding this program. --landmark-noise is the standard deviation of the
@@ -22,7 +22,9 @@
 // scan->result and the flips per template vertex group; --fine-fit-mm and
 // --nonrigid-end-mm override the fine fit's distance threshold and the non-rigid fit's
 // last distance threshold, --anchor-weight its anchor weight, --fine-fit-passes the number
-// of fine-fit passes. --repeat runs each fit N times (default 3) and reports the run of
+// of fine-fit passes; --set sets any field of head_recon::FitOptions by its path (e.g.
+// --set nonrigid_fit.anchor_weight=0.5, --set nonrigid_fit.stiffness=200,80,30; repeatable,
+// applied after the other flags; an unknown name lists the known ones). --repeat runs each fit N times (default 3) and reports the run of
 // median total time; the runs must give the same head. Each case also prints what its
 // truth allows: the key landmark of the truth farthest from the scan surface, among those
 // away from the scan's outer border (a result on the scan is at least that far from it) and the truth's own faces turned over against the
@@ -43,11 +45,13 @@
 #include <exception>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <numeric>
 #include <random>
 #include <set>
+#include <stdexcept>
 #include <string>
 #include <unistd.h>
 #include <utility>
@@ -433,6 +437,115 @@ struct Row {
 
 const char* verdict(bool met) { return met ? "met" : "MISSED"; }
 
+// --set NAME=VALUE: any scalar (or list) field of head_recon::FitOptions by its C++ path.
+void parse_value(const std::string& text, double& out) { out = std::stod(text); }
+void parse_value(const std::string& text, int& out) { out = std::stoi(text); }
+void parse_value(const std::string& text, long& out) { out = std::stol(text); }
+void parse_value(const std::string& text, bool& out) {
+  if (text == "true" || text == "1") out = true;
+  else if (text == "false" || text == "0") out = false;
+  else throw std::invalid_argument("expected true or false");
+}
+void parse_value(const std::string& text, std::vector<double>& out) {  // comma-separated
+  out.clear();
+  std::size_t begin = 0;
+  while (begin <= text.size()) {
+    const std::size_t end = std::min(text.find(',', begin), text.size());
+    out.push_back(std::stod(text.substr(begin, end - begin)));
+    begin = end + 1;
+  }
+}
+
+using Setter = std::function<void(head_recon::FitOptions&, const std::string&)>;
+
+template <typename T>
+std::pair<std::string, Setter> field(const std::string& name, T head_recon::FitOptions::*member) {
+  return {name, [member](head_recon::FitOptions& o, const std::string& v) { parse_value(v, o.*member); }};
+}
+
+template <typename Group, typename T>
+std::pair<std::string, Setter> field(const std::string& name, Group head_recon::FitOptions::*group, T Group::*member) {
+  return {name, [group, member](head_recon::FitOptions& o, const std::string& v) { parse_value(v, (o.*group).*member); }};
+}
+
+const std::map<std::string, Setter>& fit_option_fields() {
+  using O = head_recon::FitOptions;
+  using head_recon::BackprojectOptions, head_recon::CloudCropOptions, head_recon::FillHolesOptions,
+      head_recon::FineFitOptions, head_recon::NonrigidFitOptions, head_recon::PinOptions, head_recon::ReconstructOptions,
+      head_recon::RegisterOptions, head_recon::RegistrationChecks, head_recon::RepairOptions,
+      head_recon::SeamSmoothingOptions, head_recon::SubdivideOptions;
+  static const std::map<std::string, Setter> fields = {
+      field("subdivide.levels", &O::subdivide, &SubdivideOptions::levels),
+      field("nonrigid", &O::nonrigid),
+      field("fine_fit_passes", &O::fine_fit_passes),
+      field("pin_key_points", &O::pin_key_points),
+      field("back_of_head_proportion", &O::back_of_head_proportion),
+      field("registration.allow_scale", &O::registration, &RegisterOptions::allow_scale),
+      field("registration.collinear_tolerance", &O::registration, &RegisterOptions::collinear_tolerance),
+      field("registration_checks.max_rms_fraction", &O::registration_checks, &RegistrationChecks::max_rms_fraction),
+      field("registration_checks.units_factor", &O::registration_checks, &RegistrationChecks::units_factor),
+      field("registration_checks.head_size_factor", &O::registration_checks, &RegistrationChecks::head_size_factor),
+      field("registration_checks.max_landmark_distance", &O::registration_checks,
+            &RegistrationChecks::max_landmark_distance),
+      field("fill_holes.max_hole_edges", &O::fill_holes, &FillHolesOptions::max_hole_edges),
+      field("fill_holes.keep_longest_loop_open", &O::fill_holes, &FillHolesOptions::keep_longest_loop_open),
+      field("fill_holes.fair", &O::fill_holes, &FillHolesOptions::fair),
+      field("fill_holes.refine", &O::fill_holes, &FillHolesOptions::refine),
+      field("cloud_crop.margin", &O::cloud_crop, &CloudCropOptions::margin),
+      field("cloud_crop.min_points", &O::cloud_crop, &CloudCropOptions::min_points),
+      field("reconstruct.depth", &O::reconstruct, &ReconstructOptions::depth),
+      field("reconstruct.target_resolution", &O::reconstruct, &ReconstructOptions::target_resolution),
+      field("reconstruct.max_depth", &O::reconstruct, &ReconstructOptions::max_depth),
+      field("reconstruct.density_trim_quantile", &O::reconstruct, &ReconstructOptions::density_trim_quantile),
+      field("reconstruct.trim_distance", &O::reconstruct, &ReconstructOptions::trim_distance),
+      field("reconstruct.merge_fraction", &O::reconstruct, &ReconstructOptions::merge_fraction),
+      field("reconstruct.min_component_fraction", &O::reconstruct, &ReconstructOptions::min_component_fraction),
+      field("reconstruct.normal_neighbours", &O::reconstruct, &ReconstructOptions::normal_neighbours),
+      field("reconstruct.threads", &O::reconstruct, &ReconstructOptions::threads),
+      field("backproject.max_distance", &O::backproject, &BackprojectOptions::max_distance),
+      field("nonrigid_fit.stiffness", &O::nonrigid_fit, &NonrigidFitOptions::stiffness),
+      field("nonrigid_fit.iterations_per_step", &O::nonrigid_fit, &NonrigidFitOptions::iterations_per_step),
+      field("nonrigid_fit.max_distance_start", &O::nonrigid_fit, &NonrigidFitOptions::max_distance_start),
+      field("nonrigid_fit.max_distance_end", &O::nonrigid_fit, &NonrigidFitOptions::max_distance_end),
+      field("nonrigid_fit.max_normal_angle_deg", &O::nonrigid_fit, &NonrigidFitOptions::max_normal_angle_deg),
+      field("nonrigid_fit.constraint_weight", &O::nonrigid_fit, &NonrigidFitOptions::constraint_weight),
+      field("nonrigid_fit.anchor_weight", &O::nonrigid_fit, &NonrigidFitOptions::anchor_weight),
+      field("fine_fit.max_distance", &O::fine_fit, &FineFitOptions::max_distance),
+      field("fine_fit.max_normal_angle_deg", &O::fine_fit, &FineFitOptions::max_normal_angle_deg),
+      field("fine_fit.smoothing_iterations", &O::fine_fit, &FineFitOptions::smoothing_iterations),
+      field("pin.max_distance", &O::pin, &PinOptions::max_distance),
+      field("pin.on_border_distance", &O::pin, &PinOptions::on_border_distance),
+      field("seam_carry.rings", &O::seam_carry, &SeamSmoothingOptions::rings),
+      field("seam_carry.iterations", &O::seam_carry, &SeamSmoothingOptions::iterations),
+      field("seam_carry.max_centres", &O::seam_carry, &SeamSmoothingOptions::max_centres),
+      field("seam_smoothing.rings", &O::seam_smoothing, &SeamSmoothingOptions::rings),
+      field("seam_smoothing.iterations", &O::seam_smoothing, &SeamSmoothingOptions::iterations),
+      field("seam_smoothing.max_centres", &O::seam_smoothing, &SeamSmoothingOptions::max_centres),
+      field("repair.max_iterations", &O::repair, &RepairOptions::max_iterations),
+      field("repair.rings", &O::repair, &RepairOptions::rings),
+      field("repair.step", &O::repair, &RepairOptions::step),
+  };
+  return fields;
+}
+
+// Applies one NAME=VALUE of --set; throws std::invalid_argument naming the fields it knows.
+void set_fit_option(head_recon::FitOptions& options, const std::string& assignment) {
+  const std::size_t eq = assignment.find('=');
+  const std::string name = assignment.substr(0, eq);
+  const auto& fields = fit_option_fields();
+  const auto it = fields.find(name);
+  if (eq == std::string::npos || it == fields.end()) {
+    std::string known;
+    for (const auto& [n, setter] : fields) known += " " + n;
+    throw std::invalid_argument("--set " + assignment + ": expected NAME=VALUE with NAME one of" + known);
+  }
+  try {
+    it->second(options, assignment.substr(eq + 1));
+  } catch (const std::exception& e) {
+    throw std::invalid_argument("--set " + assignment + ": not a value for " + name + " (" + e.what() + ")");
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -444,6 +557,7 @@ int main(int argc, char** argv) {
   double anchor_weight = -1;                     // negative: the pipeline's default
   int fine_fit_passes = 0;                       // 0: the pipeline's default
   int repeat = 3;
+  std::vector<std::string> assignments;  // --set NAME=VALUE, applied in order after the flags above
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--landmark-noise" && i + 1 < argc) landmark_noise_mm = std::atof(argv[++i]);
@@ -455,6 +569,7 @@ int main(int argc, char** argv) {
     else if (a == "--anchor-weight" && i + 1 < argc) anchor_weight = std::atof(argv[++i]);
     else if (a == "--fine-fit-passes" && i + 1 < argc) fine_fit_passes = std::atoi(argv[++i]);
     else if (a == "--repeat" && i + 1 < argc) repeat = std::max(1, std::atoi(argv[++i]));
+    else if (a == "--set" && i + 1 < argc) assignments.push_back(argv[++i]);
     else positional.push_back(a);
   }
   const fs::path exe = fs::canonical("/proc/self/exe");
@@ -470,14 +585,14 @@ int main(int argc, char** argv) {
     const Ict ict = load_ict(ict_dir);
 
     head_recon::FitOptions options;
-    options.subdivision_levels = 1;
-    options.reconstruction_threads = 1;
-    if (fine_fit_mm > 0) options.max_fit_distance = fine_fit_mm * 0.001;
-    if (nonrigid_end_mm > 0) options.nonrigid_options.max_distance_end = nonrigid_end_mm * 0.001;
-    if (anchor_weight >= 0) options.nonrigid_options.anchor_weight = anchor_weight;
+    options.subdivide.levels = 1;
+    options.reconstruct.threads = 1;
+    if (fine_fit_mm > 0) options.fine_fit.max_distance = fine_fit_mm * 0.001;
+    if (nonrigid_end_mm > 0) options.nonrigid_fit.max_distance_end = nonrigid_end_mm * 0.001;
+    if (anchor_weight >= 0) options.nonrigid_fit.anchor_weight = anchor_weight;
     if (fine_fit_passes > 0) options.fine_fit_passes = fine_fit_passes;
-    head_recon::SubdivideOptions so;
-    so.levels = options.subdivision_levels;
+    for (const std::string& assignment : assignments) set_fit_option(options, assignment);
+    const head_recon::SubdivideOptions so = options.subdivide;
     Eigen::VectorXi facial_mask = Eigen::VectorXi::Zero(t.mesh.V.rows());
     for (const char* group : {"face", "upper_lip", "lower_lip", "eyelids"}) {
       auto it = t.vertex_groups.find(group);
@@ -503,7 +618,7 @@ int main(int argc, char** argv) {
     std::printf("bench_fit: ICT Face Model from %s; template %s (%lld vertices); subdivision %d; %u threads (load average %.1f); "
                 "landmark placement noise %.2f mm per axis; scan noise 0.1 mm along the normal\n\n",
                 ict_dir.string().c_str(), t.json_path.c_str(), static_cast<long long>(t.mesh.V.rows()),
-                options.subdivision_levels, head_recon::worker_count(), load[0], landmark_noise_mm);
+                options.subdivide.levels, head_recon::worker_count(), load[0], landmark_noise_mm);
 
     const std::vector<Case> cases = {
         {"A id000 neutral", {{"identity000", 1.0}}, 11, 0, false},

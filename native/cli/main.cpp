@@ -368,15 +368,15 @@ int cmd_fit(const std::vector<std::string>& argv) {
   head_recon::FitOptions options;
   if (args.values.count("subdiv")) {
     try {
-      options.subdivision_levels = std::stoi(args.values.at("subdiv"));
+      options.subdivide.levels = std::stoi(args.values.at("subdiv"));
     } catch (const std::exception&) {
       throw InvalidInput("--subdiv must be a whole number, got '" + args.values.at("subdiv") + "'");
     }
   }
   if (args.values.count("mode")) {
     const std::string& mode = args.values.at("mode");
-    if (mode == "normal") options.mode = head_recon::ProjectionMode::normal;
-    else if (mode == "cylindrical") options.mode = head_recon::ProjectionMode::cylindrical;
+    if (mode == "normal") options.fine_fit.mode = head_recon::ProjectionMode::normal;
+    else if (mode == "cylindrical") options.fine_fit.mode = head_recon::ProjectionMode::cylindrical;
     else throw InvalidInput("--mode must be normal or cylindrical, got '" + mode + "'");
   }
   options.output_in_scan_frame = !args.flag("generic-frame");

@@ -9,9 +9,9 @@ HEAD_RECON_BINDINGS(pipeline) {
   using namespace head_recon;
   py::dict defaults;
   const FitOptions d;
-  defaults["subdivision_levels"] = d.subdivision_levels;
-  defaults["mode"] = d.mode == ProjectionMode::normal ? "normal" : "cylindrical";
-  defaults["max_fit_distance"] = d.max_fit_distance;
+  defaults["subdivision_levels"] = d.subdivide.levels;
+  defaults["mode"] = d.fine_fit.mode == ProjectionMode::normal ? "normal" : "cylindrical";
+  defaults["max_fit_distance"] = d.fine_fit.max_distance;
   defaults["back_of_head_proportion"] = d.back_of_head_proportion;
   defaults["fine_fit_passes"] = d.fine_fit_passes;
   defaults["pin_key_points"] = d.pin_key_points;
@@ -22,15 +22,15 @@ HEAD_RECON_BINDINGS(pipeline) {
          const std::string& mode, double max_fit_distance, bool output_in_scan_frame, py::object progress,
          double back_of_head_proportion, int fine_fit_passes, bool pin_key_points) {
         FitOptions options;
-        options.subdivision_levels = subdivision_levels;
+        options.subdivide.levels = subdivision_levels;
         if (mode == "normal") {
-          options.mode = ProjectionMode::normal;
+          options.fine_fit.mode = ProjectionMode::normal;
         } else if (mode == "cylindrical") {
-          options.mode = ProjectionMode::cylindrical;
+          options.fine_fit.mode = ProjectionMode::cylindrical;
         } else {
           throw InvalidInput("fit_head: mode must be 'normal' or 'cylindrical', got '" + mode + "'");
         }
-        options.max_fit_distance = max_fit_distance;
+        options.fine_fit.max_distance = max_fit_distance;
         options.output_in_scan_frame = output_in_scan_frame;
         options.back_of_head_proportion = back_of_head_proportion;
         options.fine_fit_passes = fine_fit_passes;
@@ -66,7 +66,7 @@ HEAD_RECON_BINDINGS(pipeline) {
         return py::make_tuple(std::move(fit.mesh), fit.fitted, report);
       },
       py::arg("scan"), py::arg("landmarks"), py::arg("template"), py::arg("subdivision_levels") = 1,
-      py::arg("mode") = "normal", py::arg("max_fit_distance") = FitOptions{}.max_fit_distance,
+      py::arg("mode") = "normal", py::arg("max_fit_distance") = FitOptions{}.fine_fit.max_distance,
       py::arg("output_in_scan_frame") = true, py::arg("progress") = py::none(),
       py::arg("back_of_head_proportion") = FitOptions{}.back_of_head_proportion,
       py::arg("fine_fit_passes") = FitOptions{}.fine_fit_passes,

@@ -85,7 +85,7 @@ TEST(Pipeline, LaterFineFitPassesReachVerticesTheFirstLeft) {
   // 0.3-1 mm off) leaves unmoved vertices between fitted ones, as the 2 mm threshold does
   // under the nose and chin of real scans.
   FitOptions one;
-  one.max_fit_distance = 0.0004;
+  one.fine_fit.max_distance = 0.0004;
   one.fine_fit_passes = 1;
   const FitResult first = fit_head(c.scan, c.landmarks, t, one);
   FitOptions four = one;

@@ -1,0 +1,319 @@
+#pragma once
+// The fit as steps (DESIGN.md pipeline): the options of every stage, the state the steps
+// hand on, and one function per step. fit_head (pipeline.h) runs the steps in the order
+// they are declared here; each can also be run alone on a state the previous steps (or a
+// test) built. Each stage's own header documents its method.
+
+#include <Eigen/Core>
+#include <functional>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "head_recon/feature_points.h"
+#include "head_recon/fine_fit.h"
+#include "head_recon/head_template.h"
+#include "head_recon/landmarks.h"
+#include "head_recon/mesh.h"
+#include "head_recon/nonrigid_fit.h"
+#include "head_recon/reconstruct.h"
+#include "head_recon/registration.h"
+#include "head_recon/repair.h"
+#include "head_recon/scan_surface.h"
+#include "head_recon/seam_smoothing.h"
+#include "head_recon/subdivision.h"
+
+namespace head_recon {
+
+/// What register_landmarks accepts as a registration of the scan on the template.
+struct RegistrationChecks {
+  /// The registration's RMS residual may be at most this fraction of the face's size (the
+  /// bounding-box diagonal of the template's registration landmarks); more means the
+  /// landmarks do not match the template's layout (wrong order or names). > 0.
+  double max_rms_fraction = 0.25;
+  /// Stated units (Landmarks::units) must give a head within this factor of the template's
+  /// size; beyond it the stated units are not the data's (mm vs m is 1000). >= 1.
+  double units_factor = 3.0;
+  /// The registered scan's bounding-box diagonal must be within this factor of the
+  /// template's, else the scan and the landmarks are in different units or frames. >= 1.
+  double head_size_factor = 20.0;
+  /// Farthest a registration landmark may be from the scan surface once registered
+  /// (template units: 1 cm); place_feature_points names one beyond it. > 0.
+  double max_landmark_distance = 0.01;
+};
+
+/// Which points of a point cloud prepare_surface reconstructs.
+struct CloudCropOptions {
+  /// The points within this margin of the bounding box of the template's facial region,
+  /// registered on the landmarks, are reconstructed (template units: 2 cm; the non-rigid
+  /// fit matches within 12 mm at most). >= 0.
+  double margin = 0.02;
+  /// Fewer points there than this is an error: the landmarks are not on the cloud. >= 100
+  /// (reconstruct_surface's own minimum).
+  Eigen::Index min_points = 100;
+};
+
+/// Where pin_key_points puts the vertices of the given facial key points.
+struct PinOptions {
+  /// Farthest the landmark's closest scan point may be for its vertex to be put there
+  /// (template units: 5 mm). >= 0.
+  double max_distance = 0.005;
+  /// ... and when that point is on the scan's border (a hole's rim, the crop), only when
+  /// within this (1 mm): a landmark on the rim (a nose wing by a nostril hole) is there,
+  /// one over the hole is not. >= 0.
+  double on_border_distance = 0.001;
+};
+
+struct FitOptions {
+  // --- What the fit does.
+  /// Catmull-Clark (quads) or Loop levels of the result, 0 to 3 here; the template and
+  /// the rough fit are subdivided alike.
+  SubdivideOptions subdivide;
+  /// Non-rigid closest-point fit of the rough-fitted template's facial vertices, before
+  /// the subdivision (nonrigid_fit.h); false skips it (the fine fit then starts from the
+  /// subdivided rough fit).
+  bool nonrigid = true;
+  /// Fine fit passes (>= 1). Each pass after the first carries the facial vertices still
+  /// unmoved by the seam's displacement field (seam_carry; along with their fitted
+  /// neighbours, often to within fine_fit.max_distance of the scan) and projects them from
+  /// there; one seam smoothing (seam_smoothing) of the union of the passes' vertices
+  /// follows the last pass. Passes stop early when one moves no vertex.
+  int fine_fit_passes = 4;
+  /// The vertices of the facial key points the landmarks give go to the landmark's
+  /// closest point on the scan after the first fine-fit pass (within the limits of pin),
+  /// instead of where the projection along their normal put them.
+  bool pin_key_points = true;
+  double back_of_head_proportion = 1.0;  ///< side-view proportion for the 10 back points
+  bool output_in_scan_frame = true;      ///< false: leave the result in generic space
+  /// Called after each stage with the stage's name and the fraction of the fit done, in
+  /// (0, 1]. Returning false stops the fit, which then throws Cancelled. May be empty.
+  /// Called on the thread that runs fit_head.
+  std::function<bool(const std::string& stage, double fraction)> progress;
+
+  // --- Every stage's own options, as the fit uses them.
+  RegisterOptions registration;  ///< scan -> template similarity from the landmarks
+  RegistrationChecks registration_checks;
+  /// A mesh scan's holes; boundary loops of more than max_hole_edges stay open.
+  FillHolesOptions fill_holes;
+  CloudCropOptions cloud_crop;
+  /// A point cloud's surface. target_resolution 0 (the default) gives the median facial
+  /// edge of the fitted mesh in the scan's units (Poisson cells as fine as the fitted
+  /// face's edges, and no finer: the fit cannot show detail its own vertices do not
+  /// sample); threads 1 by default.
+  ReconstructOptions reconstruct = [] {
+    ReconstructOptions o;
+    o.threads = 1;
+    return o;
+  }();
+  /// The facial non-key feature points onto the scan along the front view; a hit farther
+  /// than max_distance (2 cm) from the derived point is a miss.
+  BackprojectOptions backproject = [] {
+    BackprojectOptions o;
+    o.max_distance = 0.02;
+    return o;
+  }();
+  /// The non-rigid fit (used when nonrigid is true).
+  NonrigidFitOptions nonrigid_fit;
+  /// Every fine-fit pass. mode is the projection; max_distance (template units, metres)
+  /// 2 mm: a vertex farther than this from the scan along its ray stays where the
+  /// non-rigid fit put it (the non-rigid fit leaves the face within a fraction of a
+  /// millimetre of the scan, so the projection only closes the last millimetre; a larger
+  /// threshold lets rays reach across holes). rejected_triangles is set by the fit (the
+  /// scan boundary's triangles: never onto a hole's rim or the crop border).
+  FineFitOptions fine_fit = [] {
+    FineFitOptions o;
+    o.max_distance = 0.002;
+    return o;
+  }();
+  PinOptions pin;  ///< used when pin_key_points is true
+  /// The field that carries the facial vertices not yet fitted between fine-fit passes:
+  /// only they are evaluated, so the dense solve dominates, and a subsample of the border
+  /// (max_centres 400 of some 700) carries them as well; no rings are relaxed. followers
+  /// is set by the fit (the facial vertices still unmoved).
+  SeamSmoothingOptions seam_carry = [] {
+    SeamSmoothingOptions o;
+    o.rings = 0;
+    o.max_centres = 400;
+    return o;
+  }();
+  /// The last smoothing of the whole seam, from the positions before the fine fit.
+  SeamSmoothingOptions seam_smoothing;
+  /// Both repair passes. locked and intersections are set by the fit (the lip contours and
+  /// pinned key points, and the eyelids in the second pass).
+  RepairOptions repair;
+};
+
+/// Throws InvalidInput naming the field when options are out of the ranges FitOptions
+/// documents (the stages check their own options when they run).
+void check_fit_options(const FitOptions& options);
+
+struct StageTime {
+  std::string stage;
+  double seconds = 0;
+};
+
+struct FitReport {
+  std::vector<StageTime> seconds;  ///< per stage, in order
+  Eigen::Index scan_vertices = 0, scan_faces = 0;
+  bool scan_was_point_cloud = false;
+  Eigen::Index holes_filled = 0;
+  /// Point clouds: the points reconstructed, those within cloud_crop.margin of the
+  /// template's facial region once registered on the landmarks.
+  Eigen::Index cloud_points_used = 0;
+  Similarity scan_to_generic;  ///< registration of the scan onto the template
+  double registration_rms = 0;  ///< in generic units
+  std::vector<std::string> estimated_key_points;
+  Eigen::Index feature_points_on_scan = 0;  ///< back-projected hits
+  /// Non-rigid fit: facial vertices matched to the scan in its last round, and the pairs
+  /// rejected there (closest point on the scan's boundary, normals disagreeing, too far).
+  Eigen::Index nonrigid_matched = 0, nonrigid_rejected_boundary = 0, nonrigid_rejected_normal = 0,
+               nonrigid_rejected_far = 0;
+  /// Fine fit: facial vertices moved over all passes (and pinned); of those left, the ones
+  /// whose line met no scan triangle or met it too far away (last pass).
+  Eigen::Index fine_fit_moved = 0, fine_fit_no_hit = 0, fine_fit_too_far = 0;
+  /// Facial key points whose vertex was put at the landmark's closest scan point.
+  Eigen::Index key_points_pinned = 0;
+  Eigen::Index intersections_before_repair = 0, intersections = 0;
+  /// Faces turned by more than 90 degrees from the subdivided generic, before and after
+  /// the repair (a shut eye's lid may stay turned: the repair leaves the eyelids alone).
+  Eigen::Index flipped_before_repair = 0, flipped = 0;
+  /// Distances in the output frame's units: scan -> result over the scan's vertices,
+  /// result -> scan over the result's fitted (facial) vertices.
+  double scan_to_result_mean = 0, scan_to_result_p95 = 0, scan_to_result_max = 0;
+  double result_to_scan_mean = 0, result_to_scan_p95 = 0, result_to_scan_max = 0;
+  /// Per key landmark: distance between the given landmark and the result's vertex of
+  /// that feature point (output units).
+  std::vector<std::pair<std::string, double>> landmark_residuals;
+  bool topology_identical = false;  ///< faces equal the subdivided template's
+  Eigen::Index result_vertices = 0, result_faces = 0;
+  double total_seconds = 0;
+};
+
+/// What the steps hand on. Each field is written by the step named with it and read by
+/// the later ones; a step throws InvalidInput when a field it reads is missing.
+struct FitState {
+  // register_landmarks
+  Landmarks given;      ///< the caller's landmarks, in the scan's frame
+  Landmarks completed;  ///< given plus the estimated key points, in the scan's frame
+  std::vector<std::string> registration_landmarks;  ///< the template's ones given, in order
+  RegisterResult registration;                      ///< scan -> template
+
+  // prepare_surface: the surface fitted (holes filled, or a cloud's face reconstructed),
+  // in the scan's frame; then place_scan moves it into the template's frame.
+  Mesh scan;
+  /// #V of the template: 1 for its facial vertices (face, lips, eyelids). Found where
+  /// first needed: prepare_surface for a cloud, else fit_nonrigid.
+  Eigen::VectorXi facial;
+
+  // place_scan
+  Landmarks key;  ///< completed, in the template's frame
+  std::shared_ptr<const ScanSurface> surface;  ///< over scan (template frame)
+  ScanBoundary boundary;                       ///< of surface
+
+  // place_feature_points
+  Eigen::MatrixXd targets;  ///< #points by 3, row i for t.points[i]: where each goes
+  std::vector<int> on_scan;  ///< indices into t.points whose target is on the scan
+
+  // fit_rough, fit_nonrigid: the template's topology.
+  Mesh rough;
+
+  // subdivide_fit: the rough (non-rigid) fit subdivided, labels 1 on the facial vertices.
+  SubdivisionResult subdivided;
+
+  // fit_fine, pin_key_points, smooth_fit_seam, repair_fit: #V of subdivided.mesh.
+  Eigen::MatrixXd V;      ///< #V by 3 fitted positions
+  Eigen::VectorXi moved;  ///< #V: 1 where the vertex was put on the scan
+  std::vector<int> pinned_vertices;  ///< the vertices pin_key_points put on the scan
+
+  /// The template subdivided alike (labels 1 on the eyelids): the flips' and the second
+  /// repair pass's reference and the result's topology. subdivide_generic builds it
+  /// (fit_head on a second thread); repair_fit builds it when empty.
+  SubdivisionResult generic;
+
+  // measure_fit
+  Mesh output;  ///< the result in the output frame, the subdivided template's topology
+
+  FitReport report;
+};
+
+/// The template subdivided as the fit's result is (FitOptions::subdivide), with its eyelids
+/// as labels: FitState::generic.
+SubdivisionResult subdivide_generic(const HeadTemplate& t, const SubdivideOptions& options);
+
+/// 1. Completes the key points the landmarks miss (complete_key_points), registers the
+/// scan on the template's registration landmarks (a similarity) and checks the
+/// registration: at least 3 registration landmarks; RMS within
+/// registration_checks.max_rms_fraction of the face; stated units (landmarks.units, a
+/// length unit m, cm, mm, in, ft or their long forms) giving a head within units_factor of
+/// the template's size (t.units); the registered scan within head_size_factor of the
+/// template's size. Writes given, completed, registration_landmarks, registration and the
+/// report's registration fields. Throws InvalidInput saying what to fix.
+void register_landmarks(FitState& state, const Mesh& scan, const Landmarks& landmarks, const HeadTemplate& t,
+                        const FitOptions& options);
+
+/// 2. The surface to fit, in the scan's frame: a mesh with its small holes filled
+/// (options.fill_holes), or a point cloud's points within cloud_crop.margin of the
+/// template's facial region (registered) reconstructed (options.reconstruct). Needs the
+/// registration. Writes scan, the report's scan counts, holes_filled and
+/// cloud_points_used (and facial for a cloud). Throws InvalidInput for a cloud with fewer
+/// than cloud_crop.min_points there, or what the stage throws.
+void prepare_surface(FitState& state, const Mesh& scan, const HeadTemplate& t, const FitOptions& options);
+
+/// 3. Moves the prepared scan (and its normals) and the completed landmarks into the
+/// template's frame and builds the scan's BVH and boundary. Writes scan, key, surface,
+/// boundary.
+void place_scan(FitState& state);
+
+/// 4. Feature points: checks the registration landmarks lie within
+/// registration_checks.max_landmark_distance of the scan (InvalidInput naming the first
+/// one that does not, or saying none does); derives the non-key points from the key ones
+/// (hand-placed non-key points are used as given) and back-projects the facial ones onto
+/// the scan along the front view (options.backproject). Writes targets, on_scan (the given
+/// key points, then the back-projected hits) and feature_points_on_scan.
+void place_feature_points(FitState& state, const HeadTemplate& t, const FitOptions& options);
+
+/// 5. Rough fit: the region-aware RBF (the lips ignore each other's feature points) from
+/// the template's feature points to their targets, and the back-of-head points
+/// (back_of_head_proportion) when the template has them. Writes rough.
+void fit_rough(FitState& state, const HeadTemplate& t, const FitOptions& options);
+
+/// 6. Non-rigid closest-point fit of rough's facial vertices onto the scan, the rest
+/// following through the stiffness term, the feature points on the scan held at their
+/// targets (options.nonrigid_fit); nothing when options.nonrigid is false. Writes rough,
+/// facial when empty, and the report's non-rigid counts.
+void fit_nonrigid(FitState& state, const HeadTemplate& t, const FitOptions& options);
+
+/// 7. Subdivides rough (options.subdivide), carrying the facial mask as labels. Writes
+/// subdivided (and facial when empty).
+void subdivide_fit(FitState& state, const HeadTemplate& t, const FitOptions& options);
+
+/// 8. The first fine-fit pass: the facial vertices of the subdivided fit onto the scan
+/// (options.fine_fit), never onto the scan boundary's triangles. Writes V, moved and the
+/// report's fine-fit counts.
+void fit_fine(FitState& state, const FitOptions& options);
+
+/// 9. The given facial key points' vertices (on_scan) go to the landmark's closest point on
+/// the scan, within options.pin; nothing when options.pin_key_points is false. Writes V,
+/// moved, pinned_vertices, key_points_pinned and fine_fit_moved.
+void pin_key_points(FitState& state, const HeadTemplate& t, const FitOptions& options);
+
+/// 10. The further fine-fit passes (fine_fit_passes - 1; each carries the facial vertices
+/// still unmoved by the seam's field, seam_carry, then projects them) and the smoothing of
+/// the whole seam (seam_smoothing). Writes V, moved and the report's fine-fit counts.
+void smooth_fit_seam(FitState& state, const FitOptions& options);
+
+/// 11. Repair without changing the topology; the lip contours and the pinned vertices stay
+/// put. First against the subdivided fit before the fine fit (only the fine fit's folds
+/// are smoothed), then, if intersections or flips remain, against the subdivided generic
+/// (whose layout is clean) with its eyelids left alone too (a shut eye turns its lid over).
+/// Writes V, generic when empty, and the report's intersections and flips.
+void repair_fit(FitState& state, const HeadTemplate& t, const FitOptions& options);
+
+/// 12. Measures in the template's frame, scaled into the output frame's units: scan ->
+/// result over the prepared scan's vertices, result -> scan over the moved vertices, the
+/// given landmarks' residuals, the topology. Writes output (the result in the output
+/// frame: the scan's when options.output_in_scan_frame) and the report's measures.
+void measure_fit(FitState& state, const HeadTemplate& t, const FitOptions& options);
+
+}  // namespace head_recon

@@ -1,0 +1,567 @@
+#include "head_recon/fit_steps.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstddef>
+#include <limits>
+#include <sstream>
+
+#include "head_recon/distance.h"
+#include "head_recon/exceptions.h"
+#include "head_recon/rbf.h"
+
+namespace head_recon {
+namespace {
+
+std::string mm(double metres) {
+  std::ostringstream s;
+  s.precision(3);
+  s << metres * 1000 << " mm";
+  return s.str();
+}
+
+/// "1000 times" style factor for a message.
+std::string times(double factor) {
+  std::ostringstream s;
+  if (factor < 10) {
+    s.precision(2);
+    s << factor;
+  } else {
+    s << std::llround(factor);
+  }
+  s << " times";
+  return s.str();
+}
+
+/// Throws InvalidInput("fit: <step> needs <what>; run <step before> first") unless ok.
+void require(bool ok, const char* step, const char* what) {
+  if (!ok) throw InvalidInput(std::string("fit: ") + step + " needs " + what + " (an earlier step writes it)");
+}
+
+/// Metres in one unit of a length unit's name (m, cm, mm, in, ft and their long forms,
+/// case-insensitive); 0 for a name it does not know.
+double metres_per_unit(std::string units) {
+  std::transform(units.begin(), units.end(), units.begin(),
+                 [](unsigned char c) { return std::tolower(c); });
+  const std::pair<double, std::vector<std::string>> known[] = {
+      {1.0, {"m", "metre", "metres", "meter", "meters"}},
+      {0.01, {"cm", "centimetre", "centimetres", "centimeter", "centimeters"}},
+      {0.001, {"mm", "millimetre", "millimetres", "millimeter", "millimeters"}},
+      {0.0254, {"in", "inch", "inches"}},
+      {0.3048, {"ft", "foot", "feet"}}};
+  for (const auto& [metres, names] : known)
+    if (std::find(names.begin(), names.end(), units) != names.end()) return metres;
+  return 0;
+}
+
+/// Checks the registration scale (scan units -> template units) against the units the
+/// landmark file states: a real head is within `factor` of the generic's size, so a
+/// factor beyond that means the stated units are not the data's (mm vs m is 1000).
+void check_stated_units(const Landmarks& landmarks, const HeadTemplate& t, double scale, double factor) {
+  if (landmarks.units.empty()) return;
+  const double stated = metres_per_unit(landmarks.units);
+  const std::string file = landmarks.source.empty() ? "the landmarks" : landmarks.source;
+  if (stated == 0)
+    throw InvalidInput("fit: " + file + ": unknown units '" + landmarks.units +
+                       "'; use m, cm, mm, in or ft, or leave 'units' out");
+  const double generic = metres_per_unit(t.units);
+  if (generic == 0) return;
+  // The face in metres if the data were in the stated units, relative to the generic's.
+  const double ratio = stated / (scale * generic);
+  if (ratio <= factor && ratio >= 1.0 / factor) return;
+  std::string guess;
+  double best = 0;
+  for (const char* u : {"m", "cm", "mm", "in"}) {
+    const double r = metres_per_unit(u) / (scale * generic);
+    const double closeness = std::min(r, 1 / r);
+    if (closeness > best) best = closeness, guess = u;
+  }
+  throw InvalidInput("fit: " + file + " says units '" + landmarks.units + "' but its face is " +
+                     times(ratio > 1 ? ratio : 1 / ratio) + (ratio > 1 ? " larger" : " smaller") +
+                     " than a head in " + landmarks.units + ": the scan and landmarks look like " +
+                     guess + "; correct 'units' or rescale them");
+}
+
+/// The scan registered on the landmarks must be of a head's size: `factor` off means the
+/// scan and the landmarks are in different units or frames. (A similarity scales every
+/// extent alike.)
+void check_head_size(const Mesh& scan, const HeadTemplate& t, double scale, double factor) {
+  const double head = (t.mesh.V.colwise().maxCoeff() - t.mesh.V.colwise().minCoeff()).norm();
+  const double extent = scale * (scan.V.colwise().maxCoeff() - scan.V.colwise().minCoeff()).norm();
+  const double ratio = extent / head;
+  if (ratio < 1.0 / factor || ratio > factor)
+    throw InvalidInput("fit: registered on the landmarks, the scan is " + times(ratio > 1 ? ratio : 1 / ratio) +
+                       (ratio > 1 ? " larger" : " smaller") +
+                       " than a head: the scan and the landmarks are in different units or frames");
+}
+
+/// The template's facial groups: the surface a front scan shows and the fit pulls onto it.
+constexpr const char* kFacialGroups[] = {"face", "upper_lip", "lower_lip", "eyelids"};
+
+bool is_facial(const std::string& region) {
+  return std::find(std::begin(kFacialGroups), std::end(kFacialGroups), region) != std::end(kFacialGroups);
+}
+
+/// 1 for the vertices of the template's vertex groups `groups` (those it has), else 0.
+template <std::size_t N>
+Eigen::VectorXi group_mask(const HeadTemplate& t, const char* const (&groups)[N]) {
+  Eigen::VectorXi mask = Eigen::VectorXi::Zero(t.mesh.V.rows());
+  for (const char* group : groups) {
+    const auto it = t.vertex_groups.find(group);
+    if (it == t.vertex_groups.end()) continue;
+    for (int v : it->second) mask[v] = 1;
+  }
+  return mask;
+}
+
+/// state.facial, found from the template's facial groups (face, lips, eyelids) when empty.
+const Eigen::VectorXi& facial_of(FitState& state, const HeadTemplate& t) {
+  if (state.facial.size() == 0) {
+    state.facial = group_mask(t, kFacialGroups);
+    if (state.facial.sum() == 0)
+      throw InvalidInput(t.json_path + ": vertex_groups has no 'face' group (the facial region to fit)");
+  }
+  return state.facial;
+}
+
+/// Median length of the edges between facial vertices of the template once subdivided
+/// `levels` times (each level halves an edge), in generic units.
+double facial_edge_length(const HeadTemplate& t, const Eigen::VectorXi& facial, int levels) {
+  std::vector<double> lengths;
+  const Eigen::MatrixXi& F = t.mesh.F;
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    const int n = face_size(F, f);
+    for (int k = 0; k < n; ++k) {
+      const int a = F(f, k), b = F(f, (k + 1) % n);
+      if (a < b && facial[a] && facial[b]) lengths.push_back((t.mesh.V.row(a) - t.mesh.V.row(b)).norm());
+    }
+  }
+  if (lengths.empty()) throw InvalidInput(t.json_path + ": the template's facial region has no edge");
+  std::nth_element(lengths.begin(), lengths.begin() + static_cast<std::ptrdiff_t>(lengths.size() / 2), lengths.end());
+  return std::ldexp(lengths[lengths.size() / 2], -levels);
+}
+
+/// Region label of every template vertex (thesis 3.6.3): lower lip 0, upper lip 1, else 2.
+Eigen::VectorXi lip_regions(const HeadTemplate& t) {
+  Eigen::VectorXi region = Eigen::VectorXi::Constant(t.mesh.V.rows(), kElsewhere);
+  for (int v : t.lips.region_lower) region[v] = kLowerLip;
+  for (int v : t.lips.region_upper) region[v] = kUpperLip;
+  return region;
+}
+
+/// The rows `rows` of M, in order.
+template <typename Ids>
+Eigen::MatrixXd select_rows(const Eigen::MatrixXd& M, const Ids& rows) {
+  Eigen::MatrixXd out(static_cast<Eigen::Index>(rows.size()), M.cols());
+  for (size_t i = 0; i < rows.size(); ++i) out.row(static_cast<Eigen::Index>(i)) = M.row(rows[i]);
+  return out;
+}
+
+/// The points of a cloud (scan frame) within options.margin of the bounding box of the
+/// template's facial region, registered on the landmarks: the octree spans them alone, so
+/// its cells are finer for the same depth. Throws InvalidInput for fewer than min_points.
+std::vector<Eigen::Index> cloud_at_face(const Mesh& cloud, const HeadTemplate& t, const Eigen::VectorXi& facial,
+                                        const Similarity& to_generic, const CloudCropOptions& options) {
+  Eigen::RowVector3d lo = Eigen::RowVector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  for (Eigen::Index v = 0; v < facial.size(); ++v)
+    if (facial[v]) {
+      lo = lo.cwiseMin(t.mesh.V.row(v));
+      hi = hi.cwiseMax(t.mesh.V.row(v));
+    }
+  lo.array() -= options.margin;
+  hi.array() += options.margin;
+  const Eigen::MatrixXd in_generic = to_generic.apply(cloud.V);
+  std::vector<Eigen::Index> used;
+  for (Eigen::Index i = 0; i < in_generic.rows(); ++i)
+    if ((in_generic.row(i).array() >= lo.array()).all() && (in_generic.row(i).array() <= hi.array()).all())
+      used.push_back(i);
+  if (static_cast<Eigen::Index>(used.size()) < options.min_points)
+    throw InvalidInput("fit: registered on the landmarks, " + std::to_string(used.size()) + " of the cloud's " +
+                       std::to_string(cloud.V.rows()) +
+                       " points lie at the face; the landmarks are not on this scan, or in another frame");
+  return used;
+}
+
+/// A point cloud's face reconstructed: the points cloud_at_face keeps, at the fitted face's
+/// resolution unless options.reconstruct gives one.
+Mesh reconstruct_face(FitState& state, const Mesh& cloud, const HeadTemplate& t, const FitOptions& options) {
+  const Eigen::VectorXi& facial = facial_of(state, t);
+  ReconstructOptions ro = options.reconstruct;
+  if (ro.target_resolution == 0)
+    ro.target_resolution =
+        facial_edge_length(t, facial, options.subdivide.levels) / state.registration.transform.scale;
+  const std::vector<Eigen::Index> used =
+      cloud_at_face(cloud, t, facial, state.registration.transform, options.cloud_crop);
+  const Eigen::MatrixXd points = select_rows(cloud.V, used);
+  const Eigen::MatrixXd normals = cloud.has_normals() ? select_rows(cloud.N, used) : Eigen::MatrixXd(0, 3);
+  state.report.cloud_points_used = points.rows();
+  return reconstruct_surface(points, normals, ro).mesh;
+}
+
+/// Throws InvalidInput unless every registration landmark (template frame) is within
+/// max_distance of the scan: naming the first that is not, or saying none is.
+void check_landmarks_on_scan(const FitState& state, double max_distance) {
+  const std::vector<std::string>& used = state.registration_landmarks;
+  Eigen::MatrixXd on_face(static_cast<Eigen::Index>(used.size()), 3);
+  for (size_t i = 0; i < used.size(); ++i)
+    on_face.row(static_cast<Eigen::Index>(i)) = state.key.points.at(used[i]).transpose();
+  const ClosestPoints near = state.surface->closest_points(on_face);
+  if (near.distances.minCoeff() > max_distance)
+    throw InvalidInput("fit: none of the " + std::to_string(used.size()) +
+                       " registration landmarks is on the scan (the nearest is " + mm(near.distances.minCoeff()) +
+                       " off after registration): place them on the face, in the scan's frame; a scan with "
+                       "no surface in front of the face cannot be fitted");
+  for (size_t i = 0; i < used.size(); ++i)
+    if (near.distances[static_cast<Eigen::Index>(i)] > max_distance)
+      throw InvalidInput("fit: landmark '" + used[i] + "' is " + mm(near.distances[static_cast<Eigen::Index>(i)]) +
+                         " from the scan surface after registration; place it on the face");
+}
+
+/// Every feature point's target from the key points (template frame): the non-key ones
+/// derived by the two-point affine maps, or as given when placed by hand.
+Eigen::MatrixXd derived_targets(const HeadTemplate& t, const Landmarks& key) {
+  Eigen::MatrixXd targets = derive_feature_points(t, key);
+  for (const FeaturePoint& p : t.points) {
+    if (p.key) continue;
+    const auto given = key.points.find(p.name);
+    if (given != key.points.end()) targets.row(p.index) = given->second.transpose();
+  }
+  return targets;
+}
+
+/// The RBF's centres (the template's feature points, then its back-of-head points), their
+/// displacements to the targets and their lip regions.
+struct RoughFitCentres {
+  Eigen::MatrixXd centres, displacements;
+  Eigen::VectorXi regions;
+};
+
+RoughFitCentres rough_fit_centres(const FitState& state, const HeadTemplate& t, const Eigen::VectorXi& vertex_region,
+                                  double back_of_head_proportion) {
+  RoughFitCentres c;
+  c.centres = t.positions();
+  c.displacements = state.targets - c.centres;
+  c.regions.resize(c.centres.rows());
+  for (const FeaturePoint& p : t.points) c.regions[p.index] = vertex_region[p.vertex];
+  if (t.back_points.empty()) return c;
+  const Eigen::MatrixXd back = back_of_head_points(t, state.targets, back_of_head_proportion);
+  const Eigen::Index m = c.centres.rows();
+  c.centres.conservativeResize(m + back.rows(), 3);
+  c.displacements.conservativeResize(m + back.rows(), 3);
+  c.regions.conservativeResize(m + back.rows());
+  for (Eigen::Index i = 0; i < back.rows(); ++i) {
+    c.centres.row(m + i) = t.back_points[static_cast<size_t>(i)].position.transpose();
+    c.displacements.row(m + i) = back.row(i) - c.centres.row(m + i);
+    c.regions[m + i] = kElsewhere;
+  }
+  return c;
+}
+
+/// The fine fit's options for the state's scan: never onto its boundary's triangles.
+FineFitOptions fine_fit_options(const FitState& state, const FitOptions& options) {
+  FineFitOptions ff = options.fine_fit;
+  ff.rejected_triangles = state.boundary.triangles;
+  return ff;
+}
+
+/// The seam exists while some, not all, vertices are on the scan.
+bool has_seam(const FitState& state) {
+  return state.report.fine_fit_moved > 0 && state.report.fine_fit_moved < state.subdivided.mesh.V.rows();
+}
+
+/// One further fine-fit pass: the facial vertices still unmoved carried by the seam's
+/// field, then projected; the ones it moves join state.V and state.moved. Returns the
+/// number moved (0 when none is left to move).
+Eigen::Index carry_and_refit(FitState& state, const FitOptions& options, const FineFitOptions& ff) {
+  const Mesh& fitted = state.subdivided.mesh;
+  SeamSmoothingOptions carry = options.seam_carry;
+  carry.followers = (state.subdivided.labels.array() == 1 && state.moved.array() == 0).cast<int>();
+  if (carry.followers.sum() == 0) return 0;
+  Mesh carried;
+  carried.V = smooth_seam(fitted.F, fitted.V, state.V, state.moved, carry).V;
+  carried.F = fitted.F;
+  const FineFitResult more = fine_fit(carried, carry.followers, *state.surface, ff);
+  state.report.fine_fit_no_hit = more.n_no_hit;
+  state.report.fine_fit_too_far = more.n_too_far;
+  for (Eigen::Index v = 0; v < state.moved.size(); ++v)
+    if (more.moved[v]) {
+      state.moved[v] = 1;
+      state.V.row(v) = more.V.row(v);
+    }
+  state.report.fine_fit_moved += more.n_moved;
+  return more.n_moved;
+}
+
+/// The vertices the repair must not move: the lip contours (mouth open) and the pinned key
+/// points.
+Eigen::VectorXi repair_locks(const FitState& state, const HeadTemplate& t) {
+  Eigen::VectorXi locked = Eigen::VectorXi::Zero(state.V.rows());
+  for (int v : t.lips.contour_upper) locked[v] = 1;
+  for (int v : t.lips.contour_lower) locked[v] = 1;
+  for (int v : state.pinned_vertices) locked[v] = 1;
+  return locked;
+}
+
+/// Mean, P95 and max of d, times unit.
+void store(const DistanceStats& d, double unit, double& mean, double& p95, double& max) {
+  mean = unit * d.mean;
+  p95 = unit * d.p95;
+  max = unit * d.max;
+}
+
+}  // namespace
+
+void check_fit_options(const FitOptions& o) {
+  if (o.subdivide.levels < 0 || o.subdivide.levels > 3) throw InvalidInput("fit: subdivision levels must be 0 to 3");
+  if (!(o.fine_fit.max_distance > 0)) throw InvalidInput("fit: the fine-fit distance threshold must be positive");
+  if (o.fine_fit_passes < 1) throw InvalidInput("fit: the fine fit needs at least one pass");
+  const RegistrationChecks& c = o.registration_checks;
+  if (!(c.max_rms_fraction > 0) || !(c.units_factor >= 1) || !(c.head_size_factor >= 1) ||
+      !(c.max_landmark_distance > 0))
+    throw InvalidInput(
+        "fit: registration_checks: max_rms_fraction and max_landmark_distance must be positive, units_factor and "
+        "head_size_factor at least 1");
+  if (!(o.cloud_crop.margin >= 0) || o.cloud_crop.min_points < 100)
+    throw InvalidInput("fit: cloud_crop: margin must be 0 or more and min_points at least 100");
+  if (!(o.pin.max_distance >= 0) || !(o.pin.on_border_distance >= 0))
+    throw InvalidInput("fit: pin: max_distance and on_border_distance must be 0 or more");
+}
+
+SubdivisionResult subdivide_generic(const HeadTemplate& t, const SubdivideOptions& options) {
+  return subdivide(t.mesh, options, {}, group_mask(t, {"eyelids"}));
+}
+
+void register_landmarks(FitState& state, const Mesh& scan, const Landmarks& landmarks, const HeadTemplate& t,
+                        const FitOptions& options) {
+  validate_mesh(scan, "scan");
+  state.given = landmarks;
+  state.completed = complete_key_points(landmarks, t);
+  state.report.estimated_key_points = state.completed.estimated;
+  std::vector<std::string>& used = state.registration_landmarks;
+  used.clear();
+  for (const std::string& name : t.registration_landmarks)
+    if (state.completed.points.count(name)) used.push_back(name);
+  if (used.size() < 3)
+    throw InvalidInput("fit: the landmarks hold " + std::to_string(used.size()) +
+                       " of the template's registration landmarks; at least 3 are needed (eye corners, nose, mouth)");
+  Eigen::MatrixXd src(static_cast<Eigen::Index>(used.size()), 3), dst(src.rows(), 3);
+  for (size_t i = 0; i < used.size(); ++i) {
+    src.row(static_cast<Eigen::Index>(i)) = state.completed.points.at(used[i]).transpose();
+    dst.row(static_cast<Eigen::Index>(i)) = t.points[static_cast<size_t>(t.index_of(used[i]))].position.transpose();
+  }
+  const RegisterResult& reg = state.registration = register_similarity(src, dst, options.registration);
+  state.report.scan_to_generic = reg.transform;
+  state.report.registration_rms = reg.rms_residual;
+  const RegistrationChecks& checks = options.registration_checks;
+  const double face_size = (dst.colwise().maxCoeff() - dst.colwise().minCoeff()).norm();
+  if (reg.rms_residual > checks.max_rms_fraction * face_size)
+    throw InvalidInput("fit: the registration landmarks do not match the template's layout (RMS " +
+                       mm(reg.rms_residual) + " after registration): check the landmark order and names");
+  check_stated_units(landmarks, t, reg.transform.scale, checks.units_factor);
+  check_head_size(scan, t, reg.transform.scale, checks.head_size_factor);
+}
+
+void prepare_surface(FitState& state, const Mesh& scan, const HeadTemplate& t, const FitOptions& options) {
+  require(state.registration.transform.scale > 0, "prepare_surface", "the registration");
+  state.report.scan_was_point_cloud = scan.is_point_cloud();
+  if (scan.is_point_cloud()) {
+    state.scan = reconstruct_face(state, scan, t, options);
+  } else {
+    FillHolesResult filled = fill_holes(scan, options.fill_holes);
+    state.report.holes_filled = static_cast<Eigen::Index>(filled.filled.size());
+    state.scan = std::move(filled.mesh);
+  }
+  state.report.scan_vertices = state.scan.V.rows();
+  state.report.scan_faces = state.scan.F.rows();
+}
+
+void place_scan(FitState& state) {
+  require(state.scan.F.rows() > 0, "place_scan", "the prepared scan surface");
+  const Similarity& to_generic = state.registration.transform;
+  state.scan.V = to_generic.apply(state.scan.V);
+  if (state.scan.has_normals()) state.scan.N = (state.scan.N * to_generic.rotation.transpose()).eval();
+  state.key = Landmarks{};
+  for (const auto& [name, p] : state.completed.points)
+    state.key.points[name] = to_generic.apply(p.transpose()).transpose();
+  // Few queries are asked of the scan (tens of thousands, against 200k triangles): the
+  // faster build saves more than the queries lose.
+  state.surface = std::make_shared<const ScanSurface>(state.scan.V, state.scan.F, SurfaceBuild::few_queries);
+  state.boundary = find_scan_boundary(*state.surface);
+}
+
+void place_feature_points(FitState& state, const HeadTemplate& t, const FitOptions& options) {
+  require(state.surface != nullptr, "place_feature_points", "the scan surface");
+  // The registration landmarks (eyes, nose, mouth) must lie on the scan; other key points
+  // (ears, jaw) may lie where a front-only scan has nothing.
+  check_landmarks_on_scan(state, options.registration_checks.max_landmark_distance);
+  state.targets = derived_targets(t, state.key);
+  // Only the facial non-key points are back-projected along the front view: an ear, the
+  // scalp behind it or the neck is not what the front view sees at its place (the ray's
+  // first hit is the cheek or jaw in front of it, up to 2 cm away), and pulling an ear
+  // point there folds the ear into the scalp.
+  std::vector<int> seen;
+  for (const FeaturePoint& p : t.points)
+    if (!p.key && is_facial(p.region)) seen.push_back(p.index);
+  const Backprojection bp = backproject(select_rows(state.targets, seen), *state.surface, options.backproject);
+  // Feature points whose target is on the scan (given key points, back-projected hits)
+  // hold the non-rigid fit.
+  state.on_scan.clear();
+  for (const FeaturePoint& p : t.points)
+    if (p.key && state.given.points.count(p.name) && state.key.points.count(p.name)) state.on_scan.push_back(p.index);
+  state.report.feature_points_on_scan = 0;
+  for (size_t i = 0; i < seen.size(); ++i) {
+    if (!bp.hit[static_cast<Eigen::Index>(i)]) continue;
+    state.targets.row(seen[i]) = bp.points.row(static_cast<Eigen::Index>(i));
+    state.on_scan.push_back(seen[i]);
+    ++state.report.feature_points_on_scan;
+  }
+}
+
+void fit_rough(FitState& state, const HeadTemplate& t, const FitOptions& options) {
+  require(state.targets.rows() == static_cast<Eigen::Index>(t.points.size()), "fit_rough", "the feature points' targets");
+  const Eigen::VectorXi vertex_region = lip_regions(t);
+  const RoughFitCentres c = rough_fit_centres(state, t, vertex_region, options.back_of_head_proportion);
+  state.rough = t.mesh;
+  state.rough.V = deform_by_regions(t.mesh.V, vertex_region, c.centres, c.displacements, c.regions);
+  state.rough.N.resize(0, 3);
+}
+
+void fit_nonrigid(FitState& state, const HeadTemplate& t, const FitOptions& options) {
+  require(state.rough.V.rows() == t.mesh.V.rows(), "fit_nonrigid", "the rough fit");
+  const Eigen::VectorXi& facial = facial_of(state, t);
+  if (!options.nonrigid) return;
+  require(state.surface != nullptr, "fit_nonrigid", "the scan surface");
+  const Eigen::Index n = static_cast<Eigen::Index>(state.on_scan.size());
+  Eigen::VectorXi constraint_vertices(n);
+  Eigen::MatrixXd constraint_targets(n, 3);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const int index = state.on_scan[static_cast<size_t>(i)];
+    constraint_vertices[i] = t.points[static_cast<size_t>(index)].vertex;
+    constraint_targets.row(i) = state.targets.row(index);
+  }
+  const NonrigidFitResult nr = nonrigid_fit(state.rough, facial, *state.surface, state.boundary, constraint_vertices,
+                                            constraint_targets, options.nonrigid_fit);
+  state.rough.V = nr.V;
+  state.report.nonrigid_matched = nr.n_matched;
+  state.report.nonrigid_rejected_boundary = nr.n_rejected_boundary;
+  state.report.nonrigid_rejected_normal = nr.n_rejected_normal;
+  state.report.nonrigid_rejected_far = nr.n_rejected_far;
+}
+
+void subdivide_fit(FitState& state, const HeadTemplate& t, const FitOptions& options) {
+  require(state.rough.V.rows() == t.mesh.V.rows(), "subdivide_fit", "the rough fit");
+  state.subdivided = subdivide(state.rough, options.subdivide, {}, facial_of(state, t));
+}
+
+void fit_fine(FitState& state, const FitOptions& options) {
+  require(state.surface != nullptr, "fit_fine", "the scan surface");
+  require(state.subdivided.labels.size() > 0, "fit_fine", "the subdivided fit");
+  const FineFitResult fine = fine_fit(state.subdivided.mesh, state.subdivided.labels, *state.surface,
+                                      fine_fit_options(state, options));
+  state.V = fine.V;  // moved vertices on the scan, the rest as before the fine fit
+  state.moved = fine.moved;
+  state.pinned_vertices.clear();
+  state.report.fine_fit_moved = fine.n_moved;
+  state.report.fine_fit_no_hit = fine.n_no_hit;
+  state.report.fine_fit_too_far = fine.n_too_far;
+}
+
+void pin_key_points(FitState& state, const HeadTemplate& t, const FitOptions& options) {
+  if (!options.pin_key_points) return;
+  require(state.moved.size() == state.subdivided.mesh.V.rows() && state.moved.size() > 0, "pin_key_points",
+          "the fine fit");
+  // The facial key points the landmarks give are correspondences: their vertices go to the
+  // landmark's closest point on the scan (so placement noise off the surface is not kept).
+  std::vector<int> pinned;
+  for (int index : state.on_scan) {
+    const FeaturePoint& p = t.points[static_cast<size_t>(index)];
+    if (p.key && is_facial(p.region)) pinned.push_back(index);
+  }
+  const PinOptions& pin = options.pin;
+  const ClosestPoints near = state.surface->closest_points(select_rows(state.targets, pinned), pin.max_distance);
+  for (size_t i = 0; i < pinned.size(); ++i) {
+    const Eigen::Index k = static_cast<Eigen::Index>(i);
+    if (near.triangles[k] < 0 || !(near.distances[k] <= pin.max_distance)) continue;
+    if (near.distances[k] > pin.on_border_distance &&
+        on_scan_boundary(*state.surface, state.boundary, near.triangles[k], near.barycentric.row(k).transpose()))
+      continue;  // a landmark over a hole: its closest point is the hole's rim
+    const int v = t.points[static_cast<size_t>(pinned[i])].vertex;
+    state.V.row(v) = near.points.row(k);
+    state.pinned_vertices.push_back(v);
+    if (!state.moved[v]) {
+      state.moved[v] = 1;
+      ++state.report.fine_fit_moved;
+    }
+    ++state.report.key_points_pinned;
+  }
+}
+
+void smooth_fit_seam(FitState& state, const FitOptions& options) {
+  require(state.moved.size() == state.subdivided.mesh.V.rows() && state.moved.size() > 0, "smooth_fit_seam",
+          "the fine fit");
+  const FineFitOptions ff = fine_fit_options(state, options);
+  for (int pass = 1; pass < options.fine_fit_passes && has_seam(state); ++pass)
+    if (carry_and_refit(state, options, ff) == 0) break;
+  const Mesh& fitted = state.subdivided.mesh;
+  if (has_seam(state)) state.V = smooth_seam(fitted.F, fitted.V, state.V, state.moved, options.seam_smoothing).V;
+}
+
+void repair_fit(FitState& state, const HeadTemplate& t, const FitOptions& options) {
+  require(state.V.rows() == state.subdivided.mesh.V.rows() && state.V.rows() > 0, "repair_fit", "the fine fit");
+  if (state.generic.mesh.V.rows() == 0) state.generic = subdivide_generic(t, options.subdivide);
+  const Eigen::MatrixXi& F = state.subdivided.mesh.F;
+  const Eigen::MatrixXd& generic = state.generic.mesh.V;
+  RepairOptions rep = options.repair;
+  rep.locked = repair_locks(state, t);
+  rep.intersections.reset();
+  FitReport& report = state.report;
+  report.flipped_before_repair = flipped_faces(state.V, generic, F).size();
+  const RepairResult repaired = repair(state.V, state.subdivided.mesh.V, F, rep);
+  state.V = repaired.V;
+  report.intersections_before_repair = repaired.intersections_before;
+  report.intersections = repaired.intersections_after;
+  report.flipped = flipped_faces(state.V, generic, F).size();
+  if (repaired.intersections_after == 0 && report.flipped == 0) return;
+  rep.intersections = repaired.intersecting_pairs;
+  for (Eigen::Index v = 0; v < state.V.rows(); ++v)
+    if (state.generic.labels[v] == 1) rep.locked[v] = 1;
+  const RepairResult again = repair(state.V, generic, F, rep);
+  state.V = again.V;
+  report.intersections = again.intersections_after;
+  report.flipped = again.flipped_after;
+}
+
+void measure_fit(FitState& state, const HeadTemplate& t, const FitOptions& options) {
+  require(state.V.rows() == state.subdivided.mesh.V.rows() && state.V.rows() > 0, "measure_fit", "the fitted mesh");
+  require(state.generic.mesh.V.rows() > 0, "measure_fit", "the subdivided generic");
+  FitReport& report = state.report;
+  const Similarity to_output = options.output_in_scan_frame ? state.registration.transform.inverse() : Similarity{};
+  const double unit = to_output.scale;
+  const ScanSurface result_surface(state.V, state.subdivided.mesh.F);
+  store(distance_stats(point_distances(state.scan.V, result_surface)), unit, report.scan_to_result_mean,
+        report.scan_to_result_p95, report.scan_to_result_max);
+  std::vector<Eigen::Index> fitted_ids;
+  for (Eigen::Index v = 0; v < state.moved.size(); ++v)
+    if (state.moved[v]) fitted_ids.push_back(v);
+  if (!fitted_ids.empty())
+    store(distance_stats(point_distances(select_rows(state.V, fitted_ids), *state.surface)), unit,
+          report.result_to_scan_mean, report.result_to_scan_p95, report.result_to_scan_max);
+  state.output = state.subdivided.mesh;
+  state.output.V = to_output.apply(state.V);
+  report.landmark_residuals.clear();
+  for (const auto& [name, p] : state.given.points) {
+    if (!t.has_point(name)) continue;
+    const int v = t.points[static_cast<size_t>(t.index_of(name))].vertex;
+    Eigen::Vector3d given = p;
+    if (!options.output_in_scan_frame) given = state.registration.transform.apply(p.transpose()).transpose();
+    report.landmark_residuals.emplace_back(name, (state.output.V.row(v).transpose() - given).norm());
+  }
+  const Mesh& generic = state.generic.mesh;
+  report.topology_identical = generic.F.rows() == state.output.F.rows() && generic.F.cols() == state.output.F.cols() &&
+                              generic.F == state.output.F && generic.V.rows() == state.output.V.rows();
+  report.result_vertices = state.output.V.rows();
+  report.result_faces = state.output.F.rows();
+}
+
+}  // namespace head_recon
