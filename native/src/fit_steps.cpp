@@ -363,7 +363,7 @@ void register_landmarks(FitState& state, const Mesh& scan, const Landmarks& land
 }
 
 void prepare_surface(FitState& state, const Mesh& scan, const HeadTemplate& t, const FitOptions& options) {
-  require(state.registration.transform.scale > 0, "prepare_surface", "the registration");
+  require(!state.registration_landmarks.empty(), "prepare_surface", "the registration");
   state.report.scan_was_point_cloud = scan.is_point_cloud();
   if (scan.is_point_cloud()) {
     state.scan = reconstruct_face(state, scan, t, options);

@@ -1,0 +1,512 @@
+// Every step of the fit run alone, on a state the previous steps built from a synthetic
+// scan: the template deformed into another person and scanned from the front as a range
+// image (its own tessellation, a different pose, millimetres).
+#include "head_recon/fit_steps.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "head_recon/exceptions.h"
+#include "head_recon/pipeline.h"
+#include "head_recon/repair.h"
+#include "head_recon/scan_surface.h"
+#include "helpers/synthetic_scan.h"
+
+using namespace head_recon;
+
+namespace {
+
+struct Case {
+  Mesh scan;            // in the scan frame (mm, rotated, moved)
+  Landmarks landmarks;  // the key points visible in the scan, in the scan frame
+  Similarity generic_to_scan;
+};
+
+Case make_case() {
+  const HeadTemplate& t = test::generic();
+  Case c;
+  const Eigen::MatrixXd truth = test::another_person(t);
+  const ScanSurface truth_surface(truth, t.mesh.F);
+  c.scan = test::range_scan(truth_surface, 0.0015, true);
+  c.generic_to_scan.scale = 1000.0;
+  c.generic_to_scan.rotation =
+      Eigen::AngleAxisd(-0.4, Eigen::Vector3d(0.1, 1, -0.2).normalized()).toRotationMatrix();
+  c.generic_to_scan.translation = Eigen::Vector3d(-40, 120, 800);
+  c.scan.V = c.generic_to_scan.apply(c.scan.V);
+  for (const FeaturePoint& p : t.points)
+    if (p.key && p.position.z() > 0.02)
+      c.landmarks.points[p.name] = c.generic_to_scan.apply(truth.row(p.vertex)).transpose();
+  return c;
+}
+
+/// The steps in fit_head's order; kSteps[k] runs step k.
+enum Step {
+  kRegister,
+  kPrepare,
+  kPlace,
+  kFeaturePoints,
+  kRough,
+  kNonrigid,
+  kSubdivide,
+  kFine,
+  kPin,
+  kSeam,
+  kRepair,
+  kMeasure,
+  kStepCount
+};
+
+void run_step(int step, FitState& s, const Case& c, const FitOptions& o) {
+  const HeadTemplate& t = test::generic();
+  switch (step) {
+    case kRegister: return register_landmarks(s, c.scan, c.landmarks, t, o);
+    case kPrepare: return prepare_surface(s, c.scan, t, o);
+    case kPlace: return place_scan(s);
+    case kFeaturePoints: return place_feature_points(s, t, o);
+    case kRough: return fit_rough(s, t, o);
+    case kNonrigid: return fit_nonrigid(s, t, o);
+    case kSubdivide: return subdivide_fit(s, t, o);
+    case kFine: return fit_fine(s, o);
+    case kPin: return pin_key_points(s, t, o);
+    case kSeam: return smooth_fit_seam(s, o);
+    case kRepair: return repair_fit(s, t, o);
+    case kMeasure: return measure_fit(s, t, o);
+  }
+}
+
+/// The case and the state before each step (before(kStepCount) is the finished fit),
+/// built once for all tests.
+class FitSteps : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    c_ = new Case(make_case());
+    states_ = new std::vector<FitState>(1);
+    for (int step = 0; step < kStepCount; ++step) {
+      states_->push_back(states_->back());
+      run_step(step, states_->back(), *c_, FitOptions{});
+    }
+  }
+  static void TearDownTestSuite() {
+    delete states_;
+    delete c_;
+  }
+  static const Case& scan() { return *c_; }
+  /// A copy of the state the steps before `step` left.
+  static FitState before(int step) { return (*states_)[static_cast<size_t>(step)]; }
+
+ private:
+  static Case* c_;
+  static std::vector<FitState>* states_;
+};
+
+Case* FitSteps::c_ = nullptr;
+std::vector<FitState>* FitSteps::states_ = nullptr;
+
+/// Distances of the rows `ids` of V to the surface.
+Eigen::VectorXd distances(const ScanSurface& surface, const Eigen::MatrixXd& V, const std::vector<int>& ids) {
+  Eigen::MatrixXd P(static_cast<Eigen::Index>(ids.size()), 3);
+  for (size_t i = 0; i < ids.size(); ++i) P.row(static_cast<Eigen::Index>(i)) = V.row(ids[i]);
+  return surface.closest_points(P).distances;
+}
+
+double median(Eigen::VectorXd d) {
+  std::sort(d.data(), d.data() + d.size());
+  return d[d.size() / 2];
+}
+
+std::vector<int> ones(const Eigen::VectorXi& mask) {
+  std::vector<int> ids;
+  for (Eigen::Index v = 0; v < mask.size(); ++v)
+    if (mask[v]) ids.push_back(static_cast<int>(v));
+  return ids;
+}
+
+}  // namespace
+
+TEST_F(FitSteps, RegisterPutsTheLandmarksOnTheTemplatesAndChecksThem) {
+  const HeadTemplate& t = test::generic();
+  FitState s = before(kRegister);
+  register_landmarks(s, scan().scan, scan().landmarks, t, {});
+  EXPECT_NEAR(s.registration.transform.scale, 0.001, 0.0001);  // mm -> m
+  ASSERT_GE(s.registration_landmarks.size(), 3u);
+  for (const std::string& name : s.registration_landmarks) {
+    const Eigen::RowVector3d registered = s.registration.transform.apply(s.completed.points.at(name).transpose());
+    // The person differs from the template by a few millimetres at the landmarks.
+    EXPECT_LT((registered - t.points[static_cast<size_t>(t.index_of(name))].position.transpose()).norm(), 0.012)
+        << name;
+  }
+  EXPECT_LT(s.report.registration_rms, 0.008);
+  // Key points the scan does not show (behind the face) are estimated.
+  EXPECT_FALSE(s.completed.estimated.empty());
+  EXPECT_EQ(s.report.estimated_key_points, s.completed.estimated);
+
+  FitOptions strict;
+  strict.registration_checks.max_rms_fraction = 1e-4;
+  EXPECT_THROW(register_landmarks(s, scan().scan, scan().landmarks, t, strict), InvalidInput);
+  Landmarks in_metres = scan().landmarks;
+  in_metres.units = "m";  // the data are millimetres
+  EXPECT_THROW(register_landmarks(s, scan().scan, in_metres, t, {}), InvalidInput);
+  FitOptions tolerant;
+  tolerant.registration_checks.units_factor = 2000;
+  EXPECT_NO_THROW(register_landmarks(s, scan().scan, in_metres, t, tolerant));
+  Mesh huge = scan().scan;
+  huge.V *= 100.0;  // the scan in other units than its landmarks
+  EXPECT_THROW(register_landmarks(s, huge, scan().landmarks, t, {}), InvalidInput);
+  EXPECT_THROW(register_landmarks(s, scan().scan, Landmarks{}, t, {}), InvalidInput);
+}
+
+TEST_F(FitSteps, PrepareFillsTheScansHoles) {
+  const HeadTemplate& t = test::generic();
+  // A hole of some 20 edges in the cheek, besides the holes the range scan has.
+  Mesh punched = scan().scan;
+  const Eigen::RowVector3d cheek = scan().generic_to_scan.apply(Eigen::RowVector3d(0.04, -0.01, 0.08));
+  const ScanSurface surface(punched.V, punched.F);
+  const Eigen::RowVector3d centre = surface.closest_points(cheek).points.row(0);
+  std::vector<Eigen::Index> kept;
+  for (Eigen::Index f = 0; f < punched.F.rows(); ++f) {
+    Eigen::RowVector3d mid = Eigen::RowVector3d::Zero();
+    for (int k = 0; k < 3; ++k) mid += punched.V.row(punched.F(f, k)) / 3.0;
+    if ((mid - centre).norm() > 4.0) kept.push_back(f);  // mm
+  }
+  ASSERT_LT(kept.size(), static_cast<size_t>(punched.F.rows()));
+  Eigen::MatrixXi F(static_cast<Eigen::Index>(kept.size()), 3);
+  for (size_t i = 0; i < kept.size(); ++i) F.row(static_cast<Eigen::Index>(i)) = punched.F.row(kept[i]);
+  punched.F = F;
+
+  FitState plain = before(kPrepare);
+  prepare_surface(plain, scan().scan, t, {});
+  FitState s = before(kPrepare);
+  prepare_surface(s, punched, t, {});
+  EXPECT_FALSE(s.report.scan_was_point_cloud);
+  EXPECT_EQ(s.report.holes_filled, plain.report.holes_filled + 1);
+  EXPECT_GT(s.scan.F.rows(), punched.F.rows());
+  EXPECT_EQ(s.report.scan_faces, s.scan.F.rows());
+  // Still in the scan's frame: the original vertices are unchanged and first.
+  EXPECT_EQ(s.scan.V.topRows(punched.V.rows()), punched.V);
+
+  FitOptions small_holes;
+  small_holes.fill_holes.max_hole_edges = 3;
+  FitState open = before(kPrepare);
+  prepare_surface(open, punched, t, small_holes);
+  EXPECT_LT(open.report.holes_filled, s.report.holes_filled);
+  FitState unregistered;
+  EXPECT_THROW(prepare_surface(unregistered, punched, t, {}), InvalidInput);
+}
+
+TEST_F(FitSteps, PrepareReconstructsACloudsFaceOnly) {
+  const HeadTemplate& t = test::generic();
+  // The scan's vertices as a cloud, with a far-off cluster the fit has no use for.
+  Mesh cloud;
+  const Eigen::Index n = scan().scan.V.rows();
+  cloud.V.resize(n + 500, 3);
+  cloud.V.topRows(n) = scan().scan.V;
+  for (Eigen::Index i = 0; i < 500; ++i)
+    cloud.V.row(n + i) = scan().scan.V.row(i * 7 % n) + Eigen::RowVector3d(1000.0, 0.0, 0.0);
+  FitState s = before(kPrepare);
+  prepare_surface(s, cloud, t, {});
+  EXPECT_TRUE(s.report.scan_was_point_cloud);
+  EXPECT_GT(s.report.cloud_points_used, n / 2);
+  EXPECT_LE(s.report.cloud_points_used, n);
+  EXPECT_GT(s.scan.F.rows(), 1000);
+  EXPECT_EQ(s.facial.size(), t.mesh.V.rows());
+  // Nothing of the surface is near the far cluster.
+  EXPECT_LT(s.scan.V.col(0).maxCoeff(), scan().scan.V.col(0).maxCoeff() + 100.0);
+
+  FitOptions too_many;
+  too_many.cloud_crop.min_points = n + 1000;
+  FitState again = before(kPrepare);
+  EXPECT_THROW(prepare_surface(again, cloud, t, too_many), InvalidInput);
+}
+
+TEST_F(FitSteps, PlaceScanMovesTheScanIntoTheTemplatesFrame) {
+  FitState s = before(kPlace);
+  place_scan(s);
+  ASSERT_NE(s.surface, nullptr);
+  EXPECT_EQ(s.surface->n_vertices(), s.scan.V.rows());
+  EXPECT_GT(s.boundary.edges, 100);  // the range scan's border
+  EXPECT_EQ(s.boundary.triangles.size(), s.surface->n_triangles());
+  // The registration landmarks lie on the moved scan (they were placed on the scan).
+  for (const std::string& name : s.registration_landmarks)
+    EXPECT_LT(s.surface->closest_points(s.key.points.at(name).transpose()).distances[0], 1e-3) << name;
+  // In metres: about a face's size.
+  const double diagonal = s.surface->bounds().diagonal().norm();
+  EXPECT_GT(diagonal, 0.15);
+  EXPECT_LT(diagonal, 0.5);
+  FitState empty;
+  EXPECT_THROW(place_scan(empty), InvalidInput);
+}
+
+TEST_F(FitSteps, FeaturePointsGoOntoTheScan) {
+  const HeadTemplate& t = test::generic();
+  FitState s = before(kFeaturePoints);
+  place_feature_points(s, t, {});
+  ASSERT_EQ(s.targets.rows(), static_cast<Eigen::Index>(t.points.size()));
+  EXPECT_GT(s.report.feature_points_on_scan, 20);
+  // The given key points first, then the back-projected hits, which are on the scan.
+  size_t given = 0;
+  for (const FeaturePoint& p : t.points) given += p.key && scan().landmarks.points.count(p.name);
+  ASSERT_EQ(s.on_scan.size(), given + static_cast<size_t>(s.report.feature_points_on_scan));
+  std::vector<int> hits(s.on_scan.begin() + static_cast<std::ptrdiff_t>(given), s.on_scan.end());
+  EXPECT_LT(distances(*s.surface, s.targets, hits).maxCoeff(), 1e-9);
+  for (int index : hits) EXPECT_FALSE(t.points[static_cast<size_t>(index)].key);
+
+  FitOptions no_backprojection;
+  no_backprojection.backproject.max_distance = 0;
+  FitState none = before(kFeaturePoints);
+  place_feature_points(none, t, no_backprojection);
+  EXPECT_EQ(none.report.feature_points_on_scan, 0);
+  EXPECT_EQ(none.on_scan.size(), given);
+
+  // A registration landmark 3 cm in front of the face is named.
+  FitState off = before(kFeaturePoints);
+  const std::string name = off.registration_landmarks.front();
+  off.key.points[name] += Eigen::Vector3d(0, 0, 0.03);
+  try {
+    place_feature_points(off, t, {});
+    ADD_FAILURE() << "no InvalidInput";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find(name), std::string::npos) << e.what();
+  }
+  FitOptions lenient;
+  lenient.registration_checks.max_landmark_distance = 0.05;
+  EXPECT_NO_THROW(place_feature_points(off, t, lenient));
+}
+
+TEST_F(FitSteps, RoughFitPutsTheFeaturePointsAtTheirTargets) {
+  const HeadTemplate& t = test::generic();
+  FitState s = before(kRough);
+  fit_rough(s, t, {});
+  ASSERT_EQ(s.rough.V.rows(), t.mesh.V.rows());
+  EXPECT_EQ(s.rough.F, t.mesh.F);
+  double worst = 0, moved = 0;
+  for (const FeaturePoint& p : t.points) {
+    worst = std::max(worst, (s.rough.V.row(p.vertex) - s.targets.row(p.index)).norm());
+    moved = std::max(moved, (s.rough.V.row(p.vertex) - t.mesh.V.row(p.vertex)).norm());
+  }
+  EXPECT_LT(worst, 1e-6);  // the RBF interpolates at its centres
+  EXPECT_GT(moved, 1e-3);
+  FitState empty;
+  EXPECT_THROW(fit_rough(empty, t, {}), InvalidInput);
+}
+
+TEST_F(FitSteps, NonrigidFitBringsTheFaceCloserToTheScan) {
+  const HeadTemplate& t = test::generic();
+  FitState s = before(kNonrigid);
+  const Eigen::MatrixXd rough = s.rough.V;
+  fit_nonrigid(s, t, {});
+  const std::vector<int> facial = ones(s.facial);
+  ASSERT_GT(facial.size(), 1000u);
+  // Over the facial vertices the scan covers (half the facial region lies beyond the
+  // range scan's border): the median distance.
+  const double rough_median = median(distances(*s.surface, rough, facial));
+  const double fitted_median = median(distances(*s.surface, s.rough.V, facial));
+  std::printf("  facial vertices to the scan (median): rough %.3f mm, non-rigid %.3f mm\n", 1000 * rough_median,
+              1000 * fitted_median);
+  EXPECT_LT(fitted_median, 0.6 * rough_median);
+  EXPECT_GT(s.report.nonrigid_matched, 1000);
+
+  FitOptions off;
+  off.nonrigid = false;
+  FitState skipped = before(kNonrigid);
+  fit_nonrigid(skipped, t, off);
+  EXPECT_EQ(skipped.rough.V, rough);
+  EXPECT_EQ(skipped.facial, s.facial);  // found anyway: the subdivision carries it
+}
+
+TEST_F(FitSteps, SubdivideCarriesTheFacialMask) {
+  const HeadTemplate& t = test::generic();
+  FitState s = before(kSubdivide);
+  subdivide_fit(s, t, {});
+  const Mesh& m = s.subdivided.mesh;
+  Eigen::Index corners = 0;
+  for (Eigen::Index f = 0; f < t.mesh.F.rows(); ++f) corners += face_size(t.mesh.F, f);
+  EXPECT_EQ(m.F.rows(), corners);  // one Catmull-Clark level: n quads per n-gon
+  ASSERT_EQ(s.subdivided.labels.size(), m.V.rows());
+  for (Eigen::Index v = 0; v < t.mesh.V.rows(); ++v) ASSERT_EQ(s.subdivided.labels[v], s.facial[v]) << v;
+  FitOptions two;
+  two.subdivide.levels = 2;
+  FitState finer = before(kSubdivide);
+  subdivide_fit(finer, t, two);
+  EXPECT_EQ(finer.subdivided.mesh.F.rows(), 4 * corners);
+}
+
+TEST_F(FitSteps, FineFitPutsMovedVerticesOnTheScan) {
+  FitState s = before(kFine);
+  fit_fine(s, {});
+  const Eigen::MatrixXd& start = s.subdivided.mesh.V;
+  const std::vector<int> moved = ones(s.moved);
+  EXPECT_GT(moved.size(), 1000u);
+  EXPECT_EQ(s.report.fine_fit_moved, static_cast<Eigen::Index>(moved.size()));
+  EXPECT_LT(distances(*s.surface, s.V, moved).maxCoeff(), 1e-9);
+  for (Eigen::Index v = 0; v < s.V.rows(); ++v) {
+    const double step = (s.V.row(v) - start.row(v)).norm();
+    if (s.moved[v]) {
+      ASSERT_EQ(s.subdivided.labels[v], 1) << v;
+      ASSERT_LT(step, FitOptions{}.fine_fit.max_distance) << v;
+    } else {
+      ASSERT_EQ(step, 0.0) << v;
+    }
+  }
+  FitOptions tight;
+  tight.fine_fit.max_distance = 1e-4;
+  FitState fewer = before(kFine);
+  fit_fine(fewer, tight);
+  EXPECT_LT(fewer.report.fine_fit_moved, s.report.fine_fit_moved);
+}
+
+TEST_F(FitSteps, PinPutsTheGivenFacialKeyPointsOnTheScan) {
+  const HeadTemplate& t = test::generic();
+  FitState s = before(kPin);
+  const Eigen::Index moved_before = s.report.fine_fit_moved;
+  pin_key_points(s, t, {});
+  EXPECT_GT(s.report.key_points_pinned, 8);
+  ASSERT_EQ(static_cast<Eigen::Index>(s.pinned_vertices.size()), s.report.key_points_pinned);
+  EXPECT_LT(distances(*s.surface, s.V, s.pinned_vertices).maxCoeff(), 1e-9);
+  for (const FeaturePoint& p : t.points) {
+    if (std::find(s.pinned_vertices.begin(), s.pinned_vertices.end(), p.vertex) == s.pinned_vertices.end()) continue;
+    EXPECT_TRUE(p.key) << p.name;
+    EXPECT_EQ(s.moved[p.vertex], 1);
+    // At the landmark's closest scan point.
+    const Eigen::RowVector3d closest = s.surface->closest_points(s.targets.row(p.index)).points.row(0);
+    EXPECT_LT((s.V.row(p.vertex) - closest).norm(), 1e-12) << p.name;
+  }
+  EXPECT_EQ(s.report.fine_fit_moved, (s.moved.array() == 1).count());
+  EXPECT_GE(s.report.fine_fit_moved, moved_before);
+
+  FitOptions near_only;
+  near_only.pin.max_distance = 0;
+  FitState none = before(kPin);
+  pin_key_points(none, t, near_only);
+  EXPECT_EQ(none.report.key_points_pinned, 0);
+  FitOptions off;
+  off.pin_key_points = false;
+  FitState skipped = before(kPin);
+  pin_key_points(skipped, t, off);
+  EXPECT_EQ(skipped.V, before(kPin).V);
+}
+
+TEST_F(FitSteps, SeamSmoothingKeepsTheFittedVerticesAndAddsMore) {
+  // A tight threshold leaves unmoved vertices between fitted ones for the later passes.
+  FitOptions tight;
+  tight.fine_fit.max_distance = 0.0004;
+  FitState s = before(kFine);
+  fit_fine(s, tight);
+  const FitState first = s;
+  smooth_fit_seam(s, tight);
+  Eigen::Index added = 0, smoothed = 0;
+  for (Eigen::Index v = 0; v < s.V.rows(); ++v) {
+    if (first.moved[v]) {
+      ASSERT_EQ(s.moved[v], 1) << v;
+      ASSERT_EQ(s.V.row(v), first.V.row(v)) << v;  // fitted vertices stay exactly
+    } else {
+      added += s.moved[v];
+      smoothed += !s.moved[v] && s.V.row(v) != first.V.row(v);
+    }
+  }
+  EXPECT_GT(added, 10);
+  EXPECT_GT(smoothed, 100);  // the seam's field moves the rest
+  EXPECT_EQ(s.report.fine_fit_moved, (s.moved.array() == 1).count());
+
+  FitOptions one_pass = tight;
+  one_pass.fine_fit_passes = 1;
+  FitState only_smoothed = first;
+  smooth_fit_seam(only_smoothed, one_pass);
+  EXPECT_EQ(only_smoothed.moved, first.moved);
+}
+
+TEST_F(FitSteps, RepairUndoesAFoldAndKeepsThePins) {
+  const HeadTemplate& t = test::generic();
+  FitState s = before(kRepair);
+  // A fold: a facial vertex off the pins and lips pushed across its neighbours, along the
+  // surface, by three edges.
+  const Mesh& m = s.subdivided.mesh;
+  Eigen::Index fold = -1;
+  for (Eigen::Index v = 0; v < s.V.rows() && fold < 0; ++v)
+    if (s.moved[v] && m.V(v, 0) > 0.03 && m.V(v, 1) > -0.02 && m.V(v, 1) < 0.0 &&
+        std::find(s.pinned_vertices.begin(), s.pinned_vertices.end(), v) == s.pinned_vertices.end())
+      fold = v;
+  ASSERT_GE(fold, 0);
+  s.V.row(fold) += Eigen::RowVector3d(0.0, 0.008, 0.001);
+  const Eigen::MatrixXd folded = s.V;
+  ASSERT_GT(self_intersections(s.V, m.F).size() + static_cast<size_t>(flipped_faces(s.V, m.V, m.F).size()), 0u);
+  repair_fit(s, t, {});
+  EXPECT_GT(s.report.intersections_before_repair + s.report.flipped_before_repair, 0);
+  EXPECT_EQ(s.report.intersections, 0);
+  EXPECT_EQ(s.report.flipped, 0);
+  EXPECT_TRUE(self_intersections(s.V, m.F).empty());
+  EXPECT_EQ(flipped_faces(s.V, s.generic.mesh.V, m.F).size(), 0);
+  EXPECT_NE(s.V.row(fold), folded.row(fold));
+  for (int v : s.pinned_vertices) EXPECT_EQ(s.V.row(v), folded.row(v)) << v;
+  for (int v : t.lips.contour_upper) EXPECT_EQ(s.V.row(v), folded.row(v)) << v;
+  // repair_fit builds the subdivided generic itself when the state has none.
+  FitState built = before(kRepair);
+  built.generic = SubdivisionResult{};
+  repair_fit(built, t, {});
+  EXPECT_EQ(built.generic.mesh.F, m.F);
+}
+
+TEST_F(FitSteps, MeasureTakesTheResultIntoTheScansFrame) {
+  const HeadTemplate& t = test::generic();
+  FitState s = before(kMeasure);
+  measure_fit(s, t, {});
+  EXPECT_TRUE(s.report.topology_identical);
+  const Eigen::MatrixXd expected = s.registration.transform.inverse().apply(s.V);
+  EXPECT_LT((s.output.V - expected).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_LT(s.report.result_to_scan_mean, 0.1);  // mm: the fitted vertices are on the scan
+  EXPECT_LT(s.report.scan_to_result_mean, 1.0);
+  EXPECT_EQ(s.report.landmark_residuals.size(), scan().landmarks.points.size());
+  FitOptions generic_frame;
+  generic_frame.output_in_scan_frame = false;
+  FitState g = before(kMeasure);
+  measure_fit(g, t, generic_frame);
+  EXPECT_EQ(g.output.V, g.V);
+  EXPECT_NEAR(g.report.scan_to_result_mean / g.registration.transform.scale, s.report.scan_to_result_mean,
+              1e-9 * s.report.scan_to_result_mean);
+}
+
+TEST_F(FitSteps, TheStepsInOrderAreFitHead) {
+  const FitResult fit = fit_head(scan().scan, scan().landmarks, test::generic());
+  const FitState done = before(kStepCount);
+  EXPECT_EQ(fit.mesh.V, done.output.V);
+  EXPECT_EQ(fit.mesh.F, done.output.F);
+  EXPECT_EQ(fit.fitted, done.moved);
+  // The same report, but for the seconds.
+  FitReport timed = fit.report, untimed = done.report;
+  timed.seconds.clear();
+  timed.total_seconds = 0;
+  EXPECT_EQ(report_json(timed), report_json(untimed));
+  EXPECT_EQ(fit.report.seconds.size(), 10u);
+}
+
+TEST(FitOptions, OutOfRangeOptionsAreNamed) {
+  EXPECT_NO_THROW(check_fit_options({}));
+  FitOptions o;
+  o.subdivide.levels = 4;
+  EXPECT_THROW(check_fit_options(o), InvalidInput);
+  o = {};
+  o.fine_fit_passes = 0;
+  EXPECT_THROW(check_fit_options(o), InvalidInput);
+  o = {};
+  o.pin.max_distance = -1;
+  try {
+    check_fit_options(o);
+    ADD_FAILURE() << "no InvalidInput";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("pin"), std::string::npos) << e.what();
+  }
+  // The defaults the fit has always used.
+  const FitOptions d;
+  EXPECT_EQ(d.fine_fit.max_distance, 0.002);
+  EXPECT_EQ(d.backproject.max_distance, 0.02);
+  EXPECT_EQ(d.reconstruct.threads, 1);
+  EXPECT_EQ(d.seam_carry.max_centres, 400);
+  EXPECT_EQ(d.seam_carry.rings, 0);
+  EXPECT_EQ(d.pin.max_distance, 0.005);
+  EXPECT_EQ(d.pin.on_border_distance, 0.001);
+  EXPECT_EQ(d.subdivide.levels, 1);
+}
