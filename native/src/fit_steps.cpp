@@ -34,7 +34,7 @@ std::string times(double factor) {
   return s.str();
 }
 
-/// Throws InvalidInput("fit: <step> needs <what>; run <step before> first") unless ok.
+/// Throws InvalidInput("fit: <step> needs <what> ...") unless ok.
 void require(bool ok, const char* step, const char* what) {
   if (!ok) throw InvalidInput(std::string("fit: ") + step + " needs " + what + " (an earlier step writes it)");
 }
@@ -419,7 +419,8 @@ void place_feature_points(FitState& state, const HeadTemplate& t, const FitOptio
 }
 
 void fit_rough(FitState& state, const HeadTemplate& t, const FitOptions& options) {
-  require(state.targets.rows() == static_cast<Eigen::Index>(t.points.size()), "fit_rough", "the feature points' targets");
+  require(state.targets.rows() == static_cast<Eigen::Index>(t.points.size()), "fit_rough",
+          "the feature points' targets");
   const Eigen::VectorXi vertex_region = lip_regions(t);
   const RoughFitCentres c = rough_fit_centres(state, t, vertex_region, options.back_of_head_proportion);
   state.rough = t.mesh;
