@@ -6,6 +6,7 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -15,7 +16,9 @@
 #include "head_recon/distance.h"
 #include "head_recon/exceptions.h"
 #include "head_recon/io.h"
+#include "head_recon/json_file.h"
 #include "head_recon/mesh_info.h"
+#include "head_recon/number_parse.h"
 #include "head_recon/pipeline.h"
 #include "head_recon/registration.h"
 #include "head_recon/subdivision.h"
@@ -36,7 +39,7 @@ const char* kUsage =
     "  register --source A --target B --pairs P.json --out OUT [--no-scale] [--json]\n"
     "                                similarity transform (scale, rotation, translation)\n"
     "                                from point pairs; writes A transformed onto B\n"
-    "  distance A B [--samples N] [--json]\n"
+    "  distance A B [--samples N] [--seed S] [--json]\n"
     "                                A->B and B->A surface distances: mean, RMS, P95, max\n"
     "  fit --scan S --landmarks L --out OUT [--report R.json] [--subdiv N] [--template DIR]\n"
     "      [--mode normal|cylindrical] [--generic-frame]\n"
@@ -160,17 +163,6 @@ int cmd_info(const std::vector<std::string>& argv) {
   return 0;
 }
 
-/// Reads a JSON file; the error names the file.
-Json read_json(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InvalidInput(path + ": cannot open file");
-  try {
-    return Json::parse(in);
-  } catch (const Json::exception& e) {
-    throw InvalidInput(path + ": not valid JSON (" + std::string(e.what()) + ")");
-  }
-}
-
 Eigen::RowVector3d point_from_json(const Json& p, const std::string& path, const std::string& where) {
   if (!p.is_array() || p.size() != 3 || !p[0].is_number() || !p[1].is_number() || !p[2].is_number())
     throw InvalidInput(path + ": " + where + " must be a list of three numbers [x, y, z]");
@@ -179,7 +171,7 @@ Eigen::RowVector3d point_from_json(const Json& p, const std::string& path, const
 
 /// Point pairs from a pairs file: lists matched by position, or named points matched by name.
 std::pair<Eigen::MatrixXd, Eigen::MatrixXd> read_pairs(const std::string& path) {
-  const Json j = read_json(path);
+  const Json j = head_recon::read_json_file(path, "pairs file");
   if (!j.is_object() || !j.contains("source") || !j.contains("target"))
     throw InvalidInput(path + ": expected an object with \"source\" and \"target\" point sets");
   const Json& s = j["source"];
@@ -273,12 +265,20 @@ int cmd_distance(const std::vector<std::string>& argv) {
   if (args.positional.size() != 2) throw InvalidInput("distance takes two files (head-recon distance A B)");
   head_recon::DistanceOptions options;
   if (args.values.count("samples")) {
-    try {
-      options.samples = std::stoll(args.values.at("samples"));
-    } catch (const std::exception&) {
+    long long samples = 0;
+    if (!head_recon::parse_integer(args.values.at("samples"), samples))
       throw InvalidInput("--samples must be a whole number, got '" + args.values.at("samples") + "'");
-    }
+    options.samples = static_cast<Eigen::Index>(samples);
     if (options.samples < 0) throw InvalidInput("--samples must be 0 (use vertices) or positive");
+  }
+  if (args.values.count("seed")) {
+    long long seed = -1;
+    if (!head_recon::parse_integer(args.values.at("seed"), seed) || seed < 0 ||
+        seed > static_cast<long long>(std::numeric_limits<unsigned>::max()))
+      throw InvalidInput("--seed must be a whole number from 0 to " +
+                         std::to_string(std::numeric_limits<unsigned>::max()) + ", got '" +
+                         args.values.at("seed") + "'");
+    options.seed = static_cast<unsigned>(seed);
   }
   const std::string& a_path = args.positional[0];
   const std::string& b_path = args.positional[1];
@@ -322,11 +322,8 @@ int cmd_subdivide(const std::vector<std::string>& argv) {
   if (args.positional.size() != 2) throw InvalidInput("subdivide takes two files (head-recon subdivide IN OUT)");
   head_recon::SubdivideOptions options;
   if (args.values.count("levels")) {
-    try {
-      options.levels = std::stoi(args.values.at("levels"));
-    } catch (const std::exception&) {
+    if (!head_recon::parse_integer(args.values.at("levels"), options.levels))
       throw InvalidInput("--levels must be a whole number, got '" + args.values.at("levels") + "'");
-    }
   }
   const std::string& in_path = args.positional[0];
   const std::string& out_path = args.positional[1];
@@ -367,11 +364,8 @@ int cmd_fit(const std::vector<std::string>& argv) {
   const std::string template_dir = args.values.count("template") ? args.values.at("template") : HEAD_RECON_TEMPLATE_DIR;
   head_recon::FitOptions options;
   if (args.values.count("subdiv")) {
-    try {
-      options.subdivision_levels = std::stoi(args.values.at("subdiv"));
-    } catch (const std::exception&) {
+    if (!head_recon::parse_integer(args.values.at("subdiv"), options.subdivision_levels))
       throw InvalidInput("--subdiv must be a whole number, got '" + args.values.at("subdiv") + "'");
-    }
   }
   if (args.values.count("mode")) {
     const std::string& mode = args.values.at("mode");

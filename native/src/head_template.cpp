@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
@@ -11,6 +10,8 @@
 
 #include "head_recon/exceptions.h"
 #include "head_recon/io.h"
+#include "head_recon/json_file.h"
+#include "head_recon/number_parse.h"
 
 namespace head_recon {
 
@@ -91,18 +92,6 @@ class FieldReader {
  private:
   std::string file_;
 };
-
-json read_json(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InvalidInput(path + ": cannot open the template file");
-  std::ostringstream text;
-  text << in.rdbuf();
-  try {
-    return json::parse(text.str());
-  } catch (const json::parse_error& e) {
-    throw InvalidInput(path + ": malformed JSON: " + e.what());
-  }
-}
 
 std::string point_field(std::size_t i, const std::string& key) {
   return "feature_points[" + std::to_string(i) + "]." + key;
@@ -212,7 +201,7 @@ HeadTemplate load_template(const std::string& dir_or_json) {
   HeadTemplate t;
   t.json_path = json_path.string();
   const FieldReader r(t.json_path);
-  const json root = read_json(t.json_path);
+  const json root = read_json_file(t.json_path, "template file");
   r.object(root, "(top level)");
 
   const std::string format = r.string(r.require(root, "format", "format"), "format");
@@ -344,14 +333,7 @@ HeadTemplate load_template(const std::string& dir_or_json) {
     for (const auto& [key, value] : it->items()) {
       const std::string f = "ibug68." + key;
       int index = -1;
-      try {
-        std::size_t used = 0;
-        index = std::stoi(key, &used);
-        if (used != key.size()) index = -1;
-      } catch (const std::exception&) {
-        index = -1;
-      }
-      if (index < 0 || index > 67) r.fail(f, "keys must be iBUG-68 indices \"0\"-\"67\"");
+      if (!parse_integer(key, index) || index < 0 || index > 67) r.fail(f, "keys must be iBUG-68 indices \"0\"-\"67\"");
       const std::string name = r.string(value, f);
       const auto found = t.ibug68.find(index);
       if (found == t.ibug68.end() || found->second != name) {

@@ -4,18 +4,18 @@
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cctype>
-#include <charconv>
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <map>
-#include <set>
 #include <sstream>
 #include <utility>
 
 #include "head_recon/exceptions.h"
+#include "head_recon/json_file.h"
+#include "head_recon/number_parse.h"
 
 namespace head_recon {
 
@@ -41,29 +41,6 @@ std::string lower_extension(const std::string& path) {
   std::transform(ext.begin(), ext.end(), ext.begin(),
                  [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   return ext;
-}
-
-// Parses JSON, rejecting an object that holds the same key twice (which the JSON
-// standard leaves undefined and nlohmann would silently resolve to the last one).
-json parse_json(const std::string& path, const std::string& text) {
-  std::vector<std::set<std::string>> keys;
-  auto callback = [&](int /*depth*/, json::parse_event_t event, json& parsed) {
-    if (event == json::parse_event_t::object_start) {
-      keys.emplace_back();
-    } else if (event == json::parse_event_t::object_end) {
-      if (!keys.empty()) keys.pop_back();
-    } else if (event == json::parse_event_t::key && !keys.empty()) {
-      const std::string key = parsed.get<std::string>();
-      if (!keys.back().insert(key).second)
-        fail(path, "\"" + key + "\" appears twice in one object");
-    }
-    return true;
-  };
-  try {
-    return json::parse(text, callback);
-  } catch (const json::exception& e) {
-    fail(path, std::string("malformed JSON: ") + e.what());
-  }
 }
 
 Eigen::Vector3d json_point(const std::string& path, const json& value, const std::string& what) {
@@ -272,7 +249,7 @@ Landmarks from_menpo(const std::string& path, const HeadTemplate& t, const json&
 }
 
 Landmarks load_json(const std::string& path, const HeadTemplate& t, bool ljson) {
-  const json root = parse_json(path, read_bytes(path));
+  const json root = read_json_file(path, "landmark file");
   if (root.is_array()) {
     if (ljson) fail(path, "a menpo .ljson file holds an object, not a list");
     return from_ibug_list(path, t, json_rows(path, root, "the list"), "JSON list");
@@ -354,9 +331,7 @@ Landmarks load_npy(const std::string& path, const HeadTemplate& t) {
         dim.end());
     if (dim.empty()) continue;
     long long n = -1;
-    const auto [end, ec] = std::from_chars(dim.data(), dim.data() + dim.size(), n);
-    if (ec != std::errc() || end != dim.data() + dim.size() || n < 0)
-      fail(path, "malformed .npy shape");
+    if (!parse_integer(dim, n) || n < 0) fail(path, "malformed .npy shape");
     shape.push_back(n);
   }
   if (shape.size() != 2 || shape[1] != 3) {
@@ -388,18 +363,6 @@ Landmarks load_npy(const std::string& path, const HeadTemplate& t) {
       fail(path, "point " + std::to_string(i) + " is not finite (NaN or Inf)");
   }
   return from_ibug_list(path, t, rows, "npy");
-}
-
-bool parse_double(const std::string& token, double& value) {
-  const char* begin = token.data();
-  if (!token.empty() && token[0] == '+') ++begin;
-  const auto [end, ec] = std::from_chars(begin, token.data() + token.size(), value);
-  return ec == std::errc() && end == token.data() + token.size();
-}
-
-bool parse_int(const std::string& token, int& value) {
-  const auto [end, ec] = std::from_chars(token.data(), token.data() + token.size(), value);
-  return ec == std::errc() && end == token.data() + token.size();
 }
 
 Landmarks load_csv(const std::string& path, const HeadTemplate& t) {
@@ -451,7 +414,7 @@ Landmarks load_csv(const std::string& path, const HeadTemplate& t) {
       ordered.push_back(p);
     } else {
       int ibug = -1;
-      if (parse_int(tokens[0], ibug)) {
+      if (parse_integer(tokens[0], ibug)) {
         add_ibug(path, t, labelled, ibug, p);
       } else {
         add_named(path, t, labelled, tokens[0], p);

@@ -577,3 +577,81 @@ TEST(Io, SaveRejectsBadPathsExtensionsAndMeshes) {
   message = invalid_input_message([&] { save_mesh(test::temp_path(".obj"), bad); });
   EXPECT_CONTAINS(message, "refers to vertex 9");
 }
+
+TEST(Io, HugeCountsAndIndicesAreRejectedWithoutAllocatingForThem) {
+  const std::string xyz =
+      "property float x\nproperty float y\nproperty float z\n";
+  std::string path;
+  // PLY element counts: 2^63 is no integer of 64 bits, 2^63 - 1 vertices need more than
+  // 32-bit indices, and 2^62 faces after 3 vertices end as a truncated file.
+  std::string message = load_error(
+      ".ply", "ply\nformat ascii 1.0\nelement vertex 9223372036854775808\n" + xyz + "end_header\n",
+      &path);
+  EXPECT_CONTAINS(message, file_name(path));
+  EXPECT_CONTAINS(message, "line 3: malformed integer '9223372036854775808'");
+  message = load_error(".ply", "ply\nformat binary_little_endian 1.0\n"
+                               "element vertex 9223372036854775807\n" + xyz + "end_header\n");
+  EXPECT_CONTAINS(message, "too many vertices for 32-bit indices");
+  std::string faces = "ply\nformat binary_little_endian 1.0\nelement vertex 3\n" + xyz +
+                      "element face 4611686018427387904\n"
+                      "property list uint int vertex_indices\nend_header\n";
+  for (int v = 0; v < 9; ++v) put_little_endian(faces, 0.5f * static_cast<float>(v % 4));
+  const std::string three_faces = faces;
+  message = load_error(".ply", faces);
+  EXPECT_CONTAINS(message, "file ends after 0 of 4611686018427387904 faces (truncated?)");
+  // A face whose list length (uint) is 2^32 - 1 in a file that holds 3 indices.
+  faces = three_faces;
+  put_little_endian(faces, std::uint32_t{0xffffffffu});
+  for (std::int32_t i : {0, 1, 2}) put_little_endian(faces, i);
+  message = load_error(".ply", faces);
+  EXPECT_CONTAINS(message, "file ends after 0 of 4611686018427387904 faces (truncated?)");
+
+  // OFF counts.
+  message = load_error(".off", "OFF\n9223372036854775808 1 0\n");
+  EXPECT_CONTAINS(message, "line 2: malformed integer '9223372036854775808'");
+  message = load_error(".off", "OFF\n2147483648 0 0\n");
+  EXPECT_CONTAINS(message, "too many vertices for 32-bit indices");
+  message = load_error(".off", "OFF\n3 9223372036854775807 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
+  EXPECT_CONTAINS(message, "file ends after 1 of 9223372036854775807 faces (truncated?)");
+
+  // OBJ indices beyond int and beyond 64 bits.
+  message = load_error(".obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 2147483648\n");
+  EXPECT_CONTAINS(message, "line 4: face refers to vertex 2147483648, which is too large");
+  message = load_error(".obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9223372036854775808\n");
+  EXPECT_CONTAINS(message, "line 4: malformed integer '9223372036854775808'");
+
+  // A binary STL header that claims 2^32 - 1 triangles.
+  std::string stl(80, ' ');
+  put_little_endian(stl, std::uint32_t{0xffffffffu});
+  stl.append(50, '\0');
+  message = load_error(".stl", stl);
+  EXPECT_CONTAINS(message,
+                  "binary STL header says 4294967295 triangles (214748364834 bytes), but the file "
+                  "has 134 bytes (truncated?)");
+}
+
+TEST(Io, NumbersFollowTheSharedParsingPolicy) {
+  // 1e400 reads as infinity and is rejected as such; 1e-400 reads as 0; a '+' may lead.
+  std::string message = load_error(".obj", "v 0 0 0\nv 1e400 1 0\nv 1 1 0\nf 1 2 3\n");
+  EXPECT_CONTAINS(message, "line 2: vertex 2 has a non-finite coordinate (inf)");
+  message = load_error(".xyz", "0 0 0\n1 -1e400 0\n");
+  EXPECT_CONTAINS(message, "line 2: point has a non-finite coordinate (-inf)");
+  message = load_error(".ply",
+                       "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
+                       "property float y\nproperty float z\nend_header\n0 1e400 0\n");
+  EXPECT_CONTAINS(message, "vertex 0 has a non-finite coordinate (inf)");
+  const Mesh tiny =
+      load_mesh(test::write_text(".obj", "v 1e-400 -1e-400 +2\nv 1 0 0\nv 0 1 0\nf +1 2 3\n"));
+  EXPECT_EQ(tiny.V.row(0), Eigen::RowVector3d(0, 0, 2));
+  EXPECT_TRUE(std::signbit(tiny.V(0, 1)));
+  EXPECT_EQ(tiny.F.row(0), Eigen::RowVector3i(0, 1, 2));
+  // Hexadecimal, a sign after the '+' and trailing characters are malformed.
+  message = load_error(".obj", "v 0x1p3 0 0\n");
+  EXPECT_CONTAINS(message, "line 1: malformed number '0x1p3'");
+  message = load_error(".obj", "v +-1 0 0\n");
+  EXPECT_CONTAINS(message, "line 1: malformed number '+-1'");
+  message = load_error(".off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 +-2\n");
+  EXPECT_CONTAINS(message, "line 6: malformed integer '+-2'");
+  message = load_error(".xyz", "0 0 0\n1 0 0.5e\n");
+  EXPECT_CONTAINS(message, "line 2: malformed number '0.5e'");
+}

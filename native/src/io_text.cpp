@@ -1,0 +1,41 @@
+#include "io_text.h"
+
+#include <cmath>
+
+#include "head_recon/exceptions.h"
+#include "head_recon/number_parse.h"
+
+namespace head_recon::io_detail {
+
+void fail(const std::string& file, const std::string& problem) {
+  throw InvalidInput(file + ": " + problem);
+}
+
+void fail_line(const std::string& file, long line, const std::string& problem) {
+  fail(file, "line " + std::to_string(line) + ": " + problem);
+}
+
+std::string quoted(std::string_view token) {
+  constexpr size_t kMax = 40;
+  if (token.size() > kMax) return "'" + std::string(token.substr(0, kMax)) + "...'";
+  return "'" + std::string(token) + "'";
+}
+
+std::string describe_non_finite(double x) {
+  if (std::isnan(x)) return "nan";
+  return x > 0 ? "inf" : "-inf";
+}
+
+double number_at(std::string_view token, const std::string& file, long line) {
+  double value = 0;
+  if (!parse_double(token, value)) fail_line(file, line, "malformed number " + quoted(token));
+  return value;
+}
+
+long long integer_at(std::string_view token, const std::string& file, long line) {
+  long long value = 0;
+  if (!parse_integer(token, value)) fail_line(file, line, "malformed integer " + quoted(token));
+  return value;
+}
+
+}  // namespace head_recon::io_detail
