@@ -69,18 +69,32 @@ void write_file(const std::string& path, const std::string& data) {
   if (std::fclose(raw) != 0) fail(path, std::string("write failed (") + std::strerror(errno) + ")");
 }
 
-enum class Format { kObj, kPly, kStl, kOff, kXyz };
+// One row a format: its extension, reader and writer (io_formats.h).
+struct FormatIo {
+  const char* extension;
+  Soup (*read)(const std::string& file, std::string_view data, const LoadOptions& options);
+  std::string (*write)(const std::string& path, const Mesh& mesh, const SaveOptions& options);
+  // Whether a file of white space only is "no vertices (empty input)" (STL's reader has
+  // its own messages: "no triangles" for no bytes, "not an STL file" for white space).
+  bool blank_is_empty;
+};
+
+const FormatIo kFormats[] = {
+    {".obj", io_detail::read_obj, io_detail::write_obj, true},
+    {".ply", io_detail::read_ply, io_detail::write_ply, true},
+    {".stl", io_detail::read_stl, io_detail::write_stl, false},
+    {".off", io_detail::read_off, io_detail::write_off, true},
+    {".xyz", io_detail::read_xyz, io_detail::write_xyz, true},
+};
 
 // The format named by the path's extension (case-insensitive); fails for any other.
-Format format_of(const std::string& path) {
+const FormatIo& format_of(const std::string& path) {
   std::string ext = std::filesystem::path(path).extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(),
                  [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  if (ext == ".obj") return Format::kObj;
-  if (ext == ".ply") return Format::kPly;
-  if (ext == ".stl") return Format::kStl;
-  if (ext == ".off") return Format::kOff;
-  if (ext == ".xyz") return Format::kXyz;
+  for (const FormatIo& format : kFormats) {
+    if (ext == format.extension) return format;
+  }
   fail(path, (ext.empty() ? std::string("no file extension ")
                           : "unsupported extension '" + ext + "' ") +
                  "(use .obj, .ply, .stl, .off or .xyz)");
@@ -156,57 +170,21 @@ void check_for_save(const std::string& path, const Mesh& mesh) {
 }  // namespace
 
 Mesh load_mesh(const std::string& path, const LoadOptions& options) {
-  const Format format = format_of(path);
+  const FormatIo& format = format_of(path);
   const std::string data = read_file(path);
   const std::string_view text(data);
-  if (format != Format::kStl && text.find_first_not_of(" \t\r\n") == std::string_view::npos) {
+  if (format.blank_is_empty && text.find_first_not_of(" \t\r\n") == std::string_view::npos) {
     fail(path, "no vertices (empty input)");
   }
-  Soup soup;
-  switch (format) {
-    case Format::kObj:
-      soup = io_detail::read_obj(path, text);
-      break;
-    case Format::kPly:
-      soup = io_detail::read_ply(path, text);
-      break;
-    case Format::kStl:
-      soup = io_detail::read_stl(path, text, options);
-      break;
-    case Format::kOff:
-      soup = io_detail::read_off(path, text);
-      break;
-    case Format::kXyz:
-      soup = io_detail::read_xyz(path, text);
-      break;
-  }
-  Mesh mesh = to_mesh(soup, options);
+  Mesh mesh = to_mesh(format.read(path, text, options), options);
   validate_mesh(mesh, path);
   return mesh;
 }
 
 void save_mesh(const std::string& path, const Mesh& mesh, const SaveOptions& options) {
-  const Format format = format_of(path);
+  const FormatIo& format = format_of(path);
   check_for_save(path, mesh);
-  std::string data;
-  switch (format) {
-    case Format::kObj:
-      data = io_detail::write_obj(mesh);
-      break;
-    case Format::kPly:
-      data = io_detail::write_ply(mesh, options);
-      break;
-    case Format::kStl:
-      data = io_detail::write_stl(path, mesh);
-      break;
-    case Format::kOff:
-      data = io_detail::write_off(mesh);
-      break;
-    case Format::kXyz:
-      data = io_detail::write_xyz(mesh);
-      break;
-  }
-  write_file(path, data);
+  write_file(path, format.write(path, mesh, options));
 }
 
 }  // namespace head_recon

@@ -72,18 +72,22 @@ void put(std::string& out, T value) {
 }
 
 // --- one reader and one writer per format -------------------------------------------------
+// Every reader has one signature and every writer another, so that io.cpp keeps them in one
+// table; a format ignores the options that do not concern it.
 
-Soup read_obj(const std::string& file, std::string_view text);
-Soup read_ply(const std::string& file, std::string_view data);
+Soup read_obj(const std::string& file, std::string_view text, const LoadOptions& options);
+Soup read_ply(const std::string& file, std::string_view data, const LoadOptions& options);
+/// Merges equal corners into vertices when options.merge_stl_vertices.
 Soup read_stl(const std::string& file, std::string_view data, const LoadOptions& options);
-Soup read_off(const std::string& file, std::string_view text);
-Soup read_xyz(const std::string& file, std::string_view text);
+Soup read_off(const std::string& file, std::string_view text, const LoadOptions& options);
+Soup read_xyz(const std::string& file, std::string_view text, const LoadOptions& options);
 
-std::string write_obj(const Mesh& mesh);
-std::string write_ply(const Mesh& mesh, const SaveOptions& options);
+std::string write_obj(const std::string& path, const Mesh& mesh, const SaveOptions& options);
+/// Binary or ASCII, float32 or float64, per options.
+std::string write_ply(const std::string& path, const Mesh& mesh, const SaveOptions& options);
 /// Fails for a point cloud (STL holds triangles only).
-std::string write_stl(const std::string& path, const Mesh& mesh);
-std::string write_off(const Mesh& mesh);
-std::string write_xyz(const Mesh& mesh);
+std::string write_stl(const std::string& path, const Mesh& mesh, const SaveOptions& options);
+std::string write_off(const std::string& path, const Mesh& mesh, const SaveOptions& options);
+std::string write_xyz(const std::string& path, const Mesh& mesh, const SaveOptions& options);
 
 }  // namespace head_recon::io_detail

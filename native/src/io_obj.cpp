@@ -53,7 +53,7 @@ void check_obj_range(const std::vector<int>& indices, const std::vector<long>& f
 
 }  // namespace
 
-Soup read_obj(const std::string& file, std::string_view text) {
+Soup read_obj(const std::string& file, std::string_view text, const LoadOptions& /*options*/) {
   Soup soup;
   std::vector<double> normals;    // every vn, 3 each
   std::vector<int> face_normals;  // 4 per face (normal indices), while every corner has one
@@ -195,7 +195,8 @@ Soup read_obj(const std::string& file, std::string_view text) {
   return soup;
 }
 
-std::string write_obj(const Mesh& mesh) {
+std::string write_obj(const std::string& /*path*/, const Mesh& mesh,
+                      const SaveOptions& /*options*/) {
   std::string out = "# head_recon\n";
   for (Eigen::Index v = 0; v < mesh.V.rows(); ++v) {
     out += 'v';

@@ -13,7 +13,7 @@
 
 namespace head_recon::io_detail {
 
-Soup read_off(const std::string& file, std::string_view text) {
+Soup read_off(const std::string& file, std::string_view text, const LoadOptions& /*options*/) {
   LineCursor lines(text);
   std::string_view line;
   std::vector<std::string_view> tokens;
@@ -154,16 +154,13 @@ Soup read_off(const std::string& file, std::string_view text) {
   return soup;
 }
 
-std::string write_off(const Mesh& mesh) {
+std::string write_off(const std::string& /*path*/, const Mesh& mesh,
+                      const SaveOptions& /*options*/) {
   std::string out =
       std::string(mesh.has_colors() ? "C" : "") + (mesh.has_normals() ? "N" : "") + "OFF\n";
   out += std::to_string(mesh.V.rows()) + " " + std::to_string(mesh.F.rows()) + " 0\n";
   for (Eigen::Index v = 0; v < mesh.V.rows(); ++v) {
-    for (int k = 0; k < 3; ++k) {
-      if (k > 0) out += ' ';
-      append_double(out, mesh.V(v, k));
-    }
-    if (mesh.has_normals()) append_row(out, mesh.N, v);
+    append_position_and_normal(out, mesh, v);
     if (mesh.has_colors()) {
       for (int k = 0; k < 3; ++k) {
         out += ' ';
@@ -173,15 +170,7 @@ std::string write_off(const Mesh& mesh) {
     }
     out += '\n';
   }
-  for (Eigen::Index f = 0; f < mesh.F.rows(); ++f) {
-    const int corners = face_size(mesh.F, f);
-    append_integer(out, corners);
-    for (int k = 0; k < corners; ++k) {
-      out += ' ';
-      append_integer(out, mesh.F(f, k));
-    }
-    out += '\n';
-  }
+  for (Eigen::Index f = 0; f < mesh.F.rows(); ++f) append_counted_face(out, mesh.F, f);
   return out;
 }
 

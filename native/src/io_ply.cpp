@@ -70,7 +70,6 @@ size_t ply_size(PlyType type) {
 
 bool ply_is_integer(PlyType type) { return type != PlyType::kFloat32 && type != PlyType::kFloat64; }
 
-
 /// One binary PLY value of `type` at p, converted to R (byte-swapped when `swap`).
 template <typename R>
 R load_as(const char* p, PlyType type, bool swap) {
@@ -95,10 +94,14 @@ R load_as(const char* p, PlyType type, bool swap) {
   return R{};
 }
 
-double load_number(const char* p, PlyType type, bool swap) { return load_as<double>(p, type, swap); }
+double load_number(const char* p, PlyType type, bool swap) {
+  return load_as<double>(p, type, swap);
+}
 
 // Float types are rejected for counts and indices when the header is read.
-long long load_integer(const char* p, PlyType type, bool swap) { return load_as<long long>(p, type, swap); }
+long long load_integer(const char* p, PlyType type, bool swap) {
+  return load_as<long long>(p, type, swap);
+}
 
 class BinaryPlySource {
  public:
@@ -264,7 +267,8 @@ void read_ply_body(Source& source, const std::vector<PlyElement>& elements, long
       if (is_vertex) {
         // Appends three properties of vertex i (divided by `divisor(k)`) to `out`,
         // rejecting NaN/Inf with a message that says which attribute it was.
-        auto append = [&](const int (&k3)[3], const char* what, auto divisor, std::vector<double>& out) {
+        auto append = [&](const int (&k3)[3], const char* what, auto divisor,
+                          std::vector<double>& out) {
           for (int k : k3) {
             const double value = values[static_cast<size_t>(k)] / divisor(k);
             if (!std::isfinite(value)) {
@@ -278,8 +282,10 @@ void read_ply_body(Source& source, const std::vector<PlyElement>& elements, long
         append({x, y, z}, "coordinate", one, soup.positions);
         if (normals) append({nx, ny, nz}, "normal", one, soup.normals);
         if (colors)
-          append({red, green, blue}, "colour",
-                 [&](int k) { return color_divisor(props[static_cast<size_t>(k)].type); }, soup.colors);
+          append(
+              {red, green, blue}, "colour",
+              [&](int k) { return color_divisor(props[static_cast<size_t>(k)].type); },
+              soup.colors);
       }
     }
   }
@@ -291,7 +297,7 @@ unsigned char color_byte(double c) {
 
 }  // namespace
 
-Soup read_ply(const std::string& file, std::string_view data) {
+Soup read_ply(const std::string& file, std::string_view data, const LoadOptions& /*options*/) {
   LineCursor lines(data);
   std::string_view line;
   std::vector<std::string_view> tokens;
@@ -398,7 +404,7 @@ Soup read_ply(const std::string& file, std::string_view data) {
   return soup;
 }
 
-std::string write_ply(const Mesh& mesh, const SaveOptions& options) {
+std::string write_ply(const std::string& /*path*/, const Mesh& mesh, const SaveOptions& options) {
   const bool binary = options.binary, single = options.binary && options.single_precision;
   const char* real = single ? "float" : "double";
   std::string out = "ply\n";
@@ -431,11 +437,7 @@ std::string write_ply(const Mesh& mesh, const SaveOptions& options) {
       if (mesh.has_colors())
         for (int k = 0; k < 3; ++k) put(out, color_byte(mesh.C(v, k)));
     } else {
-      for (int k = 0; k < 3; ++k) {
-        if (k > 0) out += ' ';
-        append_double(out, mesh.V(v, k));
-      }
-      if (mesh.has_normals()) append_row(out, mesh.N, v);
+      append_position_and_normal(out, mesh, v);
       if (mesh.has_colors()) {
         for (int k = 0; k < 3; ++k) {
           out += ' ';
@@ -446,17 +448,12 @@ std::string write_ply(const Mesh& mesh, const SaveOptions& options) {
     }
   }
   for (Eigen::Index f = 0; f < mesh.F.rows(); ++f) {
-    const int corners = face_size(mesh.F, f);
     if (binary) {
+      const int corners = face_size(mesh.F, f);
       put(out, static_cast<unsigned char>(corners));
       for (int k = 0; k < corners; ++k) put(out, static_cast<std::int32_t>(mesh.F(f, k)));
     } else {
-      append_integer(out, corners);
-      for (int k = 0; k < corners; ++k) {
-        out += ' ';
-        append_integer(out, mesh.F(f, k));
-      }
-      out += '\n';
+      append_counted_face(out, mesh.F, f);
     }
   }
   return out;

@@ -155,7 +155,7 @@ Soup read_stl(const std::string& file, std::string_view data, const LoadOptions&
   return soup;
 }
 
-std::string write_stl(const std::string& path, const Mesh& mesh) {
+std::string write_stl(const std::string& path, const Mesh& mesh, const SaveOptions& /*options*/) {
   if (mesh.is_point_cloud())
     fail(path, "cannot write a point cloud as STL (STL holds triangles only)");
   const Eigen::MatrixXi T = triangulate(mesh.F);

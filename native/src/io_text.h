@@ -9,6 +9,8 @@
 #include <string_view>
 #include <vector>
 
+#include "head_recon/mesh.h"
+
 namespace head_recon::io_detail {
 
 // --- errors ---------------------------------------------------------------------------
@@ -134,6 +136,27 @@ inline void append_row(std::string& out, const Eigen::MatrixXd& M, Eigen::Index 
     out += ' ';
     append_double(out, M(row, k));
   }
+}
+
+/// Appends "x y z" of vertex v and, when the mesh has normals, " nx ny nz" (no newline).
+inline void append_position_and_normal(std::string& out, const Mesh& mesh, Eigen::Index v) {
+  for (int k = 0; k < 3; ++k) {
+    if (k > 0) out += ' ';
+    append_double(out, mesh.V(v, k));
+  }
+  if (mesh.has_normals()) append_row(out, mesh.N, v);
+}
+
+/// Appends "n i j k ...\n": the corner count and the 0-based vertex indices of face f (the
+/// face lines of ASCII PLY and OFF).
+inline void append_counted_face(std::string& out, const Eigen::MatrixXi& F, Eigen::Index f) {
+  const int corners = face_size(F, f);
+  append_integer(out, corners);
+  for (int k = 0; k < corners; ++k) {
+    out += ' ';
+    append_integer(out, F(f, k));
+  }
+  out += '\n';
 }
 
 }  // namespace head_recon::io_detail

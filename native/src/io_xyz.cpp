@@ -11,7 +11,7 @@
 
 namespace head_recon::io_detail {
 
-Soup read_xyz(const std::string& file, std::string_view text) {
+Soup read_xyz(const std::string& file, std::string_view text, const LoadOptions& /*options*/) {
   LineCursor lines(text);
   std::string_view line;
   std::vector<std::string_view> tokens;
@@ -81,14 +81,11 @@ Soup read_xyz(const std::string& file, std::string_view text) {
   return soup;
 }
 
-std::string write_xyz(const Mesh& mesh) {
+std::string write_xyz(const std::string& /*path*/, const Mesh& mesh,
+                      const SaveOptions& /*options*/) {
   std::string out;
   for (Eigen::Index v = 0; v < mesh.V.rows(); ++v) {
-    for (int k = 0; k < 3; ++k) {
-      if (k > 0) out += ' ';
-      append_double(out, mesh.V(v, k));
-    }
-    if (mesh.has_normals()) append_row(out, mesh.N, v);
+    append_position_and_normal(out, mesh, v);
     out += '\n';
   }
   return out;
