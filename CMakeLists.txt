@@ -84,6 +84,13 @@ endif()
 # --- benchmarks (programs that print figures; never run as tests) ------------------------
 if(HEAD_RECON_BUILD_BENCHMARKS)
   file(GLOB HEAD_RECON_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/benchmarks/*.cpp)
+  # bench_readers runs Debian's tinyobjloader (libtinyobjloader-dev) as its peer; without it
+  # that one benchmark is left out.
+  find_package(tinyobjloader CONFIG QUIET)
+  if(NOT TARGET tinyobjloader::tinyobjloader_double)
+    list(FILTER HEAD_RECON_BENCH_SOURCES EXCLUDE REGEX "/bench_readers\\.cpp$")
+    message(STATUS "tinyobjloader not found: bench_readers is not built")
+  endif()
   foreach(src ${HEAD_RECON_BENCH_SOURCES})
     get_filename_component(name ${src} NAME_WE)
     add_executable(${name} ${src})
@@ -91,4 +98,7 @@ if(HEAD_RECON_BUILD_BENCHMARKS)
     # Benchmarks run peers (OpenMesh, Open3D) in the same run, so they see those libraries too.
     target_link_libraries(${name} PRIVATE head_recon OpenMeshCore OpenMeshTools embree Open3D::Open3D)
   endforeach()
+  if(TARGET bench_readers)
+    target_link_libraries(bench_readers PRIVATE tinyobjloader::tinyobjloader_double)
+  endif()
 endif()

@@ -15,7 +15,7 @@ packages=(
   libeigen3-dev libopenmesh-dev libembree-dev libopen3d-dev libtbb-dev
   pybind11-dev python3-dev python3-numpy python3-pytest
   python3-pip python3-venv python3-scipy python3-rtree
-  nlohmann-json3-dev libgtest-dev libbenchmark-dev
+  nlohmann-json3-dev libgtest-dev libbenchmark-dev libtinyobjloader-dev
   blender xvfb xauth imagemagick
 )
 
