@@ -8,8 +8,9 @@
 // resolve non-manifold edges, which changes a template's vertex order. These readers keep
 // vertices and faces exactly in file order and reject every such file with a one-line
 // message naming the file and the problem. Each file is read with one fread into memory;
-// text is parsed with std::from_chars on that buffer (docs/design.md, "Why the readers are
-// our own", compares them with maintained readers).
+// numbers are parsed in place by parse_double/parse_integer (number_parse.h, on
+// std::from_chars). docs/design.md, "Why the readers are our own", compares these readers
+// with maintained ones.
 #include "head_recon/io.h"
 
 #include <algorithm>
@@ -68,6 +69,8 @@ void write_file(const std::string& path, const std::string& data) {
   std::FILE* raw = file.release();
   if (std::fclose(raw) != 0) fail(path, std::string("write failed (") + std::strerror(errno) + ")");
 }
+
+// --- formats --------------------------------------------------------------------------
 
 // One row a format: its extension, reader and writer (io_formats.h).
 struct FormatIo {
