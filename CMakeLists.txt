@@ -20,12 +20,24 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenMesh REQUIRED)
 find_package(embree 3 REQUIRED)
 find_package(Open3D REQUIRED)
+# CGAL 5.5 is header-only (exact predicates; GMP and MPFR for the exact fallback). Found after
+# the others: it appends its own Find modules (Eigen3, OpenMesh among them) to the module path.
+find_package(CGAL REQUIRED)
 
 set(HEAD_RECON_WARNINGS -Wall -Wextra -Wpedantic)
 
 # --- core library ---------------------------------------------------------------------
 file(GLOB HEAD_RECON_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/native/src/*.cpp)
+# The exact triangle tests are compiled on their own: CGAL's usage requirements include
+# -frounding-math (for its interval filters), which must not change how the rest is compiled.
+set(HEAD_RECON_CGAL_SOURCES ${CMAKE_SOURCE_DIR}/native/src/triangle_intersection.cpp)
+list(REMOVE_ITEM HEAD_RECON_SOURCES ${HEAD_RECON_CGAL_SOURCES})
+add_library(head_recon_cgal OBJECT ${HEAD_RECON_CGAL_SOURCES})
+target_include_directories(head_recon_cgal PRIVATE ${CMAKE_SOURCE_DIR}/native/include)
+target_compile_options(head_recon_cgal PRIVATE ${HEAD_RECON_WARNINGS})
+target_link_libraries(head_recon_cgal PRIVATE Eigen3::Eigen CGAL::CGAL)
 add_library(head_recon STATIC ${HEAD_RECON_SOURCES})
+target_link_libraries(head_recon PRIVATE head_recon_cgal)
 target_include_directories(head_recon PUBLIC ${CMAKE_SOURCE_DIR}/native/include)
 target_compile_options(head_recon PRIVATE ${HEAD_RECON_WARNINGS})
 target_compile_definitions(head_recon PUBLIC

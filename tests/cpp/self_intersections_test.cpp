@@ -142,3 +142,54 @@ TEST(SelfIntersections, DetectionTimeOn100kTriangles) {
               static_cast<long long>(ellipsoid.F.rows()), seconds, pairs.size());
   EXPECT_TRUE(pairs.empty());
 }
+
+TEST(SelfIntersections, EdgesCrossingExactlyTouch) {
+  // Two triangles standing on either side of the vertical plane through (x1, y1) and
+  // (x2, y2), an edge each over that segment: with the edges crossing they touch at one
+  // point; with A's edge ending one ulp above B's they do not.
+  const double x1 = 0.1234567, y1 = -0.7654321, x2 = 0.3141592, y2 = 0.2718281;
+  const Eigen::Vector2d side(-(y2 - y1), x2 - x1), mid(0.5 * (x1 + x2), 0.5 * (y1 + y2));
+  Eigen::MatrixXd V(6, 3);
+  V.row(0) << x1, y1, 0.61;
+  V.row(1) << x2, y2, -0.37;
+  V.row(2) << (mid + 0.7 * side).transpose(), 0.2;
+  V.row(3) << x1, y1, -0.29;
+  V.row(4) << x2, y2, 0.43;
+  V.row(5) << (mid - 0.7 * side).transpose(), -0.1;
+  Eigen::MatrixXi F(2, 3);
+  F << 0, 1, 2, 3, 4, 5;
+  EXPECT_EQ(self_intersections(V, F), (Pairs{{0, 1}}));
+  V(4, 2) = std::nextafter(V(1, 2), -1.0);
+  EXPECT_TRUE(self_intersections(V, F).empty());
+}
+
+TEST(SelfIntersections, SearchOfASubsetFindsThePairsOfItsTriangles) {
+  Eigen::MatrixXd reference;
+  const Mesh dented = make_dented_sphere(reference);
+  const FaceTriangulation mesh(dented.F);
+  const Pairs all = self_intersecting_pairs(dented.V, mesh, nullptr);
+  EXPECT_EQ(all, self_intersections(dented.V, dented.F));
+  ASSERT_GT(all.size(), 20u);
+  std::vector<int> subset;
+  for (int t = 0; t < mesh.T.rows(); t += 3) subset.push_back(t);
+  Pairs expected;
+  for (const auto& [f, g] : all)
+    if (f % 3 == 0 || g % 3 == 0) expected.emplace_back(f, g);
+  ASSERT_FALSE(expected.empty());
+  EXPECT_EQ(self_intersecting_pairs(dented.V, mesh, &subset), expected);
+  for (const auto& [f, g] : all) EXPECT_TRUE(faces_intersect(dented.V, mesh, f, g));
+  // On the sphere before the dent the same two faces are apart.
+  EXPECT_FALSE(faces_intersect(reference, mesh, all[0].first, all[0].second));
+}
+
+TEST(SelfIntersections, FaceTriangulationListsEachFacesTriangles) {
+  const Mesh cube = test::make_cube_quads();
+  const FaceTriangulation mesh(cube.F);
+  ASSERT_EQ(mesh.T.rows(), 12);
+  ASSERT_EQ(mesh.first.size(), 7u);
+  for (int f = 0; f < 6; ++f) {
+    EXPECT_EQ(mesh.first[f], 2 * f);
+    for (int t = mesh.first[f]; t < mesh.first[f + 1]; ++t) EXPECT_EQ(mesh.face_of_triangle[t], f);
+  }
+  EXPECT_EQ(mesh.first[6], 12);
+}

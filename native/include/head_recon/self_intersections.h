@@ -12,7 +12,8 @@ namespace head_recon {
 /// Self-intersecting face pairs of a mesh. V is #V by 3; F is #F by 3 or #F by 4
 /// (quad-dominant, -1 in the last column pads a triangle; quads are split along 0-2 as in
 /// triangulate). Candidate triangle pairs come from Embree's BVH collision (rtcCollide of the
-/// mesh's user-geometry scene with itself); each is confirmed by triangles_intersect.
+/// mesh's user-geometry scene with itself); each is decided exactly by triangles_intersect
+/// and segment_intersects_triangle.
 /// Rule for neighbours: triangles sharing two or three vertex ids (an edge) are never
 /// reported; triangles sharing exactly one vertex id p are reported only if they meet
 /// beyond p, i.e. the edge opposite p of either one meets the other triangle. Triangles of
