@@ -15,6 +15,7 @@
 #include "head_recon/pipeline.h"
 #include "head_recon/repair.h"
 #include "head_recon/scan_surface.h"
+#include "head_recon/self_intersections.h"
 #include "helpers/synthetic_scan.h"
 
 using namespace head_recon;
