@@ -117,32 +117,20 @@ int cmd_info(const std::vector<std::string>& argv) {
   const head_recon::Mesh mesh = head_recon::load_mesh(path);
   const head_recon::MeshInfo info = head_recon::mesh_info(mesh);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  Json j = {{"file", path},
-            {"kind", info.is_point_cloud ? "point cloud" : "mesh"},
-            {"vertices", info.n_vertices},
-            {"faces", info.n_faces},
-            {"triangles", info.n_triangles},
-            {"quads", info.n_quads},
-            {"edges", info.n_edges},
-            {"bounds_min", vec_json(info.bbox_min)},
-            {"bounds_max", vec_json(info.bbox_max)},
-            {"size", vec_json(info.bbox_max - info.bbox_min)},
-            {"boundary_edges", info.boundary_edges},
-            {"boundary_loops", info.boundary_loops},
-            {"non_manifold_edges", info.non_manifold_edges},
-            {"isolated_vertices", info.isolated_vertices},
-            {"euler_characteristic", info.euler_characteristic},
-            {"normals", mesh.has_normals()},
-            {"colors", mesh.has_colors()},
-            {"uvs", mesh.has_uvs()},
-            {"seconds", seconds}};
+  // MeshInfo's fields as mesh_info_json names them, plus what the file holds besides.
+  Json j = Json::parse(head_recon::mesh_info_json(info));
+  j["file"] = path;
+  j["normals"] = mesh.has_normals();
+  j["colors"] = mesh.has_colors();
+  j["uvs"] = mesh.has_uvs();
+  j["seconds"] = seconds;
   write_report(args, j);
   if (args.flag("json")) {
     print_json(j);
     return 0;
   }
   const Eigen::Vector3d size = info.bbox_max - info.bbox_min;
-  std::cout << path << ": " << j["kind"].get<std::string>() << '\n'
+  std::cout << path << ": " << (info.is_point_cloud ? "point cloud" : "mesh") << '\n'
             << "  vertices            " << info.n_vertices << '\n'
             << "  faces               " << info.n_faces << " (" << info.n_triangles << " triangles, "
             << info.n_quads << " quads)\n"

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <numeric>
 #include <vector>
 
@@ -131,6 +132,27 @@ MeshInfo mesh_info(const Mesh& mesh) {
   }
   info.euler_characteristic = info.n_vertices - info.n_edges + info.n_faces;
   return info;
+}
+
+std::string mesh_info_json(const MeshInfo& info, int indent) {
+  const auto point = [](const Eigen::Vector3d& p) { return nlohmann::ordered_json::array({p.x(), p.y(), p.z()}); };
+  const nlohmann::ordered_json j = {{"n_vertices", info.n_vertices},
+                                    {"n_faces", info.n_faces},
+                                    {"n_triangles", info.n_triangles},
+                                    {"n_quads", info.n_quads},
+                                    {"n_edges", info.n_edges},
+                                    {"bbox_min", point(info.bbox_min)},
+                                    {"bbox_max", point(info.bbox_max)},
+                                    {"boundary_edges", info.boundary_edges},
+                                    {"boundary_loops", info.boundary_loops},
+                                    {"non_manifold_edges", info.non_manifold_edges},
+                                    {"non_manifold_vertices", info.non_manifold_vertices},
+                                    {"isolated_vertices", info.isolated_vertices},
+                                    {"degenerate_faces", info.degenerate_faces},
+                                    {"components", info.components},
+                                    {"euler_characteristic", info.euler_characteristic},
+                                    {"is_point_cloud", info.is_point_cloud}};
+  return j.dump(indent);
 }
 
 }  // namespace head_recon

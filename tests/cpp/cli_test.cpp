@@ -38,11 +38,13 @@ TEST(Cli, InfoReportsCountsAndBoundaryLoops) {
   const CliResult r = run_cli("info " + path + " --json");
   ASSERT_EQ(r.code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
-  EXPECT_EQ(j["vertices"], 20);
-  EXPECT_EQ(j["faces"], 12);
-  EXPECT_EQ(j["quads"], 12);
+  EXPECT_EQ(j["n_vertices"], 20);
+  EXPECT_EQ(j["n_faces"], 12);
+  EXPECT_EQ(j["n_quads"], 12);
   EXPECT_EQ(j["boundary_loops"], 1);
   EXPECT_EQ(j["non_manifold_edges"], 0);
+  EXPECT_EQ(j["components"], 1);
+  EXPECT_EQ(j["file"], path);
 }
 
 TEST(Cli, InfoOnMissingOrBrokenFileNamesTheFile) {

@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+#include <string>
+
 #include "head_recon/exceptions.h"
 #include "helpers/meshes.h"
 
@@ -190,4 +193,21 @@ TEST(MeshInfo, InvalidMeshThrows) {
   m.F(2, 1) = 11;
   EXPECT_THROW(mesh_info(m), InvalidInput);
   EXPECT_THROW(mesh_info(Mesh{}), InvalidInput);
+}
+
+TEST(MeshInfo, JsonCarriesEveryFieldByItsName) {
+  const MeshInfo info = mesh_info(test::make_cube_quads());
+  const auto j = nlohmann::json::parse(mesh_info_json(info));
+  EXPECT_EQ(j.size(), 16u);
+  EXPECT_EQ(j["n_vertices"], info.n_vertices);
+  EXPECT_EQ(j["n_quads"], 6);
+  EXPECT_EQ(j["n_edges"], 12);
+  EXPECT_EQ(j["boundary_loops"], 0);
+  EXPECT_EQ(j["components"], 1);
+  EXPECT_EQ(j["euler_characteristic"], 2);
+  EXPECT_EQ(j["is_point_cloud"], false);
+  EXPECT_EQ(j["bbox_min"][2].get<double>(), info.bbox_min.z());
+  EXPECT_EQ(j["bbox_max"][0].get<double>(), info.bbox_max.x());
+  EXPECT_EQ(mesh_info_json(info).find('\n'), std::string::npos);
+  EXPECT_NE(mesh_info_json(info, 2).find('\n'), std::string::npos);
 }

@@ -4,6 +4,7 @@
 // surface.
 
 #include <Eigen/Core>
+#include <string>
 
 #include "head_recon/mesh.h"
 
@@ -37,5 +38,10 @@ struct MeshInfo {
 /// point cloud (F empty). Groups edge keys by a counting sort on the smaller vertex.
 /// Throws InvalidInput if the mesh is invalid (see validate_mesh).
 MeshInfo mesh_info(const Mesh& mesh);
+
+/// The info as one JSON object whose keys are MeshInfo's field names (bbox_min and bbox_max
+/// as [x, y, z]): what `head-recon info --json` prints and what the Python class MeshInfo
+/// holds. indent < 0 writes one line.
+std::string mesh_info_json(const MeshInfo& info, int indent = -1);
 
 }  // namespace head_recon
