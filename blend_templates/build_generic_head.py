@@ -1197,7 +1197,7 @@ def front_visible(native, V, F, ids):
     surface = native.ScanSurface(V, F)
     dirs = np.tile([0.0, 0.0, 1.0], (len(ids), 1))
     hits = surface.cast_rays(V[ids], dirs, t_min=1e-6)
-    return ids[~np.asarray(hits["hit"], bool)]
+    return ids[~np.asarray(hits.hit, bool)]
 
 
 def lip_labels(raw, contours, frame_ids, elsewhere, upper, lower):
@@ -1215,8 +1215,8 @@ def lip_data(native, V, F, N, groups, vertex_of, mirror):
     RuntimeError when the contours are not symmetric or the masks miss the lip groups."""
     points = {nm: V[v] for nm, v in vertex_of.items()}
     window = lip_window(points)
-    upper, lower = native.find_lip_contours(V, F, **window)
-    contours = {"upper_lip": [int(i) for i in upper], "lower_lip": [int(i) for i in lower]}
+    found = native.find_lip_contours(V, F, native.LipContourOptions(**window))
+    contours = {"upper_lip": [int(i) for i in found.upper], "lower_lip": [int(i) for i in found.lower]}
     for name, ids in contours.items():
         if [int(mirror[i]) for i in ids] != ids[::-1]:
             raise RuntimeError("the %s contour is not mirror symmetric" % name)

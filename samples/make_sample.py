@@ -140,8 +140,8 @@ def write_face_scan(out_dir, rng):
     origins = np.column_stack([gx.ravel(), gy.ravel(), np.full(gx.size, 1.0)])
     dirs = np.tile([0.0, 0.0, -1.0], (gx.size, 1))
     hits = core.ScanSurface(truth, head.F).cast_rays(origins, dirs)
-    hit = hits["hit"].reshape(gx.shape)
-    z = hits["points"][:, 2].reshape(gx.shape)
+    hit = hits.hit.reshape(gx.shape)
+    z = hits.points[:, 2].reshape(gx.shape)
     ids = -np.ones(gx.shape, dtype=np.int64)
     ids[hit] = np.arange(hit.sum())
     corner = lambda arr, r, c: arr[r:arr.shape[0] - 1 + r, c:arr.shape[1] - 1 + c]  # grid squares' corner (r, c)
@@ -153,7 +153,7 @@ def write_face_scan(out_dir, rng):
         ok &= np.maximum(np.maximum(za, zb), zc) - np.minimum(np.minimum(za, zb), zc) < 0.004
         faces.append(np.column_stack([ia[ok], ib[ok], ic[ok]]))
     faces = np.vstack(faces)
-    scan_m = hits["points"][hits["hit"]] + rng.normal(scale=0.0001, size=(int(hit.sum()), 3))
+    scan_m = hits.points[hits.hit] + rng.normal(scale=0.0001, size=(int(hit.sum()), 3))
 
     rotation = random_rotation(rng)
     translation = rng.uniform(-300, 300, size=3)

@@ -45,10 +45,10 @@ def parse(argv):
     parser.add_argument("--add-shape-key-to", default="", metavar="BASE.blend",
                         help="add the fit as a shape key of the result in this .blend")
     parser.add_argument("--target", default="", help="the result object in BASE.blend (default: the only one)")
-    parser.add_argument("--subdiv", type=int, default=1, help="subdivision levels (0-3, default 1)")
-    parser.add_argument("--mode", choices=("normal", "cylindrical"), default="normal")
+    parser.add_argument("--subdiv", type=int, help="subdivision levels (0-3; default: the fit's)")
+    parser.add_argument("--mode", choices=("normal", "cylindrical"), help="fine-fit projection (default: the fit's)")
     parser.add_argument("--template", default="", help="template directory or JSON (default: the generic head)")
-    parser.add_argument("--max-fit-distance", type=float, default=0.002, help="template units (default 0.002)")
+    parser.add_argument("--max-fit-distance", type=float, help="template units (default: the fit's)")
     parser.add_argument("--no-pin", action="store_true",
                         help="leave the key points' vertices where the fine fit puts them (default: at the "
                              "landmark's closest scan point)")
@@ -98,7 +98,7 @@ def run(args, head_recon):
         os.path.abspath(args.scan), os.path.abspath(args.landmarks), y_up=not args.z_up,
         template_json=os.path.abspath(args.template) if args.template else "",
         subdivision_levels=args.subdiv, mode=args.mode, max_fit_distance=args.max_fit_distance,
-        pin_key_points=not args.no_pin, heat_map=not args.no_heat_map, heat_map_max_mm=args.heat_map_max_mm, add_to=target)
+        pin_key_points=False if args.no_pin else None, heat_map=not args.no_heat_map, heat_map_max_mm=args.heat_map_max_mm, add_to=target)
     out = os.path.abspath(args.out)
     os.makedirs(os.path.dirname(out), exist_ok=True)
     bpy.ops.wm.save_as_mainfile(filepath=out, check_existing=False)

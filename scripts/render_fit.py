@@ -58,7 +58,7 @@ def main():
     reference = generic
     while reference.V.shape[0] < result.V.shape[0] and levels < 3:
         levels += 1
-        reference = core.subdivide(generic, levels=levels).mesh
+        reference = core.subdivide(generic, core.SubdivideOptions(levels=levels)).mesh
     if reference.V.shape[0] != result.V.shape[0]:
         sys.exit("render_fit: %s does not have the template's topology" % result_path)
     to_generic = core.register_similarity(result.V, reference.V).transform

@@ -201,7 +201,7 @@ def visible(core, V, F, views=SCANNER_VIEWS, offset=0.05, max_incidence_deg=MAX_
     for view in views:
         u = np.asarray(view, dtype=float) / np.linalg.norm(view)
         d = np.tile(u, (len(V), 1))
-        seen |= ~np.asarray(surface.cast_rays(V + offset * d, d)["hit"]) & (normals @ u > min_cos)
+        seen |= ~np.asarray(surface.cast_rays(V + offset * d, d).hit) & (normals @ u > min_cos)
     return seen
 
 
@@ -237,7 +237,7 @@ def point_cloud(core, V, F, count, seed):
     P = np.asarray(core.sample_surface(mesh, count, seed))
     surface = core.ScanSurface(V, F)
     cp = surface.closest_points(P)
-    T = np.asarray(surface.triangles)[cp["triangles"]]
+    T = np.asarray(surface.triangles)[cp.triangles]
     a, b, c = V[T[:, 0]], V[T[:, 1]], V[T[:, 2]]
     N = np.cross(b - a, c - a)
     return P, N / np.linalg.norm(N, axis=1, keepdims=True)
@@ -360,7 +360,7 @@ def annotate_lee_perry_smith(core, template, ict, V, F, trimesh):
     source = trimesh.Trimesh(moved, np.asarray(core.triangulate(fF)), process=False)
     bent = trimesh.registration.nricp_amberg(source, target, distance_threshold=10.0)
     carried = np.asarray(bent)[new_id[ict.ibug]]
-    return np.asarray(core.ScanSurface(V, F).closest_points(carried)["points"])
+    return np.asarray(core.ScanSurface(V, F).closest_points(carried).points)
 
 
 def lee_perry_smith_case(core, template, bench, cache_dir, trimesh, landmark_noise=0.5):
@@ -403,8 +403,8 @@ def range_scan(core, V, F, spacing=1.2, max_jump=4.0):
     gx, gy = np.meshgrid(xs, ys)
     origins = np.column_stack([gx.ravel(), gy.ravel(), np.full(gx.size, hi[2] + 10.0)])
     hits = core.ScanSurface(V, F).cast_rays(origins, np.tile([0.0, 0.0, -1.0], (gx.size, 1)))
-    hit = np.asarray(hits["hit"]).reshape(gx.shape)
-    z = np.asarray(hits["points"])[:, 2].reshape(gx.shape)
+    hit = np.asarray(hits.hit).reshape(gx.shape)
+    z = np.asarray(hits.points)[:, 2].reshape(gx.shape)
     ids = -np.ones(gx.shape, dtype=np.int64)
     ids[hit] = np.arange(hit.sum())
     corner = lambda a, b, arr: arr[a:arr.shape[0] - 1 + a, b:arr.shape[1] - 1 + b]
@@ -415,7 +415,7 @@ def range_scan(core, V, F, spacing=1.2, max_jump=4.0):
         ok = (i[0] >= 0) & (i[1] >= 0) & (i[2] >= 0)
         ok &= np.maximum(np.maximum(d[0], d[1]), d[2]) - np.minimum(np.minimum(d[0], d[1]), d[2]) < max_jump
         faces.append(np.column_stack([i[0][ok], i[1][ok], i[2][ok]]))
-    return np.asarray(hits["points"])[np.asarray(hits["hit"])], np.vstack(faces).astype(np.int32)
+    return np.asarray(hits.points)[np.asarray(hits.hit)], np.vstack(faces).astype(np.int32)
 
 
 def synthetic_case(core, template, seed=31, landmark_noise=0.5):
@@ -449,7 +449,7 @@ def synthetic_case(core, template, seed=31, landmark_noise=0.5):
     scan_V = normal_noise(core, scan_V, scan_F, 0.1, rng)
     to_scan = random_similarity(rng)
     # The truth the scan covers: truth vertices on the range image's surface (before holes).
-    near = core.ScanSurface(P, T).closest_points(V)["distances"]
+    near = core.ScanSurface(P, T).closest_points(V).distances
     region = np.flatnonzero(np.asarray(near) < 0.5)
     noisy = truth68 + rng.normal(scale=landmark_noise, size=truth68.shape)
     return Case(name="synthetic_range_scan",

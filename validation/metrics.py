@@ -30,7 +30,7 @@ def facial_mask(template):
 
 def reference(core, template, levels):
     """The subdivided template (SubdivisionResult) with the facial mask as its labels."""
-    return core.subdivide(template.mesh, levels=levels, labels=facial_mask(template))
+    return core.subdivide(template.mesh, core.SubdivideOptions(levels=levels), labels=facial_mask(template))
 
 
 def facial_faces(F, labels):
@@ -49,9 +49,9 @@ def distances_over_face(core, points, V, F, labels):
 def _over_face(surface, facial, points):
     """distances_over_face on a built ScanSurface and its #F bool facial faces."""
     cp = surface.closest_points(np.asarray(points, dtype=float))
-    face = np.asarray(surface.face_of_triangle)[np.asarray(cp["triangles"])]
+    face = np.asarray(surface.face_of_triangle)[np.asarray(cp.triangles)]
     kept = facial[face]
-    return np.asarray(cp["distances"])[kept], kept
+    return np.asarray(cp.distances)[kept], kept
 
 
 def vertex_distances(core, points, V, F):
@@ -104,10 +104,10 @@ def correspondence_drift(core, reference_result, reference_truth, truth_F, resul
     if reference_surface is None:
         reference_surface = truth_surface(core, reference_truth, truth_F)
     cp = reference_surface.closest_points(np.asarray(reference_result, dtype=float)[vertices])
-    carried = surface_points(cp["triangles"], cp["barycentric"], truth, reference_surface.triangles)
+    carried = surface_points(cp.triangles, cp.barycentric, truth, reference_surface.triangles)
     if surface is None:
         surface = truth_surface(core, truth, truth_F)
-    landed = np.asarray(surface.closest_points(np.asarray(result, dtype=float)[vertices])["points"])
+    landed = np.asarray(surface.closest_points(np.asarray(result, dtype=float)[vertices]).points)
     return np.linalg.norm(landed - carried, axis=1)
 
 
@@ -151,8 +151,8 @@ def landmark_floor(core, case, template, scan_V=None):
         crop = np.zeros(len(scan_V), dtype=bool)
         if loops:
             crop[np.asarray(max(loops, key=len))] = True  # the outer border; the rest are holes
-        corners = np.asarray(surface.triangles)[np.asarray(near["triangles"])]
-        d = np.where(crop[corners].any(axis=1), 0.0, np.asarray(near["distances"]))
+        corners = np.asarray(surface.triangles)[np.asarray(near.triangles)]
+        d = np.where(crop[corners].any(axis=1), 0.0, np.asarray(near.distances))
     worst = int(np.argmax(d))
     return float(d[worst]), names[worst] if d[worst] > 0 else ""
 

@@ -63,17 +63,19 @@ def mesh_like(core, V, like):
     return mesh
 
 
-def rough_fit(core, template, scan, landmarks, levels=1):
+def rough_fit(core, template, scan, landmarks, levels):
     """The pipeline's rough fit from the stage bindings. scan: core.Mesh (mesh or cloud);
     landmarks: core.Landmarks in the scan frame. Returns a dict: surface (core.Mesh, the
     filled or reconstructed scan in the generic frame), to_generic (Similarity scan ->
     generic), key (the landmarks with their key points completed, scan frame), mesh (the
     subdivided rough fit, generic frame), labels (#V facial mask), seconds."""
     start = time.perf_counter()
+    fit = core.FitOptions()  # the stages' settings as fit_head has them
     if scan.is_point_cloud:
-        surface = core.reconstruct_surface(np.asarray(scan.V), np.asarray(scan.N), threads=1)[0]
+        surface = core.reconstruct_surface(np.asarray(scan.V), np.asarray(scan.N),
+                                           core.ReconstructOptions(threads=fit.reconstruction_threads)).mesh
     else:
-        surface = core.fill_holes(scan, max_hole_edges=200)[0]
+        surface = core.fill_holes(scan, core.FillHolesOptions(max_hole_edges=fit.max_hole_edges)).mesh
     key = core.complete_key_points(landmarks, template)
     used = [n for n in template.registration_landmarks if n in key.points]
     src = np.array([key.points[n] for n in used])
@@ -85,8 +87,9 @@ def rough_fit(core, template, scan, landmarks, levels=1):
     registered = core.Landmarks(points={n: reg.apply(np.asarray(p)[None, :])[0] for n, p in key.points.items()})
     targets = np.array(core.derive_feature_points(template, registered))
     non_key = np.array([p.index for p in template.points if not p.key and p.name not in registered.points])
-    moved, hit = core.backproject(targets[non_key], scan_surface, max_distance=0.02)
-    targets[non_key[hit]] = np.asarray(moved)[hit]
+    projection = core.backproject(targets[non_key], scan_surface, core.BackprojectOptions(max_distance=0.02))
+    hit = np.asarray(projection.hit)
+    targets[non_key[hit]] = np.asarray(projection.points)[hit]
     vertex_region = np.full(template.mesh.V.shape[0], 2, dtype=np.int32)  # 0 lower lip, 1 upper, 2 else
     vertex_region[list(template.lips.region_lower)] = 0
     vertex_region[list(template.lips.region_upper)] = 1
@@ -94,13 +97,13 @@ def rough_fit(core, template, scan, landmarks, levels=1):
     displacements = targets - centres
     centre_region = np.array([vertex_region[p.vertex] for p in template.points], dtype=np.int32)
     if len(template.back_points):
-        back = np.asarray(core.back_of_head_points(template, targets, 1.0))
+        back = np.asarray(core.back_of_head_points(template, targets, fit.back_of_head_proportion))
         back_centres = np.array([b.position for b in template.back_points])
         centres = np.vstack([centres, back_centres])
         displacements = np.vstack([displacements, back - back_centres])
         centre_region = np.concatenate([centre_region, np.full(len(back), 2, dtype=np.int32)])
     rough = core.deform_by_regions(np.asarray(template.mesh.V), vertex_region, centres, displacements, centre_region)
-    sub = core.subdivide(mesh_like(core, rough, template.mesh), levels=levels,
+    sub = core.subdivide(mesh_like(core, rough, template.mesh), core.SubdivideOptions(levels=levels),
                          labels=metrics.facial_mask(template))
     return {"surface": surface, "to_generic": reg, "key": key, "mesh": sub.mesh, "labels": np.asarray(sub.labels),
             "seconds": time.perf_counter() - start}
@@ -150,7 +153,7 @@ def shrinkwrap(core, rough, mode="nearest"):
     return mesh_like(core, rough["to_generic"].inverse().apply(V), mesh), seconds
 
 
-def nricp(core, trimesh, template, rough, levels=1, distance_threshold=0.01, cloud=None):
+def nricp(core, trimesh, template, rough, levels, distance_threshold=0.01, cloud=None):
     """trimesh.registration.nricp_amberg from the generic (its key feature-point vertices
     as source landmarks, the registered key points as their targets) onto the rough fit's
     surface, or onto the scan's points themselves when cloud (#P by 3, scan frame) is
@@ -175,6 +178,6 @@ def nricp(core, trimesh, template, rough, levels=1, distance_threshold=0.01, clo
     V = np.asarray(trimesh.registration.nricp_amberg(source, target, source_landmarks=vertices,
                                                      target_positions=targets,
                                                      distance_threshold=distance_threshold))
-    fitted = core.subdivide(mesh_like(core, V, generic), levels=levels).mesh
+    fitted = core.subdivide(mesh_like(core, V, generic), core.SubdivideOptions(levels=levels)).mesh
     seconds = time.perf_counter() - start
     return mesh_like(core, reg.inverse().apply(np.asarray(fitted.V)), fitted), seconds

@@ -62,11 +62,11 @@ def named_landmarks(csv_path, names, units, scan, out_path, snap_mm=20.0):
     points_out = dict(given)
     points_out.update({n: [float(x) for x in p] for n, p in zip(order, snapped)})
     core = native.module()
-    core.save_landmarks(out_path, core.Landmarks(points_out, units, csv_path))
+    core.save_landmarks(out_path, core.Landmarks(points=points_out, units=units, source=csv_path))
     return out_path, order
 
 
-def run_scan(core, template, bench, entry, out_dir, levels=1, with_render=True, resolution=600, ref=None):
+def run_scan(core, template, bench, entry, out_dir, levels, with_render=True, resolution=600, ref=None):
     """Fits one scan; returns its summary entry (figures from the pipeline's report). ref:
     metrics.reference(core, template, levels), built here when not given."""
     case_dir = os.path.join(out_dir, "raw_scans", entry["name"])
@@ -79,7 +79,7 @@ def run_scan(core, template, bench, entry, out_dir, levels=1, with_render=True, 
                                            os.path.join(case_dir, "landmarks.json"))
     landmarks = core.load_landmarks(lm_path, template)
     start = time.perf_counter()
-    mesh, fitted, rep = core.fit_head(scan, landmarks, template, subdivision_levels=levels)
+    mesh, fitted, rep = core.fit_head(scan, landmarks, template, core.FitOptions(subdivision_levels=levels))
     seconds = time.perf_counter() - start
     core.save_mesh(os.path.join(case_dir, "result.obj"), mesh)
     from validation import metrics
@@ -105,10 +105,12 @@ def run_scan(core, template, bench, entry, out_dir, levels=1, with_render=True, 
     return result
 
 
-def run(core, template, bench, out_dir, names=None, levels=1, with_render=True, resolution=600, log=print,
+def run(core, template, bench, out_dir, names=None, levels=None, with_render=True, resolution=600, log=print,
         ref=None):
     """Every available raw scan (those in names, when given); returns the summary entries.
-    ref: as run_scan's, shared by every scan."""
+    levels: subdivision levels, default the fit's (FitOptions). ref: as run_scan's, shared by every scan."""
+    if levels is None:
+        levels = core.FitOptions().subdivision_levels
     results = []
     for entry in available(bench):
         if names and entry["name"] not in names:

@@ -2,7 +2,7 @@
 
     blender -b --factory-startup --python-exit-code 1 -P validation/validate.py -- \\
         [--bench ../shared/bench] [--out out/validation] [--fast] [--cases NAME ...] \\
-        [--no-peers] [--no-nricp] [--no-render] [--subdiv 1] [--landmark-noise 0.5]
+        [--no-peers] [--no-nricp] [--no-render] [--subdiv N] [--landmark-noise 0.5]
 
 Makes the cases (validation/ground_truth.py: the synthetic subject always, the ICT and
 Lee Perry-Smith cases when the benchmark folder is there) and fits the benchmark's scans
@@ -74,7 +74,7 @@ def _in_head_frame(case, mesh):
     return case.to_scan.inverse_apply(np.asarray(mesh.V))
 
 
-def run_case(core, template, ref, case, case_dir, levels=1, with_peers=True, with_nricp=True, trimesh=None):
+def run_case(core, template, ref, case, case_dir, levels, with_peers=True, with_nricp=True, trimesh=None):
     """Fits and measures one case; returns (figures per method, head-frame vertices per
     method, extra data for drift and renders)."""
     os.makedirs(case_dir, exist_ok=True)
@@ -86,7 +86,7 @@ def run_case(core, template, ref, case, case_dir, levels=1, with_peers=True, wit
 
     start = time.perf_counter()
     cpu = time.process_time()
-    mesh, fitted, fit_report = core.fit_head(scan, landmarks, template, subdivision_levels=levels)
+    mesh, fitted, fit_report = core.fit_head(scan, landmarks, template, core.FitOptions(subdivision_levels=levels))
     seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
     core.save_mesh(os.path.join(case_dir, "result.obj"), mesh)
     results = {}
@@ -152,11 +152,14 @@ def add_drift(core, cases, per_case, labels):
                 per_case[case.name]["methods"][method]["drift"] = dict(metrics.stats(d), reference=ref.name)
 
 
-def run(bench, out_dir, names=None, fast=False, with_peers=True, with_nricp=True, with_render=True, levels=1,
+def run(bench, out_dir, names=None, fast=False, with_peers=True, with_nricp=True, with_render=True, levels=None,
         landmark_noise=0.5, log=print):
-    """The whole validation; returns the results dict (also written to out_dir)."""
+    """The whole validation; returns the results dict (also written to out_dir). levels: subdivision levels,
+    default the fit's (FitOptions)."""
     from head_recon.core import native
     core = native.module()
+    if levels is None:
+        levels = core.FitOptions().subdivision_levels
     template = core.load_template(os.path.join(REPO, "blend_templates"))
     ref = metrics.reference(core, template, levels)
     labels = np.asarray(ref.labels)
@@ -191,7 +194,8 @@ def run(bench, out_dir, names=None, fast=False, with_peers=True, with_nricp=True
             if case.is_point_cloud:
                 surface = per_case[case.name]["extra"].get("surface_head")
                 if surface is None:
-                    rec = core.reconstruct_surface(case.scan_V, case.scan_N, threads=1)[0]
+                    options = core.ReconstructOptions(threads=core.FitOptions().reconstruction_threads)
+                    rec = core.reconstruct_surface(case.scan_V, case.scan_N, options).mesh
                     surface = (case.to_scan.inverse_apply(np.asarray(rec.V)), np.asarray(rec.F))
             else:
                 surface = (case.to_scan.inverse_apply(case.scan_V), case.scan_F)
@@ -223,7 +227,7 @@ def main(argv):
     parser.add_argument("--no-peers", action="store_true")
     parser.add_argument("--no-nricp", action="store_true")
     parser.add_argument("--no-render", action="store_true")
-    parser.add_argument("--subdiv", type=int, default=1)
+    parser.add_argument("--subdiv", type=int, default=None, help="subdivision levels (default: the fit's)")
     parser.add_argument("--landmark-noise", type=float, default=0.5)
     args = parser.parse_args(argv)
     run(args.bench, args.out, args.cases, args.fast, not args.no_peers, not args.no_nricp, not args.no_render,

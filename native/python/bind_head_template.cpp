@@ -9,7 +9,7 @@
 #include "head_recon/head_template.h"
 #include "head_recon/landmarks.h"
 
-HEAD_RECON_BINDINGS(head_template) {
+HEAD_RECON_BINDINGS(head_template, 0) {
   namespace py = pybind11;
   using namespace head_recon;
 
@@ -95,27 +95,15 @@ HEAD_RECON_BINDINGS(head_template) {
         "Read a template JSON (or <dir>/generic_head.json) and the mesh it names. Raises\n"
         "InvalidInput naming the file and the field for every problem.");
 
-  py::class_<Landmarks>(
+  python::Struct<Landmarks> landmarks(
       m, "Landmarks",
-      "Named 3D landmarks. `points` is a dict name -> (3,) array; assign a whole dict\n"
-      "to change it (item assignment changes a copy).")
-      .def(py::init([](std::map<std::string, Eigen::Vector3d> points, std::string units,
-                       std::string source) {
-             Landmarks l;
-             l.points = std::move(points);
-             l.units = std::move(units);
-             l.source = std::move(source);
-             return l;
-           }),
-           py::arg("points") = std::map<std::string, Eigen::Vector3d>(), py::arg("units") = "",
-           py::arg("source") = "")
-      .def_readwrite("points", &Landmarks::points)
-      .def_readwrite("units", &Landmarks::units)
-      .def_readwrite("source", &Landmarks::source)
-      .def_readwrite("estimated", &Landmarks::estimated, "names estimated by complete_key_points")
-      .def("__len__", [](const Landmarks& l) { return l.points.size(); })
-      .def("__repr__", [](const Landmarks& l) {
-        return "<head_recon.Landmarks " + std::to_string(l.points.size()) + " points" +
-               (l.source.empty() ? "" : " from " + l.source) + ">";
-      });
+      "Named 3D landmark positions (template feature point names). `points` reads as a new dict\n"
+      "name -> (3,) array each time: assign a whole dict to change it.");
+  landmarks.field("points", &Landmarks::points, "name -> (3,) position")
+      .field("units", &Landmarks::units, "as stated by the file; empty when it does not say")
+      .field("source", &Landmarks::source,
+             "the file it was read from and its layout, e.g. \"a.npy (iBUG-51)\"")
+      .field("estimated", &Landmarks::estimated,
+             "Names whose positions were estimated by complete_key_points, not read.");
+  landmarks.cls().def("__len__", [](const Landmarks& l) { return l.points.size(); });
 }

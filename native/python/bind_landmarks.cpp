@@ -4,7 +4,7 @@
 #include "bindings.h"
 #include "head_recon/landmarks.h"
 
-HEAD_RECON_BINDINGS(landmarks) {
+HEAD_RECON_BINDINGS(landmarks, 1) {
   namespace py = pybind11;
   using namespace head_recon;
   using Release = py::call_guard<py::gil_scoped_release>;

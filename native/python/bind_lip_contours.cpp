@@ -1,30 +1,41 @@
-#include <utility>
-
+// Python bindings of the lip contour detection (thesis 3.6.1): LipContourOptions, LipContours,
+// find_lip_contours.
 #include "bindings.h"
 #include "head_recon/lip_contours.h"
 
-HEAD_RECON_BINDINGS(lip_contours) {
+HEAD_RECON_BINDINGS(lip_contours, 0) {
   namespace py = pybind11;
   using namespace head_recon;
-  m.def(
-      "find_lip_contours",
-      [](const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, double u_min, double u_max, double v_min,
-         double v_max, double probe_fraction, bool require_visible) {
-        LipContourOptions o;
-        o.u_min = u_min;
-        o.u_max = u_max;
-        o.v_min = v_min;
-        o.v_max = v_max;
-        o.probe_fraction = probe_fraction;
-        o.require_visible = require_visible;
-        const LipContours c = find_lip_contours(V, F, o);
-        return std::make_pair(c.upper, c.lower);  // converted after the GIL is taken back
-      },
-      py::arg("V"), py::arg("F"), py::arg("u_min") = -0.5, py::arg("u_max") = 0.5, py::arg("v_min") = -1e300,
-      py::arg("v_max") = 1e300, py::arg("probe_fraction") = 0.05, py::arg("require_visible") = true,
-      py::call_guard<py::gil_scoped_release>(),
-      "Lip contours of a base mesh with a parted mouth (thesis 3.6.1): returns (upper, lower), the\n"
-      "vertex ids on the upper lip's lower edge and the lower lip's upper edge, sorted by x. The\n"
-      "window is in cylindrical coordinates u = atan2(x, z), v = y. Raises InvalidInput when a\n"
-      "contour has fewer than 2 vertices.");
+  using python::Struct;
+
+  Struct<LipContourOptions>(
+      m, "LipContourOptions",
+      "Options of find_lip_contours. The search window is in cylindrical coordinates\n"
+      "(u = atan2(x, z) in radians, v = y): only vertices with u in [u_min, u_max] and v in\n"
+      "[v_min, v_max] are examined. The thesis bounds it with four feature points around the\n"
+      "mouth (cheeks and jaw).")
+      .field("u_min", &LipContourOptions::u_min, "window: smallest u (radians)")
+      .field("u_max", &LipContourOptions::u_max, "window: largest u (radians)")
+      .field("v_min", &LipContourOptions::v_min, "window: smallest v (= y)")
+      .field("v_max", &LipContourOptions::v_max, "window: largest v (= y)")
+      .field("probe_fraction", &LipContourOptions::probe_fraction,
+             "Probe offset along v, as a fraction of the median edge length of the window's "
+             "vertices. The probes X1 = (u, v - eps) and X2 = (u, v + eps) are tested against the "
+             "triangles around each vertex.")
+      .field("require_visible", &LipContourOptions::require_visible,
+             "Only vertices seen from outside count: a ray from the vertex outwards (away from "
+             "the y axis) must leave the mesh without hitting it. This keeps the mouth bag out.");
+
+  Struct<LipContours>(m, "LipContours", "Result of find_lip_contours.")
+      .field("upper", &LipContours::upper, "vertex ids on the upper lip's lower edge, sorted by x")
+      .field("lower", &LipContours::lower, "vertex ids on the lower lip's upper edge, sorted by x");
+
+  m.def("find_lip_contours", &find_lip_contours, py::arg("V"), py::arg("F"),
+        python::options_arg<LipContourOptions>(), py::call_guard<py::gil_scoped_release>(),
+        "Finds the lip contours (LipContours) of a mesh V (#V by 3, y up, face towards +z, the\n"
+        "head's vertical axis on the y axis) with faces F (#F by 3, or #F by 4 with -1\n"
+        "padding). A vertex is on the upper lip's contour when only the probe above it (X2)\n"
+        "falls inside one of its triangles, and on the lower lip's when only the probe below it\n"
+        "(X1) does. Raises InvalidInput for an invalid mesh or an empty window, and when either\n"
+        "contour has fewer than 2 vertices (the mouth is closed or the window misses it).");
 }

@@ -1,74 +1,77 @@
-// Python binding of the non-rigid closest-point fit: find_scan_boundary, nonrigid_fit.
-#include <utility>
-
+// Python bindings of the non-rigid closest-point fit: ScanBoundary, find_scan_boundary,
+// on_scan_boundary, NonrigidFitOptions, NonrigidFitResult, nonrigid_fit.
 #include "bindings.h"
 #include "head_recon/mesh.h"
 #include "head_recon/nonrigid_fit.h"
 #include "head_recon/scan_surface.h"
 
-HEAD_RECON_BINDINGS(nonrigid_fit) {
+HEAD_RECON_BINDINGS(nonrigid_fit, 1) {
   namespace py = pybind11;
   using namespace head_recon;
+  using python::Struct;
+  using Release = py::call_guard<py::gil_scoped_release>;
 
-  m.def(
-      "find_scan_boundary",
-      [](const ScanSurface& scan) {
-        const ScanBoundary b = find_scan_boundary(scan);
-        py::dict d;
-        d["vertices"] = b.vertices;
-        d["triangles"] = b.triangles;
-        d["edges"] = b.edges;
-        return d;
-      },
-      py::arg("scan"),
-      "The open boundary of a ScanSurface: a dict with vertices (#V int32, 1 on a boundary\n"
-      "edge), triangles (#T int32, 1 for a triangle with a boundary vertex) and edges (the\n"
-      "number of boundary edges).");
+  Struct<ScanBoundary>(m, "ScanBoundary", "The open boundary of a scan surface.")
+      .field("vertices", &ScanBoundary::vertices,
+             "#V of the surface: 1 for a vertex on a boundary edge")
+      .field("triangles", &ScanBoundary::triangles,
+             "#T of the surface: 1 for a triangle with a boundary vertex")
+      .field("edges", &ScanBoundary::edges, "boundary edges (edges of exactly one triangle)");
 
-  m.def(
-      "nonrigid_fit",
-      [](const Mesh& mesh, const Eigen::VectorXi& region, const ScanSurface& scan,
-         const Eigen::VectorXi& constraint_vertices, const Eigen::MatrixXd& constraint_targets,
-         const std::vector<double>& stiffness, int iterations_per_step, double max_distance_start,
-         double max_distance_end, double max_normal_angle_deg, double constraint_weight,
-         double anchor_weight) {
-        NonrigidFitOptions options;
-        options.stiffness = stiffness;
-        options.iterations_per_step = iterations_per_step;
-        options.max_distance_start = max_distance_start;
-        options.max_distance_end = max_distance_end;
-        options.max_normal_angle_deg = max_normal_angle_deg;
-        options.constraint_weight = constraint_weight;
-        options.anchor_weight = anchor_weight;
-        auto result = python::without_gil([&] {
-          return nonrigid_fit(mesh, region, scan, find_scan_boundary(scan), constraint_vertices,
-                              constraint_targets, options);
-        });
-        py::dict d;
-        d["V"] = std::move(result.V);
-        d["matched"] = std::move(result.matched);
-        d["n_matched"] = result.n_matched;
-        d["n_rejected_boundary"] = result.n_rejected_boundary;
-        d["n_rejected_normal"] = result.n_rejected_normal;
-        d["n_rejected_far"] = result.n_rejected_far;
-        d["rounds"] = result.rounds;
-        return d;
-      },
-      py::arg("mesh"), py::arg("region"), py::arg("scan"),
-      py::arg("constraint_vertices") = Eigen::VectorXi(),
-      py::arg("constraint_targets") = Eigen::MatrixXd(0, 3),
-      py::arg("stiffness") = NonrigidFitOptions{}.stiffness,
-      py::arg("iterations_per_step") = NonrigidFitOptions{}.iterations_per_step,
-      py::arg("max_distance_start") = NonrigidFitOptions{}.max_distance_start,
-      py::arg("max_distance_end") = NonrigidFitOptions{}.max_distance_end,
-      py::arg("max_normal_angle_deg") = NonrigidFitOptions{}.max_normal_angle_deg,
-      py::arg("constraint_weight") = NonrigidFitOptions{}.constraint_weight,
-      py::arg("anchor_weight") = NonrigidFitOptions{}.anchor_weight,
-      "Non-rigid closest-point fit of a mesh to a ScanSurface: the region's vertices (region:\n"
-      "#V, 1 = matched) are pulled to their closest scan points (pairs on the scan boundary,\n"
-      "with disagreeing normals or beyond a threshold shrinking from max_distance_start to\n"
-      "max_distance_end are rejected), regularised by an edge term weighted by the decreasing\n"
-      "stiffness schedule; constraint_vertices (#K) are held towards constraint_targets (#K\n"
-      "by 3). Returns a dict: V (#V by 3), matched (#V int32), n_matched, n_rejected_boundary,\n"
-      "n_rejected_normal, n_rejected_far, rounds. Raises ValueError for invalid input.");
+  m.def("find_scan_boundary", &find_scan_boundary, py::arg("scan"), Release(),
+        "Boundary (a ScanBoundary) of the surface's triangles (ScanSurface.triangles, so a\n"
+        "quad's diagonal is an interior edge).");
+  m.def("on_scan_boundary", &on_scan_boundary, py::arg("scan"), py::arg("boundary"),
+        py::arg("triangle"), py::arg("barycentric"),
+        "True if the surface point of triangle `triangle` with barycentric (u, v) (as in\n"
+        "RayHit) lies on the boundary: every corner carrying a weight above 1e-6 is a boundary\n"
+        "vertex.");
+
+  Struct<NonrigidFitOptions>(m, "NonrigidFitOptions", "Options of nonrigid_fit.")
+      .field("stiffness", &NonrigidFitOptions::stiffness,
+             "Stiffness weights, one per outer step, applied in order (decreasing). Each is the "
+             "weight of the edge term relative to a data pair's weight of 1; > 0.")
+      .field("iterations_per_step", &NonrigidFitOptions::iterations_per_step,
+             "Matching-and-solve rounds per stiffness step (>= 1).")
+      .field("max_distance_start", &NonrigidFitOptions::max_distance_start,
+             "Pairs farther apart than this are rejected; the threshold shrinks geometrically "
+             "from max_distance_start (first step) to max_distance_end (last step). Generic "
+             "units (metres); 0 < end <= start.")
+      .field("max_distance_end", &NonrigidFitOptions::max_distance_end,
+             "The threshold of the last step (see max_distance_start).")
+      .field("max_normal_angle_deg", &NonrigidFitOptions::max_normal_angle_deg,
+             "A pair is rejected if the scan triangle's normal and the vertex normal make a "
+             "larger angle than this, ignoring the sign of either. In [0, 180]; 90 or more "
+             "accepts every pair.")
+      .field("constraint_weight", &NonrigidFitOptions::constraint_weight,
+             "Weight of each constraint (a vertex held at a target position, e.g. a feature "
+             "point) relative to a data pair (>= 0).")
+      .field("anchor_weight", &NonrigidFitOptions::anchor_weight,
+             "Weight pulling every vertex outside the region towards its starting position "
+             "(>= 0). Small: far from the face the displacement fades out instead of shifting "
+             "the whole head; near the face the stiffness term dominates, so there is no seam.");
+
+  Struct<NonrigidFitResult>(m, "NonrigidFitResult", "Result of nonrigid_fit.")
+      .field("V", &NonrigidFitResult::V, "#V by 3 fitted positions")
+      .field("matched", &NonrigidFitResult::matched,
+             "#V: 1 for a region vertex whose pair was accepted in the last round, else 0.")
+      .field("n_matched", &NonrigidFitResult::n_matched, "in the last round")
+      .field("n_rejected_boundary", &NonrigidFitResult::n_rejected_boundary,
+             "closest point on the scan boundary (last round)")
+      .field("n_rejected_normal", &NonrigidFitResult::n_rejected_normal,
+             "normals disagree (last round)")
+      .field("n_rejected_far", &NonrigidFitResult::n_rejected_far,
+             "beyond the threshold (last round)")
+      .field("rounds", &NonrigidFitResult::rounds, "matching-and-solve rounds run");
+
+  m.def("nonrigid_fit", &nonrigid_fit, py::arg("mesh"), py::arg("region"), py::arg("scan"),
+        py::arg("boundary"), py::arg("constraint_vertices"), py::arg("constraint_targets"),
+        python::options_arg<NonrigidFitOptions>(), Release(),
+        "Fits the mesh to the scan (a ScanSurface with its ScanBoundary): region (#V, 0/1)\n"
+        "marks the vertices matched to their closest scan points (pairs on the boundary, with\n"
+        "disagreeing normals or too far apart rejected); every vertex moves, the others by the\n"
+        "stiffness term alone. constraint_vertices (#K ids) are held towards\n"
+        "constraint_targets (#K by 3; pass empty arrays for none). Returns a\n"
+        "NonrigidFitResult. Raises InvalidInput for an invalid mesh or one without faces, a\n"
+        "bad region, constraints or options; SolverError if a factorisation fails.");
 }

@@ -3,46 +3,48 @@
 #include "bindings.h"
 #include "head_recon/rbf.h"
 
-HEAD_RECON_BINDINGS(rbf) {
+HEAD_RECON_BINDINGS(rbf, 0) {
   namespace py = pybind11;
   using namespace head_recon;
   using Release = py::call_guard<py::gil_scoped_release>;
 
-  py::class_<RbfOptions>(m, "RbfOptions", "Options of the shifted-log RBF deformation.")
-      .def(py::init<>())
-      .def(py::init([](double k2, double regularization) {
-             RbfOptions options;
-             options.k2 = k2;
-             options.regularization = regularization;
-             return options;
-           }),
-           py::arg("k2") = 1.0, py::arg("regularization") = 0.0)
-      .def_readwrite("k2", &RbfOptions::k2,
-                     "kernel shift k^2 of sqrt(log(r^2 + k^2)), >= 1, in normalised units")
-      .def_readwrite("regularization", &RbfOptions::regularization,
-                     "added to the kernel diagonal; 0 interpolates exactly");
+  python::Struct<RbfOptions>(m, "RbfOptions", "Options of the shifted-log RBF deformation.")
+      .field("k2", &RbfOptions::k2,
+             "Kernel shift k^2 of g(r) = sqrt(log(r^2 + k^2)) (thesis eq. 3.7); must be >= 1 so "
+             "the logarithm is never negative. r is measured in normalised units; a larger "
+             "shift flattens the kernel and worsens the conditioning of the system, so keep it "
+             "near 1.")
+      .field("regularization", &RbfOptions::regularization,
+             "Added to the diagonal of the kernel block of the system; 0 interpolates the "
+             "displacements exactly at the centres, > 0 approximates them (smoother field).");
 
   py::class_<RbfDeformer>(m, "RbfDeformer",
                           "Displacement field sqrt(log(r^2 + k^2)) RBF + linear polynomial,\n"
                           "fitted once to displacements at centres and evaluated many times.")
       .def(py::init<>())
       .def("fit", &RbfDeformer::fit, py::arg("centres"), py::arg("displacements"),
-           py::arg("options") = RbfOptions{}, Release(),
-           "Fit to #M by 3 centres and their #M by 3 displacements. Raises InvalidInput for\n"
-           "fewer than 4 centres, mismatched shapes, NaN/Inf, coinciding or coplanar centres;\n"
-           "SolverError if the system is numerically singular.")
+           python::options_arg<RbfOptions>(), Release(),
+           "Fits the field to #M by 3 centres and their #M by 3 displacements. Raises\n"
+           "InvalidInput if #M < 4, the shapes differ, either holds NaN/Inf, two centres\n"
+           "coincide, the centres are coplanar or collinear, or the options are out of range;\n"
+           "SolverError if the system cannot be solved accurately. On a raise the deformer\n"
+           "keeps its previous fit.")
       .def("evaluate", &RbfDeformer::evaluate, py::arg("points"), Release(),
-           "Displacements (#P by 3) at #P by 3 points.")
+           "Displacements (#P by 3) of #P by 3 points. Raises InvalidInput if the deformer is\n"
+           "not fitted, or points is not #P by 3 or holds NaN/Inf.")
       .def_property_readonly("fitted", &RbfDeformer::fitted)
       .def_property_readonly("kernel_weights", &RbfDeformer::kernel_weights,
-                             "#M by 3 kernel weights")
+                             "#M by 3: kernel weights a_i per output coordinate")
       .def_property_readonly("polynomial_weights", &RbfDeformer::polynomial_weights,
-                             "4 by 3 (c0, c1, c2, c3) on normalised coordinates")
-      .def_property_readonly("centres", &RbfDeformer::centres, "#M by 3 centres")
+                             "4 by 3: (c0, c1, c2, c3) per output coordinate, on normalised "
+                             "coordinates")
+      .def_property_readonly("centres", &RbfDeformer::centres,
+                             "#M by 3: the centres as given to fit (original units)")
       .def_property_readonly("centroid", &RbfDeformer::centroid,
-                             "normalisation centre (the centres' mean)")
+                             "normalisation x' = (x - centroid) / scale: the centres' mean")
       .def_property_readonly("scale", &RbfDeformer::scale,
-                             "normalisation scale (the centres' RMS radius)");
+                             "normalisation scale: the centres' RMS distance from the centroid")
+      .def_property_readonly("options", &RbfDeformer::options, "the RbfOptions of the fit");
 
   m.attr("REGION_LOWER_LIP") = static_cast<int>(kLowerLip);
   m.attr("REGION_UPPER_LIP") = static_cast<int>(kUpperLip);
@@ -50,12 +52,18 @@ HEAD_RECON_BINDINGS(rbf) {
 
   m.def("deform_by_regions", &deform_by_regions, py::arg("vertices"), py::arg("vertex_region"),
         py::arg("centres"), py::arg("displacements"), py::arg("centre_region"),
-        py::arg("options") = RbfOptions{}, Release(),
-        "Region-aware RBF deformation of #V by 3 vertices (regions 0 lower lip, 1 upper lip,\n"
-        "2 elsewhere): lower-lip vertices follow every centre but the upper lip's, upper-lip\n"
-        "vertices every centre but the lower lip's, the rest all centres. Returns #V by 3.");
+        python::options_arg<RbfOptions>(), Release(),
+        "Region-aware RBF deformation (thesis 3.6.4) of #V by 3 vertices (vertex_region #V in\n"
+        "0 lower lip, 1 upper lip, 2 elsewhere) by displacements at #M by 3 centres\n"
+        "(centre_region #M): lower-lip vertices follow every centre but the upper lip's,\n"
+        "upper-lip vertices every centre but the lower lip's, the rest all centres. Returns\n"
+        "#V by 3. Raises InvalidInput for mismatched sizes, labels outside {0, 1, 2}, or a\n"
+        "field whose centres RbfDeformer.fit rejects; SolverError as RbfDeformer.fit does.");
   m.def("regions_from_polygons", &regions_from_polygons, py::arg("points"),
         py::arg("lower_polygon"), py::arg("upper_polygon"), Release(),
-        "Region labels (0 lower lip, 1 upper lip, 2 elsewhere) of #P by 3 points by\n"
-        "point-in-polygon in cylindrical coordinates u = atan2(x, z), v = y.");
+        "Region labels (#P: 0 lower lip, 1 upper lip, 2 elsewhere) of #P by 3 points by\n"
+        "point-in-polygon in cylindrical coordinates u = atan2(x, z), v = y; the polygons are\n"
+        "#K by 3 points in 3D, closed implicitly. A point inside both is labelled lower lip.\n"
+        "Raises InvalidInput if a polygon has fewer than 3 points, any input is not #n by 3\n"
+        "or holds NaN/Inf, or a polygon winds around the axis.");
 }

@@ -1,111 +1,99 @@
-// Python bindings of the reconstruction stage: reconstruct_surface, fill_holes,
-// boundary_loops, poisson_depth_for_resolution.
-#include <limits>
+// Python bindings of the reconstruction stage: NormalOrientation, ReconstructOptions,
+// ReconstructResult, poisson_depth_for_resolution, reconstruct_surface.
 #include <optional>
-#include <string>
-#include <utility>
 
 #include "bindings.h"
-#include "head_recon/exceptions.h"
 #include "head_recon/reconstruct.h"
 
-HEAD_RECON_BINDINGS(reconstruct) {
+HEAD_RECON_BINDINGS(reconstruct, 0) {
   namespace py = pybind11;
   using namespace head_recon;
+  using python::Struct;
+  using Release = py::call_guard<py::gil_scoped_release>;
+
+  py::enum_<NormalOrientation>(
+      m, "NormalOrientation",
+      "How estimated normals are given a sign (normals passed in are used as given).")
+      .value("towards_viewpoint", NormalOrientation::towards_viewpoint,
+             "Every normal points towards ReconstructOptions.viewpoint: right for a scan seen "
+             "from one side (a front-only face scan), wrong for a scan that surrounds the head.")
+      .value("consistent", NormalOrientation::consistent,
+             "Signs propagated over a minimum spanning tree of tangent planes, then flipped as a "
+             "whole so the normals point away from the centroid: for scans seen from all sides.");
+
+  Struct<ReconstructOptions>(m, "ReconstructOptions", "Options of reconstruct_surface.")
+      .field("depth", &ReconstructOptions::depth,
+             "Poisson octree depth; 0 chooses it from target_resolution.")
+      .field("target_resolution", &ReconstructOptions::target_resolution,
+             "Desired edge length in the scan's units; 0: 1/200 of the bounding-box diagonal "
+             "(for a face scan, diagonal about 0.33 m, 1.65 mm: depth 8). fit_head gives the "
+             "median facial edge of the fitted mesh in the scan's units.")
+      .field("max_depth", &ReconstructOptions::max_depth,
+             "Deepest octree ever used; the thesis found 10 sufficient for head scans.")
+      .field("density_trim_quantile", &ReconstructOptions::density_trim_quantile,
+             "Vertices whose Poisson density (samples supporting them) is in this lowest "
+             "quantile are removed; 0 keeps them all. In [0, 1).")
+      .field("trim_distance", &ReconstructOptions::trim_distance,
+             "Vertices farther than this from every input point are removed (Poisson closes the "
+             "surface behind a front-only scan). 0: 1.5 times the target resolution or 3 times "
+             "the mean spacing of the points, whichever is larger.")
+      .field("merge_fraction", &ReconstructOptions::merge_fraction,
+             "Points are merged per voxel of this fraction of the finest Poisson cell (positions "
+             "and normals averaged) before the solve; 0 keeps every point. In [0, 1].")
+      .field("min_component_fraction", &ReconstructOptions::min_component_fraction,
+             "Connected pieces with fewer triangles than this fraction of the largest piece are "
+             "removed. In [0, 1].")
+      .field("viewpoint", &ReconstructOptions::viewpoint,
+             "Where the scanner stood; NaN: in front of the cloud along +z, 10 bounding-box "
+             "diagonals beyond its bounds (nearly parallel projection).")
+      .field("orientation", &ReconstructOptions::orientation,
+             "NormalOrientation of estimated normals")
+      .field("normal_neighbours", &ReconstructOptions::normal_neighbours,
+             "Neighbours used to estimate a normal by a local plane fit (>= 3).")
+      .field("threads", &ReconstructOptions::threads,
+             "Threads for the Poisson solve; 0: all hardware threads, and never more than the "
+             "hardware has. Open3D's OpenMP threads spin between parallel loops unless the "
+             "process was started with OMP_WAIT_POLICY=passive: on a busy machine more than one "
+             "thread can then be slower than one.");
+
+  Struct<ReconstructResult>(m, "ReconstructResult", "Result of reconstruct_surface.")
+      .field("mesh", &ReconstructResult::mesh, "triangles (#F by 3), vertex normals N")
+      .field("depth", &ReconstructResult::depth, "octree depth used")
+      .field("merged_points", &ReconstructResult::merged_points,
+             "points given to the Poisson solve")
+      .field("seconds_normals", &ReconstructResult::seconds_normals,
+             "normal estimation and orientation")
+      .field("seconds_poisson", &ReconstructResult::seconds_poisson,
+             "Poisson solve and surface extraction")
+      .field("seconds_trim", &ReconstructResult::seconds_trim,
+             "density, distance and component trimming")
+      .field("removed_low_density", &ReconstructResult::removed_low_density,
+             "vertices removed by the density quantile")
+      .field("removed_far", &ReconstructResult::removed_far,
+             "vertices removed as far from every point")
+      .field("removed_small_components", &ReconstructResult::removed_small_components,
+             "triangles removed in small pieces");
+
+  m.def("poisson_depth_for_resolution", &poisson_depth_for_resolution, py::arg("extent"),
+        py::arg("target_resolution"), py::arg("max_depth"),
+        "Octree depth for a cloud of bounding-box largest side `extent`: the smallest depth d\n"
+        "whose finest cell, extent * 1.1 / 2^d, is at most target_resolution, clamped to\n"
+        "[5, max_depth]. Raises InvalidInput unless extent and target_resolution are finite and\n"
+        "> 0 and max_depth >= 1.");
 
   m.def(
       "reconstruct_surface",
-      [](const Eigen::MatrixXd& points, std::optional<Eigen::MatrixXd> normals, int depth,
-         double target_resolution, int max_depth, double density_trim_quantile,
-         double trim_distance, double min_component_fraction,
-         std::optional<Eigen::Vector3d> viewpoint, const std::string& orientation,
-         int normal_neighbours, int threads, double merge_fraction) {
-        ReconstructOptions options;
-        options.depth = depth;
-        options.target_resolution = target_resolution;
-        options.max_depth = max_depth;
-        options.density_trim_quantile = density_trim_quantile;
-        options.trim_distance = trim_distance;
-        options.min_component_fraction = min_component_fraction;
-        if (viewpoint) options.viewpoint = *viewpoint;
-        if (orientation == "towards_viewpoint") {
-          options.orientation = NormalOrientation::towards_viewpoint;
-        } else if (orientation == "consistent") {
-          options.orientation = NormalOrientation::consistent;
-        } else {
-          throw InvalidInput(
-              "reconstruct_surface: orientation must be 'towards_viewpoint' or "
-              "'consistent', got '" +
-              orientation + "'");
-        }
-        options.normal_neighbours = normal_neighbours;
-        options.threads = threads;
-        options.merge_fraction = merge_fraction;
-        auto result = python::without_gil([&] {
-          return reconstruct_surface(points, normals ? *normals : Eigen::MatrixXd(), options);
-        });
-        py::dict report;
-        report["depth"] = result.depth;
-        report["merged_points"] = result.merged_points;
-        report["seconds_normals"] = result.seconds_normals;
-        report["seconds_poisson"] = result.seconds_poisson;
-        report["seconds_trim"] = result.seconds_trim;
-        report["removed_low_density"] = result.removed_low_density;
-        report["removed_far"] = result.removed_far;
-        report["removed_small_components"] = result.removed_small_components;
-        report["vertices"] = result.mesh.V.rows();
-        report["triangles"] = result.mesh.F.rows();
-        return py::make_tuple(std::move(result.mesh), report);
+      [](const Eigen::MatrixXd& points, const std::optional<Eigen::MatrixXd>& normals,
+         const ReconstructOptions& options) {
+        return reconstruct_surface(points, normals.value_or(Eigen::MatrixXd()), options);
       },
-      py::arg("points"), py::arg("normals") = py::none(), py::arg("depth") = 0,
-      py::arg("target_resolution") = 0.0, py::arg("max_depth") = 10,
-      py::arg("density_trim_quantile") = 0.02, py::arg("trim_distance") = 0.0,
-      py::arg("min_component_fraction") = 0.01, py::arg("viewpoint") = py::none(),
-      py::arg("orientation") = "towards_viewpoint", py::arg("normal_neighbours") = 30,
-      py::arg("threads") = 0, py::arg("merge_fraction") = 1.0,
-      "Triangle mesh through a point cloud (#P by 3) by screened Poisson reconstruction.\n"
-      "normals: #P by 3 or None (estimated; oriented towards `viewpoint`, default in front\n"
-      "along +z, or 'consistent' for a scan from all sides). depth 0 chooses the octree depth\n"
-      "from target_resolution (default 1/200 of the bounding-box diagonal), at most max_depth.\n"
-      "Points are merged per voxel of merge_fraction times the finest cell (0: all kept).\n"
-      "Low-density parts and parts farther than trim_distance from every point are removed.\n"
-      "Returns (mesh, report dict). Raises InvalidInput for fewer than 100 points, NaN/Inf,\n"
-      "mismatched normals, a collinear or coplanar cloud; SolverError if Open3D fails.");
-
-  m.def(
-      "fill_holes",
-      [](const Mesh& mesh, Eigen::Index max_hole_edges, bool fair, int refine,
-         bool keep_longest_loop_open) {
-        FillHolesOptions options;
-        options.max_hole_edges = max_hole_edges;
-        options.fair = fair;
-        options.refine = refine;
-        options.keep_longest_loop_open = keep_longest_loop_open;
-        auto result = python::without_gil([&] { return fill_holes(mesh, options); });
-        py::list filled;
-        for (const FilledHole& hole : result.filled) {
-          py::dict entry;
-          entry["boundary_edges"] = hole.boundary_edges;
-          entry["added_vertices"] = hole.added_vertices;
-          entry["added_triangles"] = hole.added_triangles;
-          entry["area"] = hole.area;
-          filled.append(entry);
-        }
-        return py::make_tuple(std::move(result.mesh), filled);
-      },
-      py::arg("mesh"), py::arg("max_hole_edges") = 200, py::arg("fair") = true,
-      py::arg("refine") = 1, py::arg("keep_longest_loop_open") = true,
-      "Close the small holes of a triangle or quad-dominant mesh: loops of at most\n"
-      "max_hole_edges edges, except the longest loop (the scan's outer border) unless\n"
-      "keep_longest_loop_open is False. Original vertices and faces are kept in order; new\n"
-      "ones are appended. Returns (mesh, list of dicts with boundary_edges, added_vertices,\n"
-      "added_triangles, area). Raises InvalidInput for an invalid mesh or options.");
-
-  m.def("boundary_loops", &boundary_loops, py::arg("mesh"),
-        "Boundary loops of a mesh, each a list of vertex indices in face order.");
-
-  m.def("poisson_depth_for_resolution", &poisson_depth_for_resolution, py::arg("extent"),
-        py::arg("target_resolution"), py::arg("max_depth") = 10,
-        "Smallest octree depth whose finest cell (extent * 1.1 / 2^depth) is at most\n"
-        "target_resolution, clamped to [5, max_depth].");
+      py::arg("points"), py::arg("normals") = py::none(), python::options_arg<ReconstructOptions>(),
+      Release(),
+      "Triangle mesh through the points (#P by 3) by screened Poisson reconstruction; returns a\n"
+      "ReconstructResult. normals: #P by 3 oriented normals, or None to estimate them (a plane\n"
+      "fit over normal_neighbours points, oriented as options.orientation says). Parts with\n"
+      "low sample density, parts far from every input point and small pieces are removed.\n"
+      "Raises InvalidInput for fewer than 100 points, NaN/Inf, a normals array of another\n"
+      "shape, points that are all collinear or coplanar, or options out of range; SolverError\n"
+      "if Open3D fails or nothing is left after trimming.");
 }

@@ -1,90 +1,96 @@
-// Python bindings of the subdivision stage: loop_subdivide, catmull_clark_subdivide and
-// subdivide (scheme chosen from the faces).
+// Python bindings of the subdivision stage: SubdivisionScheme, SubdivideOptions,
+// SubdivisionResult, loop_subdivide, catmull_clark_subdivide and subdivide.
 #include <optional>
-#include <string>
 
 #include "bindings.h"
-#include "head_recon/exceptions.h"
 #include "head_recon/subdivision.h"
 
-HEAD_RECON_BINDINGS(subdivision) {
+namespace {
+
+using namespace head_recon;
+using Subdivider = SubdivisionResult (*)(const Mesh&, const SubdivideOptions&,
+                                         const Eigen::MatrixXd&, const Eigen::VectorXi&);
+
+/// The binding of one subdivider: vertex_attributes and labels are None or arrays.
+auto optional_attributes(Subdivider subdivider) {
+  return [subdivider](const Mesh& mesh, const SubdivideOptions& options,
+                      const std::optional<Eigen::MatrixXd>& vertex_attributes,
+                      const std::optional<Eigen::VectorXi>& labels) {
+    return subdivider(mesh, options, vertex_attributes.value_or(Eigen::MatrixXd()),
+                      labels.value_or(Eigen::VectorXi()));
+  };
+}
+
+}  // namespace
+
+HEAD_RECON_BINDINGS(subdivision, 0) {
   namespace py = pybind11;
-  using namespace head_recon;
+  using python::Struct;
 
-  py::class_<SubdivisionResult>(m, "SubdivisionResult",
-                                "Result of loop_subdivide, catmull_clark_subdivide, subdivide.")
-      .def_readonly("mesh", &SubdivisionResult::mesh,
-                    "the subdivided Mesh (triangles after Loop, quads after Catmull-Clark)")
-      .def_readonly("vertex_attributes", &SubdivisionResult::vertex_attributes,
-                    "#V' by k interpolated attributes (empty if none were given)")
-      .def_readonly("labels", &SubdivisionResult::labels,
-                    "#V' labels: common label of the parent edge, else the smaller; smallest of "
-                    "the parent face's corners for a face vertex (empty if none)")
-      .def_readonly("parents", &SubdivisionResult::parents,
-                    "#V' by 2 parent-edge endpoints in the previous level ((v, v) for originals, "
-                    "(-1, -1) for Catmull-Clark face vertices)")
-      .def_readonly("parent_face", &SubdivisionResult::parent_face,
-                    "#V' parent face of a Catmull-Clark face vertex in the previous level, -1 "
-                    "for every other vertex");
+  py::enum_<SubdivisionScheme>(m, "SubdivisionScheme",
+                               "Which subdivision scheme subdivide() applies.")
+      .value("automatic", SubdivisionScheme::automatic,
+             "Catmull-Clark if the mesh has at least one quad, Loop otherwise")
+      .value("loop", SubdivisionScheme::loop, "Loop (triangle meshes only)")
+      .value("catmull_clark", SubdivisionScheme::catmull_clark,
+             "Catmull-Clark (triangles, quads or both)");
 
-  m.def(
-      "loop_subdivide",
-      [](const Mesh& mesh, int levels, std::optional<Eigen::MatrixXd> vertex_attributes,
-         std::optional<Eigen::VectorXi> labels) {
-        SubdivideOptions options;
-        options.levels = levels;
-        return loop_subdivide(mesh, options, vertex_attributes.value_or(Eigen::MatrixXd()),
-                              labels.value_or(Eigen::VectorXi()));
-      },
-      py::arg("mesh"), py::arg("levels") = 1, py::arg("vertex_attributes") = py::none(),
-      py::arg("labels") = py::none(), py::call_guard<py::gil_scoped_release>(),
-      "Loop subdivision (OpenMesh) of a manifold triangle mesh, `levels` times in [0, 5].\n"
-      "Keeps vertex order (originals first), carries per-corner UVs with sharp seams,\n"
-      "interpolates colours and vertex_attributes (#V by k), propagates labels (#V).\n"
-      "Raises InvalidInput for quads, non-manifold meshes, bad shapes or levels.");
+  Struct<SubdivideOptions>(m, "SubdivideOptions", "Options of the subdivision functions.")
+      .field("levels", &SubdivideOptions::levels,
+             "Number of subdivision steps in [0, 5]; each multiplies the face count by 4 (the "
+             "first Catmull-Clark step turns every n-gon into n quads).")
+      .field("scheme", &SubdivideOptions::scheme,
+             "Read by subdivide() only; loop_subdivide and catmull_clark_subdivide ignore it.");
 
-  m.def(
-      "catmull_clark_subdivide",
-      [](const Mesh& mesh, int levels, std::optional<Eigen::MatrixXd> vertex_attributes,
-         std::optional<Eigen::VectorXi> labels) {
-        SubdivideOptions options;
-        options.levels = levels;
-        py::gil_scoped_release release;
-        return catmull_clark_subdivide(mesh, options, vertex_attributes.value_or(Eigen::MatrixXd()),
-                                       labels.value_or(Eigen::VectorXi()));
-      },
-      py::arg("mesh"), py::arg("levels") = 1, py::arg("vertex_attributes") = py::none(),
-      py::arg("labels") = py::none(),
-      "Catmull-Clark subdivision (OpenMesh) of a manifold triangle, quad or mixed mesh,\n"
-      "`levels` times in [0, 5]; the result is all quads (V' = V + E + F per level).\n"
-      "Vertices: originals in order, then one per edge (first appearance in F), then one per\n"
-      "face. Carries per-corner UVs with sharp seams, interpolates colours and\n"
-      "vertex_attributes (#V by k), propagates labels (#V). Raises InvalidInput for\n"
-      "non-manifold meshes, degenerate faces, bad shapes or levels.");
+  Struct<SubdivisionResult>(m, "SubdivisionResult",
+                            "Result of loop_subdivide, catmull_clark_subdivide and subdivide.")
+      .field("mesh", &SubdivisionResult::mesh,
+             "The subdivided mesh: #F' by 3 triangles (Loop) or #F' by 4 quads (Catmull-Clark; "
+             "with levels 0 the input's faces unchanged). Vertices 0..#V-1 are the input's, in "
+             "order, at their smoothed positions; UV/FUV are carried if the input had them, N "
+             "is recomputed if the input had normals, C is interpolated like vertex_attributes.")
+      .field("vertex_attributes", &SubdivisionResult::vertex_attributes,
+             "#V' by k: the input's rows for original vertices, the mean of the parent edge's "
+             "two endpoints for each edge vertex and the mean of the parent face's corners for "
+             "each Catmull-Clark face vertex (applied per level). Empty if none were given.")
+      .field("labels", &SubdivisionResult::labels,
+             "#V': an original vertex keeps its label; an edge vertex takes its parent edge's "
+             "label if both endpoints agree, otherwise the smaller of the two; a Catmull-Clark "
+             "face vertex takes the smallest label of its parent face's corners. Empty if none "
+             "were given.")
+      .field("parents", &SubdivisionResult::parents,
+             "#V' by 2 vertex indices of the previous level: the parent edge's endpoints "
+             "(smaller first) of an edge vertex, (v, v) for an original vertex v and (-1, -1) "
+             "for a Catmull-Clark face vertex.")
+      .field("parent_face", &SubdivisionResult::parent_face,
+             "#V': the previous level's face a Catmull-Clark face vertex was created in, -1 for "
+             "every other vertex (always -1 after Loop subdivision).");
 
-  m.def(
-      "subdivide",
-      [](const Mesh& mesh, int levels, const std::string& scheme,
-         std::optional<Eigen::MatrixXd> vertex_attributes, std::optional<Eigen::VectorXi> labels) {
-        SubdivideOptions options;
-        options.levels = levels;
-        if (scheme == "auto") {
-          options.scheme = SubdivisionScheme::automatic;
-        } else if (scheme == "loop") {
-          options.scheme = SubdivisionScheme::loop;
-        } else if (scheme == "catmull_clark") {
-          options.scheme = SubdivisionScheme::catmull_clark;
-        } else {
-          throw InvalidInput("subdivide: scheme must be 'auto', 'loop' or 'catmull_clark', got '" +
-                             scheme + "'");
-        }
-        py::gil_scoped_release release;
-        return subdivide(mesh, options, vertex_attributes.value_or(Eigen::MatrixXd()),
-                         labels.value_or(Eigen::VectorXi()));
-      },
-      py::arg("mesh"), py::arg("levels") = 1, py::arg("scheme") = "auto",
-      py::arg("vertex_attributes") = py::none(), py::arg("labels") = py::none(),
-      "Subdivide `levels` times by scheme 'loop', 'catmull_clark' or 'auto' (Catmull-Clark if\n"
-      "the mesh has any quad, Loop otherwise). Returns a SubdivisionResult; raises\n"
-      "InvalidInput as the chosen scheme does, or for an unknown scheme.");
+  using Release = py::call_guard<py::gil_scoped_release>;
+  const py::arg mesh_a("mesh");
+  const py::arg_v options_a = python::options_arg<SubdivideOptions>();
+  const py::arg_v attributes_a = py::arg("vertex_attributes") = py::none();
+  const py::arg_v labels_a = py::arg("labels") = py::none();
+  m.def("loop_subdivide", optional_attributes(&loop_subdivide), mesh_a, options_a, attributes_a,
+        labels_a, Release(),
+        "Loop subdivision (OpenMesh) of a manifold triangle mesh, options.levels times; returns\n"
+        "a SubdivisionResult. Each level adds one vertex per edge and splits every triangle into\n"
+        "four; per-corner UVs keep their seams; vertex_attributes (#V by k) are interpolated and\n"
+        "labels (#V) propagated. Raises InvalidInput for an invalid mesh, no faces, a quad, a\n"
+        "repeated vertex, a non-manifold edge or vertex, attributes of the wrong shape or\n"
+        "levels outside [0, 5]; SolverError if the result lacks Loop's structure.");
+  m.def("catmull_clark_subdivide", optional_attributes(&catmull_clark_subdivide), mesh_a,
+        options_a, attributes_a, labels_a, Release(),
+        "Catmull-Clark subdivision (OpenMesh) of a manifold triangle, quad or mixed mesh,\n"
+        "options.levels times; returns a SubdivisionResult. Each level adds one vertex per edge\n"
+        "and one per face and splits every n-gon into n quads. Vertices: the previous level's,\n"
+        "then one per edge (first appearance walking the faces), then one per face. UVs keep\n"
+        "their seams; vertex_attributes (#V by k) are interpolated and labels (#V) propagated.\n"
+        "Raises InvalidInput as loop_subdivide does (quads allowed); SolverError if OpenMesh's\n"
+        "output lacks Catmull-Clark's structure.");
+  m.def("subdivide", optional_attributes(&subdivide), mesh_a, options_a, attributes_a, labels_a,
+        Release(),
+        "Subdivides by options.scheme: catmull_clark_subdivide, loop_subdivide, or (automatic)\n"
+        "Catmull-Clark when any face of the mesh is a quad and Loop otherwise. Returns a\n"
+        "SubdivisionResult; raises what the chosen function raises.");
 }

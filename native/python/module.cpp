@@ -1,6 +1,7 @@
 // The Python module `head_recon._native`: NumPy arrays and plain structs in and out.
 #include <algorithm>
 #include <string>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -12,15 +13,47 @@
 namespace head_recon::python {
 
 namespace {
-std::vector<std::pair<std::string, Binder>>& registry() {
-  static std::vector<std::pair<std::string, Binder>> binders;
+struct Registered {
+  int layer;
+  std::string name;
+  Binder bind;
+};
+
+std::vector<Registered>& registry() {
+  static std::vector<Registered> binders;
   return binders;
 }
 }  // namespace
 
-int add_binder(const char* name, Binder binder) {
-  registry().emplace_back(name, binder);
+int add_binder(int layer, const char* name, Binder binder) {
+  registry().push_back({layer, name, binder});
   return static_cast<int>(registry().size());
+}
+
+std::string short_repr(py::handle value) {
+  constexpr py::ssize_t kShown = 6;
+  if (py::isinstance<py::array>(value)) {
+    const auto array = py::reinterpret_borrow<py::array>(value);
+    if (array.ndim() == 1 && array.size() <= kShown) return py::repr(value);
+    std::string shape;
+    for (py::ssize_t d = 0; d < array.ndim(); ++d)
+      shape += (d > 0 ? "x" : "") + std::to_string(array.shape(d));
+    return "array(" + shape + " " + std::string(py::str(array.dtype())) + ")";
+  }
+  const bool sized = py::isinstance<py::list>(value) || py::isinstance<py::tuple>(value) ||
+                     py::isinstance<py::dict>(value);
+  if (sized && py::len(value) > static_cast<size_t>(kShown))
+    return (py::isinstance<py::dict>(value) ? "{" : "[") + std::to_string(py::len(value)) +
+           " items" + (py::isinstance<py::dict>(value) ? "}" : "]");
+  return py::repr(value);
+}
+
+std::string struct_repr(py::handle self, const std::vector<std::string>& fields) {
+  std::string text = std::string(py::str(py::type::handle_of(self).attr("__name__"))) + "(";
+  for (size_t i = 0; i < fields.size(); ++i) {
+    text += (i > 0 ? ", " : "") + fields[i] + "=" + short_repr(self.attr(fields[i].c_str()));
+  }
+  return text + ")";
 }
 
 }  // namespace head_recon::python
@@ -68,6 +101,8 @@ PYBIND11_MODULE(_native, m) {
         "Area-weighted unit vertex normals (#V by 3).");
 
   auto binders = head_recon::python::registry();
-  std::sort(binders.begin(), binders.end());
-  for (const auto& [name, bind] : binders) bind(m);
+  std::sort(binders.begin(), binders.end(), [](const auto& a, const auto& b) {
+    return std::tie(a.layer, a.name) < std::tie(b.layer, b.name);
+  });
+  for (const auto& binder : binders) binder.bind(m);
 }

@@ -135,7 +135,9 @@ MeshInfo mesh_info(const Mesh& mesh) {
 }
 
 std::string mesh_info_json(const MeshInfo& info, int indent) {
-  const auto point = [](const Eigen::Vector3d& p) { return nlohmann::ordered_json::array({p.x(), p.y(), p.z()}); };
+  const auto point = [](const Eigen::Vector3d& p) {
+    return nlohmann::ordered_json::array({p.x(), p.y(), p.z()});
+  };
   const nlohmann::ordered_json j = {{"n_vertices", info.n_vertices},
                                     {"n_faces", info.n_faces},
                                     {"n_triangles", info.n_triangles},

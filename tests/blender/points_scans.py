@@ -38,8 +38,8 @@ def range_scan(step=0.002, half_width=0.09, bottom=-0.14, top=0.12):
     gx, gy = np.meshgrid(xs, ys)
     origins = np.column_stack([gx.ravel(), gy.ravel(), np.full(gx.size, 1.0)])
     hits = native.ScanSurface(truth, head.F).cast_rays(origins, np.tile([0.0, 0.0, -1.0], (gx.size, 1)))
-    hit = hits["hit"].reshape(gx.shape)
-    z = hits["points"][:, 2].reshape(gx.shape)
+    hit = hits.hit.reshape(gx.shape)
+    z = hits.points[:, 2].reshape(gx.shape)
     ids = -np.ones(gx.shape, dtype=np.int64)
     ids[hit] = np.arange(hit.sum())
     faces = []
@@ -50,7 +50,7 @@ def range_scan(step=0.002, half_width=0.09, bottom=-0.14, top=0.12):
         depth = np.array([d for _, d in blocks])
         ok &= depth.max(axis=0) - depth.min(axis=0) < 0.006
         faces.append(np.column_stack([i[ok] for i, _ in blocks]))
-    V = hits["points"][hits["hit"]]
+    V = hits.points[hits.hit]
     F = np.vstack(faces).astype(np.int32)
     truth_points = truth[[p.vertex for p in layout.template.points]]
     return V, F, truth_points

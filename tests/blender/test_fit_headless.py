@@ -73,7 +73,8 @@ def read_result(path, name="face_scan head"):
 
 def test_writes_the_result_with_the_template_topology(base_blend, sample):
     V, (total, loops), keys, report, groups, colours = read_result(base_blend)
-    reference = fit.native.module().subdivide(feature_layout.layout_for().template.mesh, levels=1).mesh
+    core = fit.native.module()
+    reference = core.subdivide(feature_layout.layout_for().template.mesh, core.SubdivideOptions(levels=1)).mesh
     F = np.asarray(reference.F)
     assert V.shape == np.asarray(reference.V).shape
     assert np.array_equal(total, (F >= 0).sum(axis=1)) and np.array_equal(loops, F[F >= 0])

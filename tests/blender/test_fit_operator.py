@@ -45,7 +45,8 @@ def test_result_has_the_template_topology_uvs_groups_and_report(scene):
     obj = fit_ok(scene)
 
     template = feature_layout.layout_for().template
-    reference = fit.native.module().subdivide(template.mesh, levels=1).mesh
+    core = fit.native.module()
+    reference = core.subdivide(template.mesh, core.SubdivideOptions(levels=1)).mesh
     ref_F = np.asarray(reference.F)
     total, loop_vertex = shape_keys.face_vertex_lists(obj.data)
     assert len(obj.data.vertices) == len(reference.V)

@@ -36,9 +36,19 @@ def test_summary_and_json_keep_the_stage_order_and_convert_units():
     assert data["scan_unit_mm"] == 10.0 and data["scan"] == "s"
 
 
-def test_python_fit_defaults_are_the_native_ones():
+def test_fit_settings_default_to_the_native_options_and_set_what_is_given():
     from head_recon.core import fit_job, native
-    defaults = native.module().FIT_DEFAULTS
-    settings = fit_job.FitSettings()
-    for name in ("subdivision_levels", "mode", "max_fit_distance", "back_of_head_proportion", "pin_key_points"):
-        assert getattr(settings, name) == defaults[name], name
+    from head_recon.core.errors import InputError
+    core = native.module()
+    assert repr(fit_job.FitSettings().options()) == repr(core.FitOptions())
+    options = fit_job.FitSettings(subdivision_levels=2, mode="cylindrical", max_fit_distance=0.004,
+                                  back_of_head_proportion=0.5, pin_key_points=False).options()
+    assert (options.subdivision_levels, options.mode, options.max_fit_distance) == (
+        2, core.ProjectionMode.cylindrical, 0.004)
+    assert options.back_of_head_proportion == 0.5 and options.pin_key_points is False
+    assert options.fine_fit_passes == core.FitOptions().fine_fit_passes
+    with pytest.raises(InputError, match="Projection mode must be one of .*normal"):
+        fit_job.FitSettings(mode="sideways").options()
+    defaults = fit_job.native_defaults()
+    assert defaults.mode == core.FitOptions().mode.name
+    assert repr(defaults.options()) == repr(core.FitOptions())

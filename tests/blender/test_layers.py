@@ -72,7 +72,7 @@ def test_core_imports_and_runs_in_plain_python():
         "V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float)\n"
         "F = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]], np.int32)\n"
         "info = core.describe_mesh(V, F[:3])\n"
-        "print(info.vertex_count, info.face_count, info.boundary_loops)\n"
+        "print(info.n_vertices, info.n_faces, info.boundary_loops)\n"
     )
     result = run_plain_python(code)
     assert result.returncode == 0, result.stderr

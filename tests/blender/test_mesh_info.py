@@ -34,10 +34,10 @@ def test_reports_counts_of_a_cube_and_leaves_it_alone(addon, clean_scene, capfd)
 def test_describe_mesh_measures_world_space_bounds(addon, clean_scene):
     bpy.ops.mesh.primitive_cube_add(size=2.0, location=(1.0, 2.0, 3.0))
     info = describe_mesh(*mesh_to_arrays(bpy.context.active_object, world_space=True))
-    assert (info.vertex_count, info.face_count, info.triangle_count) == (8, 6, 12)
-    np.testing.assert_allclose(info.bounds_min, (0.0, 1.0, 2.0), atol=1e-6)
-    np.testing.assert_allclose(info.bounds_max, (2.0, 3.0, 4.0), atol=1e-6)
-    assert info.boundary_loops == 0
+    assert (info.n_vertices, info.n_faces, info.n_quads, info.n_edges) == (8, 6, 6, 12)
+    np.testing.assert_allclose(info.bbox_min, (0.0, 1.0, 2.0), atol=1e-6)
+    np.testing.assert_allclose(info.bbox_max, (2.0, 3.0, 4.0), atol=1e-6)
+    assert info.boundary_loops == 0 and info.components == 1 and info.euler_characteristic == 2
 
 
 @pytest.mark.parametrize("make, loops", [
@@ -51,8 +51,8 @@ def test_counts_boundary_loops(addon, clean_scene, make, loops):
     obj = bpy.context.active_object
     info = describe_mesh(*mesh_to_arrays(obj))
     assert info.boundary_loops == loops
-    assert info.vertex_count == len(obj.data.vertices)
-    assert info.face_count == len(obj.data.polygons)
+    assert info.n_vertices == len(obj.data.vertices)
+    assert info.n_faces == len(obj.data.polygons)
 
 
 def assert_cancelled_with(message_part):

@@ -1,9 +1,18 @@
 """The native core as Blender's Python sees it: stages, NumPy arrays, translated errors."""
 
+import copy
+import glob
+import json
+import os
+import re
+import subprocess
+
 import numpy as np
 import pytest
 
 from head_recon.core import native as native_loader
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 @pytest.fixture(scope="module")
@@ -17,7 +26,7 @@ def icosphere_like(core, levels=3):
     V = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], float)
     F = np.array([[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4],
                   [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]], np.int32)
-    mesh = core.loop_subdivide(core.Mesh(V, F), levels=levels).mesh
+    mesh = core.loop_subdivide(core.Mesh(V, F), core.SubdivideOptions(levels=levels)).mesh
     mesh.V = mesh.V / np.linalg.norm(mesh.V, axis=1, keepdims=True)
     return mesh
 
@@ -59,7 +68,7 @@ def test_registration_recovers_a_similarity(core):
 
 def test_subdivision_counts_are_exact(core):
     mesh = icosphere_like(core, 1)  # 18 vertices, 32 faces, 48 edges
-    result = core.loop_subdivide(mesh, levels=2)
+    result = core.loop_subdivide(mesh, core.SubdivideOptions(levels=2))
     assert result.mesh.V.shape == (18 + 48 + (48 * 2 + 32 * 3), 3)
     assert result.mesh.F.shape == (32 * 16, 3)
 
@@ -67,7 +76,7 @@ def test_subdivision_counts_are_exact(core):
 def test_distance_to_self_is_zero_and_to_offset_copy_is_the_offset(core):
     sphere = icosphere_like(core, 4)
     stats = core.two_way_distance(sphere, sphere)
-    assert stats["a_to_b"]["max"] < 1e-12 if isinstance(stats, dict) else stats.a_to_b.max < 1e-12
+    assert stats.a_to_b.max < 1e-12 and stats.b_to_a.count == len(sphere.V)
     bigger = core.Mesh(sphere.V * 2.0, sphere.F)
     surface = core.ScanSurface(sphere.V, sphere.F)
     d = core.point_distances(bigger.V, surface)
@@ -80,30 +89,90 @@ def test_scan_surface_rejects_a_point_cloud(core):
 
 
 def test_generic_head_subdivides_by_catmull_clark_keeping_its_vertices(core):
-    import os
-    path = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
-                        "blend_templates", "generic_head.obj")
-    head = core.load_mesh(path)
-    result = core.subdivide(head, levels=1)
+    head = core.load_mesh(os.path.join(REPO, "blend_templates", "generic_head.obj"))
+    result = core.subdivide(head)
     info = core.mesh_info(head)
-    assert result.mesh.V.shape[0] == info["n_vertices"] + info["n_edges"] + info["n_faces"]
+    assert result.mesh.V.shape[0] == info.n_vertices + info.n_edges + info.n_faces
     assert result.mesh.F.shape[1] == 4
     sub_info = core.mesh_info(result.mesh)
-    assert sub_info["boundary_loops"] == info["boundary_loops"] == 1
-    assert sub_info["euler_characteristic"] == info["euler_characteristic"]
+    assert sub_info.boundary_loops == info.boundary_loops == 1
+    assert sub_info.euler_characteristic == info.euler_characteristic
+    with pytest.raises(core.InvalidInput, match="quad"):
+        core.subdivide(head, core.SubdivideOptions(scheme=core.SubdivisionScheme.loop))
+
+
+def _header_structs():
+    """Names of the structs the native headers declare."""
+    names = set()
+    for path in glob.glob(os.path.join(REPO, "native", "include", "head_recon", "*.h")):
+        with open(path) as header:
+            names |= set(re.findall(r"^struct (\w+)\b", header.read(), re.MULTILINE))
+    return names
+
+
+# Bound by hand: the mesh and the template's read-only records.
+DATA_CLASSES = {"Mesh", "HeadTemplate", "FeaturePoint", "BackPoint", "LipData"}
+# fit_head returns (mesh, fitted, report dict): the report is report_json's JSON, as the CLI writes it.
+FIT_REPORT = {"FitResult", "FitReport", "StageTime"}
+
+
+def test_every_options_and_result_struct_is_a_class_with_its_defaults(core):
+    names = _header_structs() - DATA_CLASSES - FIT_REPORT
+    assert {"FitOptions", "RepairOptions", "RepairResult", "ReconstructOptions", "MeshInfo"} <= names
+    assert all(hasattr(core, name) for name in DATA_CLASSES)
+    for name in sorted(names):
+        cls = getattr(core, name, None)
+        assert cls is not None, f"{name} is not bound"
+        value = cls()
+        assert cls._fields, name
+        shown = repr(value)
+        assert shown.startswith(name + "(") and all(f"{field}=" in shown for field in cls._fields), shown
+        copied = copy.deepcopy(value)
+        assert repr(copied) == shown
+    with pytest.raises(TypeError, match="unexpected field 'max_iteration'"):
+        core.RepairOptions(max_iteration=3)
+
+
+def test_options_are_set_by_keyword_and_nested_options_by_attribute(core):
+    options = core.FineFitOptions(max_distance=0.005, mode=core.ProjectionMode.cylindrical,
+                                  rejected_triangles=np.array([0, 1, 0]))
+    assert options.max_distance == 0.005 and options.mode == core.ProjectionMode.cylindrical
+    assert options.rejected_triangles.dtype == np.int32 and list(options.rejected_triangles) == [0, 1, 0]
+    assert core.FineFitOptions().max_normal_angle_deg == options.max_normal_angle_deg
+    seam = core.SeamSmoothingOptions()
+    seam.rbf.k2 = 2.5
+    assert seam.rbf.k2 == 2.5 and core.SeamSmoothingOptions().rbf.k2 != 2.5
+    fit = core.FitOptions(nonrigid_options=core.NonrigidFitOptions(stiffness=[10.0]))
+    assert fit.nonrigid_options.stiffness == [10.0]
+    with pytest.raises(TypeError):
+        core.FitOptions(mode="normal")  # an enum, not a string
+
+
+def test_mesh_info_fields_are_the_keys_of_the_cli_json(core, tmp_path):
+    cli = os.path.join(os.environ.get("HEAD_RECON_BUILD_DIR", os.path.join(REPO, "build")), "head-recon")
+    if not os.path.isfile(cli):
+        pytest.skip(f"the CLI is not built ({cli})")
+    mesh = icosphere_like(core, 1)
+    path = str(tmp_path / "sphere.obj")
+    core.save_mesh(path, mesh)
+    printed = json.loads(subprocess.run([cli, "info", path, "--json"], check=True, capture_output=True,
+                                        text=True).stdout)
+    info = core.mesh_info(mesh)
+    for field in core.MeshInfo._fields:
+        value = getattr(info, field)
+        assert printed[field] == (list(value) if isinstance(value, np.ndarray) else value), field
+    assert (info.n_vertices, info.n_edges, info.components, info.boundary_loops) == (18, 48, 1, 0)
 
 
 def test_fit_head_from_python_keeps_the_template_topology(core, tmp_path):
-    import os
-    import subprocess
-    repo = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    repo = REPO
     subprocess.run(["/usr/bin/python3", os.path.join(repo, "samples", "make_sample.py"), str(tmp_path)],
                    check=True, capture_output=True)
     template = core.load_template(os.path.join(repo, "blend_templates"))
     scan = core.load_mesh(str(tmp_path / "face_scan.ply"))
     landmarks = core.load_landmarks(str(tmp_path / "face_landmarks.json"), template)
     mesh, fitted, report = core.fit_head(scan, landmarks, template)
-    reference = core.subdivide(template.mesh, levels=1).mesh
+    reference = core.subdivide(template.mesh, core.SubdivideOptions(levels=1)).mesh
     assert report["topology_identical"]
     assert np.array_equal(mesh.F, reference.F)
     assert fitted.sum() > 1000
@@ -111,15 +180,16 @@ def test_fit_head_from_python_keeps_the_template_topology(core, tmp_path):
     assert np.array_equal(scan.V, core.load_mesh(str(tmp_path / "face_scan.ply")).V)  # input untouched
     assert report["flipped_triangles"]["after"] == 0
     assert report["vertices"] == mesh.V.shape[0]
-    with pytest.raises(ValueError, match="mode"):
-        core.fit_head(scan, landmarks, template, mode="sideways")
+    with pytest.raises(TypeError):
+        core.fit_head(scan, landmarks, template, core.FitOptions(mode="sideways"))
     with pytest.raises(ValueError, match="at least one pass"):
-        core.fit_head(scan, landmarks, template, fine_fit_passes=0)
-    one_pass = core.fit_head(scan, landmarks, template, fine_fit_passes=1)[2]
+        core.fit_head(scan, landmarks, template, core.FitOptions(fine_fit_passes=0))
+    one_pass = core.fit_head(scan, landmarks, template, core.FitOptions(fine_fit_passes=1))[2]
     assert one_pass["fine_fit"]["moved"] <= report["fine_fit"]["moved"]
-    assert core.FIT_DEFAULTS["fine_fit_passes"] == 4
+    assert core.FitOptions().fine_fit_passes > 1
     assert report["key_points_pinned"] > 0
-    assert core.fit_head(scan, landmarks, template, pin_key_points=False)[2]["key_points_pinned"] == 0
+    unpinned = core.fit_head(scan, landmarks, template, options=core.FitOptions(pin_key_points=False))
+    assert unpinned[2]["key_points_pinned"] == 0
 
     stages = []
 

@@ -73,9 +73,9 @@ def test_first_guess_lands_on_the_scan_near_the_true_points(placed, layout, scan
     # Each one is on the scan wherever the scan has surface along its front view line (the
     # grid scan has holes where the depth jumps, at the inner eye corners and the silhouette).
     scan = surface(placed)
-    seen = scan.cast_rays(P[front_keys] + [0.0, 0.0, 1.0], np.tile([0.0, 0.0, -1.0], (len(front_keys), 1)))["hit"]
+    seen = scan.cast_rays(P[front_keys] + [0.0, 0.0, 1.0], np.tile([0.0, 0.0, -1.0], (len(front_keys), 1))).hit
     assert seen.sum() >= len(front_keys) - 4
-    assert scan.closest_points(P[front_keys][seen])["distances"].max() < 1e-5
+    assert scan.closest_points(P[front_keys][seen]).distances.max() < 1e-5
 
 
 def test_place_never_touches_the_scan(points_scene, scan_file):
@@ -111,7 +111,7 @@ def test_moving_a_key_empty_moves_the_points_it_drives_by_eq_3_2(placed, layout)
     # The key empty itself stayed where it was put in the front view and snapped onto the scan.
     expected_xy = before[layout.index["nose_tip"], :2] + [0.004, -0.003]
     np.testing.assert_allclose(after[layout.index["nose_tip"], :2], expected_xy, atol=FLOAT32)
-    assert surface(placed).closest_points(after[[layout.index["nose_tip"]]])["distances"][0] < 1e-5
+    assert surface(placed).closest_points(after[[layout.index["nose_tip"]]]).distances[0] < 1e-5
 
     # Driven non-key points: eq. 3.2 from the new key points, then snapped along their view.
     native = head_recon.core.native.module()
@@ -141,7 +141,7 @@ def test_a_derived_empty_moved_by_hand_snaps_and_stays(placed, layout):
     point.location.z += 0.05  # off the surface, towards the viewer
     bpy.context.view_layer.update()
     p = np.array(point.location)
-    assert surface(placed).closest_points(p[None])["distances"][0] < 1e-5
+    assert surface(placed).closest_points(p[None]).distances[0] < 1e-5
     others = positions(placed, layout.key_names)
     point_before = p.copy()
     bpy.context.view_layer.update()

@@ -517,9 +517,9 @@ def test_lip_contours_are_the_native_detection_on_the_written_mesh(built):
     native = native_module()
     V, T = built["V"], built["T"]
     F = np.array([f + [-1] * (4 - len(f)) for f in built["F"]], dtype=np.int32)
-    upper, lower = native.find_lip_contours(V, F, **T["lip_contours"]["window"])
-    assert list(upper) == T["lip_contours"]["upper_lip"]
-    assert list(lower) == T["lip_contours"]["lower_lip"]
+    found = native.find_lip_contours(V, F, native.LipContourOptions(**T["lip_contours"]["window"]))
+    assert list(found.upper) == T["lip_contours"]["upper_lip"]
+    assert list(found.lower) == T["lip_contours"]["lower_lip"]
 
 
 def test_lip_masks_are_simple_counter_clockwise_polygons(built):

@@ -89,7 +89,7 @@ def test_surface_points_round_trip(core):
     P = np.column_stack([rng.uniform(1, 19, 50), rng.uniform(1, 19, 50), np.zeros(50)])
     surface = core.ScanSurface(V, F)
     cp = surface.closest_points(P)
-    back = metrics.surface_points(cp["triangles"], cp["barycentric"], V, surface.triangles)
+    back = metrics.surface_points(cp.triangles, cp.barycentric, V, surface.triangles)
     assert np.abs(back - P).max() < 1e-9
 
 

@@ -401,7 +401,7 @@ def save_landmark_file(path, collection, file_format='JSON'):
     if file_format == 'IBUG68':
         feature_layout.write_ibug68(path, layout.ibug68_points(P))
         return
-    landmarks = native.module().Landmarks(dict(zip(layout.names, P)), "", collection.name)
+    landmarks = native.module().Landmarks(points=dict(zip(layout.names, P)), source=collection.name)
     native.call("save_landmarks", path, landmarks)
 
 

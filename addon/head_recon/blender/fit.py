@@ -87,7 +87,7 @@ def prepare(request):
     """
     native.module()
     check_scan(request.scan)
-    request.settings.check()
+    request.settings.options()  # an unknown projection mode fails here, before any work
     layout = _layout(request.template_json)
     if request.add_to is not None:
         if request.add_to.type != 'MESH':
@@ -216,13 +216,14 @@ def finish(request, job):
 
 
 def fit_object(scan, landmarks=None, landmarks_file="", template_json="", template_object=None,
-               subdivision_levels=1, mode="normal", max_fit_distance=0.002, pin_key_points=True, heat_map=True,
+               subdivision_levels=None, mode=None, max_fit_distance=None, pin_key_points=None, heat_map=True,
                heat_map_max_mm=2.0,
                add_to=None, align_to_basis=True, shape_key_name="", collection=None, scene=None):
     """Fits the template to a scan object, synchronously; returns the new result object, or `add_to` with a new shape key.
 
     landmarks (name -> xyz in the scan's local frame) or landmarks_file gives the
-    landmarks. The shape key is named shape_key_name, else after the scan. The scan is
+    landmarks. The fit options left None keep the native defaults (fit_job.FitSettings).
+    The shape key is named shape_key_name, else after the scan. The scan is
     not modified. Raises InputError (bad scan, landmarks,
     template, or a shape-key target of another topology), SolverFailed, or
     NativeModuleMissing; nothing is added to the scene then.

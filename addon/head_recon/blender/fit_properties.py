@@ -8,7 +8,7 @@ import bpy
 from bpy.props import (BoolProperty, EnumProperty, FloatProperty, PointerProperty,
                        StringProperty)
 
-from .properties import is_mesh
+from .properties import fit_default, is_mesh
 
 
 class HeadReconFitSettings(bpy.types.PropertyGroup):
@@ -22,10 +22,10 @@ class HeadReconFitSettings(bpy.types.PropertyGroup):
         name="Landmark File", subtype='FILE_PATH', default="",
         description="Landmark file in the scan's own frame, used when Landmarks is File")
     max_fit_distance: FloatProperty(
-        name="Max Fit Distance", default=0.002, min=0.0005, soft_max=0.03, precision=4,
+        name="Max Fit Distance", min=0.0005, soft_max=0.03, precision=4, **fit_default("max_fit_distance"),
         description="Farthest a vertex is moved onto the scan by the fine fit, in template units (metres for the generic head)")
     pin_key_points: BoolProperty(
-        name="Pin Key Points", default=True,
+        name="Pin Key Points", **fit_default("pin_key_points"),
         description="Put the vertex of every facial key point you placed at that point's closest spot on the scan, "
                     "instead of where the fine fit's projection takes it")
 

@@ -2,10 +2,23 @@
 
 One PropertyGroup, in sections; add a section's fields next to its heading. Operators
 read these and copy them into plain settings before calling core/.
+
+A property that mirrors a fit option takes its default from the native FitOptions (the
+C++ header's, fit_default()); without the native core, which the fit needs anyway, it
+has Blender's default for its type.
 """
 
 import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
+
+from ..core import fit_job
+
+_FIT_DEFAULTS = fit_job.native_defaults()
+
+
+def fit_default(name):
+    """{"default": FitOptions()' value of the FitSettings field `name`}, or {} without the native core."""
+    return {} if _FIT_DEFAULTS is None else {"default": getattr(_FIT_DEFAULTS, name)}
 
 
 def is_mesh(_settings, obj):
@@ -44,18 +57,18 @@ class HeadReconSettings(bpy.types.PropertyGroup):
         name="Symmetric Eyes", default=False,
         description="Moving one eye's points moves the other eye's mirror points too")
     back_of_head_proportion: FloatProperty(
-        name="Back of Head", default=1.0, min=0.0, soft_max=2.0, update=_back_proportion_changed,
+        name="Back of Head", min=0.0, soft_max=2.0, update=_back_proportion_changed, **fit_default("back_of_head_proportion"),
         description="How far the back of the head follows the face's side-view proportion "
                     "(1: as measured, 0: the generic head's shape)")
 
     # --- Fit options ---
     mode: EnumProperty(
-        name="Projection", default='normal',
+        name="Projection", **fit_default("mode"),
         items=(('normal', "Normal", "Fine fit along each vertex normal (better under the nose and chin)"),
                ('cylindrical', "Cylindrical", "Fine fit along rays from the head's vertical axis (thesis 3.7.2)")),
         description="How facial vertices are moved onto the scan")
     subdivision_levels: IntProperty(
-        name="Subdivision", default=1, min=0, max=3,
+        name="Subdivision", min=0, max=3, **fit_default("subdivision_levels"),
         description="Subdivision levels of the base mesh before the fine fit")
 
 

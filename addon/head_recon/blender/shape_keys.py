@@ -53,7 +53,8 @@ def basis_positions(obj):
 def rigidly_aligned(V, reference):
     """V (#V by 3) moved by the rotation and translation that best fit it onto reference (no scaling)."""
     result = native.call("register_similarity", np.asarray(V, dtype=np.float64),
-                         np.asarray(reference, dtype=np.float64), allow_scale=False)
+                         np.asarray(reference, dtype=np.float64),
+                         native.module().RegisterOptions(allow_scale=False))
     t = result.transform
     return V @ np.asarray(t.rotation).T + np.asarray(t.translation).reshape(1, 3)
 

@@ -5,10 +5,10 @@ Usable from Blender, from `blender -b -P script.py`, and from plain Python.
 
 from . import errors, mesh_info, native
 from .errors import HeadReconError, InputError, NativeModuleMissing, SolverFailed
-from .mesh_info import MeshInfo, describe_mesh
+from .mesh_info import describe_mesh
 
 __all__ = [
     "errors", "mesh_info", "native",
     "HeadReconError", "InputError", "NativeModuleMissing", "SolverFailed",
-    "MeshInfo", "describe_mesh",
+    "describe_mesh",
 ]

@@ -130,14 +130,14 @@ class FeatureLayout:
         to_generic = self.registration(points)
         keys = {name: np.asarray(points[name], dtype=np.float64) for name in self.key_names}
         generic = to_generic.apply(np.array(list(keys.values())))
-        landmarks = native.module().Landmarks(dict(zip(keys, generic)))
+        landmarks = native.module().Landmarks(points=dict(zip(keys, generic)))
         derived = native.call("derive_feature_points", self.template, landmarks)
         out = to_generic.inverse().apply(derived)
         for name, p in keys.items():
             out[self.index[name]] = p
         return out
 
-    def back_points(self, all_points, proportion=1.0):
+    def back_points(self, all_points, proportion):
         """The back-of-head points (#back by 3, scan frame) for #points by 3 feature points in the scan frame.
 
         proportion 1 follows the side-view ratio of thesis 3.5, 0 keeps the generic's back
@@ -152,7 +152,7 @@ class FeatureLayout:
         """#points by 3 (scan frame) with the mirror partner of every edited point reflected across the face's midplane."""
         all_points = np.asarray(all_points, dtype=np.float64)
         to_generic = self.registration(dict(zip(self.names, all_points)))
-        mirrored = native.call("mirror_edit", self.template, to_generic.apply(all_points), list(edited), 0.0)
+        mirrored = native.call("mirror_edit", self.template, to_generic.apply(all_points), list(edited))
         return to_generic.inverse().apply(mirrored)
 
     def first_guess(self, V_view):
@@ -204,11 +204,11 @@ class FeatureLayout:
             inverse = np.linalg.inv(matrix)
             in_template = points @ inverse[:3, :3].T + inverse[:3, 3]
             near = surface.closest_points(in_template)
-            distance = near["distances"]
+            distance = near.distances
             keep = distance <= trim * max(np.median(distance), 1e-12)
             if keep.sum() < 3:
                 break
-            updated = native.call("register_similarity", near["points"][keep], points[keep]).transform.matrix()
+            updated = native.call("register_similarity", near.points[keep], points[keep]).transform.matrix()
             converged = np.abs(updated - matrix).max() < 1e-9 * max(1.0, np.abs(matrix).max())
             matrix = updated
             if converged:
@@ -238,8 +238,7 @@ def surface_of(V, F):
     V = np.ascontiguousarray(V, dtype=np.float64)
     F = np.ascontiguousarray(F, dtype=np.int32).reshape(-1, F.shape[1] if np.ndim(F) == 2 and F.size else 3)
     if len(F) == 0:
-        mesh, _ = native.call("reconstruct_surface", V)
-        return native.call("ScanSurface", mesh)
+        return native.call("ScanSurface", native.call("reconstruct_surface", V).mesh)
     return native.call("ScanSurface", V, F)
 
 
@@ -257,9 +256,10 @@ def snap(surface, points, directions, max_distances):
     for i, (d, m) in enumerate(zip(map(tuple, directions), max_distances)):
         groups.setdefault((d, float(m)), []).append(i)
     for (d, m), rows in groups.items():
-        moved, ok = native.call("backproject", points[rows], surface, np.array(d), m)
-        points[rows] = moved
-        hit[rows] = ok
+        options = native.module().BackprojectOptions(view_direction=np.array(d), max_distance=m)
+        projection = native.call("backproject", points[rows], surface, options)
+        points[rows] = projection.points
+        hit[rows] = projection.hit
     return points, hit
 
 

@@ -17,8 +17,6 @@ import numpy as np
 from . import native
 from .errors import HeadReconError, InputError
 
-MODES = ("normal", "cylindrical")
-
 
 class FitCancelled(HeadReconError):
     """The fit was stopped before it finished (Cancel, ESC, or a failing progress callback)."""
@@ -26,24 +24,74 @@ class FitCancelled(HeadReconError):
 
 @dataclasses.dataclass
 class FitSettings:
-    """How to fit: the options of `_native.fit_head`."""
+    """The options of `_native.fit_head` the add-on sets; None keeps the native default.
 
-    subdivision_levels: int = 1
-    mode: str = "normal"
-    max_fit_distance: float = 0.002  # template units (metres for the generic head); the native default
-    back_of_head_proportion: float = 1.0  # side-view proportion of the 10 back-of-head points
-    pin_key_points: bool = True  # the given facial key points end at their closest scan point
+    Each field is a field of the native FitOptions (FIT_OPTION_PATHS says which); the
+    defaults are FitOptions()'s, i.e. the C++ header's, and the native fit checks the
+    values. mode is a ProjectionMode name ("normal" or "cylindrical").
+    """
 
-    def check(self):
-        """Raises InputError for values the fit cannot use."""
-        if self.mode not in MODES:
-            raise InputError(f"Projection mode must be one of {', '.join(MODES)}, got '{self.mode}'.")
-        if not 0 <= int(self.subdivision_levels) <= 3:
-            raise InputError(f"Subdivision levels must be 0 to 3, got {self.subdivision_levels}.")
-        if not self.max_fit_distance > 0:
-            raise InputError(f"Max fit distance must be positive, got {self.max_fit_distance}.")
-        if not self.back_of_head_proportion >= 0:
-            raise InputError(f"Back-of-head proportion must be 0 or more, got {self.back_of_head_proportion}.")
+    subdivision_levels: int = None
+    mode: str = None
+    max_fit_distance: float = None  # template units (metres for the generic head)
+    back_of_head_proportion: float = None  # side-view proportion of the 10 back-of-head points
+    pin_key_points: bool = None  # the given facial key points end at their closest scan point
+
+    def options(self):
+        """The native FitOptions: FitOptions() with the fields given here set.
+
+        Raises InputError for an unknown projection mode, NativeModuleMissing without the core.
+        """
+        core = native.module()
+        options = core.FitOptions()
+        for field in dataclasses.fields(self):
+            value = getattr(self, field.name)
+            if value is None:
+                continue
+            if field.name == "mode":
+                value = projection_mode(core, value)
+            owner, name = _option_owner(options, FIT_OPTION_PATHS[field.name])
+            setattr(owner, name, value)
+        return options
+
+
+# FitSettings field -> its FitOptions field (dotted through nested options).
+FIT_OPTION_PATHS = {
+    "subdivision_levels": "subdivision_levels",
+    "mode": "mode",
+    "max_fit_distance": "max_fit_distance",
+    "back_of_head_proportion": "back_of_head_proportion",
+    "pin_key_points": "pin_key_points",
+}
+
+
+def _option_owner(options, path):
+    """(the options struct holding the field at the dotted path, the field's name)."""
+    *parents, name = path.split(".")
+    for parent in parents:
+        options = getattr(options, parent)
+    return options, name
+
+
+def projection_mode(core, name):
+    """The native ProjectionMode called `name`; raises InputError naming the modes for another name."""
+    modes = core.ProjectionMode.__members__
+    if name not in modes:
+        raise InputError(f"Projection mode must be one of {', '.join(modes)}, got '{name}'.")
+    return modes[name]
+
+
+def native_defaults():
+    """FitSettings holding FitOptions()' values (the C++ header's defaults), mode by name; None without the native core."""
+    if not native.available():
+        return None
+    options = native.module().FitOptions()
+    values = {}
+    for field, path in FIT_OPTION_PATHS.items():
+        owner, name = _option_owner(options, path)
+        value = getattr(owner, name)
+        values[field] = value.name if field == "mode" else value
+    return FitSettings(**values)
 
 
 @dataclasses.dataclass
@@ -85,7 +133,8 @@ def subdivided_groups(template, levels):
     F = np.asarray(mesh.F)
     face_parent = np.arange(len(F), dtype=np.int64)
     if levels > 0:
-        result = native.call("subdivide", mesh, levels=levels, vertex_attributes=weights)
+        options = native.module().SubdivideOptions(levels=levels)
+        result = native.call("subdivide", mesh, options, vertex_attributes=weights)
         weights = np.asarray(result.vertex_attributes)
         corners = (F >= 0).sum(axis=1) if F.shape[1] == 4 else np.full(len(F), 3)
         face_parent = np.repeat(face_parent, corners)
@@ -105,7 +154,8 @@ class FitJob:
 
     def __init__(self, scan, landmarks, template, settings=None, measure_surface=None):
         self.settings = settings or FitSettings()
-        self.settings.check()
+        self._options = self.settings.options()
+        self._options.output_in_scan_frame = True  # FitOutput is in the scan's frame
         self._scan = scan
         self._landmarks = landmarks
         self._template = template
@@ -168,19 +218,15 @@ class FitJob:
 
     def _fit(self):
         core = native.module()
-        s = self.settings
         try:
             with native.translated_errors():
-                mesh, fitted, report = core.fit_head(
-                    self._scan, self._landmarks, self._template, subdivision_levels=int(s.subdivision_levels),
-                    mode=s.mode, max_fit_distance=float(s.max_fit_distance), output_in_scan_frame=True,
-                    progress=self._on_progress, back_of_head_proportion=float(s.back_of_head_proportion),
-                    pin_key_points=bool(s.pin_key_points))
+                mesh, fitted, report = core.fit_head(self._scan, self._landmarks, self._template, self._options,
+                                                     progress=self._on_progress)
         except core.Cancelled as exc:
             raise FitCancelled(_cancel_message(str(exc), self._cancel.is_set())) from exc
         self.progress = ("carrying vertex groups", 1.0)
         with native.translated_errors():
-            groups, face_parent = subdivided_groups(self._template, int(s.subdivision_levels))
+            groups, face_parent = subdivided_groups(self._template, self._options.subdivision_levels)
             surface = self._surface
             if surface is None:
                 from .feature_layout import surface_of  # the scan's surface (a point cloud's reconstruction)
@@ -211,7 +257,7 @@ def landmarks_from_dict(points, source=""):
         clean[str(name)] = p
     if not clean:
         raise InputError("No landmarks: place the feature points or choose a landmark file.")
-    return native.module().Landmarks(clean, "", source)
+    return native.module().Landmarks(points=clean, source=source)
 
 
 def load_landmarks(path, template):

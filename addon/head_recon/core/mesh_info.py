@@ -1,6 +1,8 @@
-"""What a mesh is made of: counts, bounds and open boundaries, checked by the native core."""
+"""What a mesh is made of: counts, bounds and open boundaries, measured by the native core.
 
-from dataclasses import dataclass
+describe_mesh returns the native MeshInfo, whose fields are the keys of
+`head-recon info --json`; summary() turns it into one line for an artist.
+"""
 
 import numpy as np
 
@@ -8,37 +10,12 @@ from . import native
 from .errors import InputError
 
 
-@dataclass(frozen=True)
-class MeshInfo:
-    vertex_count: int
-    face_count: int
-    triangle_count: int
-    bounds_min: tuple  # (x, y, z)
-    bounds_max: tuple
-    boundary_loops: int  # connected chains of edges used by one face only; 0 for a closed surface
-
-    @property
-    def size(self):
-        return tuple(hi - lo for lo, hi in zip(self.bounds_min, self.bounds_max))
-
-    def summary(self, name="Mesh"):
-        """One line for an artist, e.g. "Cube: 8 vertices, 6 faces, closed, size 2 x 2 x 2"."""
-        if self.boundary_loops == 0:
-            openings = "closed"
-        elif self.boundary_loops == 1:
-            openings = "1 boundary loop"
-        else:
-            openings = f"{self.boundary_loops} boundary loops"
-        size = " x ".join(f"{extent:.4g}" for extent in self.size)
-        return (f"{name}: {self.vertex_count} vertices, {self.face_count} faces "
-                f"({self.triangle_count} triangles), {openings}, size {size}")
-
-
 def describe_mesh(V, F):
-    """MeshInfo of V (#V by 3 float64) and F (#F by 3, or #F by 4 with -1 padding, int32).
+    """The native MeshInfo of V (#V by 3 float64) and F (#F by 3, or #F by 4 with -1 padding, int32).
 
-    The native core validates the mesh first. Raises InputError for an empty mesh,
-    NaN/Inf coordinates or out-of-range indices, NativeModuleMissing without the core.
+    The native core validates the mesh first. Raises InputError for an empty mesh, a
+    mesh without faces, NaN/Inf coordinates or out-of-range indices, NativeModuleMissing
+    without the core.
     """
     V = np.ascontiguousarray(V, dtype=np.float64)
     F = np.ascontiguousarray(F, dtype=np.int32)
@@ -47,12 +24,18 @@ def describe_mesh(V, F):
         mesh.validate("mesh")
         if len(F) == 0:
             raise InputError("The mesh has vertices but no faces; Head Recon needs a surface.")
-        info = core.mesh_info(mesh)
-    return MeshInfo(
-        vertex_count=info["n_vertices"],
-        face_count=info["n_faces"],
-        triangle_count=info["n_triangles"] + 2 * info["n_quads"],
-        bounds_min=tuple(float(x) for x in info["bbox_min"]),
-        bounds_max=tuple(float(x) for x in info["bbox_max"]),
-        boundary_loops=info["boundary_loops"],
-    )
+        return core.mesh_info(mesh)
+
+
+def summary(info, name="Mesh"):
+    """One line for an artist, e.g. "Cube: 8 vertices, 6 faces (12 triangles), closed, size 2 x 2 x 2"."""
+    if info.boundary_loops == 0:
+        openings = "closed"
+    elif info.boundary_loops == 1:
+        openings = "1 boundary loop"
+    else:
+        openings = f"{info.boundary_loops} boundary loops"
+    size = " x ".join(f"{extent:.4g}" for extent in np.asarray(info.bbox_max) - np.asarray(info.bbox_min))
+    triangles = info.n_triangles + 2 * info.n_quads
+    return (f"{name}: {info.n_vertices} vertices, {info.n_faces} faces "
+            f"({triangles} triangles), {openings}, size {size}")

@@ -52,7 +52,7 @@ class HEADRECON_OT_mesh_info(HeadReconOperator):
         obj = active_mesh_object(context)
         V, F = mesh_to_arrays(obj, world_space=True)
         info = core.describe_mesh(V, F)
-        self.report({'INFO'}, info.summary(obj.name))
+        self.report({'INFO'}, core.mesh_info.summary(info, obj.name))
         return {'FINISHED'}
 
 
