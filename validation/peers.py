@@ -70,12 +70,11 @@ def rough_fit(core, template, scan, landmarks, levels):
     generic), key (the landmarks with their key points completed, scan frame), mesh (the
     subdivided rough fit, generic frame), labels (#V facial mask), seconds."""
     start = time.perf_counter()
-    fit = core.FitOptions()  # the stages' settings as fit_head has them
+    fit = core.FitOptions()  # the stages' options as fit_head has them
     if scan.is_point_cloud:
-        surface = core.reconstruct_surface(np.asarray(scan.V), np.asarray(scan.N),
-                                           core.ReconstructOptions(threads=fit.reconstruction_threads)).mesh
+        surface = core.reconstruct_surface(np.asarray(scan.V), np.asarray(scan.N), fit.reconstruct).mesh
     else:
-        surface = core.fill_holes(scan, core.FillHolesOptions(max_hole_edges=fit.max_hole_edges)).mesh
+        surface = core.fill_holes(scan, fit.fill_holes).mesh
     key = core.complete_key_points(landmarks, template)
     used = [n for n in template.registration_landmarks if n in key.points]
     src = np.array([key.points[n] for n in used])
@@ -87,7 +86,7 @@ def rough_fit(core, template, scan, landmarks, levels):
     registered = core.Landmarks(points={n: reg.apply(np.asarray(p)[None, :])[0] for n, p in key.points.items()})
     targets = np.array(core.derive_feature_points(template, registered))
     non_key = np.array([p.index for p in template.points if not p.key and p.name not in registered.points])
-    projection = core.backproject(targets[non_key], scan_surface, core.BackprojectOptions(max_distance=0.02))
+    projection = core.backproject(targets[non_key], scan_surface, fit.backproject)
     hit = np.asarray(projection.hit)
     targets[non_key[hit]] = np.asarray(projection.points)[hit]
     vertex_region = np.full(template.mesh.V.shape[0], 2, dtype=np.int32)  # 0 lower lip, 1 upper, 2 else

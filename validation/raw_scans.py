@@ -79,7 +79,8 @@ def run_scan(core, template, bench, entry, out_dir, levels, with_render=True, re
                                            os.path.join(case_dir, "landmarks.json"))
     landmarks = core.load_landmarks(lm_path, template)
     start = time.perf_counter()
-    mesh, fitted, rep = core.fit_head(scan, landmarks, template, core.FitOptions(subdivision_levels=levels))
+    options = core.FitOptions(subdivide=core.SubdivideOptions(levels=levels))
+    mesh, fitted, rep = core.fit_head(scan, landmarks, template, options)
     seconds = time.perf_counter() - start
     core.save_mesh(os.path.join(case_dir, "result.obj"), mesh)
     from validation import metrics
@@ -110,7 +111,7 @@ def run(core, template, bench, out_dir, names=None, levels=None, with_render=Tru
     """Every available raw scan (those in names, when given); returns the summary entries.
     levels: subdivision levels, default the fit's (FitOptions). ref: as run_scan's, shared by every scan."""
     if levels is None:
-        levels = core.FitOptions().subdivision_levels
+        levels = core.FitOptions().subdivide.levels
     results = []
     for entry in available(bench):
         if names and entry["name"] not in names:

@@ -86,7 +86,8 @@ def run_case(core, template, ref, case, case_dir, levels, with_peers=True, with_
 
     start = time.perf_counter()
     cpu = time.process_time()
-    mesh, fitted, fit_report = core.fit_head(scan, landmarks, template, core.FitOptions(subdivision_levels=levels))
+    options = core.FitOptions(subdivide=core.SubdivideOptions(levels=levels))
+    mesh, fitted, fit_report = core.fit_head(scan, landmarks, template, options)
     seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
     core.save_mesh(os.path.join(case_dir, "result.obj"), mesh)
     results = {}
@@ -159,7 +160,7 @@ def run(bench, out_dir, names=None, fast=False, with_peers=True, with_nricp=True
     from head_recon.core import native
     core = native.module()
     if levels is None:
-        levels = core.FitOptions().subdivision_levels
+        levels = core.FitOptions().subdivide.levels
     template = core.load_template(os.path.join(REPO, "blend_templates"))
     ref = metrics.reference(core, template, levels)
     labels = np.asarray(ref.labels)
@@ -194,8 +195,7 @@ def run(bench, out_dir, names=None, fast=False, with_peers=True, with_nricp=True
             if case.is_point_cloud:
                 surface = per_case[case.name]["extra"].get("surface_head")
                 if surface is None:
-                    options = core.ReconstructOptions(threads=core.FitOptions().reconstruction_threads)
-                    rec = core.reconstruct_surface(case.scan_V, case.scan_N, options).mesh
+                    rec = core.reconstruct_surface(case.scan_V, case.scan_N, core.FitOptions().reconstruct).mesh
                     surface = (case.to_scan.inverse_apply(np.asarray(rec.V)), np.asarray(rec.F))
             else:
                 surface = (case.to_scan.inverse_apply(case.scan_V), case.scan_F)

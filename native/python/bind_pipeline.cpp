@@ -1,5 +1,5 @@
-// Python bindings of the whole fit: FitOptions and fit_head. The report stays a dict: the
-// JSON report_json writes, the same as the CLI's --report file.
+// Python binding of the whole fit: fit_head (its options are bound with fit_steps.h). The
+// report stays a dict: the JSON report_json writes, the same as the CLI's --report file.
 #include <string>
 #include <utility>
 
@@ -7,45 +7,9 @@
 #include "head_recon/exceptions.h"
 #include "head_recon/pipeline.h"
 
-HEAD_RECON_BINDINGS(pipeline, 2) {
+HEAD_RECON_BINDINGS(pipeline, 3) {
   namespace py = pybind11;
   using namespace head_recon;
-
-  python::Struct<FitOptions>(m, "FitOptions",
-                             "Options of fit_head (its progress callback is fit_head's own "
-                             "`progress` argument).")
-      .field("subdivision_levels", &FitOptions::subdivision_levels,
-             "Catmull-Clark (quads) or Loop levels")
-      .field("mode", &FitOptions::mode, "fine-fit projection (ProjectionMode)")
-      .field("max_fit_distance", &FitOptions::max_fit_distance,
-             "Fine fit distance threshold in generic units (metres): a vertex farther than this "
-             "from the scan along its ray stays where the non-rigid fit put it. The non-rigid "
-             "fit leaves the face within a fraction of a millimetre of the scan, so the "
-             "projection only closes the last millimetre; a larger threshold lets rays reach "
-             "across holes.")
-      .field("fine_fit_passes", &FitOptions::fine_fit_passes,
-             "Fine fit passes (>= 1). Each pass after the first carries the facial vertices "
-             "still unmoved by the seam's displacement field and projects them from there; one "
-             "seam smoothing of the union of the passes' vertices follows the last pass. Passes "
-             "stop early when one moves no vertex.")
-      .field("nonrigid", &FitOptions::nonrigid,
-             "Non-rigid closest-point fit of the rough-fitted template's facial vertices, before "
-             "the subdivision; False skips it (the fine fit then starts from the subdivided "
-             "rough fit).")
-      .field("nonrigid_options", &FitOptions::nonrigid_options,
-             "NonrigidFitOptions of the non-rigid fit")
-      .field("back_of_head_proportion", &FitOptions::back_of_head_proportion,
-             "side-view proportion for the 10 back points")
-      .field("pin_key_points", &FitOptions::pin_key_points,
-             "The vertices of the facial key points the landmarks give go to the landmark's "
-             "closest point on the scan after the fine fit (when that is within 5 mm and not on "
-             "the scan's border), instead of where the projection along their normal put them.")
-      .field("max_hole_edges", &FitOptions::max_hole_edges,
-             "scan holes bounded by more edges stay open")
-      .field("reconstruction_threads", &FitOptions::reconstruction_threads,
-             "Open3D Poisson threads for point clouds")
-      .field("output_in_scan_frame", &FitOptions::output_in_scan_frame,
-             "False: leave the result in generic space");
 
   m.def(
       "fit_head",

@@ -57,8 +57,9 @@ def test_an_unchanged_panel_fits_with_the_native_defaults(addon, clean_scene):
                                    back_of_head_proportion=scene.head_recon.back_of_head_proportion,
                                    pin_key_points=scene.head_recon_fit.pin_key_points)
     options, native_options = settings.options(), fit_job.FitSettings().options()
-    assert options.max_fit_distance == np.float32(native_options.max_fit_distance)
-    native_options.max_fit_distance = options.max_fit_distance
+    # Blender holds the distance as float32; the rest is the native default as it is.
+    assert options.fine_fit.max_distance == np.float32(native_options.fine_fit.max_distance)
+    native_options.fine_fit.max_distance = options.fine_fit.max_distance
     assert repr(options) == repr(native_options)
 
 

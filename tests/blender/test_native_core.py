@@ -113,7 +113,8 @@ def _header_structs():
 # Bound by hand: the mesh and the template's read-only records.
 DATA_CLASSES = {"Mesh", "HeadTemplate", "FeaturePoint", "BackPoint", "LipData"}
 # fit_head returns (mesh, fitted, report dict): the report is report_json's JSON, as the CLI writes it.
-FIT_REPORT = {"FitResult", "FitReport", "StageTime"}
+# FitState is what the fit's steps hand on, in C++.
+FIT_REPORT = {"FitResult", "FitReport", "StageTime", "FitState"}
 
 
 def test_every_options_and_result_struct_is_a_class_with_its_defaults(core):
@@ -142,10 +143,14 @@ def test_options_are_set_by_keyword_and_nested_options_by_attribute(core):
     seam = core.SeamSmoothingOptions()
     seam.rbf.k2 = 2.5
     assert seam.rbf.k2 == 2.5 and core.SeamSmoothingOptions().rbf.k2 != 2.5
-    fit = core.FitOptions(nonrigid_options=core.NonrigidFitOptions(stiffness=[10.0]))
-    assert fit.nonrigid_options.stiffness == [10.0]
-    with pytest.raises(TypeError):
-        core.FitOptions(mode="normal")  # an enum, not a string
+    fit = core.FitOptions(nonrigid_fit=core.NonrigidFitOptions(stiffness=[10.0]))
+    assert fit.nonrigid_fit.stiffness == [10.0]
+    fit.fine_fit.max_distance = 0.003
+    assert fit.fine_fit.max_distance == 0.003 and core.FitOptions().fine_fit.max_distance != 0.003
+    with pytest.raises(TypeError, match="field 'mode' cannot be set from a str"):
+        core.FineFitOptions(mode="normal")  # an enum, not a string
+    with pytest.raises(core.InvalidInput, match="fine-fit distance"):
+        core.check_fit_options(core.FitOptions(fine_fit=core.FineFitOptions(max_distance=0.0)))
 
 
 def test_mesh_info_fields_are_the_keys_of_the_cli_json(core, tmp_path):
@@ -180,8 +185,6 @@ def test_fit_head_from_python_keeps_the_template_topology(core, tmp_path):
     assert np.array_equal(scan.V, core.load_mesh(str(tmp_path / "face_scan.ply")).V)  # input untouched
     assert report["flipped_triangles"]["after"] == 0
     assert report["vertices"] == mesh.V.shape[0]
-    with pytest.raises(TypeError):
-        core.fit_head(scan, landmarks, template, core.FitOptions(mode="sideways"))
     with pytest.raises(ValueError, match="at least one pass"):
         core.fit_head(scan, landmarks, template, core.FitOptions(fine_fit_passes=0))
     one_pass = core.fit_head(scan, landmarks, template, core.FitOptions(fine_fit_passes=1))[2]

@@ -121,7 +121,7 @@ def test_moving_a_key_empty_moves_the_points_it_drives_by_eq_3_2(placed, layout)
     similarity = layout.registration(keys)
     generic = similarity.apply(np.array(list(keys.values())))
     expected = similarity.inverse().apply(
-        native.derive_feature_points(layout.template, native.Landmarks(dict(zip(keys, generic)))))
+        native.derive_feature_points(layout.template, native.Landmarks(points=dict(zip(keys, generic)))))
     for name in driven:
         i = layout.index[name]
         if layout.view[name] == feature_layout.FRONT:  # the scan is in the view frame: x, y kept, z snapped

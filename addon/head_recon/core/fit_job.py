@@ -57,9 +57,9 @@ class FitSettings:
 
 # FitSettings field -> its FitOptions field (dotted through nested options).
 FIT_OPTION_PATHS = {
-    "subdivision_levels": "subdivision_levels",
-    "mode": "mode",
-    "max_fit_distance": "max_fit_distance",
+    "subdivision_levels": "subdivide.levels",
+    "mode": "fine_fit.mode",
+    "max_fit_distance": "fine_fit.max_distance",
     "back_of_head_proportion": "back_of_head_proportion",
     "pin_key_points": "pin_key_points",
 }
@@ -226,7 +226,7 @@ class FitJob:
             raise FitCancelled(_cancel_message(str(exc), self._cancel.is_set())) from exc
         self.progress = ("carrying vertex groups", 1.0)
         with native.translated_errors():
-            groups, face_parent = subdivided_groups(self._template, self._options.subdivision_levels)
+            groups, face_parent = subdivided_groups(self._template, self._options.subdivide.levels)
             surface = self._surface
             if surface is None:
                 from .feature_layout import surface_of  # the scan's surface (a point cloud's reconstruction)

@@ -1,0 +1,107 @@
+// Python bindings of the fit's options (fit_steps.h): RegistrationChecks, CloudCropOptions,
+// PinOptions, FitOptions (every stage's options nested) and check_fit_options.
+#include "bindings.h"
+#include "head_recon/fit_steps.h"
+
+HEAD_RECON_BINDINGS(fit_steps, 2) {
+  namespace py = pybind11;
+  using namespace head_recon;
+  using python::Struct;
+
+  Struct<RegistrationChecks>(
+      m, "RegistrationChecks",
+      "What register_landmarks accepts as a registration of the scan on the template.")
+      .field("max_rms_fraction", &RegistrationChecks::max_rms_fraction,
+             "The registration's RMS residual may be at most this fraction of the face's size "
+             "(the bounding-box diagonal of the template's registration landmarks); more means "
+             "the landmarks do not match the template's layout (wrong order or names). > 0.")
+      .field("units_factor", &RegistrationChecks::units_factor,
+             "Stated units (Landmarks.units) must give a head within this factor of the "
+             "template's size; beyond it the stated units are not the data's (mm vs m is 1000). "
+             ">= 1.")
+      .field("head_size_factor", &RegistrationChecks::head_size_factor,
+             "The registered scan's bounding-box diagonal must be within this factor of the "
+             "template's, else the scan and the landmarks are in different units or frames. >= 1.")
+      .field("max_landmark_distance", &RegistrationChecks::max_landmark_distance,
+             "Farthest a registration landmark may be from the scan surface once registered "
+             "(template units); place_feature_points names one beyond it. > 0.");
+
+  Struct<CloudCropOptions>(m, "CloudCropOptions",
+                           "Which points of a point cloud prepare_surface reconstructs.")
+      .field("margin", &CloudCropOptions::margin,
+             "The points within this margin of the bounding box of the template's facial region, "
+             "registered on the landmarks, are reconstructed (template units; the non-rigid fit "
+             "matches within max_distance_start at most). >= 0.")
+      .field("min_points", &CloudCropOptions::min_points,
+             "Fewer points there than this is an error: the landmarks are not on the cloud. "
+             ">= 100 (reconstruct_surface's own minimum).");
+
+  Struct<PinOptions>(m, "PinOptions",
+                     "Where pin_key_points puts the vertices of the given facial key points.")
+      .field("max_distance", &PinOptions::max_distance,
+             "Farthest the landmark's closest scan point may be for its vertex to be put there "
+             "(template units). >= 0.")
+      .field("on_border_distance", &PinOptions::on_border_distance,
+             "... and when that point is on the scan's border (a hole's rim, the crop), only "
+             "when within this: a landmark on the rim (a nose wing by a nostril hole) is there, "
+             "one over the hole is not. >= 0.");
+
+  Struct<FitOptions>(m, "FitOptions",
+                     "Options of fit_head: what the fit does, then every stage's own options as "
+                     "the fit uses them (the progress callback is fit_head's `progress`).")
+      .field("subdivide", &FitOptions::subdivide,
+             "SubdivideOptions: Catmull-Clark (quads) or Loop levels of the result, 0 to 3 here; "
+             "the template and the rough fit are subdivided alike.")
+      .field("nonrigid", &FitOptions::nonrigid,
+             "Non-rigid closest-point fit of the rough-fitted template's facial vertices, before "
+             "the subdivision; False skips it (the fine fit then starts from the subdivided "
+             "rough fit).")
+      .field("fine_fit_passes", &FitOptions::fine_fit_passes,
+             "Fine fit passes (>= 1). Each pass after the first carries the facial vertices "
+             "still unmoved by the seam's displacement field (seam_carry) and projects them "
+             "from there; one seam smoothing (seam_smoothing) of the union of the passes' "
+             "vertices follows the last pass. Passes stop early when one moves no vertex.")
+      .field("pin_key_points", &FitOptions::pin_key_points,
+             "The vertices of the facial key points the landmarks give go to the landmark's "
+             "closest point on the scan after the first fine-fit pass (within the limits of "
+             "pin), instead of where the projection along their normal put them.")
+      .field("back_of_head_proportion", &FitOptions::back_of_head_proportion,
+             "side-view proportion for the 10 back points")
+      .field("output_in_scan_frame", &FitOptions::output_in_scan_frame,
+             "False: leave the result in generic space")
+      .field("registration", &FitOptions::registration,
+             "RegisterOptions: scan -> template similarity from the landmarks")
+      .field("registration_checks", &FitOptions::registration_checks, "RegistrationChecks")
+      .field("fill_holes", &FitOptions::fill_holes,
+             "FillHolesOptions: a mesh scan's holes; boundary loops of more than max_hole_edges "
+             "stay open.")
+      .field("cloud_crop", &FitOptions::cloud_crop, "CloudCropOptions")
+      .field("reconstruct", &FitOptions::reconstruct,
+             "ReconstructOptions: a point cloud's surface. target_resolution 0 gives the median "
+             "facial edge of the fitted mesh in the scan's units (Poisson cells as fine as the "
+             "fitted face's edges, and no finer).")
+      .field("backproject", &FitOptions::backproject,
+             "BackprojectOptions: the facial non-key feature points onto the scan along the "
+             "front view; a hit farther than max_distance from the derived point is a miss.")
+      .field("nonrigid_fit", &FitOptions::nonrigid_fit,
+             "NonrigidFitOptions: the non-rigid fit (used when nonrigid is True).")
+      .field("fine_fit", &FitOptions::fine_fit,
+             "FineFitOptions: every fine-fit pass. mode is the projection; max_distance "
+             "(template units, metres): a vertex farther than this from the scan along its ray "
+             "stays where the non-rigid fit put it. rejected_triangles is set by the fit (the "
+             "scan boundary's triangles).")
+      .field("pin", &FitOptions::pin, "PinOptions: used when pin_key_points is True")
+      .field("seam_carry", &FitOptions::seam_carry,
+             "SeamSmoothingOptions of the field that carries the facial vertices not yet fitted "
+             "between fine-fit passes; followers is set by the fit.")
+      .field("seam_smoothing", &FitOptions::seam_smoothing,
+             "SeamSmoothingOptions: the last smoothing of the whole seam, from the positions "
+             "before the fine fit.")
+      .field("repair", &FitOptions::repair,
+             "RepairOptions: both repair passes. locked and intersections are set by the fit.");
+
+  m.def("check_fit_options", &check_fit_options, py::arg("options"),
+        "Raises InvalidInput naming the field when options are out of the ranges FitOptions\n"
+        "documents (the stages check their own options when they run; fit_head checks these\n"
+        "first).");
+}
