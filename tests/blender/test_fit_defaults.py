@@ -87,3 +87,13 @@ def test_registers_without_the_core_with_blenders_own_defaults():
     assert result.returncode == 0, result.stdout + result.stderr
     line = next(line for line in result.stdout.splitlines() if line.startswith("defaults"))
     assert line.split() == ["defaults", "0.0", "False", "0", "normal"]
+
+
+def test_check_again_asks_for_a_restart_when_the_panel_lacks_the_defaults(addon, native, monkeypatch, capfd):
+    from head_recon.blender import properties
+    capfd.readouterr()
+    assert bpy.ops.head_recon.check_native() == {'FINISHED'}
+    assert "Restart Blender" not in "".join(capfd.readouterr())
+    monkeypatch.setattr(properties, "_FIT_DEFAULTS", None)  # as when registered without the core
+    assert bpy.ops.head_recon.check_native() == {'FINISHED'}
+    assert "Restart Blender to give the Fit's settings the native core's defaults" in "".join(capfd.readouterr())

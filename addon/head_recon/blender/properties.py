@@ -21,6 +21,11 @@ def fit_default(name):
     return {} if _FIT_DEFAULTS is None else {"default": getattr(_FIT_DEFAULTS, name)}
 
 
+def has_fit_defaults():
+    """False when the properties were defined without the native core (Blender's defaults until a restart)."""
+    return _FIT_DEFAULTS is not None
+
+
 def is_mesh(_settings, obj):
     """PointerProperty poll: mesh objects only."""
     return obj.type == 'MESH'

@@ -5,7 +5,7 @@ import logging
 import bpy
 
 from .. import core
-from ..blender import mesh_to_arrays
+from ..blender import mesh_to_arrays, properties
 from ..core.errors import HeadReconError, InputError
 
 _log = logging.getLogger(__name__)
@@ -67,6 +67,8 @@ class HEADRECON_OT_check_native(HeadReconOperator):
         core.native.reset()
         ok, lines = core.native.status()
         self.report({'INFO'} if ok else {'WARNING'}, lines[0])
+        if ok and not properties.has_fit_defaults():
+            self.report({'WARNING'}, "Restart Blender to give the Fit's settings the native core's defaults")
         for area in context.screen.areas if context.screen else ():
             area.tag_redraw()
         return {'FINISHED'}
