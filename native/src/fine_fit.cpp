@@ -10,6 +10,7 @@
 #include "head_recon/exceptions.h"
 #include "head_recon/mesh.h"
 #include "head_recon/parallel.h"
+#include "head_recon/topology.h"
 
 namespace head_recon {
 

@@ -1,7 +1,6 @@
 #include "head_recon/mesh.h"
 
 #include <Eigen/Geometry>
-#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -30,25 +29,6 @@ Eigen::MatrixXi triangulate(const Eigen::MatrixXi& F, Eigen::VectorXi* face_of_t
     }
   }
   return T;
-}
-
-std::vector<std::vector<Eigen::Index>> face_side_neighbours(const Eigen::MatrixXi& F,
-                                                            Eigen::Index vertex_count) {
-  std::vector<std::vector<Eigen::Index>> neighbours(static_cast<std::size_t>(vertex_count));
-  for (Eigen::Index f = 0; f < F.rows(); ++f) {
-    const int n = face_size(F, f);
-    for (int k = 0; k < n; ++k) {
-      const Eigen::Index a = F(f, k), b = F(f, (k + 1) % n);
-      if (a == b) continue;
-      neighbours[static_cast<std::size_t>(a)].push_back(b);
-      neighbours[static_cast<std::size_t>(b)].push_back(a);
-    }
-  }
-  for (auto& list : neighbours) {
-    std::sort(list.begin(), list.end());
-    list.erase(std::unique(list.begin(), list.end()), list.end());
-  }
-  return neighbours;
 }
 
 Eigen::MatrixXd vertex_normals(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {

@@ -1,25 +1,13 @@
 #include "head_recon/mesh_info.h"
 
-#include <algorithm>
 #include <cstddef>
 #include <cstdint>
-#include <numeric>
 #include <vector>
 
 #include "disjoint_sets.h"
+#include "head_recon/topology.h"
 
 namespace head_recon {
-
-namespace {
-
-// One side of an edge: the face corners it runs from and to (corner = 4 * face + slot).
-struct HalfEdge {
-  std::uint64_t key;  // smaller vertex in the high 32 bits, larger in the low 32
-  std::uint32_t from_corner;
-  std::uint32_t to_corner;
-};
-
-}  // namespace
 
 MeshInfo mesh_info(const Mesh& mesh) {
   validate_mesh(mesh, "mesh");
@@ -33,11 +21,12 @@ MeshInfo mesh_info(const Mesh& mesh) {
 
   const size_t nv = static_cast<size_t>(mesh.V.rows());
   const size_t nf = static_cast<size_t>(F.rows());
+  const EdgeTopology topology = edge_topology(F, mesh.V.rows());
+  // Corners are numbered as sides are: corner k of face f is 4 f + k, so the side from
+  // corner c has the id c.
   auto vertex_at = [&](std::uint32_t corner) { return F(corner / 4, corner % 4); };
 
   std::vector<char> used(nv, 0);
-  std::vector<HalfEdge> half_edges;
-  half_edges.reserve(4 * nf);
   DisjointSets face_components(nv);
   for (size_t f = 0; f < nf; ++f) {
     const Eigen::Index row = static_cast<Eigen::Index>(f);
@@ -49,58 +38,39 @@ MeshInfo mesh_info(const Mesh& mesh) {
       used[static_cast<size_t>(a)] = 1;
       for (int j = k + 1; j < n; ++j) degenerate = degenerate || F(row, j) == a;
       face_components.unite(static_cast<std::uint32_t>(a), static_cast<std::uint32_t>(b));
-      if (a == b) continue;  // no edge between a vertex and itself
-      const std::uint64_t lo = static_cast<std::uint64_t>(std::min(a, b)),
-                          hi = static_cast<std::uint64_t>(std::max(a, b));
-      half_edges.push_back({(lo << 32) | hi, static_cast<std::uint32_t>(4 * f + k),
-                            static_cast<std::uint32_t>(4 * f + (k + 1) % n)});
     }
     if (degenerate) ++info.degenerate_faces;
-  }
-  // Group equal keys: bucket by the smaller vertex (counting sort), then order each small
-  // bucket by the key.
-  {
-    std::vector<size_t> start(nv + 1, 0);
-    for (const HalfEdge& h : half_edges) ++start[(h.key >> 32) + 1];
-    std::partial_sum(start.begin(), start.end(), start.begin());
-    std::vector<HalfEdge> sorted(half_edges.size());
-    std::vector<size_t> next(start.begin(), start.end() - 1);
-    for (const HalfEdge& h : half_edges) sorted[next[h.key >> 32]++] = h;
-    for (size_t v = 0; v < nv; ++v) {
-      std::sort(sorted.begin() + static_cast<std::ptrdiff_t>(start[v]),
-                sorted.begin() + static_cast<std::ptrdiff_t>(start[v + 1]),
-                [](const HalfEdge& x, const HalfEdge& y) { return x.key < y.key; });
-    }
-    half_edges.swap(sorted);
   }
 
   // Corners around a vertex that share a manifold edge belong to one fan.
   DisjointSets fans(4 * nf);
   DisjointSets boundaries(nv);
   std::vector<char> on_boundary(nv, 0), on_non_manifold_edge(nv, 0);
-  for (size_t i = 0; i < half_edges.size();) {
-    size_t j = i + 1;
-    while (j < half_edges.size() && half_edges[j].key == half_edges[i].key) ++j;
-    const size_t faces = j - i;
-    const auto lo = static_cast<std::uint32_t>(half_edges[i].key >> 32);
-    const auto hi = static_cast<std::uint32_t>(half_edges[i].key & 0xffffffffu);
-    ++info.n_edges;
+  const auto to_corner = [&](int side) {
+    const int f = EdgeTopology::face_of_side(side), k = EdgeTopology::corner_of_side(side);
+    return static_cast<std::uint32_t>(4 * f + (k + 1) % face_size(F, f));
+  };
+  info.n_edges = topology.n_edges();
+  for (Eigen::Index e = 0; e < topology.n_edges(); ++e) {
+    const auto lo = static_cast<std::uint32_t>(topology.ends(e, 0));
+    const auto hi = static_cast<std::uint32_t>(topology.ends(e, 1));
+    const int faces = topology.side_count(e);
     if (faces == 1) {
       ++info.boundary_edges;
       boundaries.unite(lo, hi);
       on_boundary[lo] = on_boundary[hi] = 1;
     } else if (faces == 2) {
-      const HalfEdge& p = half_edges[i];
-      const HalfEdge& q = half_edges[i + 1];
+      const auto first = static_cast<size_t>(topology.side_start[static_cast<size_t>(e)]);
+      const int p = topology.sides[first], q = topology.sides[first + 1];
       // Match corners by vertex, so inconsistently oriented neighbours still join.
-      const bool same_direction = vertex_at(p.from_corner) == vertex_at(q.from_corner);
-      fans.unite(p.from_corner, same_direction ? q.from_corner : q.to_corner);
-      fans.unite(p.to_corner, same_direction ? q.to_corner : q.from_corner);
+      const auto p_from = static_cast<std::uint32_t>(p), q_from = static_cast<std::uint32_t>(q);
+      const bool same_direction = vertex_at(p_from) == vertex_at(q_from);
+      fans.unite(p_from, same_direction ? q_from : to_corner(q));
+      fans.unite(to_corner(p), same_direction ? to_corner(q) : q_from);
     } else {
       ++info.non_manifold_edges;
       on_non_manifold_edge[lo] = on_non_manifold_edge[hi] = 1;
     }
-    i = j;
   }
 
   // A vertex is manifold when all its corners are in one fan.
@@ -118,7 +88,6 @@ MeshInfo mesh_info(const Mesh& mesh) {
         pinched[v] = 1;
     }
   }
-
   for (size_t v = 0; v < nv; ++v) {
     const auto id = static_cast<std::uint32_t>(v);
     if (!used[v]) {

@@ -1,17 +1,17 @@
 #include "head_recon/nonrigid_fit.h"
 
-#include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
-#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <sstream>
 #include <string>
-#include <utility>
+#include <vector>
 
 #include "head_recon/exceptions.h"
+#include "head_recon/laplacian.h"
 #include "head_recon/mesh.h"
 #include "head_recon/parallel.h"
+#include "head_recon/topology.h"
 
 namespace head_recon {
 
@@ -65,63 +65,18 @@ void validate(const Mesh& mesh, const Eigen::VectorXi& region, const Eigen::Vect
     throw InvalidInput(kWhere + ": anchor_weight must be >= 0 and finite, got " + number(o.anchor_weight));
 }
 
-/// Graph Laplacian of the face sides (a quad's diagonals are no edges), with an explicit
-/// diagonal entry for every vertex.
-Eigen::SparseMatrix<double> edge_laplacian(const Eigen::MatrixXi& F, Index n) {
-  const std::vector<std::vector<Index>> neighbours = face_side_neighbours(F, n);
-  std::vector<std::pair<int, int>> edges;  // a < b, ascending
-  for (Index v = 0; v < n; ++v)
-    for (const Index u : neighbours[static_cast<std::size_t>(v)])
-      if (u > v) edges.emplace_back(static_cast<int>(v), static_cast<int>(u));
-  std::vector<Eigen::Triplet<double>> triplets;
-  triplets.reserve(edges.size() * 4 + static_cast<std::size_t>(n));
-  for (Index v = 0; v < n; ++v) triplets.emplace_back(static_cast<int>(v), static_cast<int>(v), 0.0);
-  for (const auto& [a, b] : edges) {
-    triplets.emplace_back(a, a, 1.0);
-    triplets.emplace_back(b, b, 1.0);
-    triplets.emplace_back(a, b, -1.0);
-    triplets.emplace_back(b, a, -1.0);
-  }
-  Eigen::SparseMatrix<double> L(n, n);
-  L.setFromTriplets(triplets.begin(), triplets.end());
-  return L;
-}
-
 }  // namespace
 
 ScanBoundary find_scan_boundary(const ScanSurface& scan) {
-  // Edges bucketed by their smaller vertex (a counting sort, linear in the edges); an edge
-  // whose larger vertex occurs once in its bucket belongs to one triangle only.
   const Eigen::MatrixXi& T = scan.triangles();
-  const Index n = scan.n_vertices();
-  std::vector<int> start(static_cast<std::size_t>(n) + 1, 0);
-  for (Index t = 0; t < T.rows(); ++t)
-    for (int k = 0; k < 3; ++k) ++start[static_cast<std::size_t>(std::min(T(t, k), T(t, (k + 1) % 3))) + 1];
-  for (std::size_t v = 0; v < static_cast<std::size_t>(n); ++v) start[v + 1] += start[v];
-  std::vector<int> other(static_cast<std::size_t>(start.back()));
-  std::vector<int> next(start.begin(), start.end() - 1);
-  for (Index t = 0; t < T.rows(); ++t)
-    for (int k = 0; k < 3; ++k) {
-      const int a = T(t, k), b = T(t, (k + 1) % 3);
-      other[static_cast<std::size_t>(next[static_cast<std::size_t>(std::min(a, b))]++)] = std::max(a, b);
-    }
+  const EdgeTopology topology = edge_topology(T, scan.n_vertices());
   ScanBoundary boundary;
-  boundary.vertices = Eigen::VectorXi::Zero(n);
+  boundary.vertices = Eigen::VectorXi::Zero(scan.n_vertices());
   boundary.triangles = Eigen::VectorXi::Zero(T.rows());
-  for (Index v = 0; v < n; ++v) {
-    const auto first = other.begin() + start[static_cast<std::size_t>(v)];
-    const auto last = other.begin() + start[static_cast<std::size_t>(v) + 1];
-    std::sort(first, last);
-    for (auto i = first; i != last;) {
-      auto j = i;
-      while (j != last && *j == *i) ++j;
-      if (j - i == 1) {
-        boundary.vertices(v) = 1;
-        boundary.vertices(*i) = 1;
-        ++boundary.edges;
-      }
-      i = j;
-    }
+  for (const int e : boundary_edges(topology)) {
+    boundary.vertices(topology.ends(e, 0)) = 1;
+    boundary.vertices(topology.ends(e, 1)) = 1;
+    ++boundary.edges;
   }
   for (Index t = 0; t < T.rows(); ++t)
     for (int k = 0; k < 3; ++k)
@@ -146,7 +101,7 @@ NonrigidFitResult nonrigid_fit(const Mesh& mesh, const Eigen::VectorXi& region, 
     throw InvalidInput(kWhere + ": the boundary is not the scan's (use find_scan_boundary on this scan)");
   const Index n = mesh.V.rows();
   const MatrixXd& X0 = mesh.V;
-  const Eigen::SparseMatrix<double> L = edge_laplacian(mesh.F, n);
+  const Eigen::SparseMatrix<double> L = uniform_laplacian(face_side_neighbours(mesh.F, n));
   const MatrixXd LX0 = L * X0;
 
   // Constant part of the diagonal and the right-hand side: constraints and anchors, plus a
@@ -177,8 +132,8 @@ NonrigidFitResult nonrigid_fit(const Mesh& mesh, const Eigen::VectorXi& region, 
   NonrigidFitResult result;
   result.V = X0;
   result.matched = Eigen::VectorXi::Zero(n);
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver;
-  solver.analyzePattern(L);
+  SparseCholesky solver(kWhere);
+  solver.analyze_pattern(L);
   Eigen::SparseMatrix<double> A;
   const std::size_t steps = options.stiffness.size();
   enum : unsigned char { accepted, far, boundary_point, normal };
@@ -239,10 +194,7 @@ NonrigidFitResult nonrigid_fit(const Mesh& mesh, const Eigen::VectorXi& region, 
       A = stiffness * L;
       A.diagonal() += diag;
       solver.factorize(A);
-      if (solver.info() != Eigen::Success) throw SolverError(kWhere + ": the sparse factorisation failed");
-      MatrixXd X = solver.solve(rhs);
-      if (solver.info() != Eigen::Success || !X.allFinite()) throw SolverError(kWhere + ": the sparse solve failed");
-      result.V = std::move(X);
+      result.V = solver.solve(rhs);
       ++result.rounds;
     }
   }

@@ -8,6 +8,7 @@
 #include "head_recon/exceptions.h"
 #include "head_recon/mesh.h"
 #include "head_recon/parallel.h"
+#include "head_recon/topology.h"
 
 namespace head_recon {
 
@@ -15,7 +16,6 @@ namespace {
 
 using Eigen::Index;
 using Eigen::MatrixXd;
-using Neighbours = std::vector<std::vector<Index>>;
 
 const std::string kWhere = "smooth_seam";
 
@@ -91,7 +91,7 @@ SeamSmoothingResult smooth_seam(const Eigen::MatrixXi& F, const MatrixXd& V_befo
   const Index vertex_count = V_before.rows();
   if ((refined.array() == 1).count() == 0)
     throw InvalidInput(kWhere + ": no vertex is marked refined; mark the fitted vertices");
-  const Neighbours neighbours = face_side_neighbours(F, vertex_count);
+  const VertexRings neighbours = face_side_neighbours(F, vertex_count);
   const auto is_refined = [&](Index v) { return refined(v) == 1; };
 
   std::vector<Index> border;
@@ -145,27 +145,17 @@ SeamSmoothingResult smooth_seam(const Eigen::MatrixXi& F, const MatrixXd& V_befo
   for (std::size_t k = 0; k < unrefined.size(); ++k)
     result.V.row(unrefined[k]) += moved.row(static_cast<Index>(k));
 
-  // Rings of un-refined vertices around the border, by breadth-first search.
+  // Rings of un-refined vertices around the border.
+  std::vector<std::vector<Index>> rings =
+      grow_rings(neighbours, border, options.rings, (refined.array() == 0).cast<int>());
   result.ring = Eigen::VectorXi::Constant(vertex_count, -1);
-  for (const Index v : border) result.ring(v) = 0;
-  std::vector<std::vector<Index>> rings;
-  std::vector<Index> frontier = border;
-  for (int r = 1; r <= options.rings && !frontier.empty(); ++r) {
-    std::vector<Index> next;
-    for (const Index v : frontier)
-      for (const Index n : neighbours[static_cast<std::size_t>(v)])
-        if (!is_refined(n) && result.ring(n) == -1) {
-          result.ring(n) = r;
-          next.push_back(n);
-        }
-    std::sort(next.begin(), next.end());
-    rings.push_back(next);
-    frontier = std::move(next);
-  }
+  for (std::size_t r = 0; r < rings.size(); ++r)
+    for (const Index v : rings[r]) result.ring(v) = static_cast<int>(r);
 
-  // Step 2 (thesis 3.8.2): neighbour averaging, ring by ring; refined vertices (and
-  // non-followers) stay put.
-  for (auto& members : rings) {
+  // Step 2 (thesis 3.8.2): neighbour averaging, ring by ring from ring 1 (the border is
+  // refined); refined vertices (and non-followers) stay put.
+  for (std::size_t r = 1; r < rings.size(); ++r) {
+    std::vector<Index>& members = rings[r];
     members.erase(std::remove_if(members.begin(), members.end(), [&](Index v) { return !follows(v); }),
                   members.end());
     MatrixXd averaged(static_cast<Index>(members.size()), 3);

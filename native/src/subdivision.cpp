@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "head_recon/exceptions.h"
+#include "head_recon/topology.h"
 
 namespace head_recon {
 
@@ -330,37 +331,43 @@ Eigen::MatrixXd mean_of_parents(const Eigen::MatrixXd& values, const Eigen::Matr
   return result;
 }
 
-// Edge numbering of one Catmull-Clark level's input: edges in order of first appearance
-// walking the faces in order and each face's corners in order.
+// Edges of one Catmull-Clark level's input, numbered in order of first appearance walking
+// the faces in order and each face's corners in order (the order of the new edge
+// vertices), and the first corner of each face, which is also its first child quad.
 struct EdgeNumbering {
-  std::vector<int> offset;  // #F + 1: first corner (and first child quad) of each face
-  std::vector<int> edge;    // per corner: the edge from corner k to corner k + 1
-  std::vector<std::pair<int, int>> ends;     // per edge: endpoints, smaller first
-  std::unordered_map<std::int64_t, int> id;  // (smaller, larger) endpoint key -> edge
-  std::int64_t vertices = 0;
-
-  std::int64_t key(int a, int b) const {
-    return static_cast<std::int64_t>(std::min(a, b)) * vertices + std::max(a, b);
+  EdgeTopology topology;
+  std::vector<int> number;  // per topology edge: its number
+  Eigen::MatrixXi ends;      // per number: the endpoints, smaller first
+  std::vector<int> offset;   // #F + 1
+  int edge(int f, int k) const {  // the number of side (f, k), or -1
+    const int e = topology.side_edge(f, k);
+    return e < 0 ? -1 : number[static_cast<size_t>(e)];
+  }
+  int find(int a, int b) const {  // the number of the edge between a and b, or -1
+    const int e = find_edge(topology, a, b);
+    return e < 0 ? -1 : number[static_cast<size_t>(e)];
   }
 };
 
 EdgeNumbering number_edges(const Eigen::MatrixXi& F, Eigen::Index vertices) {
   EdgeNumbering numbering;
-  numbering.vertices = vertices;
+  numbering.topology = edge_topology(F, vertices);
+  const EdgeTopology& topology = numbering.topology;
+  numbering.number.assign(static_cast<size_t>(topology.n_edges()), -1);
+  numbering.ends.resize(topology.n_edges(), 2);
   numbering.offset.resize(static_cast<size_t>(F.rows()) + 1);
   numbering.offset[0] = 0;
-  for (Eigen::Index f = 0; f < F.rows(); ++f)
-    numbering.offset[f + 1] = numbering.offset[f] + face_size(F, f);
-  numbering.edge.resize(static_cast<size_t>(numbering.offset.back()));
-  numbering.id.reserve(numbering.edge.size());
+  int next = 0;
   for (Eigen::Index f = 0; f < F.rows(); ++f) {
     const int n = face_size(F, f);
+    numbering.offset[f + 1] = numbering.offset[f] + n;
     for (int k = 0; k < n; ++k) {
-      const int a = F(f, k), b = F(f, (k + 1) % n);
-      const int next = static_cast<int>(numbering.ends.size());
-      const auto [slot, inserted] = numbering.id.emplace(numbering.key(a, b), next);
-      if (inserted) numbering.ends.emplace_back(std::min(a, b), std::max(a, b));
-      numbering.edge[static_cast<size_t>(numbering.offset[f] + k)] = slot->second;
+      const int e = topology.side_edge(f, k);
+      if (e < 0) continue;  // none: check_distinct_corners rejects such faces first
+      int& number = numbering.number[static_cast<size_t>(e)];
+      if (number >= 0) continue;
+      number = next++;
+      numbering.ends.row(number) = topology.ends.row(e);
     }
   }
   return numbering;
@@ -381,7 +388,7 @@ struct CatmullClarkLevel {
 CatmullClarkLevel catmull_clark_once(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
                                      const EdgeNumbering& edges, const std::string& what) {
   const int old_vertices = static_cast<int>(V.rows());
-  const int old_edges = static_cast<int>(edges.ends.size());
+  const int old_edges = static_cast<int>(edges.ends.rows());
   const int old_faces = static_cast<int>(F.rows());
   const int total = old_vertices + old_edges + old_faces;
   const int quads = edges.offset.back();
@@ -432,14 +439,14 @@ CatmullClarkLevel catmull_clark_once(const Eigen::MatrixXd& V, const Eigen::Matr
       is_face_vertex[v] = 1;
       continue;
     }
-    const auto it = count == 2 ? edges.id.find(edges.key(found[0], found[1])) : edges.id.end();
-    if (it == edges.id.end() || edge_claimed[it->second]) {
+    const int edge = count == 2 ? edges.find(found[0], found[1]) : -1;
+    if (edge < 0 || edge_claimed[edge]) {
       throw SolverError(what + ": new vertex " + std::to_string(v) +
                         " is neither a face vertex nor the vertex of a unique edge (it touches " +
                         std::to_string(count) + " original vertices)");
     }
-    edge_claimed[it->second] = 1;
-    order[v] = old_vertices + it->second;
+    edge_claimed[edge] = 1;
+    order[v] = old_vertices + edge;
   }
 
   CatmullClarkLevel level;
@@ -466,7 +473,8 @@ CatmullClarkLevel catmull_clark_once(const Eigen::MatrixXd& V, const Eigen::Matr
               y = q[(corner + 3) % 4];
     if (order[x] < old_vertices || order[y] < old_vertices || !is_face_vertex[w])
       throw broken(fh, "is not (corner, edge vertex, face vertex, edge vertex)");
-    const auto [a, b] = edges.ends[order[x] - old_vertices];
+    const int a = edges.ends(order[x] - old_vertices, 0),
+              b = edges.ends(order[x] - old_vertices, 1);
     const int d = a == c ? b : (b == c ? a : -1);
     const auto it =
         d < 0 ? face_of_directed_edge.end() : face_of_directed_edge.find(directed(c, d));
@@ -476,7 +484,7 @@ CatmullClarkLevel catmull_clark_once(const Eigen::MatrixXd& V, const Eigen::Matr
     int k = 0;
     while (k < size && F(f, k) != c) ++k;
     const int first = edges.offset[f];
-    if (k == size || order[y] != old_vertices + edges.edge[first + (k + size - 1) % size])
+    if (k == size || order[y] != old_vertices + edges.edge(f, (k + size - 1) % size))
       throw broken(fh, "does not follow its parent face's corners");
     if (vertex_of_face[f] < 0 && order[w] < 0) {
       vertex_of_face[f] = w;
@@ -502,7 +510,7 @@ CatmullClarkLevel catmull_clark_once(const Eigen::MatrixXd& V, const Eigen::Matr
   level.parent_face = Eigen::VectorXi::Constant(total, -1);
   for (int v = 0; v < old_vertices; ++v) level.parents.row(v) << v, v;
   for (int e = 0; e < old_edges; ++e)
-    level.parents.row(old_vertices + e) << edges.ends[e].first, edges.ends[e].second;
+    level.parents.row(old_vertices + e) << edges.ends(e, 0), edges.ends(e, 1);
   for (int f = 0; f < old_faces; ++f) {
     level.parents.row(old_vertices + old_edges + f) << -1, -1;
     level.parent_face[old_vertices + old_edges + f] = f;

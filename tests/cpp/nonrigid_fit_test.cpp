@@ -81,6 +81,13 @@ TEST(NonrigidFit, BoundaryOfAGridIsItsBorder) {
   const Mesh sphere = test::make_icosphere(2);
   const ScanSurface closed(sphere.V, sphere.F);
   EXPECT_EQ(find_scan_boundary(closed).edges, 0);
+  // Nor with a triangle that repeats a corner: its side from the vertex to itself is no edge.
+  Eigen::MatrixXi F(sphere.F.rows() + 1, 3);
+  F << sphere.F, Eigen::RowVector3i(sphere.F(0, 0), sphere.F(0, 0), sphere.F(0, 1));
+  const ScanSurface degenerate(sphere.V, F);
+  const ScanBoundary none = find_scan_boundary(degenerate);
+  EXPECT_EQ(none.edges, 0);
+  EXPECT_EQ(none.vertices.sum(), 0);
 }
 
 TEST(NonrigidFit, SphereFitsTheEllipsoidScan) {

@@ -38,13 +38,6 @@ inline int face_size(const Eigen::MatrixXi& F, Eigen::Index f) {
 /// face of every triangle (#T).
 Eigen::MatrixXi triangulate(const Eigen::MatrixXi& F, Eigen::VectorXi* face_of_triangle = nullptr);
 
-/// Neighbours of every vertex (#V = vertex_count lists, each ascending, no repeats) along
-/// the face sides of F (#F by 3 or #F by 4, -1 in the last column pads a triangle; a
-/// quad's diagonals are no edges; a side joining a vertex to itself is skipped). The
-/// adjacency smooth_seam and fine_fit average over, and nonrigid_fit's Laplacian.
-std::vector<std::vector<Eigen::Index>> face_side_neighbours(const Eigen::MatrixXi& F,
-                                                            Eigen::Index vertex_count);
-
 /// Per-vertex area-weighted normals of a triangle mesh (#V by 3, unit length; zero for
 /// isolated vertices). F may be quad-dominant. Throws InvalidInput for the problems
 /// validate_mesh rejects.

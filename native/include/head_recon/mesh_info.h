@@ -34,8 +34,8 @@ struct MeshInfo {
 
 /// Counts vertices, faces, edges, boundaries, non-manifold elements and components of a
 /// triangle or quad-dominant mesh (F #F by 3, or #F by 4 with -1 padding triangles) or of a
-/// point cloud (F empty). Groups edge keys by a counting sort on the smaller vertex.
-/// Throws InvalidInput if the mesh is invalid (see validate_mesh).
+/// point cloud (F empty), over the edges of edge_topology (topology.h). Throws InvalidInput
+/// if the mesh is invalid (see validate_mesh).
 MeshInfo mesh_info(const Mesh& mesh);
 
 }  // namespace head_recon

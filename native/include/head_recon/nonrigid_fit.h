@@ -23,7 +23,8 @@ struct ScanBoundary {
 };
 
 /// Boundary of the surface's triangles (ScanSurface::triangles(), so a quad's diagonal is
-/// an interior edge). Never throws for a valid ScanSurface.
+/// an interior edge): the edges of edge_topology with one face side (a triangle repeating a
+/// corner adds no edge from that vertex to itself). Never throws for a valid ScanSurface.
 ScanBoundary find_scan_boundary(const ScanSurface& scan);
 
 /// True if the surface point of triangle t with barycentric (u, v) (as in RayHit) lies on

@@ -1,0 +1,101 @@
+#pragma once
+// Connectivity of a face matrix, as free functions over F in the manner of libigl (edges,
+// unique_edge_map, boundary_loop, adjacency_list, vertex_triangle_adjacency): the unique
+// edges and the face sides of each, boundary edges and loops, vertex rings, the faces
+// around each vertex, and rings grown from seed vertices. One layer for every stage, so
+// that "edge", "boundary" and "neighbour" mean the same everywhere.
+//
+// F is #F by 3 (triangles) or #F by 4 (quad-dominant, -1 in the last column pads a
+// triangle). Side (f, k) of F runs from corner k to corner k + 1 (mod the face's size) of
+// face f and has the id s = 4 f + k (with three columns too). An edge is an unordered pair
+// of distinct vertices that are consecutive corners of a face: a quad's diagonals are no
+// edges, and a side joining a vertex to itself (a face repeating a corner) belongs to no
+// edge.
+
+#include <Eigen/Core>
+#include <vector>
+
+namespace head_recon {
+
+/// The neighbours of every vertex: #V lists of vertex ids.
+using VertexRings = std::vector<std::vector<Eigen::Index>>;
+
+/// The unique edges of a face matrix, the face sides on each edge, and the edges at each
+/// vertex (libigl's unique_edge_map, over triangles and quads). Built by edge_topology in
+/// time linear in the corners (a counting sort of the sides by their smaller vertex).
+struct EdgeTopology {
+  /// #E by 2: the two vertices of every edge, smaller first. Edges are numbered in order of
+  /// their vertices: by the smaller, then by the larger.
+  Eigen::MatrixXi ends;
+  /// The shape of F: the edge of side (f, k), or -1 (padding, or a side joining a vertex
+  /// to itself).
+  Eigen::MatrixXi side_edge;
+  /// #E + 1 offsets into sides: the sides of edge e are sides[side_start[e]] to
+  /// sides[side_start[e + 1] - 1], ascending (so their faces are in face order). One side
+  /// is a boundary edge, two an interior edge of a manifold, more a non-manifold edge.
+  std::vector<int> side_start;
+  std::vector<int> sides;  ///< side ids 4 f + k
+  /// #V + 1: the edges whose smaller vertex is v are vertex_start[v] to
+  /// vertex_start[v + 1] - 1.
+  std::vector<int> vertex_start;
+
+  Eigen::Index n_edges() const { return ends.rows(); }
+  /// Face sides on edge e (>= 1).
+  int side_count(Eigen::Index e) const {
+    return side_start[static_cast<std::size_t>(e) + 1] - side_start[static_cast<std::size_t>(e)];
+  }
+  static int face_of_side(int side) { return side / 4; }
+  static int corner_of_side(int side) { return side % 4; }
+};
+
+/// The edge topology of F (#F by 3, or #F by 4 with -1 padding) over vertex_count vertices.
+/// Throws InvalidInput if F has a column count other than 3 or 4, or a corner outside
+/// [0, vertex_count).
+EdgeTopology edge_topology(const Eigen::MatrixXi& F, Eigen::Index vertex_count);
+
+/// The edge between vertices a and b (either order), or -1 if there is none.
+int find_edge(const EdgeTopology& topology, int a, int b);
+
+/// The edges with exactly one face side, ascending.
+std::vector<int> boundary_edges(const EdgeTopology& topology);
+
+/// A loop of boundary edges, in the direction of its faces' sides.
+struct BoundaryLoop {
+  /// vertices[k] -> vertices[k + 1] (the last back to the first) is a side of faces[k].
+  std::vector<int> vertices;
+  std::vector<int> faces;  ///< rows of F
+  /// Every vertex of the loop starts one boundary side and ends one, and the walk closed.
+  /// False where boundaries touch at a vertex (the loop then turns at the first unused
+  /// side there) or a chain ends without closing.
+  bool manifold = true;
+};
+
+/// The boundary edges of F (topology = edge_topology(F, ...)) joined into loops by walking
+/// each from its side's end to the boundary side starting there. The boundary sides are
+/// ordered by (first, second) vertex; each loop starts at the first side not yet walked,
+/// so loops come in order of their smallest start vertex and each starts there.
+std::vector<BoundaryLoop> boundary_loops(const Eigen::MatrixXi& F, const EdgeTopology& topology);
+
+/// Neighbours of every vertex (#V = vertex_count lists, each ascending, no repeats) along
+/// the face sides of F (#F by 3 or #F by 4, -1 in the last column pads a triangle; a
+/// quad's diagonals are no edges; a side joining a vertex to itself is skipped). The
+/// adjacency smooth_seam and fine_fit average over, and nonrigid_fit's Laplacian. Throws
+/// InvalidInput as edge_topology.
+VertexRings face_side_neighbours(const Eigen::MatrixXi& F, Eigen::Index vertex_count);
+
+/// The faces with a corner at each vertex (#V = vertex_count lists of rows of F, each
+/// ascending, a face once even if it repeats the vertex). Throws InvalidInput as
+/// edge_topology.
+std::vector<std::vector<int>> vertex_faces(const Eigen::MatrixXi& F, Eigen::Index vertex_count);
+
+/// Rings around seed vertices by breadth-first search over `rings` (e.g.
+/// face_side_neighbours): result[0] holds the seeds, result[r] the vertices first reached
+/// in r steps; each ascending, without repeats. Grows at most k rings (k >= 0) and stops
+/// after the first empty ring (which is returned). If `enterable` is not empty (#V, 0/1),
+/// only vertices with enterable(v) == 1 join rings 1..k (the seeds always form ring 0).
+/// Throws InvalidInput for a seed outside the rings, k < 0, or enterable of the wrong size.
+std::vector<std::vector<Eigen::Index>> grow_rings(const VertexRings& rings,
+                                                  const std::vector<Eigen::Index>& seeds, int k,
+                                                  const Eigen::VectorXi& enterable = {});
+
+}  // namespace head_recon
