@@ -6,7 +6,7 @@
 #include "head_recon/fill_holes.h"
 
 #include <Eigen/Geometry>
-#include <Eigen/SparseCholesky>
+#include <Eigen/SparseCore>
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 #include <algorithm>
 #include <cmath>
@@ -16,7 +16,9 @@
 #include <utility>
 
 #include "head_recon/exceptions.h"
+#include "head_recon/laplacian.h"
 #include "head_recon/parallel.h"
+#include "head_recon/topology.h"
 
 namespace head_recon {
 
@@ -31,134 +33,30 @@ using PatchMesh = OpenMesh::TriMesh_ArrayKernelT<PatchTraits>;
 OpenMesh::Vec3d to_om(const Eigen::Vector3d& p) { return OpenMesh::Vec3d(p.x(), p.y(), p.z()); }
 Eigen::Vector3d to_eigen(const OpenMesh::Vec3d& p) { return Eigen::Vector3d(p[0], p[1], p[2]); }
 
-// Connectivity of the input triangles needed around the holes: the directed edges of the
-// triangles grouped by their first vertex (compressed rows, each row sorted by the second
-// vertex), the same edges grouped by their second vertex, and the boundary loops. Built in
-// time linear in the mesh; an edge lookup reads the few edges of one vertex.
+// Connectivity of the input triangles around the holes: their edges, the triangles at
+// every vertex and the boundary loops with their lengths.
 struct Boundary {
-  struct Loop {
-    std::vector<int> vertices;  // v_k -> v_{k+1} is an edge of triangle faces[k]
-    std::vector<int> faces;     // index into the triangle list
-    bool manifold = true;
+  struct Loop : BoundaryLoop {
     double length = 0.0;
   };
+  EdgeTopology edges;
+  CompressedLists triangles_at;
   std::vector<Loop> loops;
-  std::vector<int> out_start;     // #V + 1: edges from v are out_start[v] .. out_start[v + 1) - 1
-  std::vector<int> out_to;        // second vertex of each edge, ascending within a row
-  std::vector<int> out_triangle;  // triangle of each edge
-  std::vector<int> in_start;      // #V + 1: edges into v, as out_start
-  std::vector<int> in_from;       // first vertex of each edge into v
 
-  // Directed edges a -> b.
-  int count(int a, int b) const {
-    int n = 0;
-    for (int e = out_start[a]; e < out_start[a + 1]; ++e) n += out_to[e] == b;
-    return n;
-  }
-  // The input has an edge between a and b, in either direction.
-  bool has_edge(int a, int b) const { return count(a, b) > 0 || count(b, a) > 0; }
-  // Vertices sharing an edge with v, ascending.
-  std::vector<int> neighbours(int v) const {
-    std::vector<int> around(out_to.begin() + out_start[v], out_to.begin() + out_start[v + 1]);
-    around.insert(around.end(), in_from.begin() + in_start[v], in_from.begin() + in_start[v + 1]);
-    std::sort(around.begin(), around.end());
-    around.erase(std::unique(around.begin(), around.end()), around.end());
-    return around;
-  }
-  // Triangles with corner v (each once per edge leaving v).
-  std::vector<int> triangles_at(int v) const {
-    return std::vector<int>(out_triangle.begin() + out_start[v],
-                            out_triangle.begin() + out_start[v + 1]);
-  }
+  // The input has an edge between a and b.
+  bool has_edge(int a, int b) const { return find_edge(edges, a, b) >= 0; }
 };
 
 Boundary find_boundary(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T) {
   Boundary boundary;
-  const size_t n_vertices = static_cast<size_t>(V.rows());
-  const size_t n_edges = static_cast<size_t>(3 * T.rows());
-  boundary.out_start.assign(n_vertices + 1, 0);
-  boundary.in_start.assign(n_vertices + 1, 0);
-  for (Eigen::Index t = 0; t < T.rows(); ++t) {
-    for (int k = 0; k < 3; ++k) {
-      ++boundary.out_start[T(t, k) + 1];
-      ++boundary.in_start[T(t, (k + 1) % 3) + 1];
-    }
-  }
-  for (size_t v = 0; v < n_vertices; ++v) {
-    boundary.out_start[v + 1] += boundary.out_start[v];
-    boundary.in_start[v + 1] += boundary.in_start[v];
-  }
-  boundary.out_to.resize(n_edges);
-  boundary.out_triangle.resize(n_edges);
-  boundary.in_from.resize(n_edges);
-  {
-    std::vector<int> out_next(boundary.out_start.begin(), boundary.out_start.end() - 1);
-    std::vector<int> in_next(boundary.in_start.begin(), boundary.in_start.end() - 1);
-    for (Eigen::Index t = 0; t < T.rows(); ++t) {
-      for (int k = 0; k < 3; ++k) {
-        const int from = T(t, k), to = T(t, (k + 1) % 3);
-        const int e = out_next[from]++;
-        boundary.out_to[e] = to;
-        boundary.out_triangle[e] = static_cast<int>(t);
-        boundary.in_from[in_next[to]++] = from;
-      }
-    }
-  }
-  // Sort each row by the second vertex (rows are short: insertion sort).
-  for (size_t v = 0; v < n_vertices; ++v) {
-    for (int e = boundary.out_start[v] + 1; e < boundary.out_start[v + 1]; ++e) {
-      const int to = boundary.out_to[e], triangle = boundary.out_triangle[e];
-      int f = e;
-      for (; f > boundary.out_start[v] && boundary.out_to[f - 1] > to; --f) {
-        boundary.out_to[f] = boundary.out_to[f - 1];
-        boundary.out_triangle[f] = boundary.out_triangle[f - 1];
-      }
-      boundary.out_to[f] = to;
-      boundary.out_triangle[f] = triangle;
-    }
-  }
-
-  // Edges with exactly one face and no face on the other side, ordered by (from, to).
-  struct Open {
-    int from, to, triangle;
-  };
-  std::vector<Open> open;
-  for (size_t v = 0; v < n_vertices; ++v) {
-    const int from = static_cast<int>(v);
-    for (int e = boundary.out_start[v]; e < boundary.out_start[v + 1]; ++e) {
-      const int to = boundary.out_to[e];
-      const bool single = (e == boundary.out_start[v] || boundary.out_to[e - 1] != to) &&
-                          (e + 1 == boundary.out_start[v + 1] || boundary.out_to[e + 1] != to);
-      if (single && boundary.count(to, from) == 0)
-        open.push_back({from, to, boundary.out_triangle[e]});
-    }
-  }
-
-  std::unordered_map<int, std::vector<size_t>> outgoing, incoming;
-  for (size_t e = 0; e < open.size(); ++e) {
-    outgoing[open[e].from].push_back(e);
-    incoming[open[e].to].push_back(e);
-  }
-  std::vector<bool> used(open.size(), false);
-  for (size_t first = 0; first < open.size(); ++first) {
-    if (used[first]) continue;
-    Boundary::Loop loop;
-    size_t e = first;
-    for (;;) {
-      used[e] = true;
-      loop.vertices.push_back(open[e].from);
-      loop.faces.push_back(open[e].triangle);
-      loop.length += (V.row(open[e].to) - V.row(open[e].from)).norm();
-      const int v = open[e].to;
-      const auto& out = outgoing[v];
-      if (out.size() != 1 || incoming[v].size() != 1) loop.manifold = false;
-      if (v == open[first].from && std::find(out.begin(), out.end(), first) != out.end()) break;
-      const auto next = std::find_if(out.begin(), out.end(), [&](size_t o) { return !used[o]; });
-      if (next == out.end()) {
-        loop.manifold = false;  // does not close: a chain through a non-manifold vertex
-        break;
-      }
-      e = *next;
+  boundary.edges = edge_topology(T, V.rows());
+  boundary.triangles_at = vertex_faces(T, V.rows());
+  for (BoundaryLoop& walked : boundary_loops(T, boundary.edges)) {
+    Boundary::Loop loop{std::move(walked)};
+    const std::size_t n = loop.vertices.size();
+    for (std::size_t k = 0; k < n; ++k) {
+      const int to = k + 1 < n ? loop.vertices[k + 1] : loop.end;
+      loop.length += (V.row(to) - V.row(loop.vertices[k])).norm();
     }
     boundary.loops.push_back(std::move(loop));
   }
@@ -334,24 +232,26 @@ struct Patch {
 };
 
 // Edge-length scale of vertex v: the mean length of the edges around it.
-double edge_scale(const Eigen::MatrixXd& V, const Boundary& boundary, int v) {
-  const std::vector<int> around = boundary.neighbours(v);
+double edge_scale(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Boundary& boundary,
+                  int v) {
+  const std::vector<Eigen::Index> around = vertex_ring(T, boundary.triangles_at, v);
   double sum = 0.0;
-  for (int u : around) sum += (V.row(u) - V.row(v)).norm();
+  for (const Eigen::Index u : around) sum += (V.row(u) - V.row(v)).norm();
   return around.empty() ? 0.0 : sum / double(around.size());
 }
 
 // The loop's triangles as an OpenMesh patch (loop vertex k is patch vertex k), refined
 // towards 1/refine of the surrounding edge length when refine > 0. False if OpenMesh
 // rejects a triangle.
-bool build_patch(const Eigen::MatrixXd& V, const Boundary& boundary, const Boundary::Loop& loop,
-                 const std::vector<Eigen::Vector3i>& triangles, int refine, PatchMesh& patch) {
+bool build_patch(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T, const Boundary& boundary,
+                 const Boundary::Loop& loop, const std::vector<Eigen::Vector3i>& triangles,
+                 int refine, PatchMesh& patch) {
   const int n = static_cast<int>(loop.vertices.size());
   std::vector<PatchMesh::VertexHandle> handles;
   std::vector<double> sigma;
   for (int k = 0; k < n; ++k) {
     handles.push_back(patch.add_vertex(to_om(V.row(loop.vertices[k]).transpose())));
-    sigma.push_back(edge_scale(V, boundary, loop.vertices[k]) / std::max(refine, 1));
+    sigma.push_back(edge_scale(V, T, boundary, loop.vertices[k]) / std::max(refine, 1));
   }
   bool added = true;
   for (const auto& t : triangles) {
@@ -396,7 +296,7 @@ std::vector<Eigen::Vector3i> fairing_triangles(const PatchMesh& patch, const Eig
   }
   std::vector<int> around;
   for (int k = 0; k < n; ++k) {
-    const std::vector<int> incident = boundary.triangles_at(loop.vertices[k]);
+    const CompressedLists::Range incident = boundary.triangles_at[loop.vertices[k]];
     around.insert(around.end(), incident.begin(), incident.end());
   }
   std::sort(around.begin(), around.end());
@@ -443,20 +343,9 @@ Eigen::MatrixXd fairing_solve(const Eigen::MatrixXd& V, const Boundary::Loop& lo
   C.setFromTriplets(entries.begin(), entries.end());
   Eigen::VectorXd inverse_area(count);
   for (int r = 0; r < count; ++r) inverse_area(r) = area(r) > 0.0 ? 1.0 / area(r) : 0.0;
-  const Eigen::SparseMatrix<double> Cu = C.middleCols(n, interior);
-  const Eigen::SparseMatrix<double> CuT_W = Cu.transpose() * inverse_area.asDiagonal();
-  Eigen::MatrixXd known = P;
-  known.middleRows(n, interior).setZero();
-  const Eigen::MatrixXd rhs = -(CuT_W * (C * known));
-  const Eigen::SparseMatrix<double> A = CuT_W * Cu;
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(A);
-  if (solver.info() != Eigen::Success)
-    throw SolverError("fill_holes: fairing factorisation failed");
-  Eigen::MatrixXd faired = solver.solve(rhs);
-  if (solver.info() != Eigen::Success || !faired.allFinite()) {
-    throw SolverError("fill_holes: fairing solve failed");
-  }
-  return faired;
+  Eigen::VectorXi fixed = Eigen::VectorXi::Ones(columns);  // the loop and the outer ring
+  fixed.segment(n, interior).setZero();
+  return FixedSolve::least_squares(C, inverse_area, fixed, 0.0, "fill_holes: fairing").solve(P);
 }
 
 // Bi-Laplacian fairing of the patch's interior X: the loop and the ring of mesh vertices
@@ -472,42 +361,46 @@ Eigen::MatrixXd fair_patch(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T,
   return X;
 }
 
+// The patch's triangles as a face matrix (#faces by 3, patch vertex ids).
+Eigen::MatrixXi patch_faces(const PatchMesh& patch) {
+  Eigen::MatrixXi F(static_cast<Eigen::Index>(patch.n_faces()), 3);
+  Eigen::Index row = 0;
+  for (auto f : patch.faces()) {
+    int c = 0;
+    for (auto v : patch.fv_range(f)) F(row, c++) = v.idx();
+    ++row;
+  }
+  return F;
+}
+
+// Holds the patch's first n vertices (the loop).
+Eigen::VectorXi loop_fixed(int count, int n) {
+  Eigen::VectorXi fixed = Eigen::VectorXi::Zero(count);
+  fixed.head(n).setOnes();
+  return fixed;
+}
+
 // Harmonic interpolation (uniform weights) over the patch of values given at its first n
 // vertices (the loop): the values of the new vertices. Factorised once for several values.
 class HarmonicFill {
  public:
-  HarmonicFill(const PatchMesh& patch, int n) {
-    const int count = static_cast<int>(patch.n_vertices());
-    const int interior = count - n;
-    std::vector<Eigen::Triplet<double>> uu, uk;
-    for (int r = n; r < count; ++r) {
-      int degree = 0;
-      for (auto u : patch.vv_range(patch.vertex_handle(r))) {
-        ++degree;
-        if (u.idx() >= n)
-          uu.emplace_back(r - n, u.idx() - n, -1.0);
-        else
-          uk.emplace_back(r - n, u.idx(), -1.0);
-      }
-      uu.emplace_back(r - n, r - n, double(degree));
-    }
-    Eigen::SparseMatrix<double> Luu(interior, interior);
-    Luu.setFromTriplets(uu.begin(), uu.end());
-    Luk_.resize(interior, n);
-    Luk_.setFromTriplets(uk.begin(), uk.end());
-    solver_.compute(Luu);
-    if (solver_.info() != Eigen::Success)
-      throw SolverError("fill_holes: interpolation factorisation failed");
-  }
+  HarmonicFill(const PatchMesh& patch, int n)
+      : n_(n),
+        count_(static_cast<int>(patch.n_vertices())),
+        solve_(FixedSolve::quadratic(
+            uniform_laplacian(face_side_neighbours(patch_faces(patch), count_)),
+            loop_fixed(count_, n), "fill_holes: interpolation")) {}
 
   // Values of the new vertices (#interior rows) from the loop's (n rows).
   Eigen::MatrixXd operator()(const Eigen::MatrixXd& loop_values) const {
-    return solver_.solve(-(Luk_ * loop_values));
+    Eigen::MatrixXd values = Eigen::MatrixXd::Zero(count_, loop_values.cols());
+    values.topRows(n_) = loop_values;
+    return solve_.solve(values);
   }
 
  private:
-  Eigen::SparseMatrix<double> Luk_;
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver_;
+  int n_, count_;
+  FixedSolve solve_;
 };
 
 // Colours of the loop's vertices, one row each.
@@ -568,7 +461,7 @@ std::optional<Patch> fill_loop(const Mesh& mesh, const Eigen::MatrixXi& T,
   const std::vector<Eigen::Vector3i> triangles = triangulate_loop(V, T, boundary, loop);
   if (triangles.empty()) return std::nullopt;
   PatchMesh patch;
-  if (!build_patch(V, boundary, loop, triangles, options.refine, patch)) return std::nullopt;
+  if (!build_patch(V, T, boundary, loop, triangles, options.refine, patch)) return std::nullopt;
 
   const int n = static_cast<int>(loop.vertices.size());
   Eigen::MatrixXd X = interior_positions(patch, n);
@@ -704,9 +597,10 @@ Mesh with_additions(const Mesh& mesh, const Additions& added) {
 std::vector<std::vector<int>> boundary_loops(const Mesh& mesh) {
   validate_mesh(mesh, "boundary_loops");
   if (mesh.F.rows() == 0) throw InvalidInput("boundary_loops: the mesh has no faces");
-  const Boundary boundary = find_boundary(mesh.V, triangulate(mesh.F));
+  const Eigen::MatrixXi T = triangulate(mesh.F);
   std::vector<std::vector<int>> loops;
-  for (const auto& loop : boundary.loops) loops.push_back(loop.vertices);
+  for (BoundaryLoop& loop : head_recon::boundary_loops(T, edge_topology(T, mesh.V.rows())))
+    loops.push_back(std::move(loop.vertices));
   return loops;
 }
 

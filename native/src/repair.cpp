@@ -1,7 +1,6 @@
 #include "head_recon/repair.h"
 
 #include <Eigen/Geometry>
-#include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 #include <algorithm>
 #include <cmath>
@@ -10,9 +9,11 @@
 #include <string>
 
 #include "head_recon/exceptions.h"
+#include "head_recon/laplacian.h"
 #include "head_recon/mesh.h"
 #include "head_recon/parallel.h"
 #include "head_recon/self_intersections.h"
+#include "head_recon/topology.h"
 
 namespace head_recon {
 
@@ -236,55 +237,13 @@ class DefectTracker {
   bool reference_degenerate_found_ = false;
 };
 
-std::vector<std::vector<int>> vertex_neighbours(const Eigen::MatrixXi& F, Eigen::Index n_vertices) {
-  std::vector<std::vector<int>> neighbours(static_cast<std::size_t>(n_vertices));
-  for (Eigen::Index f = 0; f < F.rows(); ++f) {
-    const int n = face_size(F, f);
-    for (int k = 0; k < n; ++k) {
-      const int a = F(f, k), b = F(f, (k + 1) % n);
-      neighbours[a].push_back(b);
-      neighbours[b].push_back(a);
-    }
-  }
-  for (auto& list : neighbours) {
-    std::sort(list.begin(), list.end());
-    list.erase(std::unique(list.begin(), list.end()), list.end());
-  }
-  return neighbours;
-}
-
-std::vector<std::vector<int>> vertex_faces(const Eigen::MatrixXi& F, Eigen::Index n_vertices) {
-  std::vector<std::vector<int>> faces(static_cast<std::size_t>(n_vertices));
-  for (Eigen::Index f = 0; f < F.rows(); ++f)
-    for (int k = 0; k < face_size(F, f); ++k) faces[F(f, k)].push_back(static_cast<int>(f));
-  return faces;
-}
-
 // Adds to `region` the free vertices within `rings` edges of `seeds` (seeds included).
 // Locked vertices are passed through but never added.
-void add_rings(const std::vector<int>& seeds, int rings,
-               const std::vector<std::vector<int>>& neighbours, const Eigen::VectorXi& locked,
-               std::vector<char>& region) {
-  std::vector<int> distance(region.size(), -1), frontier;
-  for (int v : seeds)
-    if (distance[v] < 0) {
-      distance[v] = 0;
-      frontier.push_back(v);
-    }
-  std::vector<int> reached = frontier;
-  for (int ring = 0; ring < rings; ++ring) {
-    std::vector<int> next;
-    for (int v : frontier)
-      for (int u : neighbours[v])
-        if (distance[u] < 0) {
-          distance[u] = ring + 1;
-          next.push_back(u);
-        }
-    reached.insert(reached.end(), next.begin(), next.end());
-    frontier.swap(next);
-  }
-  for (int v : reached)
-    if (!(locked.size() > 0 && locked[v] == 1)) region[v] = 1;
+void add_rings(const std::vector<Eigen::Index>& seeds, int rings, const VertexRings& neighbours,
+               const Eigen::VectorXi& locked, std::vector<char>& region) {
+  for (const auto& ring : grow_rings(neighbours, seeds, rings))
+    for (const Eigen::Index v : ring)
+      if (!(locked.size() > 0 && locked[v] == 1)) region[static_cast<std::size_t>(v)] = 1;
 }
 
 // Smooth displacement of the region: minimises the squared uniform Laplacian of D at every
@@ -292,55 +251,36 @@ void add_rings(const std::vector<int>& seeds, int rings,
 // D. The fixed vertices give boundary values and slopes, so a displacement the fixed
 // vertices carry (a fitted lip contour that may not move) continues smoothly into the
 // region instead of ending in a spike. A tiny pull towards zero displacement (the
-// reference) keeps the system definite for a region without fixed neighbours.
-Eigen::MatrixXd smooth_displacement(const std::vector<int>& members,
+// reference) keeps the system definite for a region without fixed neighbours. Returns the
+// members' rows (members: the region's vertices, ascending).
+Eigen::MatrixXd smooth_displacement(const std::vector<Eigen::Index>& members,
                                     const std::vector<char>& region,
-                                    const std::vector<std::vector<int>>& neighbours,
+                                    const VertexRings& neighbours,
+                                    const Eigen::SparseMatrix<double>& laplacian,
                                     const Eigen::MatrixXd& D) {
-  const Eigen::Index n = static_cast<Eigen::Index>(members.size());
-  std::vector<int> column(region.size(), -1), row(region.size(), -1), rows;
-  for (Eigen::Index i = 0; i < n; ++i) column[members[i]] = static_cast<int>(i);
-  auto add_row = [&](int v) {
-    if (row[v] < 0) {
-      row[v] = static_cast<int>(rows.size());
+  // The energy's rows: the members, then their neighbours in the order first met.
+  std::vector<int> row(region.size(), -1);
+  std::vector<Eigen::Index> rows;
+  auto add_row = [&](Eigen::Index v) {
+    if (row[static_cast<std::size_t>(v)] < 0) {
+      row[static_cast<std::size_t>(v)] = static_cast<int>(rows.size());
       rows.push_back(v);
     }
   };
-  for (int v : members) {
+  for (const Eigen::Index v : members) {
     add_row(v);
-    for (int u : neighbours[v]) add_row(u);
+    for (const Eigen::Index u : neighbours[static_cast<std::size_t>(v)]) add_row(u);
   }
-  const Eigen::Index m = static_cast<Eigen::Index>(rows.size());
   std::vector<Eigen::Triplet<double>> entries;
-  Eigen::MatrixXd known = Eigen::MatrixXd::Zero(m, 3);
-  for (Eigen::Index r = 0; r < m; ++r) {
-    const int w = rows[r];
-    const double degree = static_cast<double>(neighbours[w].size());
-    if (column[w] >= 0)
-      entries.emplace_back(r, column[w], -degree);
-    else
-      known.row(r) -= degree * D.row(w);
-    for (int u : neighbours[w]) {
-      if (column[u] >= 0)
-        entries.emplace_back(r, column[u], 1.0);
-      else
-        known.row(r) += D.row(u);
-    }
-  }
-  Eigen::SparseMatrix<double> L(m, n);
-  L.setFromTriplets(entries.begin(), entries.end());
-  Eigen::SparseMatrix<double> identity(n, n);
-  identity.setIdentity();
-  const Eigen::SparseMatrix<double> A =
-      Eigen::SparseMatrix<double>(L.transpose() * L) + 1e-6 * identity;
-  const Eigen::MatrixXd rhs = -(L.transpose() * known);
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(A);
-  if (solver.info() != Eigen::Success)
-    throw SolverError("repair: factorising the region's bi-Laplacian failed");
-  Eigen::MatrixXd H = solver.solve(rhs);
-  if (solver.info() != Eigen::Success || !H.allFinite())
-    throw SolverError("repair: solving for the region's smooth displacement failed");
-  return H;
+  for (std::size_t r = 0; r < rows.size(); ++r)  // row w of the symmetric Laplacian
+    for (Eigen::SparseMatrix<double>::InnerIterator it(laplacian, rows[r]); it; ++it)
+      entries.emplace_back(static_cast<Eigen::Index>(r), it.row(), it.value());
+  Eigen::SparseMatrix<double> M(static_cast<Eigen::Index>(rows.size()), laplacian.cols());
+  M.setFromTriplets(entries.begin(), entries.end());
+  Eigen::VectorXi fixed(static_cast<Eigen::Index>(region.size()));
+  for (std::size_t v = 0; v < region.size(); ++v) fixed(static_cast<Eigen::Index>(v)) = !region[v];
+  return FixedSolve::least_squares(M, {}, fixed, 1e-6, "repair: the region's bi-Laplacian")
+      .solve(D);
 }
 
 }  // namespace
@@ -402,11 +342,12 @@ RepairResult repair(const Eigen::MatrixXd& V, const Eigen::MatrixXd& V_reference
   std::vector<int> offending = defects.offending();
 
   if (!offending.empty() && options.max_iterations > 0) {
-    const std::vector<std::vector<int>> neighbours = vertex_neighbours(F, V.rows());
-    const std::vector<std::vector<int>> faces_of = vertex_faces(F, V.rows());
+    const VertexRings neighbours = face_side_neighbours(F, V.rows());
+    const Eigen::SparseMatrix<double> laplacian = uniform_laplacian(neighbours);
+    const CompressedLists faces_of = vertex_faces(F, V.rows());
     Eigen::MatrixXd D = V - V_reference;
     std::vector<char> region(static_cast<std::size_t>(V.rows()), 0);
-    std::vector<int> members;
+    std::vector<Eigen::Index> members;
     Eigen::MatrixXd H;
     Eigen::Index previous = std::numeric_limits<Eigen::Index>::max();
 
@@ -416,7 +357,7 @@ RepairResult repair(const Eigen::MatrixXd& V, const Eigen::MatrixXd& V_reference
       std::vector<char> grown = region;
       if (targets >= previous) add_rings(members, 1, neighbours, locked, grown);
       previous = targets;
-      std::vector<int> seeds;
+      std::vector<Eigen::Index> seeds;
       for (int f : offending)
         for (int k = 0; k < face_size(F, f); ++k) seeds.push_back(F(f, k));
       add_rings(seeds, options.rings, neighbours, locked, grown);
@@ -425,14 +366,14 @@ RepairResult repair(const Eigen::MatrixXd& V, const Eigen::MatrixXd& V_reference
         region.swap(grown);
         members.clear();
         for (std::size_t v = 0; v < region.size(); ++v)
-          if (region[v]) members.push_back(static_cast<int>(v));
+          if (region[v]) members.push_back(static_cast<Eigen::Index>(v));
         if (members.empty()) break;  // every vertex that could help is locked
-        H = smooth_displacement(members, region, neighbours, D);
+        H = smooth_displacement(members, region, neighbours, laplacian, D);
       }
 
       std::vector<int> changed;
       for (std::size_t i = 0; i < members.size(); ++i) {
-        const int v = members[i];
+        const Eigen::Index v = members[i];
         D.row(v) += options.step * (H.row(static_cast<Eigen::Index>(i)) - D.row(v));
         const Eigen::RowVector3d moved = V_reference.row(v) + D.row(v);
         if (moved == result.V.row(v)) continue;

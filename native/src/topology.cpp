@@ -150,6 +150,7 @@ std::vector<BoundaryLoop> boundary_loops(const Eigen::MatrixXi& F, const EdgeTop
       loop.vertices.push_back(open[e].from);
       loop.faces.push_back(open[e].face);
       const auto v = static_cast<std::size_t>(open[e].to);
+      loop.end = open[e].to;
       const int out_begin = out_start[v], out_end = out_start[v + 1];
       if (out_end - out_begin != 1 || incoming[v] != 1) loop.manifold = false;
       if (static_cast<int>(v) == open[first].from) break;  // first is among v's sides
@@ -187,16 +188,43 @@ VertexRings face_side_neighbours(const Eigen::MatrixXi& F, Index vertex_count) {
   return neighbours;
 }
 
-std::vector<std::vector<int>> vertex_faces(const Eigen::MatrixXi& F, Index vertex_count) {
+CompressedLists vertex_faces(const Eigen::MatrixXi& F, Index vertex_count) {
   check_faces(F, vertex_count, "vertex_faces");
-  std::vector<std::vector<int>> faces(static_cast<std::size_t>(vertex_count));
-  for (Index f = 0; f < F.rows(); ++f) {
-    for (int k = 0; k < face_size(F, f); ++k) {
-      std::vector<int>& list = faces[static_cast<std::size_t>(F(f, k))];
-      if (list.empty() || list.back() != f) list.push_back(static_cast<int>(f));
+  // Corner k of face f counts unless an earlier corner of f holds the same vertex.
+  const auto first_at = [&](Index f, int k) {
+    for (int j = 0; j < k; ++j)
+      if (F(f, j) == F(f, k)) return false;
+    return true;
+  };
+  CompressedLists faces;
+  faces.start.assign(static_cast<std::size_t>(vertex_count) + 1, 0);
+  for (Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < face_size(F, f); ++k)
+      if (first_at(f, k)) ++faces.start[static_cast<std::size_t>(F(f, k)) + 1];
+  for (std::size_t v = 0; v + 1 < faces.start.size(); ++v) faces.start[v + 1] += faces.start[v];
+  faces.items.resize(static_cast<std::size_t>(faces.start.back()));
+  std::vector<int> next(faces.start.begin(), faces.start.end() - 1);
+  for (Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < face_size(F, f); ++k)
+      if (first_at(f, k))
+        faces.items[static_cast<std::size_t>(next[static_cast<std::size_t>(F(f, k))]++)] =
+            static_cast<int>(f);
+  return faces;
+}
+
+std::vector<Index> vertex_ring(const Eigen::MatrixXi& F, const CompressedLists& faces, Index v) {
+  std::vector<Index> ring;
+  for (const int f : faces[v]) {
+    const int n = face_size(F, f);
+    for (int k = 0; k < n; ++k) {
+      if (F(f, k) != v) continue;
+      for (const int u : {F(f, (k + 1) % n), F(f, (k + n - 1) % n)})
+        if (u != v) ring.push_back(u);
     }
   }
-  return faces;
+  std::sort(ring.begin(), ring.end());
+  ring.erase(std::unique(ring.begin(), ring.end()), ring.end());
+  return ring;
 }
 
 std::vector<std::vector<Index>> grow_rings(const VertexRings& rings,

@@ -110,10 +110,14 @@ TEST(Topology, PaddedTrianglesAndRepeatedCornersHaveNoEdgeThere) {
   const VertexRings rings = face_side_neighbours(F, 6);
   EXPECT_EQ(rings[4], (std::vector<Index>{2, 3, 5}));  // not itself
   EXPECT_EQ(rings[5], (std::vector<Index>{4}));
-  const auto faces = vertex_faces(F, 6);
-  EXPECT_EQ(faces[4], (std::vector<int>{1, 2}));  // face 2 once although it repeats 4
-  EXPECT_EQ(faces[2], (std::vector<int>{0, 1}));
-  EXPECT_EQ(faces[5], (std::vector<int>{2}));
+  const CompressedLists faces = vertex_faces(F, 6);
+  ASSERT_EQ(faces.size(), 6);
+  const auto list = [&](Index v) { return std::vector<int>(faces[v].begin(), faces[v].end()); };
+  EXPECT_EQ(list(4), (std::vector<int>{1, 2}));  // face 2 once although it repeats 4
+  EXPECT_EQ(list(2), (std::vector<int>{0, 1}));
+  EXPECT_EQ(list(5), (std::vector<int>{2}));
+  EXPECT_EQ(list(0), (std::vector<int>{0}));
+  for (Index v = 0; v < 6; ++v) EXPECT_EQ(vertex_ring(F, faces, v), rings[static_cast<std::size_t>(v)]) << v;
 }
 
 TEST(Topology, BookOfThreeTrianglesHasANonManifoldEdge) {
@@ -141,6 +145,7 @@ TEST(Topology, GridBoundaryIsOneLoopAlongTheFaces) {
     ASSERT_EQ(loop.vertices.size(), 14u);
     ASSERT_EQ(loop.faces.size(), 14u);
     EXPECT_EQ(loop.vertices[0], 0);  // starts at its smallest vertex
+    EXPECT_EQ(loop.end, 0);
     for (std::size_t k = 0; k < loop.vertices.size(); ++k) {
       const int a = loop.vertices[k], b = loop.vertices[(k + 1) % loop.vertices.size()];
       const int f = loop.faces[k];
@@ -181,6 +186,21 @@ TEST(Topology, LoopsThroughABowTieVertexAreNotManifold) {
     sides += loop.vertices.size();
   }
   EXPECT_EQ(sides, 6u);
+}
+
+TEST(Topology, ABoundaryThatDoesNotCloseIsAChain) {
+  Eigen::MatrixXi F(2, 3);
+  F << 0, 1, 2, 0, 3, 2;  // edge 0-2 runs 2 -> 0 in both faces: boundary sides all end at 2
+  const std::vector<BoundaryLoop> loops = boundary_loops(F, edge_topology(F, 4));
+  ASSERT_EQ(loops.size(), 2u);
+  EXPECT_EQ(loops[0].vertices, (std::vector<int>{0, 1}));
+  EXPECT_EQ(loops[0].faces, (std::vector<int>{0, 0}));
+  EXPECT_EQ(loops[1].vertices, (std::vector<int>{0, 3}));
+  EXPECT_EQ(loops[1].faces, (std::vector<int>{1, 1}));
+  for (const BoundaryLoop& loop : loops) {
+    EXPECT_EQ(loop.end, 2);
+    EXPECT_FALSE(loop.manifold);
+  }
 }
 
 TEST(Topology, RingsGrowByEdgeDistanceWithinTheEnterableVertices) {
@@ -230,8 +250,17 @@ TEST(Topology, IcosphereEdgesMatchTheNeighbourLists) {
   EXPECT_EQ(from_rings, edge_set(t));
   for (Index e = 0; e < t.n_edges(); ++e)
     EXPECT_EQ(find_edge(t, t.ends(e, 1), t.ends(e, 0)), e);
-  const auto faces = vertex_faces(sphere.F, sphere.V.rows());
-  for (std::size_t v = 0; v < faces.size(); ++v) EXPECT_EQ(faces[v].size(), rings[v].size());
+  const CompressedLists faces = vertex_faces(sphere.F, sphere.V.rows());
+  ASSERT_EQ(faces.size(), sphere.V.rows());
+  for (Index v = 0; v < faces.size(); ++v) {
+    EXPECT_EQ(faces[v].size(), rings[static_cast<std::size_t>(v)].size());
+    EXPECT_EQ(vertex_ring(sphere.F, faces, v), rings[static_cast<std::size_t>(v)]);
+    for (const int f : faces[v]) {
+      bool corner = false;
+      for (int k = 0; k < 3; ++k) corner = corner || sphere.F(f, k) == v;
+      EXPECT_TRUE(corner);
+    }
+  }
 }
 
 TEST(Topology, BadFacesAreRejected) {

@@ -13,6 +13,7 @@
 // edge.
 
 #include <Eigen/Core>
+#include <cstddef>
 #include <vector>
 
 namespace head_recon {
@@ -64,6 +65,8 @@ struct BoundaryLoop {
   /// vertices[k] -> vertices[k + 1] (the last back to the first) is a side of faces[k].
   std::vector<int> vertices;
   std::vector<int> faces;  ///< rows of F
+  /// The vertex the last side ends at: vertices[0] unless the walk did not close.
+  int end = -1;
   /// Every vertex of the loop starts one boundary side and ends one, and the walk closed.
   /// False where boundaries touch at a vertex (the loop then turns at the first unused
   /// side there) or a chain ends without closing.
@@ -83,10 +86,36 @@ std::vector<BoundaryLoop> boundary_loops(const Eigen::MatrixXi& F, const EdgeTop
 /// InvalidInput as edge_topology.
 VertexRings face_side_neighbours(const Eigen::MatrixXi& F, Eigen::Index vertex_count);
 
-/// The faces with a corner at each vertex (#V = vertex_count lists of rows of F, each
-/// ascending, a face once even if it repeats the vertex). Throws InvalidInput as
-/// edge_topology.
-std::vector<std::vector<int>> vertex_faces(const Eigen::MatrixXi& F, Eigen::Index vertex_count);
+/// Lists of ids in compressed rows: list i is items[start[i]] to items[start[i + 1] - 1].
+struct CompressedLists {
+  std::vector<int> start;  ///< #lists + 1
+  std::vector<int> items;
+
+  /// List i, as a range of ints.
+  struct Range {
+    const int* first;
+    const int* last;
+    const int* begin() const { return first; }
+    const int* end() const { return last; }
+    std::size_t size() const { return static_cast<std::size_t>(last - first); }
+    bool empty() const { return first == last; }
+  };
+  Range operator[](Eigen::Index i) const {
+    const int* base = items.data();
+    return {base + start[static_cast<std::size_t>(i)], base + start[static_cast<std::size_t>(i) + 1]};
+  }
+  Eigen::Index size() const { return static_cast<Eigen::Index>(start.size()) - 1; }
+};
+
+/// The faces with a corner at each vertex (libigl's vertex_triangle_adjacency): list v holds
+/// rows of F, ascending, a face once even if it repeats v. #V = vertex_count lists. Throws
+/// InvalidInput as edge_topology.
+CompressedLists vertex_faces(const Eigen::MatrixXi& F, Eigen::Index vertex_count);
+
+/// The neighbours of vertex v along the face sides of F (v's list of face_side_neighbours:
+/// ascending, no repeats, not v itself), from the faces at v (faces = vertex_faces(F, ...)).
+std::vector<Eigen::Index> vertex_ring(const Eigen::MatrixXi& F, const CompressedLists& faces,
+                                      Eigen::Index v);
 
 /// Rings around seed vertices by breadth-first search over `rings` (e.g.
 /// face_side_neighbours): result[0] holds the seeds, result[r] the vertices first reached
