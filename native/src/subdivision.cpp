@@ -254,18 +254,9 @@ void read_loop_mesh(const LoopMesh& om, Eigen::MatrixXd& V, Eigen::MatrixXi& F) 
 void carry_uvs(const Eigen::MatrixXi& old_F, const Eigen::MatrixXi& new_F,
                const Eigen::MatrixXi& parents, int old_vertices, Eigen::MatrixXd& UV,
                Eigen::MatrixXi& FUV) {
-  const auto key = [old_vertices](int a, int b) {
-    return static_cast<std::int64_t>(a) * old_vertices + b;
-  };
-  std::unordered_map<std::int64_t, int> face_of_directed_edge;
-  face_of_directed_edge.reserve(static_cast<size_t>(3 * old_F.rows()));
-  for (Eigen::Index f = 0; f < old_F.rows(); ++f) {
-    for (int k = 0; k < 3; ++k) {
-      if (!face_of_directed_edge.emplace(key(old_F(f, k), old_F(f, (k + 1) % 3)), int(f)).second) {
-        throw SolverError("loop_subdivide: a directed edge belongs to two faces");
-      }
-    }
-  }
+  const EdgeTopology topology = edge_topology(old_F, old_vertices);
+  if (has_repeated_side(topology, old_F))
+    throw SolverError("loop_subdivide: a directed edge belongs to two faces");
   const auto corner_of = [&old_F](int f, int v) {
     for (int k = 0; k < 3; ++k) {
       if (old_F(f, k) == v) return k;
@@ -298,11 +289,11 @@ void carry_uvs(const Eigen::MatrixXi& old_F, const Eigen::MatrixXi& new_F,
       to = (a0 == parents(c[1], 0) || a0 == parents(c[1], 1)) ? a0 : a1;
       from = other(c[0], to);
     }
-    const auto it = face_of_directed_edge.find(key(from, to));
-    if (it == face_of_directed_edge.end()) {
+    const int side = find_side(topology, old_F, from, to);
+    if (side < 0) {
       throw SolverError("loop_subdivide: new face " + std::to_string(g) + " has no parent face");
     }
-    const int f = it->second;
+    const int f = EdgeTopology::face_of_side(side);
     for (int i = 0; i < 3; ++i) {
       const int uv_a = old_FUV(f, corner_of(f, parents(c[i], 0)));
       const int uv_b = old_FUV(f, corner_of(f, parents(c[i], 1)));
@@ -409,18 +400,8 @@ CatmullClarkLevel catmull_clark_once(const Eigen::MatrixXd& V, const Eigen::Matr
                       "corner");
   }
 
-  std::unordered_map<std::int64_t, int> face_of_directed_edge;
-  face_of_directed_edge.reserve(static_cast<size_t>(quads));
-  const auto directed = [old_vertices](int a, int b) {
-    return static_cast<std::int64_t>(a) * old_vertices + b;
-  };
-  for (Eigen::Index f = 0; f < F.rows(); ++f) {
-    const int n = face_size(F, f);
-    for (int k = 0; k < n; ++k) {
-      if (!face_of_directed_edge.emplace(directed(F(f, k), F(f, (k + 1) % n)), int(f)).second)
-        throw SolverError(what + ": a directed edge belongs to two faces");
-    }
-  }
+  if (has_repeated_side(edges.topology, F))
+    throw SolverError(what + ": a directed edge belongs to two faces");
 
   // order[v]: the documented index of OpenMesh's vertex v.
   std::vector<int> order(static_cast<size_t>(total), -1);
@@ -476,10 +457,9 @@ CatmullClarkLevel catmull_clark_once(const Eigen::MatrixXd& V, const Eigen::Matr
     const int a = edges.ends(order[x] - old_vertices, 0),
               b = edges.ends(order[x] - old_vertices, 1);
     const int d = a == c ? b : (b == c ? a : -1);
-    const auto it =
-        d < 0 ? face_of_directed_edge.end() : face_of_directed_edge.find(directed(c, d));
-    if (it == face_of_directed_edge.end()) throw broken(fh, "lies in no parent face");
-    const int f = it->second;
+    const int side = d < 0 ? -1 : find_side(edges.topology, F, c, d);
+    if (side < 0) throw broken(fh, "lies in no parent face");
+    const int f = EdgeTopology::face_of_side(side);
     const int size = face_size(F, f);
     int k = 0;
     while (k < size && F(f, k) != c) ++k;

@@ -109,6 +109,32 @@ int find_edge(const EdgeTopology& topology, int a, int b) {
   return (it != last && *it == hi) ? static_cast<int>(it - larger) : -1;
 }
 
+int find_side(const EdgeTopology& topology, const Eigen::MatrixXi& F, int a, int b) {
+  const int e = find_edge(topology, a, b);
+  if (e < 0) return -1;
+  for (int i = topology.side_start[static_cast<std::size_t>(e)];
+       i < topology.side_start[static_cast<std::size_t>(e) + 1]; ++i) {
+    const int side = topology.sides[static_cast<std::size_t>(i)];
+    if (F(EdgeTopology::face_of_side(side), EdgeTopology::corner_of_side(side)) == a) return side;
+  }
+  return -1;
+}
+
+bool has_repeated_side(const EdgeTopology& topology, const Eigen::MatrixXi& F) {
+  for (Index e = 0; e < topology.n_edges(); ++e) {
+    const int first = topology.side_start[static_cast<std::size_t>(e)];
+    const int last = topology.side_start[static_cast<std::size_t>(e) + 1];
+    int from_smaller = 0;  // sides that start at the smaller vertex
+    for (int i = first; i < last; ++i) {
+      const int side = topology.sides[static_cast<std::size_t>(i)];
+      from_smaller += F(EdgeTopology::face_of_side(side), EdgeTopology::corner_of_side(side)) ==
+                      topology.ends(e, 0);
+    }
+    if (from_smaller > 1 || last - first - from_smaller > 1) return true;
+  }
+  return false;
+}
+
 std::vector<int> boundary_edges(const EdgeTopology& topology) {
   std::vector<int> edges;
   for (Index e = 0; e < topology.n_edges(); ++e)

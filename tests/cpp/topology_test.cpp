@@ -78,6 +78,25 @@ TEST(Topology, EdgesAreNumberedByTheirVertices) {
   EXPECT_EQ(find_edge(t, 2, 2), -1);
   EXPECT_EQ(find_edge(t, -1, 2), -1);
   EXPECT_EQ(find_edge(t, 0, 9), -1);
+  EXPECT_EQ(find_side(t, F, 3, 1), 0);  // face 0, corner 0
+  EXPECT_EQ(find_side(t, F, 1, 3), 5);  // face 1, corner 1
+  EXPECT_EQ(find_side(t, F, 1, 2), 1);
+  EXPECT_EQ(find_side(t, F, 2, 1), -1);
+  EXPECT_EQ(find_side(t, F, 0, 2), -1);
+  EXPECT_FALSE(has_repeated_side(t, F));
+}
+
+TEST(Topology, RepeatedSidesShowInconsistentOrientationAndNonManifoldEdges) {
+  Eigen::MatrixXi F(2, 3);
+  F << 0, 1, 2, 0, 2, 3;
+  EXPECT_FALSE(has_repeated_side(edge_topology(F, 4), F));
+  F.row(1) << 0, 3, 2;  // 2 -> 0 in both faces
+  EXPECT_TRUE(has_repeated_side(edge_topology(F, 4), F));
+  Eigen::MatrixXi book(3, 3);
+  book << 0, 1, 2, 0, 1, 3, 1, 0, 4;
+  EXPECT_TRUE(has_repeated_side(edge_topology(book, 5), book));
+  const Mesh cube = test::make_cube_quads();
+  EXPECT_FALSE(has_repeated_side(edge_topology(cube.F, cube.V.rows()), cube.F));
 }
 
 TEST(Topology, QuadCubeHasTwelveEdgesAndNoDiagonals) {

@@ -57,6 +57,15 @@ EdgeTopology edge_topology(const Eigen::MatrixXi& F, Eigen::Index vertex_count);
 /// The edge between vertices a and b (either order), or -1 if there is none.
 int find_edge(const EdgeTopology& topology, int a, int b);
 
+/// The side from a to b (a and b consecutive corners of a face in that order: the halfedge
+/// a -> b), or -1 if no face has one; the first in face order if several do. topology is
+/// edge_topology(F, ...).
+int find_side(const EdgeTopology& topology, const Eigen::MatrixXi& F, int a, int b);
+
+/// True if two faces have a side in the same direction (a -> b in both): the faces are not
+/// consistently oriented, or an edge has more than two faces.
+bool has_repeated_side(const EdgeTopology& topology, const Eigen::MatrixXi& F);
+
 /// The edges with exactly one face side, ascending.
 std::vector<int> boundary_edges(const EdgeTopology& topology);
 
