@@ -62,8 +62,9 @@ void SparseCholesky::factorize(const Sparse& A) {
   factorised_ = false;
   ldlt_->factorize(A);
   if (ldlt_->info() != Eigen::Success)
-    throw SolverError(what_ + ": the sparse factorisation failed (the system is not positive "
-                              "definite)");
+    throw SolverError(what_ +
+                      ": the sparse factorisation failed (the system is not positive "
+                      "definite)");
   factorised_ = true;
 }
 

@@ -254,8 +254,7 @@ void add_rings(const std::vector<Eigen::Index>& seeds, int rings, const VertexRi
 // reference) keeps the system definite for a region without fixed neighbours. Returns the
 // members' rows (members: the region's vertices, ascending).
 Eigen::MatrixXd smooth_displacement(const std::vector<Eigen::Index>& members,
-                                    const std::vector<char>& region,
-                                    const VertexRings& neighbours,
+                                    const std::vector<char>& region, const VertexRings& neighbours,
                                     const Eigen::SparseMatrix<double>& laplacian,
                                     const Eigen::MatrixXd& D) {
   // The energy's rows: the members, then their neighbours in the order first met.

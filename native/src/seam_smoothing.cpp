@@ -156,8 +156,9 @@ SeamSmoothingResult smooth_seam(const Eigen::MatrixXi& F, const MatrixXd& V_befo
   // refined); refined vertices (and non-followers) stay put.
   for (std::size_t r = 1; r < rings.size(); ++r) {
     std::vector<Index>& members = rings[r];
-    members.erase(std::remove_if(members.begin(), members.end(), [&](Index v) { return !follows(v); }),
-                  members.end());
+    members.erase(
+        std::remove_if(members.begin(), members.end(), [&](Index v) { return !follows(v); }),
+        members.end());
     MatrixXd averaged(static_cast<Index>(members.size()), 3);
     for (int pass = 0; pass < options.iterations; ++pass) {
       parallel_for(static_cast<std::ptrdiff_t>(members.size()), [&](std::ptrdiff_t begin,

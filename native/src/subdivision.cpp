@@ -327,9 +327,9 @@ Eigen::MatrixXd mean_of_parents(const Eigen::MatrixXd& values, const Eigen::Matr
 // vertices), and the first corner of each face, which is also its first child quad.
 struct EdgeNumbering {
   EdgeTopology topology;
-  std::vector<int> number;  // per topology edge: its number
-  Eigen::MatrixXi ends;      // per number: the endpoints, smaller first
-  std::vector<int> offset;   // #F + 1
+  std::vector<int> number;        // per topology edge: its number
+  Eigen::MatrixXi ends;           // per number: the endpoints, smaller first
+  std::vector<int> offset;        // #F + 1
   int edge(int f, int k) const {  // the number of side (f, k), or -1
     const int e = topology.side_edge(f, k);
     return e < 0 ? -1 : number[static_cast<size_t>(e)];

@@ -148,7 +148,8 @@ std::vector<BoundaryLoop> boundary_loops(const Eigen::MatrixXi& F, const EdgeTop
   };
   std::vector<Open> open;
   for (const int e : boundary_edges(topology)) {
-    const int side = topology.sides[static_cast<std::size_t>(topology.side_start[static_cast<std::size_t>(e)])];
+    const int side =
+        topology.sides[static_cast<std::size_t>(topology.side_start[static_cast<std::size_t>(e)])];
     const int f = EdgeTopology::face_of_side(side), k = EdgeTopology::corner_of_side(side);
     open.push_back({F(f, k), F(f, (k + 1) % face_size(F, f)), f});
   }
@@ -257,7 +258,8 @@ std::vector<std::vector<Index>> grow_rings(const VertexRings& rings,
                                            const std::vector<Index>& seeds, int k,
                                            const Eigen::VectorXi& enterable) {
   const Index n = static_cast<Index>(rings.size());
-  if (k < 0) throw InvalidInput("grow_rings: the number of rings must be >= 0, got " + std::to_string(k));
+  if (k < 0)
+    throw InvalidInput("grow_rings: the number of rings must be >= 0, got " + std::to_string(k));
   if (enterable.size() != 0 && enterable.size() != n)
     throw InvalidInput("grow_rings: enterable has " + std::to_string(enterable.size()) +
                        " entries for " + std::to_string(n) + " vertices");

@@ -37,7 +37,9 @@ MatrixXd linear_values(const Mesh& grid) {
 }
 
 // Stored entries of column j of A.
-int stored(const Sparse& A, Index j) { return static_cast<int>(A.outerIndexPtr()[j + 1] - A.outerIndexPtr()[j]); }
+int stored(const Sparse& A, Index j) {
+  return static_cast<int>(A.outerIndexPtr()[j + 1] - A.outerIndexPtr()[j]);
+}
 
 }  // namespace
 
@@ -156,8 +158,8 @@ TEST(Laplacian, LeastSquaresFixedSolveMatchesTheNormalEquations) {
       const MatrixXd A = Mf.transpose() * weights.asDiagonal() * Mf + mu * MatrixXd::Identity(3, 3);
       const MatrixXd expected =
           A.ldlt().solve(-(Mf.transpose() * weights.asDiagonal() * (Mk * Xk)));
-      const FixedSolve solve = FixedSolve::least_squares(
-          M, weighted ? w : Eigen::VectorXd(), fixed, mu, "least squares");
+      const FixedSolve solve = FixedSolve::least_squares(M, weighted ? w : Eigen::VectorXd(), fixed,
+                                                         mu, "least squares");
       EXPECT_EQ(solve.free_rows(), (std::vector<Index>{0, 2, 4}));
       EXPECT_LT((solve.solve(X) - expected).cwiseAbs().maxCoeff(), 1e-12)
           << "mu " << mu << " weighted " << weighted;
@@ -199,8 +201,9 @@ TEST(Laplacian, FixedSolveRejectsBadInputAndReportsASingularSystem) {
   EXPECT_THROW(FixedSolve::quadratic(L, two, "q"), InvalidInput);
   EXPECT_THROW(FixedSolve::quadratic(L, Eigen::VectorXi::Ones(n), "q"), InvalidInput);
   EXPECT_THROW(FixedSolve::quadratic(Sparse(3, 4), Eigen::VectorXi::Zero(4), "q"), InvalidInput);
-  EXPECT_THROW(FixedSolve::least_squares(L, Eigen::VectorXd::Ones(n + 1), grid_border(grid), 0, "l"),
-               InvalidInput);
+  EXPECT_THROW(
+      FixedSolve::least_squares(L, Eigen::VectorXd::Ones(n + 1), grid_border(grid), 0, "l"),
+      InvalidInput);
   EXPECT_THROW(FixedSolve::least_squares(L, -Eigen::VectorXd::Ones(n), grid_border(grid), 0, "l"),
                InvalidInput);
   EXPECT_THROW(FixedSolve::least_squares(L, {}, grid_border(grid), -1.0, "l"), InvalidInput);

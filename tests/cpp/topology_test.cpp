@@ -123,7 +123,7 @@ TEST(Topology, PaddedTrianglesAndRepeatedCornersHaveNoEdgeThere) {
   EXPECT_EQ(t.side_edge(2, 3), -1);
   EXPECT_EQ(t.side_edge(2, 0), -1);
   EXPECT_GE(t.side_edge(2, 1), 0);
-  EXPECT_EQ(t.n_edges(), 3 + 3 + 1);  // 0-1 1-2 2-0, 1-3 3-4 4-2, 4-5
+  EXPECT_EQ(t.n_edges(), 3 + 3 + 1);               // 0-1 1-2 2-0, 1-3 3-4 4-2, 4-5
   EXPECT_EQ(t.side_count(find_edge(t, 4, 5)), 2);  // 4-5 and 5-4 of the degenerate face
   EXPECT_EQ(t.side_count(find_edge(t, 1, 2)), 2);
   const VertexRings rings = face_side_neighbours(F, 6);
@@ -136,7 +136,8 @@ TEST(Topology, PaddedTrianglesAndRepeatedCornersHaveNoEdgeThere) {
   EXPECT_EQ(list(2), (std::vector<int>{0, 1}));
   EXPECT_EQ(list(5), (std::vector<int>{2}));
   EXPECT_EQ(list(0), (std::vector<int>{0}));
-  for (Index v = 0; v < 6; ++v) EXPECT_EQ(vertex_ring(F, faces, v), rings[static_cast<std::size_t>(v)]) << v;
+  for (Index v = 0; v < 6; ++v)
+    EXPECT_EQ(vertex_ring(F, faces, v), rings[static_cast<std::size_t>(v)]) << v;
 }
 
 TEST(Topology, BookOfThreeTrianglesHasANonManifoldEdge) {
@@ -229,7 +230,7 @@ TEST(Topology, RingsGrowByEdgeDistanceWithinTheEnterableVertices) {
   const auto rings = grow_rings(neighbours, {centre, centre}, 3);
   ASSERT_EQ(rings.size(), 4u);
   EXPECT_EQ(rings[0], (std::vector<Index>{centre}));
-  EXPECT_EQ(rings[1].size(), 4u);   // quad sides only: no diagonals
+  EXPECT_EQ(rings[1].size(), 4u);  // quad sides only: no diagonals
   EXPECT_EQ(rings[2].size(), 8u);
   EXPECT_EQ(rings[3].size(), 12u);  // every vertex at Manhattan distance 3
   for (std::size_t r = 0; r < rings.size(); ++r) {
@@ -267,8 +268,7 @@ TEST(Topology, IcosphereEdgesMatchTheNeighbourLists) {
     for (const Index u : rings[v])
       if (u > static_cast<Index>(v)) from_rings.emplace(static_cast<int>(v), static_cast<int>(u));
   EXPECT_EQ(from_rings, edge_set(t));
-  for (Index e = 0; e < t.n_edges(); ++e)
-    EXPECT_EQ(find_edge(t, t.ends(e, 1), t.ends(e, 0)), e);
+  for (Index e = 0; e < t.n_edges(); ++e) EXPECT_EQ(find_edge(t, t.ends(e, 1), t.ends(e, 0)), e);
   const CompressedLists faces = vertex_faces(sphere.F, sphere.V.rows());
   ASSERT_EQ(faces.size(), sphere.V.rows());
   for (Index v = 0; v < faces.size(); ++v) {

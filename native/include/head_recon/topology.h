@@ -21,8 +21,8 @@ namespace head_recon {
 /// The neighbours of every vertex: #V lists of vertex ids.
 using VertexRings = std::vector<std::vector<Eigen::Index>>;
 
-/// The unique edges of a face matrix, the face sides on each edge, and the edges at each
-/// vertex (libigl's unique_edge_map, over triangles and quads). Built by edge_topology in
+/// The unique edges of a face matrix, the face sides on each edge, and the edges by their
+/// smaller vertex (libigl's unique_edge_map, over triangles and quads). Built by edge_topology in
 /// time linear in the corners (a counting sort of the sides by their smaller vertex).
 struct EdgeTopology {
   /// #E by 2: the two vertices of every edge, smaller first. Edges are numbered in order of
@@ -91,7 +91,8 @@ std::vector<BoundaryLoop> boundary_loops(const Eigen::MatrixXi& F, const EdgeTop
 /// Neighbours of every vertex (#V = vertex_count lists, each ascending, no repeats) along
 /// the face sides of F (#F by 3 or #F by 4, -1 in the last column pads a triangle; a
 /// quad's diagonals are no edges; a side joining a vertex to itself is skipped). The
-/// adjacency smooth_seam and fine_fit average over, and nonrigid_fit's Laplacian. Throws
+/// adjacency smooth_seam and fine_fit average over, and the Laplacian of nonrigid_fit and
+/// repair. Throws
 /// InvalidInput as edge_topology.
 VertexRings face_side_neighbours(const Eigen::MatrixXi& F, Eigen::Index vertex_count);
 
@@ -111,7 +112,8 @@ struct CompressedLists {
   };
   Range operator[](Eigen::Index i) const {
     const int* base = items.data();
-    return {base + start[static_cast<std::size_t>(i)], base + start[static_cast<std::size_t>(i) + 1]};
+    const auto row = static_cast<std::size_t>(i);
+    return {base + start[row], base + start[row + 1]};
   }
   Eigen::Index size() const { return static_cast<Eigen::Index>(start.size()) - 1; }
 };
