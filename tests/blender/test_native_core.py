@@ -115,10 +115,13 @@ DATA_CLASSES = {"Mesh", "HeadTemplate", "FeaturePoint", "BackPoint", "LipData"}
 # fit_head returns (mesh, fitted, report dict): the report is report_json's JSON, as the CLI writes it.
 # FitState is what the fit's steps hand on, in C++.
 FIT_REPORT = {"FitResult", "FitReport", "StageTime", "FitState"}
+# Connectivity tables the stages build and read in C++ (topology.h, self_intersections.h): no
+# options or results, and no Python caller needs them.
+TABLES = {"EdgeTopology", "BoundaryLoop", "CompressedLists", "FaceTriangulation"}
 
 
 def test_every_options_and_result_struct_is_a_class_with_its_defaults(core):
-    names = _header_structs() - DATA_CLASSES - FIT_REPORT
+    names = _header_structs() - DATA_CLASSES - FIT_REPORT - TABLES
     assert {"FitOptions", "RepairOptions", "RepairResult", "ReconstructOptions", "MeshInfo"} <= names
     assert all(hasattr(core, name) for name in DATA_CLASSES)
     for name in sorted(names):
