@@ -10,6 +10,7 @@
 #include "head_recon/distance.h"
 #include "head_recon/exceptions.h"
 #include "head_recon/rbf.h"
+#include "head_recon/topology.h"
 
 namespace head_recon {
 namespace {
@@ -129,13 +130,10 @@ const Eigen::VectorXi& facial_of(FitState& state, const HeadTemplate& t) {
 /// `levels` times (each level halves an edge), in generic units.
 double facial_edge_length(const HeadTemplate& t, const Eigen::VectorXi& facial, int levels) {
   std::vector<double> lengths;
-  const Eigen::MatrixXi& F = t.mesh.F;
-  for (Eigen::Index f = 0; f < F.rows(); ++f) {
-    const int n = face_size(F, f);
-    for (int k = 0; k < n; ++k) {
-      const int a = F(f, k), b = F(f, (k + 1) % n);
-      if (a < b && facial[a] && facial[b]) lengths.push_back((t.mesh.V.row(a) - t.mesh.V.row(b)).norm());
-    }
+  const Eigen::MatrixXi ends = edge_topology(t.mesh.F, t.mesh.V.rows()).ends;
+  for (Eigen::Index e = 0; e < ends.rows(); ++e) {
+    const int a = ends(e, 0), b = ends(e, 1);
+    if (facial[a] && facial[b]) lengths.push_back((t.mesh.V.row(a) - t.mesh.V.row(b)).norm());
   }
   if (lengths.empty()) throw InvalidInput(t.json_path + ": the template's facial region has no edge");
   std::nth_element(lengths.begin(), lengths.begin() + static_cast<std::ptrdiff_t>(lengths.size() / 2), lengths.end());
