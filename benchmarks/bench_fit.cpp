@@ -63,6 +63,7 @@
 #include "head_recon/io.h"
 #include "head_recon/landmarks.h"
 #include "head_recon/mesh.h"
+#include "head_recon/number_parse.h"
 #include "head_recon/parallel.h"
 #include "head_recon/pipeline.h"
 #include "head_recon/registration.h"
@@ -439,9 +440,18 @@ struct Row {
 const char* verdict(bool met) { return met ? "met" : "MISSED"; }
 
 // --set NAME=VALUE: any scalar (or list) field of head_recon::FitOptions by its C++ path.
-void parse_value(const std::string& text, double& out) { out = std::stod(text); }
-void parse_value(const std::string& text, int& out) { out = std::stoi(text); }
-void parse_value(const std::string& text, long& out) { out = std::stol(text); }
+// Numbers are read by the project's one number parser (number_parse.h): the whole text must be the number.
+void parse_value(const std::string& text, double& out) {
+  if (!head_recon::parse_double(text, out) || !std::isfinite(out)) throw std::invalid_argument("expected a number");
+}
+void parse_value(const std::string& text, int& out) {
+  if (!head_recon::parse_integer(text, out)) throw std::invalid_argument("expected a whole number");
+}
+void parse_value(const std::string& text, long& out) {
+  long long value = 0;
+  if (!head_recon::parse_integer(text, value)) throw std::invalid_argument("expected a whole number");
+  out = static_cast<long>(value);
+}
 void parse_value(const std::string& text, bool& out) {
   if (text == "true" || text == "1") out = true;
   else if (text == "false" || text == "0") out = false;
@@ -452,7 +462,9 @@ void parse_value(const std::string& text, std::vector<double>& out) {  // comma-
   std::size_t begin = 0;
   while (begin <= text.size()) {
     const std::size_t end = std::min(text.find(',', begin), text.size());
-    out.push_back(std::stod(text.substr(begin, end - begin)));
+    double value = 0;
+    parse_value(text.substr(begin, end - begin), value);
+    out.push_back(value);
     begin = end + 1;
   }
 }

@@ -106,12 +106,9 @@ def run_scan(core, template, bench, entry, out_dir, levels, with_render=True, re
     return result
 
 
-def run(core, template, bench, out_dir, names=None, levels=None, with_render=True, resolution=600, log=print,
-        ref=None):
+def run(core, template, bench, out_dir, names, levels, with_render=True, resolution=600, log=print, ref=None):
     """Every available raw scan (those in names, when given); returns the summary entries.
-    levels: subdivision levels, default the fit's (FitOptions). ref: as run_scan's, shared by every scan."""
-    if levels is None:
-        levels = core.FitOptions().subdivide.levels
+    levels: subdivision levels. ref: as run_scan's, shared by every scan."""
     results = []
     for entry in available(bench):
         if names and entry["name"] not in names:

@@ -159,8 +159,9 @@ def run(bench, out_dir, names=None, fast=False, with_peers=True, with_nricp=True
     default the fit's (FitOptions)."""
     from head_recon.core import native
     core = native.module()
+    fit_options = core.FitOptions()
     if levels is None:
-        levels = core.FitOptions().subdivide.levels
+        levels = fit_options.subdivide.levels
     template = core.load_template(os.path.join(REPO, "blend_templates"))
     ref = metrics.reference(core, template, levels)
     labels = np.asarray(ref.labels)
@@ -195,7 +196,7 @@ def run(bench, out_dir, names=None, fast=False, with_peers=True, with_nricp=True
             if case.is_point_cloud:
                 surface = per_case[case.name]["extra"].get("surface_head")
                 if surface is None:
-                    rec = core.reconstruct_surface(case.scan_V, case.scan_N, core.FitOptions().reconstruct).mesh
+                    rec = core.reconstruct_surface(case.scan_V, case.scan_N, fit_options.reconstruct).mesh
                     surface = (case.to_scan.inverse_apply(np.asarray(rec.V)), np.asarray(rec.F))
             else:
                 surface = (case.to_scan.inverse_apply(case.scan_V), case.scan_F)

@@ -12,7 +12,7 @@ HEAD_RECON_BINDINGS(feature_points, 1) {
   namespace py = pybind11;
   using namespace head_recon;
   using python::Struct;
-  using Release = py::call_guard<py::gil_scoped_release>;
+  using python::Release;
 
   m.def("two_point_affine", &two_point_affine, py::arg("p1"), py::arg("p2"), py::arg("q1"),
         py::arg("q2"),

@@ -7,7 +7,7 @@ HEAD_RECON_BINDINGS(fill_holes, 0) {
   namespace py = pybind11;
   using namespace head_recon;
   using python::Struct;
-  using Release = py::call_guard<py::gil_scoped_release>;
+  using python::Release;
 
   Struct<FillHolesOptions>(m, "FillHolesOptions", "Options of fill_holes.")
       .field("max_hole_edges", &FillHolesOptions::max_hole_edges,

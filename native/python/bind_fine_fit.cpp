@@ -62,7 +62,7 @@ HEAD_RECON_BINDINGS(fine_fit, 1) {
              "test is on a rejected triangle.");
 
   m.def("fine_fit", &fine_fit, py::arg("mesh"), py::arg("region"), py::arg("scan"),
-        python::options_arg<FineFitOptions>(), py::call_guard<py::gil_scoped_release>(),
+        python::options_arg<FineFitOptions>(), python::Release(),
         "Moves the region's vertices of `mesh` (the subdivided, rough-fitted generic) onto the\n"
         "scan (a ScanSurface); region is #V with 1 for a vertex that may move. Each region\n"
         "vertex is ray-cast both ways along its projection line (options.mode); the first hit\n"

@@ -91,7 +91,7 @@ HEAD_RECON_BINDINGS(head_template, 0) {
       });
 
   m.def("load_template", &load_template, py::arg("dir_or_json"),
-        py::call_guard<py::gil_scoped_release>(),
+        python::Release(),
         "Read a template JSON (or <dir>/generic_head.json) and the mesh it names. Raises\n"
         "InvalidInput naming the file and the field for every problem.");
 

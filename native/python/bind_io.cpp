@@ -8,7 +8,7 @@ HEAD_RECON_BINDINGS(io, 0) {
   namespace py = pybind11;
   using namespace head_recon;
   using python::Struct;
-  using Release = py::call_guard<py::gil_scoped_release>;
+  using python::Release;
 
   Struct<LoadOptions>(m, "LoadOptions", "Options of load_mesh.")
       .field("merge_stl_vertices", &LoadOptions::merge_stl_vertices,

@@ -7,7 +7,7 @@
 HEAD_RECON_BINDINGS(landmarks, 1) {
   namespace py = pybind11;
   using namespace head_recon;
-  using Release = py::call_guard<py::gil_scoped_release>;
+  using python::Release;
 
   m.def("load_landmarks", &load_landmarks, py::arg("path"), py::arg("template"), Release(),
         "Read landmarks: the project's JSON, an iBUG-68 or iBUG-51 file as a JSON list of\n"

@@ -31,7 +31,7 @@ HEAD_RECON_BINDINGS(lip_contours, 0) {
       .field("lower", &LipContours::lower, "vertex ids on the lower lip's upper edge, sorted by x");
 
   m.def("find_lip_contours", &find_lip_contours, py::arg("V"), py::arg("F"),
-        python::options_arg<LipContourOptions>(), py::call_guard<py::gil_scoped_release>(),
+        python::options_arg<LipContourOptions>(), python::Release(),
         "Finds the lip contours (LipContours) of a mesh V (#V by 3, y up, face towards +z, the\n"
         "head's vertical axis on the y axis) with faces F (#F by 3, or #F by 4 with -1\n"
         "padding). A vertex is on the upper lip's contour when only the probe above it (X2)\n"

@@ -9,7 +9,7 @@ HEAD_RECON_BINDINGS(nonrigid_fit, 1) {
   namespace py = pybind11;
   using namespace head_recon;
   using python::Struct;
-  using Release = py::call_guard<py::gil_scoped_release>;
+  using python::Release;
 
   Struct<ScanBoundary>(m, "ScanBoundary", "The open boundary of a scan surface.")
       .field("vertices", &ScanBoundary::vertices,

@@ -6,7 +6,7 @@
 HEAD_RECON_BINDINGS(rbf, 0) {
   namespace py = pybind11;
   using namespace head_recon;
-  using Release = py::call_guard<py::gil_scoped_release>;
+  using python::Release;
 
   python::Struct<RbfOptions>(m, "RbfOptions", "Options of the shifted-log RBF deformation.")
       .field("k2", &RbfOptions::k2,

@@ -9,7 +9,7 @@ HEAD_RECON_BINDINGS(reconstruct, 0) {
   namespace py = pybind11;
   using namespace head_recon;
   using python::Struct;
-  using Release = py::call_guard<py::gil_scoped_release>;
+  using python::Release;
 
   py::enum_<NormalOrientation>(
       m, "NormalOrientation",

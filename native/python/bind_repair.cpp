@@ -13,7 +13,7 @@ HEAD_RECON_BINDINGS(repair, 0) {
   namespace py = pybind11;
   using namespace head_recon;
   using python::Struct;
-  using Release = py::call_guard<py::gil_scoped_release>;
+  using python::Release;
 
   m.def("triangles_intersect", &triangles_intersect, py::arg("a0"), py::arg("a1"), py::arg("a2"),
         py::arg("b0"), py::arg("b1"), py::arg("b2"),

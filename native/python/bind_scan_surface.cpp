@@ -13,7 +13,7 @@ HEAD_RECON_BINDINGS(scan_surface, 0) {
   namespace py = pybind11;
   using namespace head_recon;
   using python::Struct;
-  using Release = py::call_guard<py::gil_scoped_release>;
+  using python::Release;
 
   py::enum_<SurfaceBuild>(m, "SurfaceBuild",
                           "How much work the BVH build spends to make later queries fast.")

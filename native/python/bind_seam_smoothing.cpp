@@ -33,7 +33,7 @@ HEAD_RECON_BINDINGS(seam_smoothing, 1) {
 
   m.def("smooth_seam", &smooth_seam, py::arg("F"), py::arg("V_before"), py::arg("V_after"),
         py::arg("refined"), python::options_arg<SeamSmoothingOptions>(),
-        py::call_guard<py::gil_scoped_release>(),
+        python::Release(),
         "Smooths the seam between the refined and un-refined parts of a mesh after the fine fit\n"
         "(thesis 3.8): an RBF field fitted to the border's displacements V_after - V_before\n"
         "moves the un-refined vertices, then `rings` rings around the border are set to their\n"

@@ -66,7 +66,7 @@ HEAD_RECON_BINDINGS(subdivision, 0) {
              "#V': the previous level's face a Catmull-Clark face vertex was created in, -1 for "
              "every other vertex (always -1 after Loop subdivision).");
 
-  using Release = py::call_guard<py::gil_scoped_release>;
+  using python::Release;
   const py::arg mesh_a("mesh");
   const py::arg_v options_a = python::options_arg<SubdivideOptions>();
   const py::arg_v attributes_a = py::arg("vertex_attributes") = py::none();

@@ -29,13 +29,8 @@ using Binder = void (*)(py::module_&);
 /// Adds a binder to the registry; called from static initialisers only.
 int add_binder(int layer, const char* name, Binder binder);
 
-/// The result of f(), run with the GIL released; the GIL is held again on return, so the
-/// caller can turn the (C++-only) result into Python objects.
-template <class F>
-auto without_gil(F&& f) {
-  py::gil_scoped_release release;
-  return f();
-}
+/// Call guard of a binding that runs without the GIL (the call takes only C++ arguments).
+using Release = py::call_guard<py::gil_scoped_release>;
 
 /// repr of a field's value on one line: arrays of more than 6 entries and containers of more
 /// than 6 items are shown by their shape or size.

@@ -51,11 +51,7 @@ def test_an_unchanged_panel_fits_with_the_native_defaults(addon, clean_scene):
     for field, group in PROPERTY_GROUPS.items():
         owner = scene.head_recon if group == "HeadReconSettings" else scene.head_recon_fit
         owner.property_unset(field)
-    _, _, _, mode, levels = fit_properties.scene_inputs(scene)
-    settings = fit_job.FitSettings(subdivision_levels=levels, mode=mode,
-                                   max_fit_distance=scene.head_recon_fit.max_fit_distance,
-                                   back_of_head_proportion=scene.head_recon.back_of_head_proportion,
-                                   pin_key_points=scene.head_recon_fit.pin_key_points)
+    settings = fit_properties.fit_settings(scene)
     options, native_options = settings.options(), fit_job.FitSettings().options()
     # Blender holds the distance as float32; the rest is the native default as it is.
     assert options.fine_fit.max_distance == np.float32(native_options.fine_fit.max_distance)

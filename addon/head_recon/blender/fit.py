@@ -87,7 +87,7 @@ def prepare(request):
     """
     native.module()
     check_scan(request.scan)
-    request.settings.options()  # an unknown projection mode fails here, before any work
+    options = request.settings.options()  # an unknown projection mode fails here, before any work
     layout = _layout(request.template_json)
     if request.add_to is not None:
         if request.add_to.type != 'MESH':
@@ -102,7 +102,7 @@ def prepare(request):
         scan_mesh = core.Mesh(V, F if len(F) else np.empty((0, 3), dtype=np.int32))
     from . import feature_empties  # loaded lazily: needs the native core
     return fit_job.FitJob(scan_mesh, landmarks, layout.template, request.settings,
-                          measure_surface=feature_empties.cached_surface(request.scan))
+                          measure_surface=feature_empties.cached_surface(request.scan), options=options)
 
 
 def _result_collection(request):
@@ -273,14 +273,11 @@ def request_from_scene(scene):
     """
     from . import fit_properties
     options = scene.head_recon_fit
-    scan, template_object, template_json, mode, levels = fit_properties.scene_inputs(scene)
+    scan, template_object, template_json, _, _ = fit_properties.scene_inputs(scene)
     check_scan(scan)
     request = FitRequest(
         scan=scan, template_json=template_json, template_object=template_object,
-        settings=fit_job.FitSettings(subdivision_levels=levels, mode=mode,
-                                     max_fit_distance=options.max_fit_distance,
-                                     back_of_head_proportion=scene.head_recon.back_of_head_proportion,
-                                     pin_key_points=options.pin_key_points),
+        settings=fit_properties.fit_settings(scene),
         heat_map=options.heat_map, heat_map_max_mm=options.heat_map_max_mm,
         add_to=options.target_object if options.add_to_existing else None,
         align_to_basis=options.align_to_basis, scene=scene)

@@ -8,6 +8,7 @@ import bpy
 from bpy.props import (BoolProperty, EnumProperty, FloatProperty, PointerProperty,
                        StringProperty)
 
+from ..core import fit_job
 from .properties import fit_default, is_mesh
 
 
@@ -82,3 +83,12 @@ def scene_inputs(scene):
     settings = scene.head_recon
     return (settings.scan_object, settings.template_object, bpy.path.abspath(settings.template_json),
             settings.mode, settings.subdivision_levels)
+
+
+def fit_settings(scene):
+    """The fit options the panel's settings hold (`scene.head_recon`, `scene.head_recon_fit`) as FitSettings."""
+    _, _, _, mode, levels = scene_inputs(scene)
+    return fit_job.FitSettings(subdivision_levels=levels, mode=mode,
+                               max_fit_distance=scene.head_recon_fit.max_fit_distance,
+                               back_of_head_proportion=scene.head_recon.back_of_head_proportion,
+                               pin_key_points=scene.head_recon_fit.pin_key_points)

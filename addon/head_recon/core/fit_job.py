@@ -117,8 +117,9 @@ class FitOutput:
     report: dict
 
 
-def subdivided_groups(template, levels):
-    """(groups, face_parent): the template's vertex groups and face ids carried through `levels` subdivisions.
+def subdivided_groups(template, subdivide):
+    """(groups, face_parent): the template's vertex groups and face ids carried through the subdivision
+    `subdivide` (native SubdivideOptions) makes.
 
     groups maps each group name to #V' weights: 1 on the group's vertices, the mean of
     the parents' weights on new vertices (as the subdivision interpolates attributes).
@@ -132,9 +133,9 @@ def subdivided_groups(template, levels):
         weights[np.asarray(template.vertex_groups[name], dtype=np.int64), column] = 1.0
     F = np.asarray(mesh.F)
     face_parent = np.arange(len(F), dtype=np.int64)
+    levels = subdivide.levels
     if levels > 0:
-        options = native.module().SubdivideOptions(levels=levels)
-        result = native.call("subdivide", mesh, options, vertex_attributes=weights)
+        result = native.call("subdivide", mesh, subdivide, vertex_attributes=weights)
         weights = np.asarray(result.vertex_attributes)
         corners = (F >= 0).sum(axis=1) if F.shape[1] == 4 else np.full(len(F), 3)
         face_parent = np.repeat(face_parent, corners)
@@ -152,9 +153,10 @@ class FitJob:
     it failed with.
     """
 
-    def __init__(self, scan, landmarks, template, settings=None, measure_surface=None):
+    def __init__(self, scan, landmarks, template, settings=None, measure_surface=None, options=None):
+        """options: settings.options() when the caller has it already."""
         self.settings = settings or FitSettings()
-        self._options = self.settings.options()
+        self._options = options if options is not None else self.settings.options()
         self._options.output_in_scan_frame = True  # FitOutput is in the scan's frame
         self._scan = scan
         self._landmarks = landmarks
@@ -226,7 +228,7 @@ class FitJob:
             raise FitCancelled(_cancel_message(str(exc), self._cancel.is_set())) from exc
         self.progress = ("carrying vertex groups", 1.0)
         with native.translated_errors():
-            groups, face_parent = subdivided_groups(self._template, self._options.subdivide.levels)
+            groups, face_parent = subdivided_groups(self._template, self._options.subdivide)
             surface = self._surface
             if surface is None:
                 from .feature_layout import surface_of  # the scan's surface (a point cloud's reconstruction)

@@ -89,7 +89,6 @@ class FixedSolve {
   SparseCholesky cholesky_;
   std::string what_;
   std::vector<Eigen::Index> free_;
-  std::vector<char> is_fixed_;
   bool least_squares_ = false;
   bool weighted_ = false;
   // Quadratic: Q_fk (#free by #N, the free columns empty). Least squares: M_k (#R by #N,
