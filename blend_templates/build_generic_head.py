@@ -837,7 +837,7 @@ def vertex_groups(b, info, V):
     n = N_COLUMNS
     half = n // 2
     groups = {g: set() for g in ("face", "scalp", "ears", "neck", "upper_lip", "lower_lip",
-                                 "eyelids")}
+                                 "eyelids", "mouth_bag")}
     e0, e1 = EYE_SEAM
     mc = MOUTH_CORNER
     for vid, key in enumerate(b.keys):
@@ -851,6 +851,7 @@ def vertex_groups(b, info, V):
             lower = key[1] < BAG_RINGS and i > L // 2
             groups["lower_lip" if lower else "upper_lip"].add(vid)
             groups["face"].add(vid)
+            groups["mouth_bag"].add(vid)  # inside the mouth: no scanner sees it
             continue
         if kind == "sl":
             groups["lower_lip"].add(vid)

@@ -33,6 +33,9 @@ HEAD_RECON_BINDINGS(fine_fit, 1) {
              "the vertex normal, ignoring the sign of either: scans do not orient their "
              "triangles consistently, so only the line of the normal is compared. In [0, 180]; "
              "90 or more accepts every hit.")
+      .field("signed_normals", &FineFitOptions::signed_normals,
+             "The scan's triangles face outward, as the mesh's do: normals are compared with "
+             "their signs (the back of a thin part is not matched to its front).")
       .field("smoothing_iterations", &FineFitOptions::smoothing_iterations,
              "Passes of neighbour averaging of the displacement field over the moved vertices "
              "after the projection (>= 0): each moved vertex's displacement becomes the average "

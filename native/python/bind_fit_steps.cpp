@@ -65,6 +65,13 @@ HEAD_RECON_BINDINGS(fit_steps, 2) {
              "The vertices of the facial key points the landmarks give go to the landmark's "
              "closest point on the scan after the first fine-fit pass (within the limits of "
              "pin), instead of where the projection along their normal put them.")
+      .field("inherit_groups", &FitOptions::inherit_groups,
+             "Template vertex groups kept as the generic wherever the scan has surface: what the "
+             "user excludes (hair or a cap over the scalp, a collar over the neck, props). Names "
+             "must be the template's vertex groups.")
+      .field("coarse_groups", &FitOptions::coarse_groups,
+             "Template vertex groups fitted by the first non-rigid fit alone, not refined or "
+             "projected (the generic's ears). Names that are not vertex groups are ignored.")
       .field("back_of_head_proportion", &FitOptions::back_of_head_proportion,
              "side-view proportion for the 10 back points")
       .field("output_in_scan_frame", &FitOptions::output_in_scan_frame,
@@ -85,6 +92,11 @@ HEAD_RECON_BINDINGS(fit_steps, 2) {
              "front view; a hit farther than max_distance from the derived point is a miss.")
       .field("nonrigid_fit", &FitOptions::nonrigid_fit,
              "NonrigidFitOptions: the non-rigid fit (used when nonrigid is True).")
+      .field("refine", &FitOptions::refine,
+             "A second non-rigid fit, of the subdivided fit's vertices (nonrigid_refine), before "
+             "the fine fit; False skips it.")
+      .field("nonrigid_refine", &FitOptions::nonrigid_refine,
+             "NonrigidFitOptions: the refinement of the subdivided fit (used when refine is True).")
       .field("fine_fit", &FitOptions::fine_fit,
              "FineFitOptions: every fine-fit pass. mode is the projection; max_distance "
              "(template units, metres): a vertex farther than this from the scan along its ray "

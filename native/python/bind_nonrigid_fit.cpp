@@ -43,13 +43,22 @@ HEAD_RECON_BINDINGS(nonrigid_fit, 1) {
              "A pair is rejected if the scan triangle's normal and the vertex normal make a "
              "larger angle than this, ignoring the sign of either. In [0, 180]; 90 or more "
              "accepts every pair.")
+      .field("signed_normals", &NonrigidFitOptions::signed_normals,
+             "The scan's triangles face outward, as the mesh's do: normals are compared with "
+             "their signs (the back of a thin part is not matched to its front).")
       .field("constraint_weight", &NonrigidFitOptions::constraint_weight,
              "Weight of each constraint (a vertex held at a target position, e.g. a feature "
              "point) relative to a data pair (>= 0).")
       .field("anchor_weight", &NonrigidFitOptions::anchor_weight,
              "Weight pulling every vertex outside the region towards its starting position "
              "(>= 0). Small: far from the face the displacement fades out instead of shifting "
-             "the whole head; near the face the stiffness term dominates, so there is no seam.");
+             "the whole head; near the face the stiffness term dominates, so there is no seam.")
+      .field("reverse_weight", &NonrigidFitOptions::reverse_weight,
+             "Weight of the scan -> mesh pairs (each sampled scan vertex pulls its closest point "
+             "on the current mesh), in total relative to as many mesh -> scan pairs as the region "
+             "has vertices. >= 0; 0 turns them off.")
+      .field("reverse_samples", &NonrigidFitOptions::reverse_samples,
+             "Scan vertices sampled for the reverse pairs, at most (every k-th). >= 1.");
 
   Struct<NonrigidFitResult>(m, "NonrigidFitResult", "Result of nonrigid_fit.")
       .field("V", &NonrigidFitResult::V, "#V by 3 fitted positions")
@@ -62,16 +71,20 @@ HEAD_RECON_BINDINGS(nonrigid_fit, 1) {
              "normals disagree (last round)")
       .field("n_rejected_far", &NonrigidFitResult::n_rejected_far,
              "beyond the threshold (last round)")
+      .field("n_reverse_matched", &NonrigidFitResult::n_reverse_matched,
+             "scan -> mesh pairs accepted (last round)")
       .field("rounds", &NonrigidFitResult::rounds, "matching-and-solve rounds run");
 
   m.def("nonrigid_fit", &nonrigid_fit, py::arg("mesh"), py::arg("region"), py::arg("scan"),
         py::arg("boundary"), py::arg("constraint_vertices"), py::arg("constraint_targets"),
-        python::options_arg<NonrigidFitOptions>(), Release(),
+        python::options_arg<NonrigidFitOptions>(), py::arg("sliding") = std::vector<int>{}, Release(),
         "Fits the mesh to the scan (a ScanSurface with its ScanBoundary): region (#V, 0/1)\n"
         "marks the vertices matched to their closest scan points (pairs on the boundary, with\n"
         "disagreeing normals or too far apart rejected); every vertex moves, the others by the\n"
         "stiffness term alone. constraint_vertices (#K ids) are held towards\n"
-        "constraint_targets (#K by 3; pass empty arrays for none). Returns a\n"
+        "constraint_targets (#K by 3; pass empty arrays for none); `sliding` lists constraints\n"
+        "(rows) forming a chain, such as the face outline, each held to the polyline through\n"
+        "the chain's targets instead of its own target. Returns a\n"
         "NonrigidFitResult. Raises InvalidInput for an invalid mesh or one without faces, a\n"
         "bad region, constraints or options; SolverError if a factorisation fails.");
 }

@@ -138,8 +138,8 @@ FineFitResult fine_fit(const Mesh& mesh, const Eigen::VectorXi& region, const Sc
     backward = scan.cast_rays(origins, -directions);
   }
 
-  const bool check_angle = options.max_normal_angle_deg < 90.0;
-  const double min_abs_cos = std::cos(options.max_normal_angle_deg * M_PI / 180.0);
+  const bool check_angle = options.signed_normals || options.max_normal_angle_deg < 90.0;
+  const double min_cos = std::cos(options.max_normal_angle_deg * M_PI / 180.0);
   const Eigen::VectorXi& rejected = options.rejected_triangles;
   std::vector<Outcome> outcome(static_cast<std::size_t>(line_count), Outcome::no_hit);
   MatrixXd target(line_count, 3);
@@ -150,9 +150,10 @@ FineFitResult fine_fit(const Mesh& mesh, const Eigen::VectorXi& region, const Sc
       auto judge = [&](const RayHits& hits, double limit) {
         if (!hits.hit[l] || hits.distances(l) > limit) return Candidate::none;
         if (!(hits.distances(l) < options.max_distance)) return Candidate::too_far;
-        if (check_angle && normal.squaredNorm() > 0.0 &&
-            std::abs(normal.dot(hits.normals.row(l).transpose())) < min_abs_cos)
-          return Candidate::rejected_normal;
+        if (check_angle && normal.squaredNorm() > 0.0) {
+          const double cos = normal.dot(hits.normals.row(l).transpose());
+          if ((options.signed_normals ? cos : std::abs(cos)) < min_cos) return Candidate::rejected_normal;
+        }
         if (rejected.size() != 0 && rejected(hits.triangles(l)) != 0) return Candidate::rejected_triangle;
         return Candidate::accepted;
       };

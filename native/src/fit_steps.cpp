@@ -104,16 +104,46 @@ bool is_facial(const std::string& region) {
   return std::find(std::begin(kFacialGroups), std::end(kFacialGroups), region) != std::end(kFacialGroups);
 }
 
+/// Template groups inside the head, never matched to a scan: no scanner sees them.
+constexpr const char* kInteriorGroups[] = {"mouth_bag", "eye_socket"};
+
 /// 1 for the vertices of the template's vertex groups `groups` (those it has), else 0.
-template <std::size_t N>
-Eigen::VectorXi group_mask(const HeadTemplate& t, const char* const (&groups)[N]) {
+template <typename Names>
+Eigen::VectorXi group_mask(const HeadTemplate& t, const Names& groups) {
   Eigen::VectorXi mask = Eigen::VectorXi::Zero(t.mesh.V.rows());
-  for (const char* group : groups) {
+  for (const auto& group : groups) {
     const auto it = t.vertex_groups.find(group);
     if (it == t.vertex_groups.end()) continue;
     for (int v : it->second) mask[v] = 1;
   }
   return mask;
+}
+
+/// state.fitted: every template vertex but the interior groups and the inherited ones.
+const Eigen::VectorXi& fitted_of(FitState& state, const HeadTemplate& t, const FitOptions& options) {
+  if (state.fitted.size() == 0) {
+    for (const std::string& group : options.inherit_groups)
+      if (!t.vertex_groups.count(group))
+        throw InvalidInput("fit: inherit_groups names '" + group + "', which is not a vertex group of " +
+                           t.json_path);
+    state.fitted = Eigen::VectorXi::Ones(t.mesh.V.rows()) - group_mask(t, kInteriorGroups);
+    state.fitted = state.fitted.cwiseMin(Eigen::VectorXi::Ones(t.mesh.V.rows()) - group_mask(t, options.inherit_groups));
+  }
+  return state.fitted;
+}
+
+/// Indices into `constraints` (feature-point indices) of the face outline, iBUG 0 to 16 in
+/// order: the constraints that slide along the jaw line.
+std::vector<int> outline_chain(const HeadTemplate& t, const std::vector<int>& constraints) {
+  std::vector<int> chain;
+  for (int i = 0; i <= 16; ++i) {
+    const auto name = t.ibug68.find(i);
+    if (name == t.ibug68.end()) continue;
+    const int index = t.index_of(name->second);
+    const auto at = std::find(constraints.begin(), constraints.end(), index);
+    if (at != constraints.end()) chain.push_back(static_cast<int>(at - constraints.begin()));
+  }
+  return chain;
 }
 
 /// state.facial, found from the template's facial groups (face, lips, eyelids) when empty.
@@ -301,6 +331,47 @@ Eigen::VectorXi repair_locks(const FitState& state, const HeadTemplate& t) {
   return locked;
 }
 
+/// The non-rigid fit of `mesh` (the template's vertices first, as subdivision keeps them)
+/// with the feature points on the scan held at their targets, the face outline sliding.
+NonrigidFitResult held_nonrigid_fit(const FitState& state, const HeadTemplate& t, const Mesh& mesh,
+                                    const Eigen::VectorXi& region, const NonrigidFitOptions& options) {
+  const Eigen::Index n = static_cast<Eigen::Index>(state.on_scan.size());
+  Eigen::VectorXi vertices(n);
+  Eigen::MatrixXd targets(n, 3);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const int index = state.on_scan[static_cast<size_t>(i)];
+    vertices[i] = t.points[static_cast<size_t>(index)].vertex;
+    targets.row(i) = state.targets.row(index);
+  }
+  return nonrigid_fit(mesh, region, *state.surface, state.boundary, vertices, targets, options,
+                      outline_chain(t, state.on_scan));
+}
+
+/// Winds the scan's faces to face away from the template's origin (the centre of the head,
+/// between the ear canals), piece by piece: consistently across each piece's edges, and
+/// each piece the way most of its area faces. The fit then compares normals with their
+/// signs.
+void orient_outward(Mesh& scan) {
+  const FaceOrientation o = consistent_orientation(scan.F, edge_topology(scan.F, scan.V.rows()));
+  std::vector<double> outward(static_cast<std::size_t>(o.n_pieces), 0.0);
+  for (Eigen::Index f = 0; f < scan.F.rows(); ++f) {
+    const int n = face_size(scan.F, f);
+    Eigen::Vector3d area = Eigen::Vector3d::Zero(), centre = Eigen::Vector3d::Zero();
+    for (int k = 0; k < n; ++k) {
+      const Eigen::Vector3d a = scan.V.row(scan.F(f, k)), b = scan.V.row(scan.F(f, (k + 1) % n));
+      area += a.cross(b);
+      centre += a / n;
+    }
+    outward[static_cast<std::size_t>(o.piece[f])] += (o.flip[f] ? -1.0 : 1.0) * area.dot(centre);
+  }
+  for (Eigen::Index f = 0; f < scan.F.rows(); ++f)
+    if ((o.flip[f] != 0) != (outward[static_cast<std::size_t>(o.piece[f])] < 0)) {
+      const int n = face_size(scan.F, f);
+      scan.F.row(f).head(n).reverseInPlace();
+      if (scan.FUV.rows() == scan.F.rows()) scan.FUV.row(f).head(n).reverseInPlace();
+    }
+}
+
 /// Mean, P95 and max of d, times unit.
 void store(const DistanceStats& d, double unit, double& mean, double& p95, double& max) {
   mean = unit * d.mean;
@@ -327,7 +398,8 @@ void check_fit_options(const FitOptions& o) {
 }
 
 SubdivisionResult subdivide_generic(const HeadTemplate& t, const SubdivideOptions& options) {
-  return subdivide(t.mesh, options, {}, group_mask(t, {"eyelids"}));
+  constexpr const char* kEyelids[] = {"eyelids"};
+  return subdivide(t.mesh, options, {}, group_mask(t, kEyelids));
 }
 
 void register_landmarks(FitState& state, const Mesh& scan, const Landmarks& landmarks, const HeadTemplate& t,
@@ -379,6 +451,7 @@ void place_scan(FitState& state) {
   const Similarity& to_generic = state.registration.transform;
   state.scan.V = to_generic.apply(state.scan.V);
   if (state.scan.has_normals()) state.scan.N = (state.scan.N * to_generic.rotation.transpose()).eval();
+  orient_outward(state.scan);
   state.key = Landmarks{};
   for (const auto& [name, p] : state.completed.points)
     state.key.points[name] = to_generic.apply(p.transpose()).transpose();
@@ -398,15 +471,16 @@ void place_feature_points(FitState& state, const HeadTemplate& t, const FitOptio
   // scalp behind it or the neck is not what the front view sees at its place (the ray's
   // first hit is the cheek or jaw in front of it, up to 2 cm away), and pulling an ear
   // point there folds the ear into the scalp.
+  // A point the user placed is on the scan already and stays as given.
   std::vector<int> seen;
   for (const FeaturePoint& p : t.points)
-    if (!p.key && is_facial(p.region)) seen.push_back(p.index);
+    if (!p.key && is_facial(p.region) && !state.given.points.count(p.name)) seen.push_back(p.index);
   const Backprojection bp = backproject(select_rows(state.targets, seen), *state.surface, options.backproject);
-  // Feature points whose target is on the scan (given key points, back-projected hits)
+  // Feature points whose target is on the scan (the given points, back-projected hits)
   // hold the non-rigid fit.
   state.on_scan.clear();
   for (const FeaturePoint& p : t.points)
-    if (p.key && state.given.points.count(p.name) && state.key.points.count(p.name)) state.on_scan.push_back(p.index);
+    if (state.given.points.count(p.name) && state.key.points.count(p.name)) state.on_scan.push_back(p.index);
   state.report.feature_points_on_scan = 0;
   for (size_t i = 0; i < seen.size(); ++i) {
     if (!bp.hit[static_cast<Eigen::Index>(i)]) continue;
@@ -428,19 +502,10 @@ void fit_rough(FitState& state, const HeadTemplate& t, const FitOptions& options
 
 void fit_nonrigid(FitState& state, const HeadTemplate& t, const FitOptions& options) {
   require(state.rough.V.rows() == t.mesh.V.rows(), "fit_nonrigid", "the rough fit");
-  const Eigen::VectorXi& facial = facial_of(state, t);
+  const Eigen::VectorXi& fitted = fitted_of(state, t, options);
   if (!options.nonrigid) return;
   require(state.surface != nullptr, "fit_nonrigid", "the scan surface");
-  const Eigen::Index n = static_cast<Eigen::Index>(state.on_scan.size());
-  Eigen::VectorXi constraint_vertices(n);
-  Eigen::MatrixXd constraint_targets(n, 3);
-  for (Eigen::Index i = 0; i < n; ++i) {
-    const int index = state.on_scan[static_cast<size_t>(i)];
-    constraint_vertices[i] = t.points[static_cast<size_t>(index)].vertex;
-    constraint_targets.row(i) = state.targets.row(index);
-  }
-  const NonrigidFitResult nr = nonrigid_fit(state.rough, facial, *state.surface, state.boundary, constraint_vertices,
-                                            constraint_targets, options.nonrigid_fit);
+  const NonrigidFitResult nr = held_nonrigid_fit(state, t, state.rough, fitted, options.nonrigid_fit);
   state.rough.V = nr.V;
   state.report.nonrigid_matched = nr.n_matched;
   state.report.nonrigid_rejected_boundary = nr.n_rejected_boundary;
@@ -448,9 +513,20 @@ void fit_nonrigid(FitState& state, const HeadTemplate& t, const FitOptions& opti
   state.report.nonrigid_rejected_far = nr.n_rejected_far;
 }
 
+void refine_nonrigid(FitState& state, const HeadTemplate& t, const FitOptions& options) {
+  if (!options.refine || !options.nonrigid) return;
+  require(state.surface != nullptr, "refine_nonrigid", "the scan surface");
+  require(state.subdivided.labels.size() > 0, "refine_nonrigid", "the subdivided fit");
+  state.subdivided.mesh.V =
+      held_nonrigid_fit(state, t, state.subdivided.mesh, state.subdivided.labels, options.nonrigid_refine).V;
+}
+
 void subdivide_fit(FitState& state, const HeadTemplate& t, const FitOptions& options) {
   require(state.rough.V.rows() == t.mesh.V.rows(), "subdivide_fit", "the rough fit");
-  state.subdivided = subdivide(state.rough, options.subdivide, {}, facial_of(state, t));
+  // The coarse groups follow the first non-rigid fit only.
+  const Eigen::VectorXi labels =
+      fitted_of(state, t, options).cwiseMin(Eigen::VectorXi::Ones(t.mesh.V.rows()) - group_mask(t, options.coarse_groups));
+  state.subdivided = subdivide(state.rough, options.subdivide, {}, labels);
 }
 
 void fit_fine(FitState& state, const FitOptions& options) {
@@ -470,22 +546,27 @@ void pin_key_points(FitState& state, const HeadTemplate& t, const FitOptions& op
   if (!options.pin_key_points) return;
   require(state.moved.size() == state.subdivided.mesh.V.rows() && state.moved.size() > 0, "pin_key_points",
           "the fine fit");
-  // The facial key points the landmarks give are correspondences: their vertices go to the
-  // landmark's closest point on the scan (so placement noise off the surface is not kept).
+  // The landmarks the user gave are correspondences: their vertices go to the landmark's
+  // closest point on the scan (so placement noise off the surface is not kept); the face
+  // outline's points to the closest scan point of their place on the outline's polyline.
+  const std::vector<int>& given = state.on_scan;  // the given points first, in order
   std::vector<int> pinned;
-  for (int index : state.on_scan) {
-    const FeaturePoint& p = t.points[static_cast<size_t>(index)];
-    if (p.key && is_facial(p.region)) pinned.push_back(index);
-  }
+  for (int index : given)
+    if (state.given.points.count(t.points[static_cast<size_t>(index)].name)) pinned.push_back(index);
+  Eigen::VectorXi vertices(static_cast<Eigen::Index>(pinned.size()));
+  for (size_t i = 0; i < pinned.size(); ++i)
+    vertices[static_cast<Eigen::Index>(i)] = t.points[static_cast<size_t>(pinned[i])].vertex;
+  const Eigen::MatrixXd targets =
+      sliding_targets(state.V, vertices, select_rows(state.targets, pinned), outline_chain(t, pinned));
   const PinOptions& pin = options.pin;
-  const ClosestPoints near = state.surface->closest_points(select_rows(state.targets, pinned), pin.max_distance);
+  const ClosestPoints near = state.surface->closest_points(targets, pin.max_distance);
   for (size_t i = 0; i < pinned.size(); ++i) {
     const Eigen::Index k = static_cast<Eigen::Index>(i);
     if (near.triangles[k] < 0 || !(near.distances[k] <= pin.max_distance)) continue;
     if (near.distances[k] > pin.on_border_distance &&
         on_scan_boundary(*state.surface, state.boundary, near.triangles[k], near.barycentric.row(k).transpose()))
       continue;  // a landmark over a hole: its closest point is the hole's rim
-    const int v = t.points[static_cast<size_t>(pinned[i])].vertex;
+    const int v = vertices[k];
     state.V.row(v) = near.points.row(k);
     state.pinned_vertices.push_back(v);
     if (!state.moved[v]) {
@@ -526,6 +607,9 @@ void repair_fit(FitState& state, const HeadTemplate& t, const FitOptions& option
   for (Eigen::Index v = 0; v < state.V.rows(); ++v)
     if (state.generic.labels[v] == 1) rep.locked[v] = 1;
   const RepairResult again = repair(state.V, generic, F, rep);
+  // Kept only when it leaves fewer faults: pulled towards the generic's layout, a fold on
+  // the fitted scan can meet the surface beside it instead.
+  if (again.intersections_after + again.flipped_after >= report.intersections + report.flipped) return;
   state.V = again.V;
   report.intersections = again.intersections_after;
   report.flipped = again.flipped_after;

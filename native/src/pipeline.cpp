@@ -66,6 +66,7 @@ FitResult fit_head(const Mesh& scan, const Landmarks& landmarks, const HeadTempl
   timer.done("nonrigid_fit");
   subdivide_fit(state, t, options);
   timer.done("subdivide");
+  refine_nonrigid(state, t, options);
   fit_fine(state, options);
   timer.done("fine_fit");
   pin_key_points(state, t, options);

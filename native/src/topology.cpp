@@ -135,6 +135,36 @@ bool has_repeated_side(const EdgeTopology& topology, const Eigen::MatrixXi& F) {
   return false;
 }
 
+FaceOrientation consistent_orientation(const Eigen::MatrixXi& F, const EdgeTopology& topology) {
+  FaceOrientation o;
+  o.flip = Eigen::VectorXi::Zero(F.rows());
+  o.piece = Eigen::VectorXi::Constant(F.rows(), -1);
+  std::vector<int> queue;
+  for (Index seed = 0; seed < F.rows(); ++seed) {
+    if (o.piece(seed) >= 0) continue;
+    o.piece(seed) = o.n_pieces;
+    queue.assign(1, static_cast<int>(seed));
+    for (std::size_t q = 0; q < queue.size(); ++q) {
+      const int f = queue[q];
+      for (int k = 0; k < F.cols(); ++k) {
+        const int e = topology.side_edge(f, k);
+        if (e < 0 || topology.side_count(e) != 2) continue;
+        const int* sides = topology.sides.data() + topology.side_start[static_cast<std::size_t>(e)];
+        const int other = sides[0] / 4 == f && sides[0] % 4 == k ? sides[1] : sides[0];
+        const int g = EdgeTopology::face_of_side(other);
+        if (g == f || o.piece(g) >= 0) continue;
+        // Two sides running the same way (both from the same vertex) mean opposite windings.
+        const bool same_way = F(f, k) == F(g, EdgeTopology::corner_of_side(other));
+        o.flip(g) = same_way ? 1 - o.flip(f) : o.flip(f);
+        o.piece(g) = o.n_pieces;
+        queue.push_back(g);
+      }
+    }
+    ++o.n_pieces;
+  }
+  return o;
+}
+
 std::vector<int> boundary_edges(const EdgeTopology& topology) {
   std::vector<int> edges;
   for (Index e = 0; e < topology.n_edges(); ++e)

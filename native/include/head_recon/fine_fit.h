@@ -42,6 +42,10 @@ struct FineFitOptions {
   /// flipped winding) do not orient their triangles consistently, so only the line of the
   /// normal is compared. In [0, 180]; 90 or more accepts every hit.
   double max_normal_angle_deg = 60.0;
+  /// The scan's triangles face outward, as the mesh's do: normals are compared with their
+  /// signs, so a vertex is never put on the other side of a thin part (an ear's front for
+  /// its back).
+  bool signed_normals = false;
   /// Passes of neighbour averaging of the displacement field over the moved vertices
   /// after the projection (>= 0): each moved vertex's displacement becomes the average of
   /// its own and its moved neighbours' (face sides, Jacobi order). Damps scan noise; the

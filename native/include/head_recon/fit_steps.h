@@ -75,6 +75,11 @@ struct FitOptions {
   /// the subdivision (nonrigid_fit.h); false skips it (the fine fit then starts from the
   /// subdivided rough fit).
   bool nonrigid = true;
+  /// A second non-rigid fit, of the subdivided fit's vertices (nonrigid_refine), before the
+  /// fine fit: at the finer level and a lower stiffness it closes what the first left
+  /// (about a millimetre over the face, more on the ears, jaw and neck), so the projection
+  /// only moves vertices a fraction of a millimetre and makes no folds; false skips it.
+  bool refine = true;
   /// Fine fit passes (>= 1). Each pass after the first carries the facial vertices still
   /// unmoved by the seam's displacement field (seam_carry; along with their fitted
   /// neighbours, often to within fine_fit.max_distance of the scan) and projects them from
@@ -85,6 +90,16 @@ struct FitOptions {
   /// closest point on the scan after the first fine-fit pass (within the limits of pin),
   /// instead of where the projection along their normal put them.
   bool pin_key_points = true;
+  /// Template vertex groups kept as the generic wherever the scan has surface: what the user
+  /// excludes (hair or a cap over the scalp, a collar over the neck, props). Every other
+  /// vertex but the inner mouth and the eye sockets is fitted where the scan has surface.
+  /// Names must be the template's vertex groups.
+  std::vector<std::string> inherit_groups;
+  /// Template vertex groups fitted by the first non-rigid fit alone (stiff, on the
+  /// template's own vertices), not refined or projected: the generic's ears are a simple
+  /// shell, and pulled closer onto a scanned ear they fold through themselves. Names that
+  /// are not vertex groups of the template are ignored.
+  std::vector<std::string> coarse_groups = {"ears"};
   double back_of_head_proportion = 1.0;  ///< side-view proportion for the 10 back points
   bool output_in_scan_frame = true;      ///< false: leave the result in generic space
   /// Called after each stage with the stage's name and the fraction of the fit done, in
@@ -114,8 +129,13 @@ struct FitOptions {
     o.max_distance = 0.02;
     return o;
   }();
-  /// The non-rigid fit (used when nonrigid is true).
-  NonrigidFitOptions nonrigid_fit;
+  /// The non-rigid fit (used when nonrigid is true). place_scan winds the scan's faces
+  /// outward, so normals are compared with their signs.
+  NonrigidFitOptions nonrigid_fit = [] {
+    NonrigidFitOptions o;
+    o.signed_normals = true;
+    return o;
+  }();
   /// Every fine-fit pass. mode is the projection; max_distance (template units, metres)
   /// 2 mm: a vertex farther than this from the scan along its ray stays where the
   /// non-rigid fit put it (the non-rigid fit leaves the face within a fraction of a
@@ -125,6 +145,17 @@ struct FitOptions {
   FineFitOptions fine_fit = [] {
     FineFitOptions o;
     o.max_distance = 0.002;
+    o.signed_normals = true;
+    return o;
+  }();
+  /// The refinement of the subdivided fit (used when refine is true): low stiffness, short
+  /// reach, both directions, signed normals.
+  NonrigidFitOptions nonrigid_refine = [] {
+    NonrigidFitOptions o;
+    o.stiffness = {8.0, 3.0, 1.0};
+    o.max_distance_start = 0.006;
+    o.max_distance_end = 0.0015;
+    o.signed_normals = true;
     return o;
   }();
   PinOptions pin;  ///< used when pin_key_points is true
@@ -206,6 +237,9 @@ struct FitState {
   /// #V of the template: 1 for its facial vertices (face, lips, eyelids). Found where
   /// first needed: prepare_surface for a cloud, else fit_nonrigid.
   Eigen::VectorXi facial;
+  /// #V of the template: 1 for the vertices matched to the scan (all but the inner mouth,
+  /// the eye sockets and FitOptions::inherit_groups). Found by fit_nonrigid when empty.
+  Eigen::VectorXi fitted;
 
   // place_scan
   Landmarks key;  ///< completed, in the template's frame
@@ -219,7 +253,7 @@ struct FitState {
   // fit_rough, fit_nonrigid: the template's topology.
   Mesh rough;
 
-  // subdivide_fit: the rough (non-rigid) fit subdivided, labels 1 on the facial vertices.
+  // subdivide_fit: the rough (non-rigid) fit subdivided, labels 1 on the fitted vertices.
   SubdivisionResult subdivided;
 
   // fit_fine, pin_key_points, smooth_fit_seam, repair_fit: #V of subdivided.mesh.
@@ -262,8 +296,9 @@ void register_landmarks(FitState& state, const Mesh& scan, const Landmarks& land
 void prepare_surface(FitState& state, const Mesh& scan, const HeadTemplate& t, const FitOptions& options);
 
 /// 3. Moves the prepared scan (and its normals) and the completed landmarks into the
-/// template's frame and builds the scan's BVH and boundary. Writes scan, key, surface,
-/// boundary.
+/// template's frame, winds the scan's faces outward (consistently over each connected
+/// piece, each piece away from the head's centre) and builds the scan's BVH and boundary.
+/// Writes scan, key, surface, boundary.
 void place_scan(FitState& state);
 
 /// 4. Feature points: checks the registration landmarks lie within
@@ -288,6 +323,11 @@ void fit_nonrigid(FitState& state, const HeadTemplate& t, const FitOptions& opti
 /// 7. Subdivides rough (options.subdivide), carrying the facial mask as labels. Writes
 /// subdivided (and facial when empty).
 void subdivide_fit(FitState& state, const HeadTemplate& t, const FitOptions& options);
+
+/// 7b. The refinement: the subdivided fit's labelled vertices onto the scan by a second
+/// non-rigid fit (options.nonrigid_refine), the given feature points held; nothing when
+/// options.refine or options.nonrigid is false. Writes subdivided.mesh.V.
+void refine_nonrigid(FitState& state, const HeadTemplate& t, const FitOptions& options);
 
 /// 8. The first fine-fit pass: the facial vertices of the subdivided fit onto the scan
 /// (options.fine_fit), never onto the scan boundary's triangles. Writes V, moved and the

@@ -48,6 +48,10 @@ struct NonrigidFitOptions {
   /// angle than this, ignoring the sign of either (scans do not orient their triangles
   /// consistently). In [0, 180]; 90 or more accepts every pair.
   double max_normal_angle_deg = 60.0;
+  /// The scan's triangles face outward, as the mesh's do, so the normals are compared with
+  /// their signs: the back of an ear, the inside of a lip, is not matched to the scan's
+  /// front of it.
+  bool signed_normals = false;
   /// Weight of each constraint (a vertex held at a target position, e.g. a feature point)
   /// relative to a data pair (>= 0).
   double constraint_weight = 5.0;
@@ -55,6 +59,15 @@ struct NonrigidFitOptions {
   /// Small: far from the face the displacement fades out instead of shifting the whole
   /// head; near the face the stiffness term dominates, so there is no seam.
   double anchor_weight = 0.01;
+  /// Weight of the pairs in the other direction, scan -> mesh: each sampled scan vertex
+  /// pulls its closest point on the current mesh (a point inside one of its triangles,
+  /// through the triangle's corners), so thin and concave parts the mesh's vertices miss
+  /// (lips, nose wings, ears, the corners of an open mouth) are matched too. The total
+  /// weight of these pairs is reverse_weight times that of as many mesh -> scan pairs as
+  /// the region has vertices, whatever the scan's density. >= 0; 0 turns them off.
+  double reverse_weight = 1.0;
+  /// Scan vertices sampled for the reverse pairs, at most (every k-th vertex). >= 1.
+  Eigen::Index reverse_samples = 20000;
 };
 
 struct NonrigidFitResult {
@@ -65,28 +78,47 @@ struct NonrigidFitResult {
   Eigen::Index n_rejected_boundary = 0;  ///< closest point on the scan boundary (last round)
   Eigen::Index n_rejected_normal = 0;    ///< normals disagree (last round)
   Eigen::Index n_rejected_far = 0;       ///< beyond the threshold (last round)
+  Eigen::Index n_reverse_matched = 0;    ///< scan -> mesh pairs accepted (last round)
   int rounds = 0;                        ///< matching-and-solve rounds run
 };
+
+/// Targets of constraints of which `chain` (rows of `given`, in order) slide along the
+/// polyline through their given targets: each chain member's target becomes the point of
+/// the polyline nearest to its vertex's position in V (`vertices` are the constraints'
+/// vertex ids), between the midpoints of its segments to its chain neighbours; the other
+/// rows stay as given. A chain of fewer than 2 leaves every row as given.
+Eigen::MatrixXd sliding_targets(const Eigen::MatrixXd& V, const Eigen::VectorXi& vertices,
+                                const Eigen::MatrixXd& given, const std::vector<int>& chain);
 
 /// Fits the mesh (V #V by 3, F #F by 3 or #F by 4 quad-dominant, connected through its
 /// face sides) to the scan. region (#V, 0/1) marks the vertices that are matched to their
 /// closest scan points; every vertex moves, the others by the stiffness term alone.
 /// constraint_vertices (#K vertex ids) are held towards constraint_targets (#K by 3) with
-/// constraint_weight (use none by passing empty matrices). Each round minimises
+/// constraint_weight (use none by passing empty matrices). `sliding` lists constraints (rows
+/// of constraint_targets) that form a chain, in order, such as the face outline: a 2D
+/// contour point marks where the outline is, not which point of it, so each of them is held
+/// to the nearest point of the polyline through the chain's targets, between the midpoints
+/// of its two segments, instead of to its own target. Each round minimises
 ///   sum over accepted pairs |x_i - c_i|^2
+///   + w_r * sum over accepted scan samples |sum_k b_k x_k - s|^2
 ///   + stiffness * sum over edges (i, j) |(x_i - x_j) - (x0_i - x0_j)|^2
 ///   + constraint_weight * sum over constraints |x_k - t_k|^2
 ///   + anchor_weight * sum over vertices outside the region |x_i - x0_i|^2
-/// where x0 is the input and c_i the closest scan point of the current x_i, for each
+/// where x0 is the input, c_i the closest scan point of the current x_i and b_k the
+/// barycentric weights of scan sample s's closest point on the current mesh (w_r from
+/// reverse_weight; a reverse pair is rejected like a forward one, and when its triangle has
+/// a corner outside the region), for each
 /// coordinate by one sparse Cholesky factorisation (Eigen's SimplicialLDLT).
 /// Throws InvalidInput for a mesh validate_mesh rejects or without faces, a region of the
 /// wrong size or with values other than 0/1, constraint ids out of range or a targets
-/// matrix of the wrong shape or with NaN/Inf, or options out of range; SolverError if a
+/// matrix of the wrong shape or with NaN/Inf, a sliding entry out of range or repeated, or
+/// options out of range; SolverError if a
 /// factorisation fails.
 NonrigidFitResult nonrigid_fit(const Mesh& mesh, const Eigen::VectorXi& region,
                                const ScanSurface& scan, const ScanBoundary& boundary,
                                const Eigen::VectorXi& constraint_vertices,
                                const Eigen::MatrixXd& constraint_targets,
-                               const NonrigidFitOptions& options = {});
+                               const NonrigidFitOptions& options = {},
+                               const std::vector<int>& sliding = {});
 
 }  // namespace head_recon

@@ -66,6 +66,20 @@ int find_side(const EdgeTopology& topology, const Eigen::MatrixXi& F, int a, int
 /// consistently oriented, or an edge has more than two faces.
 bool has_repeated_side(const EdgeTopology& topology, const Eigen::MatrixXi& F);
 
+/// A winding for every face that agrees across every edge of two faces, per connected piece
+/// (faces joined through such edges), and the pieces.
+struct FaceOrientation {
+  /// #F: 1 for a face whose corners are to be reversed to agree with the first face of its
+  /// piece, else 0. On a non-orientable piece (a Moebius strip) some edge still disagrees.
+  Eigen::VectorXi flip;
+  Eigen::VectorXi piece;  ///< #F: the piece of each face, 0 to n_pieces - 1, by first face
+  int n_pieces = 0;
+};
+
+/// Orients the faces of F (topology = edge_topology(F, ...)) consistently by breadth-first
+/// search over the edges with exactly two face sides, from the first face of each piece.
+FaceOrientation consistent_orientation(const Eigen::MatrixXi& F, const EdgeTopology& topology);
+
 /// The edges with exactly one face side, ascending.
 std::vector<int> boundary_edges(const EdgeTopology& topology);
 
