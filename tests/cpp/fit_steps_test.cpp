@@ -54,6 +54,7 @@ enum Step {
   kRough,
   kNonrigid,
   kSubdivide,
+  kRefine,
   kFine,
   kPin,
   kSeam,
@@ -72,6 +73,7 @@ void run_step(int step, FitState& s, const Case& c, const FitOptions& o) {
     case kRough: return fit_rough(s, t, o);
     case kNonrigid: return fit_nonrigid(s, t, o);
     case kSubdivide: return subdivide_fit(s, t, o);
+    case kRefine: return refine_nonrigid(s, t, o);
     case kFine: return fit_fine(s, o);
     case kPin: return pin_key_points(s, t, o);
     case kSeam: return smooth_fit_seam(s, o);
@@ -300,7 +302,15 @@ TEST_F(FitSteps, NonrigidFitBringsTheFaceCloserToTheScan) {
   FitState s = before(kNonrigid);
   const Eigen::MatrixXd rough = s.rough.V;
   fit_nonrigid(s, t, {});
-  const std::vector<int> facial = ones(s.facial);
+  // Every vertex is fitted but the inner mouth's.
+  ASSERT_EQ(s.fitted.size(), t.mesh.V.rows());
+  const std::vector<int>& bag = t.vertex_groups.at("mouth_bag");
+  ASSERT_FALSE(bag.empty());
+  for (int v : bag) EXPECT_EQ(s.fitted[v], 0);
+  EXPECT_EQ(s.fitted.sum(), t.mesh.V.rows() - static_cast<Eigen::Index>(bag.size()));
+  std::vector<int> facial;
+  for (int v : t.vertex_groups.at("face"))
+    if (s.fitted[v]) facial.push_back(v);
   ASSERT_GT(facial.size(), 1000u);
   // Over the facial vertices the scan covers (half the facial region lies beyond the
   // range scan's border): the median distance.
@@ -316,10 +326,21 @@ TEST_F(FitSteps, NonrigidFitBringsTheFaceCloserToTheScan) {
   FitState skipped = before(kNonrigid);
   fit_nonrigid(skipped, t, off);
   EXPECT_EQ(skipped.rough.V, rough);
-  EXPECT_EQ(skipped.facial, s.facial);  // found anyway: the subdivision carries it
+  EXPECT_EQ(skipped.fitted, s.fitted);  // found anyway: the subdivision carries it
+
+  // Groups the user keeps as the generic are not fitted; a name the template lacks is an error.
+  FitOptions keep;
+  keep.inherit_groups = {"scalp"};
+  FitState kept = before(kNonrigid);
+  fit_nonrigid(kept, t, keep);
+  for (int v : t.vertex_groups.at("scalp")) EXPECT_EQ(kept.fitted[v], 0);
+  FitOptions wrong;
+  wrong.inherit_groups = {"hair"};
+  FitState bad = before(kNonrigid);
+  EXPECT_THROW(fit_nonrigid(bad, t, wrong), InvalidInput);
 }
 
-TEST_F(FitSteps, SubdivideCarriesTheFacialMask) {
+TEST_F(FitSteps, SubdivideCarriesTheFittedMaskWithoutTheCoarseGroups) {
   const HeadTemplate& t = test::generic();
   FitState s = before(kSubdivide);
   subdivide_fit(s, t, {});
@@ -328,7 +349,12 @@ TEST_F(FitSteps, SubdivideCarriesTheFacialMask) {
   for (Eigen::Index f = 0; f < t.mesh.F.rows(); ++f) corners += face_size(t.mesh.F, f);
   EXPECT_EQ(m.F.rows(), corners);  // one Catmull-Clark level: n quads per n-gon
   ASSERT_EQ(s.subdivided.labels.size(), m.V.rows());
-  for (Eigen::Index v = 0; v < t.mesh.V.rows(); ++v) ASSERT_EQ(s.subdivided.labels[v], s.facial[v]) << v;
+  // Labels on every fitted vertex but the ears' (fitted by the first non-rigid fit only).
+  ASSERT_EQ(s.fitted.size(), t.mesh.V.rows());
+  std::vector<int> ear(static_cast<size_t>(t.mesh.V.rows()), 0);
+  for (int v : t.vertex_groups.at("ears")) ear[static_cast<size_t>(v)] = 1;
+  for (Eigen::Index v = 0; v < t.mesh.V.rows(); ++v)
+    ASSERT_EQ(s.subdivided.labels[v], ear[static_cast<size_t>(v)] ? 0 : s.fitted[v]) << v;
   FitOptions two;
   two.subdivide.levels = 2;
   FitState finer = before(kSubdivide);
@@ -360,7 +386,7 @@ TEST_F(FitSteps, FineFitPutsMovedVerticesOnTheScan) {
   EXPECT_LT(fewer.report.fine_fit_moved, s.report.fine_fit_moved);
 }
 
-TEST_F(FitSteps, PinPutsTheGivenFacialKeyPointsOnTheScan) {
+TEST_F(FitSteps, PinPutsTheGivenPointsOnTheScan) {
   const HeadTemplate& t = test::generic();
   FitState s = before(kPin);
   const Eigen::Index moved_before = s.report.fine_fit_moved;
@@ -370,9 +396,11 @@ TEST_F(FitSteps, PinPutsTheGivenFacialKeyPointsOnTheScan) {
   EXPECT_LT(distances(*s.surface, s.V, s.pinned_vertices).maxCoeff(), 1e-9);
   for (const FeaturePoint& p : t.points) {
     if (std::find(s.pinned_vertices.begin(), s.pinned_vertices.end(), p.vertex) == s.pinned_vertices.end()) continue;
-    EXPECT_TRUE(p.key) << p.name;
+    EXPECT_TRUE(scan().landmarks.points.count(p.name)) << p.name;
     EXPECT_EQ(s.moved[p.vertex], 1);
-    // At the landmark's closest scan point.
+    // At the landmark's closest scan point; the face outline's (iBUG 0 to 16) slide along
+    // the outline, and are on the scan.
+    if (p.ibug68 >= 0 && p.ibug68 <= 16) continue;
     const Eigen::RowVector3d closest = s.surface->closest_points(s.targets.row(p.index)).points.row(0);
     EXPECT_LT((s.V.row(p.vertex) - closest).norm(), 1e-12) << p.name;
   }

@@ -209,4 +209,76 @@ TEST(NonrigidFit, BadInputIsRejected) {
   const Mesh other = test::make_icosphere(1);
   const ScanSurface other_scan(other.V, other.F);
   EXPECT_THROW(nonrigid_fit(sphere, region, scan, find_scan_boundary(other_scan), {}, {}), InvalidInput);
+  o = {};
+  o.reverse_weight = -1;
+  EXPECT_THROW(nonrigid_fit(sphere, region, scan, boundary, {}, {}, o), InvalidInput);
+  o = {};
+  o.reverse_samples = 0;
+  EXPECT_THROW(nonrigid_fit(sphere, region, scan, boundary, {}, {}, o), InvalidInput);
+  // Sliding entries are rows of the constraints, each once.
+  const Eigen::VectorXi ids = Eigen::VectorXi::Zero(1);
+  const Eigen::MatrixXd targets = sphere.V.topRows(1);
+  EXPECT_THROW(nonrigid_fit(sphere, region, scan, boundary, ids, targets, {}, {1}), InvalidInput);
+  EXPECT_THROW(nonrigid_fit(sphere, region, scan, boundary, ids, targets, {}, {0, 0}), InvalidInput);
+}
+
+TEST(NonrigidFit, WithReversePairsTheSphereStillFitsTheEllipsoid) {
+  const Mesh sphere = test::make_ellipsoid(96, 48, kR, kR, kR);
+  const Mesh scan_mesh = front_scan(-0.01, 0.0);
+  const ScanSurface scan(scan_mesh.V, scan_mesh.F);
+  NonrigidFitOptions o;
+  o.reverse_weight = 1.0;
+  const NonrigidFitResult fit = nonrigid_fit(sphere, front_region(sphere, 0.0), scan, find_scan_boundary(scan), {}, {}, o);
+  EXPECT_GT(fit.n_reverse_matched, 1000);
+  double after = 0;
+  int count = 0;
+  for (Eigen::Index v = 0; v < sphere.V.rows(); ++v) {
+    if (sphere.V(v, 2) < 0.05) continue;
+    after += truth().closest_points(fit.V.row(v)).distances(0);
+    ++count;
+  }
+  EXPECT_LT(after / count, 0.0002);
+  o.reverse_weight = 0;
+  EXPECT_EQ(nonrigid_fit(sphere, front_region(sphere, 0.0), scan, find_scan_boundary(scan), {}, {}, o).n_reverse_matched,
+            0);
+}
+
+TEST(NonrigidFit, SignedNormalsKeepTheBackOfAShellOffItsFront) {
+  // The scan of the front wound inward: compared with their signs, its normals face away
+  // from the mesh's, so no pair is kept; without the signs most are.
+  const Mesh sphere = test::make_ellipsoid(48, 24, kR, kR, kR);
+  Mesh inward = front_scan(-0.01, 0.0);
+  for (Eigen::Index f = 0; f < inward.F.rows(); ++f) std::swap(inward.F(f, 1), inward.F(f, 2));
+  const ScanSurface scan(inward.V, inward.F);
+  const Eigen::VectorXi region = front_region(sphere, 0.0);
+  NonrigidFitOptions o;
+  o.signed_normals = true;
+  o.reverse_weight = 0;
+  const NonrigidFitResult signed_fit = nonrigid_fit(sphere, region, scan, find_scan_boundary(scan), {}, {}, o);
+  o.signed_normals = false;
+  const NonrigidFitResult unsigned_fit = nonrigid_fit(sphere, region, scan, find_scan_boundary(scan), {}, {}, o);
+  EXPECT_EQ(signed_fit.n_matched, 0);
+  EXPECT_GT(signed_fit.n_rejected_normal, 0);
+  EXPECT_GT(unsigned_fit.n_matched, region.sum() / 2);
+}
+
+TEST(NonrigidFit, OutlinePointsSlideAlongTheirPolyline) {
+  // Three constraints on a chain along x; the middle one's vertex lies 4 mm along the
+  // chain from its target: held, it is pulled back along the chain; sliding, it is held
+  // only off the polyline, so it stays where it is along it.
+  Eigen::MatrixXd V(3, 3);
+  V << -0.01, 0, 0, 0.004, 0.002, 0, 0.01, 0, 0;
+  Eigen::VectorXi vertices(3);
+  vertices << 0, 1, 2;
+  Eigen::MatrixXd given(3, 3);
+  given << -0.01, 0, 0, 0, 0, 0, 0.01, 0, 0;
+  const Eigen::MatrixXd slid = sliding_targets(V, vertices, given, {0, 1, 2});
+  EXPECT_NEAR(slid(1, 0), 0.004, 1e-12);  // along the chain: where the vertex is
+  EXPECT_NEAR(slid(1, 1), 0.0, 1e-12);    // off it: onto the polyline
+  EXPECT_EQ(slid.row(0), given.row(0));   // the ends' vertices are on their targets
+  // Between the midpoints of its segments: a vertex past the next midpoint stops there.
+  V(1, 0) = 0.008;
+  EXPECT_NEAR(sliding_targets(V, vertices, given, {0, 1, 2})(1, 0), 0.005, 1e-12);
+  // No chain: every target as given.
+  EXPECT_EQ(sliding_targets(V, vertices, given, {}), given);
 }

@@ -148,8 +148,12 @@ TEST(Pipeline, GivenFacialKeyPointsEndAtTheirClosestScanPoint) {
     const Eigen::RowVector3d given = c.landmarks.points.at(p.name).transpose();
     const ClosestPoints near = scan.closest_points(given);
     if (near.distances[0] > 1.0) continue;  // mm: farther ones may be left to the fit
-    // The vertex is the landmark's closest scan point (the pin is kept through the repair).
-    EXPECT_LT((pinned.mesh.V.row(p.vertex) - near.points.row(0)).norm(), 1e-6) << p.name;
+    // The vertex is the landmark's closest scan point (the pin is kept through the repair);
+    // the face outline's points (iBUG 0 to 16) slide along the outline, on the scan.
+    if (p.ibug68 >= 0 && p.ibug68 <= 16)
+      EXPECT_LT(scan.closest_points(pinned.mesh.V.row(p.vertex)).distances[0], 1e-6) << p.name;
+    else
+      EXPECT_LT((pinned.mesh.V.row(p.vertex) - near.points.row(0)).norm(), 1e-6) << p.name;
     sum_pinned += (pinned.mesh.V.row(p.vertex) - given).norm();
     sum_free += (free.mesh.V.row(p.vertex) - given).norm();
     ++on_scan;

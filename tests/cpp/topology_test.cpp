@@ -296,3 +296,28 @@ TEST(Topology, BadFacesAreRejected) {
   EXPECT_EQ(none.n_edges(), 0);
   EXPECT_EQ(face_side_neighbours(Eigen::MatrixXi(0, 0), 4).size(), 4u);
 }
+
+TEST(Topology, ConsistentOrientationUndoesFlippedFacesPerPiece) {
+  // Two icospheres, in one piece each; faces of both flipped at random: the orientation
+  // flips exactly those (relative to each piece's first face).
+  const Mesh a = test::make_icosphere(2);
+  const Eigen::Index n = a.V.rows(), m = a.F.rows();
+  Eigen::MatrixXi F(2 * m, 3);
+  F << a.F, (a.F.array() + static_cast<int>(n)).matrix();
+  std::vector<int> flipped(static_cast<std::size_t>(2 * m), 0);
+  for (Eigen::Index f = 0; f < 2 * m; ++f)
+    if ((f * 7919) % 5 < 2 && f != 0 && f != m) {
+      std::swap(F(f, 1), F(f, 2));
+      flipped[static_cast<std::size_t>(f)] = 1;
+    }
+  const FaceOrientation o = consistent_orientation(F, edge_topology(F, 2 * n));
+  EXPECT_EQ(o.n_pieces, 2);
+  for (Eigen::Index f = 0; f < 2 * m; ++f) {
+    EXPECT_EQ(o.flip(f), flipped[static_cast<std::size_t>(f)]) << f;
+    EXPECT_EQ(o.piece(f), f < m ? 0 : 1);
+  }
+  Eigen::MatrixXi fixed = F;
+  for (Eigen::Index f = 0; f < 2 * m; ++f)
+    if (o.flip(f)) std::swap(fixed(f, 1), fixed(f, 2));
+  EXPECT_FALSE(has_repeated_side(edge_topology(fixed, 2 * n), fixed));
+}

@@ -64,8 +64,10 @@ struct NonrigidFitOptions {
   /// through the triangle's corners), so thin and concave parts the mesh's vertices miss
   /// (lips, nose wings, ears, the corners of an open mouth) are matched too. The total
   /// weight of these pairs is reverse_weight times that of as many mesh -> scan pairs as
-  /// the region has vertices, whatever the scan's density. >= 0; 0 turns them off.
-  double reverse_weight = 1.0;
+  /// the region has vertices, whatever the scan's density. >= 0; 0 (the default) turns
+  /// them off: on the ICT validation heads they changed scan -> result by under 0.01 mm
+  /// and the self-intersections by under 5 %, for a BVH built every round.
+  double reverse_weight = 0.0;
   /// Scan vertices sampled for the reverse pairs, at most (every k-th vertex). >= 1.
   Eigen::Index reverse_samples = 20000;
 };
