@@ -28,9 +28,11 @@ set(HEAD_RECON_WARNINGS -Wall -Wextra -Wpedantic)
 
 # --- core library ---------------------------------------------------------------------
 file(GLOB HEAD_RECON_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/native/src/*.cpp)
-# The exact triangle tests are compiled on their own: CGAL's usage requirements include
-# -frounding-math (for its interval filters), which must not change how the rest is compiled.
-set(HEAD_RECON_CGAL_SOURCES ${CMAKE_SOURCE_DIR}/native/src/triangle_intersection.cpp)
+# The exact triangle tests and the scan simulation's remeshing are compiled on their own:
+# CGAL's usage requirements include -frounding-math (for its interval filters), which must
+# not change how the rest is compiled.
+set(HEAD_RECON_CGAL_SOURCES ${CMAKE_SOURCE_DIR}/native/src/triangle_intersection.cpp
+  ${CMAKE_SOURCE_DIR}/native/src/scan_simulation_remesh.cpp)
 list(REMOVE_ITEM HEAD_RECON_SOURCES ${HEAD_RECON_CGAL_SOURCES})
 add_library(head_recon_cgal OBJECT ${HEAD_RECON_CGAL_SOURCES})
 target_include_directories(head_recon_cgal PRIVATE ${CMAKE_SOURCE_DIR}/native/include)

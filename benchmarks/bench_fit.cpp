@@ -1,11 +1,12 @@
 // The whole fit against ground truth. Complete heads of the ICT Face Model (MIT, USC ICT;
 // read at run time from ../shared/bench/ict-facekit next to the repository, never part of
-// it) are blended into new identities and expressions, cut into front scans (a plane behind
-// the ears, a cut under the chin, the ears removed, only what a five-view scanner rig sees
-// kept, three holes punched), given 0.1 mm of
-// noise and a random similarity transform. The untouched head is the truth. Each scan, a
-// 200k-triangle version of one of them and a 100k-point cloud of one, is fitted by
-// head_recon::fit_head at subdivision 1; the program prints seconds per stage, peak memory,
+// it) are blended into new identities and expressions and scanned by the project's scan
+// simulator (head_recon::simulate_scan, the one the validation uses): a front or an
+// ear-to-ear rig of sensors 0.5 m away, a plane behind the jaw and a cut under the chin,
+// the scan's own tessellation (isotropic remeshing to 0.5-2 mm edges), three holes, 0.1 mm
+// of noise along the normals; then a random similarity transform. The untouched head is the
+// truth. Each scan, a 200k-triangle one (0.5 mm edges) and a 100k-point cloud among them, is
+// fitted by head_recon::fit_head at subdivision 1; the program prints seconds per stage, peak memory,
 // distances to the scan and to the truth over the face, landmark errors, self-intersections,
 // flips and topology, with the pipeline's targets marked met or MISSED, and the thesis's
 // reported timing as the peer.
@@ -68,6 +69,7 @@
 #include "head_recon/pipeline.h"
 #include "head_recon/registration.h"
 #include "head_recon/repair.h"
+#include "head_recon/scan_simulation.h"
 #include "head_recon/scan_surface.h"
 #include "head_recon/self_intersections.h"
 #include "head_recon/subdivision.h"
@@ -101,7 +103,6 @@ struct Ict {
   std::map<std::string, Eigen::MatrixXd> shapes;  // name -> all vertices
   Eigen::MatrixXi F;                              // skin faces (#F by 4, -1 pads triangles)
   std::array<int, 68> ibug{};                     // iBUG-68 vertex ids
-  std::vector<char> ear;                          // #skin: 1 for the ear region
 };
 
 Ict load_ict(const fs::path& dir) {
@@ -132,23 +133,22 @@ Ict load_ict(const fs::path& dir) {
   if (ids.size() != 68) throw std::runtime_error("vertex_indices.json: idx_to_landmark_verts is not 68 ids");
   for (int i = 0; i < 68; ++i) ict.ibug[static_cast<std::size_t>(i)] = ids.at(static_cast<std::size_t>(i)).get<int>();
 
-  // Ears, found once on the neutral head (cm): the sheets standing out of the side of the
-  // head around the ear canal; the same vertex ids are the ears of every blend.
-  ict.ear.assign(kSkinVertices, 0);
-  for (int v = 0; v < kSkinVertices; ++v) {
-    const double x = std::abs(ict.neutral(v, 0)), y = ict.neutral(v, 1), z = ict.neutral(v, 2);
-    ict.ear[static_cast<std::size_t>(v)] = x > 7.0 && y > -5.0 && y < 3.8 && z > -4.5 && z < 1.8;
-  }
   return ict;
 }
+
+// How a case's scan is made (head_recon::simulate_scan, in metres).
+enum class Coverage {
+  front,       // the front rig; a plane 15 mm behind iBUG 0/16 (the ears stay out), 20 mm under the chin
+  ear_to_ear,  // the ear-to-ear rig; a plane 80 mm behind iBUG 0/16, a cut 50 mm under the chin
+};
 
 struct Case {
   std::string name;
   std::vector<std::pair<std::string, double>> weights;  // neutral + sum w (shape - neutral)
   unsigned seed = 1;
-  int densify_levels = 0;  // Loop levels applied to the scan (the 200k-triangle case)
+  Coverage coverage = Coverage::front;
+  double edge_mm = 1.0;  // the scan's own tessellation (isotropic remeshing)
   bool point_cloud = false;
-  double behind_ears = 0.08;  // the front cut's plane, this far (m) behind iBUG 0 and 16
 };
 
 // A synthetic scan with its truth, both in the scan's (transformed) frame.
@@ -157,97 +157,12 @@ struct Synthetic {
   Eigen::MatrixXd head;              // #skin by 3: the untouched head in its own frame (metres)
   Eigen::MatrixXd truth;             // #skin by 3: the untouched head
   Eigen::MatrixXi truth_F;           // skin faces
-  std::vector<int> region;           // skin ids the scan covers (front cut, no ears)
+  std::vector<int> region;           // skin ids the scan covers (before the holes)
   Eigen::MatrixXd landmarks;         // 68 by 3, iBUG order, with placement noise
   head_recon::Similarity transform;  // metres of the head -> scan frame
   int holes = 0;
+  double simulation_seconds = 0, remesh_seconds = 0;
 };
-
-// Faces of F whose corners are all kept; then the bow-tie vertices (more than one fan) lose
-// their faces until the mesh is manifold, and only the largest connected piece stays.
-Eigen::MatrixXi manifold_piece(const Eigen::MatrixXi& F_in, Eigen::Index n_vertices, const std::vector<char>& keep) {
-  std::vector<Eigen::Index> faces;
-  for (Eigen::Index f = 0; f < F_in.rows(); ++f) {
-    bool ok = true;
-    for (int k = 0; k < head_recon::face_size(F_in, f); ++k) ok = ok && keep[static_cast<std::size_t>(F_in(f, k))];
-    if (ok) faces.push_back(f);
-  }
-  for (;;) {
-    std::map<std::pair<int, int>, int> edge_faces;
-    for (Eigen::Index f : faces) {
-      const int n = head_recon::face_size(F_in, f);
-      for (int k = 0; k < n; ++k) {
-        const int a = F_in(f, k), b = F_in(f, (k + 1) % n);
-        ++edge_faces[{std::min(a, b), std::max(a, b)}];
-      }
-    }
-    std::vector<int> boundary(static_cast<std::size_t>(n_vertices), 0);
-    bool non_manifold_edge = false;
-    for (const auto& [edge, count] : edge_faces) {
-      if (count == 1) {
-        ++boundary[static_cast<std::size_t>(edge.first)];
-        ++boundary[static_cast<std::size_t>(edge.second)];
-      }
-      non_manifold_edge = non_manifold_edge || count > 2;
-    }
-    if (non_manifold_edge) throw std::runtime_error("ICT skin has a non-manifold edge");
-    std::vector<Eigen::Index> next;
-    for (Eigen::Index f : faces) {
-      bool ok = true;
-      for (int k = 0; k < head_recon::face_size(F_in, f); ++k) ok = ok && boundary[static_cast<std::size_t>(F_in(f, k))] <= 2;
-      if (ok) next.push_back(f);
-    }
-    if (next.size() == faces.size()) break;
-    faces = std::move(next);
-  }
-  // Largest connected piece (faces joined through shared vertices).
-  std::vector<int> parent(static_cast<std::size_t>(n_vertices));
-  std::iota(parent.begin(), parent.end(), 0);
-  auto find = [&](int v) {
-    while (parent[static_cast<std::size_t>(v)] != v) v = parent[static_cast<std::size_t>(v)] = parent[static_cast<std::size_t>(parent[static_cast<std::size_t>(v)])];
-    return v;
-  };
-  for (Eigen::Index f : faces)
-    for (int k = 1; k < head_recon::face_size(F_in, f); ++k) parent[static_cast<std::size_t>(find(F_in(f, k)))] = find(F_in(f, 0));
-  std::map<int, int> piece_faces;
-  for (Eigen::Index f : faces) ++piece_faces[find(F_in(f, 0))];
-  int best = -1, best_count = -1;
-  for (const auto& [root, count] : piece_faces)
-    if (count > best_count) best = root, best_count = count;
-  Eigen::MatrixXi F(best_count, 4);
-  Eigen::Index row = 0;
-  for (Eigen::Index f : faces)
-    if (find(F_in(f, 0)) == best) F.row(row++) = F_in.row(f);
-  return F;
-}
-
-// Drops the vertices no face uses; returns the compacted mesh and the old -> new ids.
-Mesh compact(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, std::vector<int>* new_id) {
-  new_id->assign(static_cast<std::size_t>(V.rows()), -1);
-  int n = 0;
-  for (Eigen::Index f = 0; f < F.rows(); ++f)
-    for (int k = 0; k < head_recon::face_size(F, f); ++k)
-      if ((*new_id)[static_cast<std::size_t>(F(f, k))] < 0) (*new_id)[static_cast<std::size_t>(F(f, k))] = n++;
-  Mesh m;
-  m.V.resize(n, 3);
-  for (Eigen::Index v = 0; v < V.rows(); ++v)
-    if ((*new_id)[static_cast<std::size_t>(v)] >= 0) m.V.row((*new_id)[static_cast<std::size_t>(v)]) = V.row(v);
-  m.F = F;
-  for (Eigen::Index f = 0; f < F.rows(); ++f)
-    for (int k = 0; k < head_recon::face_size(F, f); ++k) m.F(f, k) = (*new_id)[static_cast<std::size_t>(F(f, k))];
-  return m;
-}
-
-int closest_vertex(const Eigen::MatrixXd& V, const Eigen::RowVector3d& p, const std::vector<char>& allowed) {
-  int best = -1;
-  double best_d = std::numeric_limits<double>::infinity();
-  for (Eigen::Index v = 0; v < V.rows(); ++v) {
-    if (!allowed[static_cast<std::size_t>(v)]) continue;
-    const double d = (V.row(v) - p).squaredNorm();
-    if (d < best_d) best_d = d, best = static_cast<int>(v);
-  }
-  return best;
-}
 
 Synthetic make_scan(const Ict& ict, const Case& c, double landmark_noise_mm) {
   std::mt19937_64 rng(c.seed);
@@ -260,82 +175,40 @@ Synthetic make_scan(const Ict& ict, const Case& c, double landmark_noise_mm) {
   head *= kCm;
   auto lm = [&](int i) -> Eigen::RowVector3d { return head.row(ict.ibug[static_cast<std::size_t>(i)]); };
 
-  // Front scan: z above a plane behind the ears, y above a cut 2 cm under the chin, no ears.
-  const double z_cut = 0.5 * (lm(0)(2) + lm(16)(2)) - c.behind_ears;
-  const double y_cut = lm(8)(1) - 0.02;
-  std::vector<char> keep(kSkinVertices, 0);
-  for (int v = 0; v < kSkinVertices; ++v)
-    keep[static_cast<std::size_t>(v)] = head(v, 2) > z_cut && head(v, 1) > y_cut && !ict.ear[static_cast<std::size_t>(v)];
-  // What a scanner sees: a vertex stays only if a sensor of a five-view rig 0.5 m away
-  // (front, 35 degrees left and right, 25 degrees up and down) sees it unoccluded at less
-  // than 80 degrees from its normal. This drops what no scanner captures, such as the
-  // inside of the nostrils and the mouth.
-  {
-    const head_recon::ScanSurface skin(head, ict.F);
-    const Eigen::MatrixXd normals = head_recon::vertex_normals(head, ict.F);
-    const Eigen::RowVector3d centre = 0.5 * (lm(27) + lm(57));
-    const double pi = std::acos(-1.0);
-    std::vector<Eigen::RowVector3d> sensors;
-    for (const auto& [yaw, pitch] : std::vector<std::pair<double, double>>{{0, 0}, {35, 0}, {-35, 0}, {0, 25}, {0, -25}}) {
-      const double a = yaw * pi / 180, b = pitch * pi / 180;
-      sensors.push_back(centre + 0.5 * Eigen::RowVector3d(std::sin(a) * std::cos(b), std::sin(b), std::cos(a) * std::cos(b)));
-    }
-    std::vector<int> candidates;
-    for (int v = 0; v < kSkinVertices; ++v)
-      if (keep[static_cast<std::size_t>(v)]) candidates.push_back(v);
-    std::vector<char> seen(candidates.size(), 0);
-    for (const Eigen::RowVector3d& sensor : sensors) {
-      const Eigen::Index n = static_cast<Eigen::Index>(candidates.size());
-      Eigen::MatrixXd origins(n, 3), directions(n, 3);
-      Eigen::VectorXd reach(n);
-      for (Eigen::Index i = 0; i < n; ++i) {
-        const Eigen::RowVector3d to = head.row(candidates[static_cast<std::size_t>(i)]) - sensor;
-        origins.row(i) = sensor;
-        directions.row(i) = to.normalized();
-        reach[i] = to.norm();
-      }
-      const head_recon::RayHits hits = skin.cast_rays(origins, directions);
-      for (Eigen::Index i = 0; i < n; ++i) {
-        const int v = candidates[static_cast<std::size_t>(i)];
-        const bool facing = -normals.row(v).dot(directions.row(i)) > std::cos(80 * pi / 180);
-        if (facing && hits.distances[i] > reach[i] - 0.0002) seen[static_cast<std::size_t>(i)] = 1;
-      }
-    }
-    for (std::size_t i = 0; i < candidates.size(); ++i)
-      if (!seen[i]) keep[static_cast<std::size_t>(candidates[i])] = 0;
-  }
+  // The scanner (scan_simulation.h): a rig 0.5 m from the middle of the face, each sensor
+  // seeing what it meets at less than 80 degrees from the normal; a plane behind iBUG 0/16
+  // and a cut under the chin; three holes (the right nostril, under the left eye, a drop-out
+  // on the right forehead); its own tessellation; 0.1 mm of noise along the normals; a
+  // 100k-point cloud for the cloud case.
+  const bool ear_to_ear = c.coverage == Coverage::ear_to_ear;
+  head_recon::ScanSimulationOptions o;
+  o.sensor_directions = head_recon::scan_rig(ear_to_ear ? head_recon::ScanRig::ear_to_ear : head_recon::ScanRig::front);
+  o.rig_centre = (0.5 * (lm(27) + lm(57))).transpose();
+  o.sensor_distance = 0.5;
+  o.crop_points.resize(2, 3);
+  o.crop_normals.resize(2, 3);
+  o.crop_points.row(0) << 0, 0, 0.5 * (lm(0)(2) + lm(16)(2)) - (ear_to_ear ? 0.08 : 0.015);
+  o.crop_normals.row(0) << 0, 0, 1;
+  o.crop_points.row(1) << 0, lm(8)(1) - (ear_to_ear ? 0.05 : 0.02), 0;
+  o.crop_normals.row(1) << 0, 1, 0;
+  o.hole_centres.resize(3, 3);
+  o.hole_centres.row(0) = 0.5 * (lm(31) + lm(33)) + Eigen::RowVector3d(0, 0, -0.004);
+  o.hole_centres.row(1) = 0.5 * (lm(46) + lm(47)) + Eigen::RowVector3d(0, -0.009, 0);
+  o.hole_centres.row(2) = lm(19) + Eigen::RowVector3d(0, 0.018, 0);
+  o.hole_radii = Eigen::Vector3d(0.003, 0.0035, 0.005);
+  o.edge_length = c.edge_mm * 0.001;
+  o.refine_levels = c.edge_mm < 1.0 ? 1 : 0;  // below 1 mm: remesh at twice the edge, then one Loop level
+  o.noise = 0.0001;
+  o.cloud_points = c.point_cloud ? 100000 : 0;
+  o.seed = c.seed + 100;  // a stream of its own, not the one of the similarity and the landmarks
+  head_recon::SimulatedScan simulated = head_recon::simulate_scan(head, ict.F, o);
+
   Synthetic s;
-  for (int v = 0; v < kSkinVertices; ++v)
-    if (keep[static_cast<std::size_t>(v)]) s.region.push_back(v);
-
-  // Three holes: the right nostril, under the left eye, a drop-out on the right forehead.
-  const std::vector<std::pair<Eigen::RowVector3d, double>> holes = {
-      {0.5 * (lm(31) + lm(33)) + Eigen::RowVector3d(0, 0, -0.004), 0.003},
-      {0.5 * (lm(46) + lm(47)) + Eigen::RowVector3d(0, -0.009, 0), 0.0035},
-      {lm(19) + Eigen::RowVector3d(0, 0.018, 0), 0.005}};
-  std::vector<char> in_scan = keep;
-  for (const auto& [target, radius] : holes) {
-    const Eigen::RowVector3d centre = head.row(closest_vertex(head, target, keep));
-    for (int v = 0; v < kSkinVertices; ++v)
-      if ((head.row(v) - centre).norm() < radius) in_scan[static_cast<std::size_t>(v)] = 0;
-    ++s.holes;
-  }
-  std::vector<int> new_id;
-  s.scan = compact(head, manifold_piece(ict.F, kSkinVertices, in_scan), &new_id);
-
-  if (c.densify_levels > 0) {
-    Mesh tri;
-    tri.V = s.scan.V;
-    tri.F = head_recon::triangulate(s.scan.F);
-    head_recon::SubdivideOptions so;
-    so.levels = c.densify_levels;
-    s.scan = head_recon::loop_subdivide(tri, so).mesh;
-    s.scan.N.resize(0, 3);
-  }
-
-  // 0.1 mm of noise along the normals.
-  const Eigen::MatrixXd normals = head_recon::vertex_normals(s.scan.V, s.scan.F);
-  for (Eigen::Index v = 0; v < s.scan.V.rows(); ++v) s.scan.V.row(v) += 0.0001 * gauss(rng) * normals.row(v);
+  s.scan = std::move(simulated.scan);
+  s.region.assign(simulated.covered.data(), simulated.covered.data() + simulated.covered.size());
+  s.holes = static_cast<int>(simulated.holes_punched);
+  s.simulation_seconds = simulated.seconds;
+  s.remesh_seconds = simulated.remesh_seconds;
 
   // Random similarity: any rotation, scale 0.8-1.25, translation up to 0.3 m per axis.
   Eigen::Quaterniond q(gauss(rng), gauss(rng), gauss(rng), gauss(rng));
@@ -344,6 +217,7 @@ Synthetic make_scan(const Ict& ict, const Case& c, double landmark_noise_mm) {
   s.transform.scale = 0.8 * std::pow(1.25 / 0.8, uniform(rng));
   s.transform.translation = Eigen::Vector3d(uniform(rng) - 0.5, uniform(rng) - 0.5, uniform(rng) - 0.5) * 0.6;
   s.scan.V = s.transform.apply(s.scan.V);
+  if (s.scan.has_normals()) s.scan.N = s.scan.N * s.transform.rotation.transpose();
   s.head = head;
   s.truth = s.transform.apply(head);
   s.truth_F = ict.F;
@@ -353,25 +227,6 @@ Synthetic make_scan(const Ict& ict, const Case& c, double landmark_noise_mm) {
   for (int i = 0; i < 68; ++i) {
     s.landmarks.row(i) = s.truth.row(ict.ibug[static_cast<std::size_t>(i)]);
     for (int k = 0; k < 3; ++k) s.landmarks(i, k) += sigma * gauss(rng);
-  }
-
-  if (c.point_cloud) {
-    // 100k points of the scan surface with the normals of the triangles they lie on (a
-    // scanner's output), as a cloud the fit reconstructs.
-    const head_recon::ScanSurface surface(s.scan.V, s.scan.F);
-    const Eigen::MatrixXd P = head_recon::sample_surface(s.scan, 100000, c.seed);
-    const head_recon::ClosestPoints cp = surface.closest_points(P);
-    Mesh cloud;
-    cloud.V = P;
-    cloud.F.resize(0, 3);
-    cloud.N.resize(P.rows(), 3);
-    const Eigen::MatrixXi& T = surface.triangles();
-    for (Eigen::Index i = 0; i < P.rows(); ++i) {
-      const Eigen::Vector3d a = s.scan.V.row(T(cp.triangles[i], 0)), b = s.scan.V.row(T(cp.triangles[i], 1)),
-                            d = s.scan.V.row(T(cp.triangles[i], 2));
-      cloud.N.row(i) = (b - a).cross(d - a).normalized().transpose();
-    }
-    s.scan = std::move(cloud);
   }
   return s;
 }
@@ -634,12 +489,16 @@ int main(int argc, char** argv) {
                 options.subdivide.levels, head_recon::worker_count(), load[0], landmark_noise_mm);
 
     const std::vector<Case> cases = {
-        {"A id000 neutral", {{"identity000", 1.0}}, 11, 0, false},
-        {"B id001 smile", {{"identity001", 0.8}, {"mouthSmile_L", 0.7}, {"mouthSmile_R", 0.7}}, 12, 0, false},
-        {"C id002 jaw+brows", {{"identity002", 1.0}, {"jawOpen", 0.3}, {"browInnerUp_L", 0.6}, {"browInnerUp_R", 0.6}}, 13, 0, false},
-        {"D mix, L eye shut", {{"identity000", -0.5}, {"identity002", 0.6}, {"eyeBlink_L", 1.0}}, 14, 0, false},
-        {"S 200k-tri (A, Loop 2)", {{"identity000", 1.0}}, 15, 2, false, 0.01},
-        {"P 100k points (B)", {{"identity001", 0.8}, {"mouthSmile_L", 0.7}, {"mouthSmile_R", 0.7}}, 16, 0, true},
+        {"A id000 neutral", {{"identity000", 1.0}}, 11, Coverage::front, 1.0, false},
+        {"B id001 smile", {{"identity001", 0.8}, {"mouthSmile_L", 0.7}, {"mouthSmile_R", 0.7}}, 12, Coverage::ear_to_ear,
+         1.5, false},
+        {"C id002 jaw+brows", {{"identity002", 1.0}, {"jawOpen", 0.3}, {"browInnerUp_L", 0.6}, {"browInnerUp_R", 0.6}}, 13,
+         Coverage::front, 2.0, false},
+        {"D mix, L eye shut", {{"identity000", -0.5}, {"identity002", 0.6}, {"eyeBlink_L", 1.0}}, 14, Coverage::front,
+         1.0, false},
+        {"S 200k-tri (A, 0.85 mm)", {{"identity000", 1.0}}, 15, Coverage::front, 0.85, false},
+        {"P 100k points (B)", {{"identity001", 0.8}, {"mouthSmile_L", 0.7}, {"mouthSmile_R", 0.7}}, 16,
+         Coverage::ear_to_ear, 1.5, true},
     };
 
     const Eigen::MatrixXd neutral = kCm * ict.neutral.topRows(kSkinVertices);
@@ -808,12 +667,14 @@ int main(int argc, char** argv) {
         head_recon::save_landmarks(stem + "_landmarks.json", landmarks);
       }
 
-      std::printf("%s: %s %lld vertices%s, %d holes punched, scale %.3f; %lld holes filled, "
+      std::printf("%s: %s %lld vertices%s (%s rig, %.2f mm edges; simulated in %.2f s, remeshing %.2f s), "
+                  "%d holes punched, scale %.3f; %lld holes filled, "
                   "non-rigid fit matched %lld (rejected: boundary %lld, normal %lld, far %lld), "
                   "fine fit moved %lld (no hit %lld, too far %lld)\n  seconds:",
                   c.name.c_str(), c.point_cloud ? "point cloud" : "mesh", static_cast<long long>(row.scan_vertices),
-                  c.point_cloud ? "" : (" / " + std::to_string(row.scan_triangles) + " triangles").c_str(), s.holes,
-                  s.transform.scale, static_cast<long long>(r.holes_filled), static_cast<long long>(r.nonrigid_matched),
+                  c.point_cloud ? "" : (" / " + std::to_string(row.scan_triangles) + " triangles").c_str(),
+                  c.coverage == Coverage::front ? "front" : "ear-to-ear", c.edge_mm, s.simulation_seconds,
+                  s.remesh_seconds, s.holes, s.transform.scale, static_cast<long long>(r.holes_filled), static_cast<long long>(r.nonrigid_matched),
                   static_cast<long long>(r.nonrigid_rejected_boundary), static_cast<long long>(r.nonrigid_rejected_normal),
                   static_cast<long long>(r.nonrigid_rejected_far), static_cast<long long>(r.fine_fit_moved),
                   static_cast<long long>(r.fine_fit_no_hit), static_cast<long long>(r.fine_fit_too_far));
