@@ -1,22 +1,28 @@
-"""Ground-truth cases: complete heads cut into scans the way scanners give them.
+"""Ground-truth cases: complete heads scanned by the project's scan simulator.
 
 A case holds a scan (mesh or point cloud) in an unknown frame and units, its iBUG-68
 landmarks with placement noise, and the untouched head ("truth") in millimetres in the
 head's own frame (y up, face +z, subject's left +x) with the similarity that maps that
-frame into the scan's. Sources:
+frame into the scan's. Every scan is made by the native core's simulate_scan
+(native/include/head_recon/scan_simulation.h, the one benchmarks/bench_fit.cpp uses): a
+rig of sensors 500 mm away sees what it meets unoccluded at less than 80 degrees from the
+normal, crop planes bound it (front only to ear to ear with the neck), the largest
+manifold piece is re-tessellated to its own edge length, holed, given noise along the
+normals and, for a cloud, sampled.
 
-- the ICT Face Model (../shared/bench/ict-facekit): identities and expressions blended
-  as neutral + sum w (shape - neutral), skin vertices 0..11247, centimetres;
+Sources:
+
+- the ICT Face Model (../shared/bench/ict-facekit): people from its 13 identity modes and
+  expressions from its 33 shapes, blended as neutral + sum w (shape - neutral) on the skin
+  vertices 0..11247, centimetres to mm. ict_specs draws the set from a seed: 14 people,
+  each in 2-4 expressions (one neutral), split by identity into a "tune" half (modes
+  identity000-002, 010-012) and a "held" half (identity013-019);
+- a synthetic subject that needs no benchmark data: the generic head deformed into
+  another face (samples/make_sample.py's another_person);
 - the Lee Perry-Smith head (../shared/bench/lee-perry-smith), metres, whose 68 iBUG
   points are annotated by transfer from the ICT neutral head (annotate_lee_perry_smith);
-- a synthetic subject that needs no benchmark data: the generic head deformed into
-  another face (samples/make_sample.py's another_person), scanned as a front range
-  image so the scan has its own tessellation.
+  only when named.
 
-Every scan is front-only (a plane behind the jaw line, a cut under the chin, no ears,
-only what a scanner in front or below the sides sees),
-has holes at both eyes, both nostrils and under the chin, 0.1 mm of noise along the
-normals and a random similarity (any rotation, scale 0.8-1.25, translation up to 300 mm).
 No bpy here: NumPy and the native core only.
 """
 import dataclasses
@@ -27,8 +33,22 @@ import sys
 import numpy as np
 
 ICT_SKIN_VERTICES = 11248
-ICT_SHAPES = ("identity000", "identity001", "identity002", "jawOpen", "mouthSmile_L", "mouthSmile_R",
-              "eyeBlink_L", "eyeBlink_R", "browInnerUp_L", "browInnerUp_R")
+TUNE_IDENTITIES = ("identity000", "identity001", "identity002", "identity010", "identity011", "identity012")
+HELD_IDENTITIES = ("identity013", "identity014", "identity015", "identity016", "identity017", "identity018",
+                   "identity019")
+ICT_EXPRESSIONS = (
+    "browInnerUp_L", "browInnerUp_R", "cheekSquint_L", "cheekSquint_R", "eyeBlink_L", "eyeBlink_R", "jawForward",
+    "jawLeft", "jawOpen", "jawRight", "mouthClose", "mouthDimple_L", "mouthDimple_R", "mouthFrown_L", "mouthFrown_R",
+    "mouthLeft", "mouthLowerDown_L", "mouthLowerDown_R", "mouthPress_L", "mouthPress_R", "mouthPucker",
+    "mouthRight", "mouthRollLower", "mouthRollUpper", "mouthShrugLower", "mouthShrugUpper", "mouthSmile_L",
+    "mouthSmile_R", "mouthUpperUp_L", "mouthUpperUp_R", "noseSneer_L", "noseSneer_R")
+# Shapes an expression draws from; the eyes are drawn on their own (open, one or both shut).
+EXPRESSION_POOL = tuple(n for n in ICT_EXPRESSIONS if not n.startswith("eyeBlink"))
+EXCLUSIVE = ({"jawLeft", "jawRight"}, {"mouthLeft", "mouthRight"})  # one of each pair at most
+SET_SEED = 2024
+PEOPLE_PER_HALF = 7
+EXPRESSION_COUNTS = (2, 2, 3, 3, 3, 4, 4)  # per person of a half (shuffled): 21 cases a half
+SENSOR_DISTANCE_MM = 500.0
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
@@ -47,13 +67,28 @@ class Similarity:
 
 
 @dataclasses.dataclass
+class ScanSpec:
+    """How one case is scanned (mm, head frame). coverage: a key of COVERAGES; eyes: which
+    eyes are open ("open", "shut", "left_shut", "right_shut": the subject's left or right);
+    chin_hole: a hole under the chin; dropouts: (count, seed) of random drop-outs."""
+    coverage: str = "front"
+    edge_mm: float = 1.0
+    noise_mm: float = 0.1
+    cloud_points: int = 0
+    landmark_noise_mm: float = 1.0  # RMS distance of a landmark from its truth
+    eyes: str = "open"
+    chin_hole: bool = True
+    dropouts: int = 0
+
+
+@dataclasses.dataclass
 class Case:
     """One validation case (see the module doc). Distances are measured in the head frame."""
     name: str
     description: str
     scan_V: np.ndarray             # #S by 3, scan frame
-    scan_F: np.ndarray             # #F by 3/4 (-1 pads), empty (0 by 3) for a point cloud
-    scan_N: np.ndarray             # #S by 3 normals or 0 by 3
+    scan_F: np.ndarray             # #F by 3 triangles, empty (0 by 3) for a point cloud
+    scan_N: np.ndarray             # #S by 3 normals (scan frame) or 0 by 3
     truth_V: np.ndarray            # #T by 3, head frame, mm
     truth_F: np.ndarray            # truth faces
     region: np.ndarray             # truth vertex ids the scan covers (before the holes)
@@ -61,8 +96,12 @@ class Case:
     truth_landmarks: np.ndarray    # 68 by 3 iBUG-68 points of the truth, head frame, mm
     to_scan: Similarity            # head frame (mm) -> scan frame
     holes: int = 0
-    drift_group: str = ""          # cases of one subject whose truths share a topology
-    drift_reference: bool = False  # the group's neutral case
+    drift_group: str = ""          # cases of one person whose truths share a topology
+    drift_reference: bool = False  # the person's neutral case
+    half: str = ""                 # "tune", "held" or "" (outside the split)
+    spec: ScanSpec = dataclasses.field(default_factory=ScanSpec)
+    simulation_seconds: float = 0.0
+    remesh_seconds: float = 0.0
 
     @property
     def is_point_cloud(self):
@@ -79,201 +118,115 @@ def random_similarity(rng):
     return Similarity(float(0.8 * (1.25 / 0.8) ** rng.uniform()), R, rng.uniform(-300, 300, size=3))
 
 
-def face_corners(F):
-    """Corner count of every face of a #F by 3/4 array (-1 pads triangles)."""
-    return (np.asarray(F) >= 0).sum(axis=1)
-
-
-def face_edges(F):
-    """Undirected edges (#E by 2, sorted pairs, with repeats) of a padded face array."""
-    F = np.asarray(F)
-    n = face_corners(F)
-    edges = []
-    for k in range(F.shape[1]):
-        a = F[:, k]
-        b = np.where(k + 1 < n, F[:, (k + 1) % F.shape[1]], F[:, 0])
-        ok = k < n
-        edges.append(np.column_stack([a[ok], b[ok]]))
-    e = np.vstack(edges)
-    return np.sort(e, axis=1)
-
-
-def faces_inside(F, keep):
-    """Faces whose every corner is kept (keep: #V bool)."""
-    F = np.asarray(F)
-    corner_kept = np.where(F >= 0, keep[np.maximum(F, 0)], True)
-    return F[corner_kept.all(axis=1)]
-
-
-def manifold_piece(F, n_vertices):
-    """Drops faces at bow-tie vertices (more than two boundary edges) until none is left,
-    then keeps the largest connected piece."""
-    F = np.asarray(F)
-    while len(F):
-        e = face_edges(F)
-        uniq, count = np.unique(e, axis=0, return_counts=True)
-        boundary = uniq[count == 1]
-        per_vertex = np.bincount(boundary.ravel(), minlength=n_vertices)
-        bad = per_vertex > 2
-        ok = ~np.where(F >= 0, bad[np.maximum(F, 0)], False).any(axis=1)
-        if ok.all():
-            break
-        F = F[ok]
-    return largest_piece(F, n_vertices)
-
-
-def largest_piece(F, n_vertices):
-    """The faces of the largest vertex-connected piece."""
-    if len(F) == 0:
-        return F
-    label = np.arange(n_vertices)
-    e = face_edges(F)
-    while True:
-        low = np.minimum(label[e[:, 0]], label[e[:, 1]])
-        before = label.copy()
-        np.minimum.at(label, e[:, 0], low)
-        np.minimum.at(label, e[:, 1], low)
-        label = label[label]
-        if np.array_equal(label, before):
-            break
-    face_label = label[F[:, 0]]
-    values, counts = np.unique(face_label, return_counts=True)
-    return F[face_label == values[np.argmax(counts)]]
-
-
-def compact(V, F):
-    """Drops unused vertices: (V, F) with the faces renumbered, and old -> new ids (-1)."""
-    used = np.unique(F[F >= 0])
-    new_id = -np.ones(len(V), dtype=np.int64)
-    new_id[used] = np.arange(len(used))
-    F2 = np.where(F >= 0, new_id[np.maximum(F, 0)], -1).astype(np.int32)
-    return V[used].copy(), F2, new_id
-
-
 def named(points68, template):
     """68 by 3 iBUG points -> {template point name: position} (template.ibug68 names)."""
     return {template.ibug68[i]: points68[i] for i in range(68) if i in template.ibug68}
 
 
-def standard_holes(lm):
-    """Hole centres and radii (mm, head frame) from named landmarks: both eyes, both
-    nostrils and under the chin. A scanner loses the eyes (glossy), the nostrils (no line
-    of sight) and the underside of the chin (seen at a grazing angle)."""
+# --- the scanner ------------------------------------------------------------------------
+
+# Coverage presets: (rig, mm behind the iBUG 0/16 jaw points, mm under the chin). "front":
+# the face, the ears left out by the plane; "front_wide": the cheeks back to the ears as the
+# five-view rig sees them; "ear_to_ear": the wide rig, the ears and the upper neck.
+COVERAGES = {"front": ("front", 15.0, 15.0), "front_wide": ("front", 40.0, 30.0),
+             "ear_to_ear": ("ear_to_ear", 75.0, 45.0)}
+
+
+def standard_holes(lm, eyes="open", chin=True):
+    """Hole centres and radii (mm, head frame) from named landmarks: each open eye (glossy:
+    radius 0.3 x its corner-to-corner width), both nostrils (no line of sight) and, if
+    chin, under the chin (seen at a grazing angle). A shut eye is skin and keeps no hole."""
     holes = []
     for side in ("left", "right"):
+        if eyes == "shut" or eyes == side + "_shut":
+            continue
         eye = 0.5 * (lm["eye_outer_corner_" + side] + lm["eye_inner_corner_" + side])
         width = np.linalg.norm(lm["eye_outer_corner_" + side] - lm["eye_inner_corner_" + side])
         holes.append((eye, 0.3 * width))
+    for side in ("left", "right"):
         nostril = (0.5 * (lm["nose_wing_" + side] + lm["subnasale"]) + np.array([0.0, 0.0, -3.0]))
         holes.append((nostril, 3.5))
-    chin_height = np.linalg.norm(lm["chin"] - lm["subnasale"])
-    holes.append((lm["chin"] + np.array([0.0, -0.12, -0.45]) * chin_height, 0.25 * chin_height))
+    if chin:
+        chin_height = np.linalg.norm(lm["chin"] - lm["subnasale"])
+        holes.append((lm["chin"] + np.array([0.0, -0.12, -0.45]) * chin_height, 0.25 * chin_height))
     return holes
 
 
-def punch_holes(V, keep, holes):
-    """Removes the vertices within each hole's radius of the kept vertex nearest its centre."""
-    inside = keep.copy()
-    kept = np.flatnonzero(keep)
-    for centre, radius in holes:
-        c = V[kept[np.argmin(np.linalg.norm(V[kept] - centre, axis=1))]]
-        inside &= np.linalg.norm(V - c, axis=1) >= radius
-    return inside
+def dropout_holes(V, normals, lm, count, rng):
+    """count drop-outs (a scanner's missing patches): 2-6 mm radius, centred on random truth
+    vertices facing the front (normal z > 0.5) between the chin and the brows' height plus
+    40 mm."""
+    if count <= 0:
+        return []
+    top = 0.5 * (lm["brow_middle_left"][1] + lm["brow_middle_right"][1]) + 40.0
+    ok = np.flatnonzero((normals[:, 2] > 0.5) & (V[:, 1] > lm["chin"][1]) & (V[:, 1] < top))
+    picks = rng.choice(ok, size=count, replace=False)
+    return [(V[i].copy(), float(rng.uniform(2.0, 6.0))) for i in picks]
 
 
-SCANNER_VIEWS = ((0.0, 0.0, 1.0), (0.45, -0.35, 0.82), (-0.45, -0.35, 0.82))
+def simulation_options(core, lm, spec, holes, seed):
+    """ScanSimulationOptions (mm) of a spec: the coverage's rig 500 mm from between the
+    nasion and the lower lip, its crop planes, the holes, the spec's tessellation (below
+    1.5 mm: remeshed at twice the edge and refined by one Loop level), noise and cloud."""
+    rig, behind, under = COVERAGES[spec.coverage]
+    o = core.ScanSimulationOptions()
+    o.sensor_directions = core.scan_rig(getattr(core.ScanRig, rig))
+    o.rig_centre = 0.5 * (lm["nasion"] + lm["lower_lip_center"])
+    o.sensor_distance = SENSOR_DISTANCE_MM
+    jaw_z = 0.5 * (lm["jaw_contour_1_right"][2] + lm["jaw_contour_1_left"][2])
+    o.crop_points = np.array([[0.0, 0.0, jaw_z - behind], [0.0, lm["chin"][1] - under, 0.0]])
+    o.crop_normals = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0]])
+    o.hole_centres = np.array([c for c, _ in holes], dtype=float).reshape(-1, 3)
+    o.hole_radii = np.array([r for _, r in holes], dtype=float)
+    o.edge_length = spec.edge_mm
+    o.refine_levels = 1 if 0 < spec.edge_mm < 1.5 else 0
+    o.noise = spec.noise_mm
+    o.cloud_points = spec.cloud_points
+    o.seed = int(seed)
+    return o
 
 
-MAX_INCIDENCE_DEG = 80.0
-
-
-def visible(core, V, F, views=SCANNER_VIEWS, offset=0.05, max_incidence_deg=MAX_INCIDENCE_DEG):
-    """#V bool: vertices that a scanner looking from one of the view directions (unit,
-    towards the scanner; front and two from below the sides) sees: the ray towards it
-    leaves the surface unhit, and the surface faces it at less than max_incidence_deg from
-    its normal (a sensor captures no surface seen edge-on). Drops what no scanner sees: the
-    inside of the nostrils, of the mouth (the inner lips, seen only through the slit at a
-    grazing angle) and of the eye sockets."""
-    surface = core.ScanSurface(V, F)
-    normals = np.asarray(core.vertex_normals(V, F))
-    min_cos = np.cos(np.radians(max_incidence_deg))
-    seen = np.zeros(len(V), dtype=bool)
-    for view in views:
-        u = np.asarray(view, dtype=float) / np.linalg.norm(view)
-        d = np.tile(u, (len(V), 1))
-        seen |= ~np.asarray(surface.cast_rays(V + offset * d, d).hit) & (normals @ u > min_cos)
-    return seen
-
-
-def front_scan(core, V, F, lm, extra_removed=None, behind_jaw=30.0, below_chin=20.0):
-    """Front-only scan faces of a complete head (mm, head frame): vertices in front of a
-    plane behind_jaw mm behind the iBUG 0/16 jaw points, above a cut below_chin mm under
-    the chin, minus extra_removed (ears). Returns (faces before holes, faces with the
-    standard holes, hole count)."""
-    z_cut = 0.5 * (lm["jaw_contour_1_right"][2] + lm["jaw_contour_1_left"][2]) - behind_jaw
-    y_cut = lm["chin"][1] - below_chin
-    keep = (V[:, 2] > z_cut) & (V[:, 1] > y_cut)
-    if extra_removed is not None:
-        keep &= ~extra_removed
-    keep &= visible(core, V, F)
-    whole = manifold_piece(faces_inside(F, keep), len(V))
-    on_scan = np.zeros(len(V), dtype=bool)
-    on_scan[whole[whole >= 0]] = True
-    holes = standard_holes(lm)
-    holed = manifold_piece(faces_inside(whole, punch_holes(V, on_scan, holes)), len(V))
-    return whole, holed, len(holes)
-
-
-def normal_noise(core, V, F, sigma, rng):
-    """V moved by N(0, sigma) along the vertex normals."""
-    N = np.asarray(core.vertex_normals(V, F))
-    return V + sigma * rng.normal(size=(len(V), 1)) * N
-
-
-def point_cloud(core, V, F, count, seed):
-    """count points uniform by area on the mesh, with the normals of their faces (what a
-    scanner's point output carries)."""
-    mesh = core.Mesh(V, F)
-    P = np.asarray(core.sample_surface(mesh, count, seed))
-    surface = core.ScanSurface(V, F)
-    cp = surface.closest_points(P)
-    T = np.asarray(surface.triangles)[cp.triangles]
-    a, b, c = V[T[:, 0]], V[T[:, 1]], V[T[:, 2]]
-    N = np.cross(b - a, c - a)
-    return P, N / np.linalg.norm(N, axis=1, keepdims=True)
-
-
-def finish_case(core, name, description, V, F, whole, holed, n_holes, truth68, seed,
-                cloud_points=0, landmark_noise=0.5, drift_group="", drift_reference=False):
-    """Noise, optional point cloud, the random similarity and noisy landmarks."""
+def scan_case(core, template, name, description, V, F, truth68, spec, seed, drift_group="", drift_reference=False,
+              half=""):
+    """One case: the head (V, F; mm, head frame) scanned per spec, a random similarity and
+    the 68 landmarks with placement noise (RMS spec.landmark_noise_mm). Deterministic in
+    seed."""
     rng = np.random.default_rng(seed)
-    scan_V, scan_F, _ = compact(V, holed)
-    scan_V = normal_noise(core, scan_V, scan_F, 0.1, rng)
-    scan_N = np.zeros((0, 3))
-    if cloud_points:
-        scan_V, scan_N = point_cloud(core, scan_V, scan_F, cloud_points, seed)
-        scan_F = np.zeros((0, 3), dtype=np.int32)
+    lm = named(truth68, template)
+    normals = np.asarray(core.vertex_normals(V, F))
+    holes = standard_holes(lm, spec.eyes, spec.chin_hole) + dropout_holes(V, normals, lm, spec.dropouts, rng)
+    simulated = core.simulate_scan(V, F, simulation_options(core, lm, spec, holes, rng.integers(1 << 31)))
+    scan = simulated.scan
     to_scan = random_similarity(rng)
-    region = np.unique(whole[whole >= 0])
-    noisy = truth68 + rng.normal(scale=landmark_noise, size=truth68.shape)
+    noisy = truth68 + rng.normal(scale=spec.landmark_noise_mm / np.sqrt(3.0), size=truth68.shape)
+    scan_N = np.asarray(scan.N)
     return Case(name=name, description=description,
-                scan_V=to_scan.apply(scan_V), scan_F=scan_F.astype(np.int32),
-                scan_N=scan_N @ to_scan.rotation.T if len(scan_N) else scan_N,
-                truth_V=V, truth_F=F, region=region, landmarks=to_scan.apply(noisy),
-                truth_landmarks=truth68, to_scan=to_scan, holes=n_holes,
-                drift_group=drift_group, drift_reference=drift_reference)
+                scan_V=to_scan.apply(np.asarray(scan.V)), scan_F=np.asarray(scan.F, dtype=np.int32),
+                scan_N=scan_N @ to_scan.rotation.T if len(scan_N) else np.zeros((0, 3)),
+                truth_V=V, truth_F=F, region=np.asarray(simulated.covered), landmarks=to_scan.apply(noisy),
+                truth_landmarks=truth68, to_scan=to_scan, holes=int(simulated.holes_punched),
+                drift_group=drift_group, drift_reference=drift_reference, half=half, spec=spec,
+                simulation_seconds=float(simulated.seconds), remesh_seconds=float(simulated.remesh_seconds))
+
+
+def describe_spec(spec):
+    what = "%s, %.2g mm edges, %.2g mm noise, landmarks %.2g mm RMS" % (
+        spec.coverage.replace("_", "-"), spec.edge_mm, spec.noise_mm, spec.landmark_noise_mm)
+    if spec.eyes != "open":
+        what += ", " + spec.eyes.replace("_", " ")
+    return what + (", %dk-point cloud" % (spec.cloud_points // 1000) if spec.cloud_points else ", mesh")
 
 
 # --- ICT Face Model ------------------------------------------------------------------
 
 class Ict:
-    """The ICT Face Model's skin: neutral and shapes (mm), faces, iBUG-68 ids, ear mask."""
+    """The ICT Face Model's skin: neutral and every shape (mm), faces, iBUG-68 ids."""
 
     def __init__(self, core, directory):
         neutral = core.load_mesh(os.path.join(directory, "generic_neutral_mesh.obj"))
         self.neutral = np.asarray(neutral.V)[:ICT_SKIN_VERTICES] * 10.0
         self.shapes = {}
-        for name in ICT_SHAPES:
+        for name in TUNE_IDENTITIES + HELD_IDENTITIES + ICT_EXPRESSIONS:
             V = np.asarray(core.load_mesh(os.path.join(directory, name + ".obj")).V)
             if V.shape[0] != neutral.V.shape[0]:
                 raise ValueError("ICT %s: vertex count differs from the neutral mesh" % name)
@@ -285,9 +238,6 @@ class Ict:
         if len(ids) != 68:
             raise ValueError("ICT vertex_indices.json: idx_to_landmark_verts is not 68 ids")
         self.ibug = np.array(ids, dtype=np.int64)
-        x, y, z = np.abs(self.neutral[:, 0]), self.neutral[:, 1], self.neutral[:, 2]
-        # The ears: sheets standing out of the side of the head around the ear canal.
-        self.ears = (x > 70) & (y > -50) & (y < 38) & (z > -45) & (z < 18)
 
     def blend(self, weights):
         V = self.neutral.copy()
@@ -296,33 +246,96 @@ class Ict:
         return V
 
 
-ICT_CASES = (
-    # name, weights, seed, point cloud, drift group/reference
-    ("ict_id000_neutral", {"identity000": 1.0}, 11, 0, "id000", True),
-    ("ict_id000_smile", {"identity000": 1.0, "mouthSmile_L": 0.8, "mouthSmile_R": 0.8}, 12, 0, "id000", False),
-    ("ict_id000_jaw_open", {"identity000": 1.0, "jawOpen": 0.4, "browInnerUp_L": 0.5, "browInnerUp_R": 0.5},
-     13, 0, "id000", False),
-    ("ict_id001_smile", {"identity001": 0.8, "mouthSmile_L": 0.7, "mouthSmile_R": 0.7}, 14, 0, "", False),
-    ("ict_id002_blink", {"identity002": 1.0, "eyeBlink_L": 1.0}, 15, 0, "", False),
-    ("ict_mix_cloud", {"identity000": -0.5, "identity002": 0.6, "mouthSmile_L": 0.5}, 16, 100000, "", False),
-)
+@dataclasses.dataclass
+class IctSpec:
+    """One ICT case of the set: who (identity weights), which expression, how scanned."""
+    name: str
+    half: str
+    person: str
+    identity: dict
+    expression: dict  # shape -> weight, eyeBlink_L/R included
+    scan: ScanSpec
+    seed: int
+    reference: bool
 
 
-def ict_cases(core, template, bench, names=None, landmark_noise=0.5):
-    directory = os.path.join(bench, "ict-facekit")
-    ict = Ict(core, directory)
-    cases = []
-    for name, weights, seed, cloud, group, reference in ICT_CASES:
-        if names and name not in names:
+def _expression(rng):
+    """2-5 shapes of EXPRESSION_POOL at weights 0.3-1 (jawOpen at 1.0 in about a third;
+    mouthClose only with jawOpen, at most its weight; one of each EXCLUSIVE pair)."""
+    count = int(rng.integers(2, 6))
+    chosen = []
+    for name in rng.permutation(EXPRESSION_POOL):
+        if len(chosen) == count:
+            break
+        if any(name in pair and pair & set(chosen) for pair in EXCLUSIVE) or name == "mouthClose":
             continue
-        V = ict.blend(weights)
-        truth68 = V[ict.ibug]
-        whole, holed, n = front_scan(core, V, ict.F, named(truth68, template), ict.ears)
-        what = "ICT " + " + ".join("%g %s" % (w, k) for k, w in weights.items())
-        what += ", %dk-point cloud" % (cloud // 1000) if cloud else ", mesh"
-        cases.append(finish_case(core, name, what, V, ict.F, whole, holed, n, truth68, seed,
-                                 cloud, landmark_noise, group, reference))
-    return cases
+        chosen.append(str(name))
+    weights = {n: round(float(rng.uniform(0.3, 1.0)), 2) for n in chosen}
+    if rng.uniform() < 0.35:
+        weights["jawOpen"] = 1.0
+    if "jawOpen" in weights and rng.uniform() < 0.4:
+        weights["mouthClose"] = round(float(rng.uniform(0.2, weights["jawOpen"])), 2)
+    return weights
+
+
+def _scan_spec(rng, reference):
+    coverage = str(rng.choice(list(COVERAGES), p=[0.35, 0.3, 0.35]))
+    cloud = int(rng.choice([60000, 100000, 100000, 150000])) if rng.uniform() < 0.3 else 0
+    # Meshes 0.5-3 mm (log-uniform); a cloud samples a 1.5-3 mm surface (its points, not its edges, matter).
+    edge = float(np.exp(rng.uniform(np.log(1.5 if cloud else 0.5), np.log(3.0))))
+    eyes = "open" if reference else str(rng.choice(["open", "shut", "left_shut", "right_shut"],
+                                                   p=[0.55, 0.25, 0.1, 0.1]))
+    return ScanSpec(coverage=coverage, edge_mm=round(edge, 2), noise_mm=round(float(rng.uniform(0.1, 0.3)), 2),
+                    cloud_points=cloud, landmark_noise_mm=round(float(rng.uniform(1.0, 2.0)), 2), eyes=eyes,
+                    chin_hole=bool(rng.uniform() < 0.5), dropouts=int(rng.integers(0, 4)))
+
+
+def ict_specs(seed=SET_SEED):
+    """The ICT set, drawn from seed: per half, PEOPLE_PER_HALF people, each 2-4 identity
+    modes of the half's pool at weights -2..2, in EXPRESSION_COUNTS expressions (shuffled),
+    the first neutral (the drift reference, eyes open); every case's scan drawn by
+    _scan_spec. The same list for the same seed."""
+    specs = []
+    for h, (half, pool) in enumerate((("tune", TUNE_IDENTITIES), ("held", HELD_IDENTITIES))):
+        people = np.random.default_rng([seed, h])
+        for p, n_expressions in enumerate(people.permutation(EXPRESSION_COUNTS)):
+            rng = np.random.default_rng([seed, h, p])
+            modes = rng.choice(pool, size=int(rng.integers(2, 5)), replace=False)
+            identity = {str(m): round(float(rng.uniform(-2.0, 2.0)), 2) for m in modes}
+            person = "%s%02d" % (half, p)
+            for e in range(int(n_expressions)):
+                reference = e == 0
+                expression = {} if reference else _expression(rng)
+                scan = _scan_spec(rng, reference)
+                if scan.eyes in ("shut", "left_shut"):
+                    expression["eyeBlink_L"] = 1.0
+                if scan.eyes in ("shut", "right_shut"):
+                    expression["eyeBlink_R"] = 1.0
+                specs.append(IctSpec(name=person + ("_neutral" if reference else "_e%d" % e), half=half,
+                                     person=person, identity=identity, expression=expression, scan=scan,
+                                     seed=int(rng.integers(1 << 31)), reference=reference))
+    return specs
+
+
+def _weights_text(weights):
+    return " ".join("%+g %s" % (w, k) for k, w in weights.items())
+
+
+def ict_cases(core, template, bench, names=None, halves=("tune", "held"), seed=SET_SEED, landmark_noise=None):
+    """The ICT set (ict_specs) as cases, one at a time (a generator: the scans are large),
+    restricted to the halves and, when given, the names. landmark_noise (mm RMS) replaces
+    every case's drawn placement noise."""
+    specs = [s for s in ict_specs(seed) if s.half in halves and (not names or s.name in names)]
+    if not specs:
+        return
+    ict = Ict(core, os.path.join(bench, "ict-facekit"))
+    for s in specs:
+        scan = s.scan if landmark_noise is None else dataclasses.replace(s.scan, landmark_noise_mm=landmark_noise)
+        V = ict.blend({**s.identity, **s.expression})
+        what = "ICT %s; %s; %s" % (_weights_text(s.identity), _weights_text(s.expression) or "neutral",
+                                   describe_spec(scan))
+        yield scan_case(core, template, s.name, what, V, ict.F, V[ict.ibug], scan, s.seed, s.person, s.reference,
+                        s.half)
 
 
 # --- Lee Perry-Smith -----------------------------------------------------------------
@@ -346,13 +359,19 @@ def annotate_lee_perry_smith(core, template, ict, V, F, trimesh):
     start = np.eye(4)
     start[:3, :3] *= scale
     start[:3, 3] = dst_tip - scale * src_tip
+    # ICT's front face at its own tessellation: what the whole sphere of directions in front sees.
     lm = named(src[ict.ibug], template)
-    z_cut = 0.5 * (lm["jaw_contour_1_right"][2] + lm["jaw_contour_1_left"][2]) - 15.0
-    keep = (src[:, 2] > z_cut) & (src[:, 1] > lm["chin"][1] - 10) & ~ict.ears
-    front = largest_piece(faces_inside(ict.F, keep), len(src))
-    fV, fF, new_id = compact(src, front)
+    o = core.ScanSimulationOptions(max_incidence_deg=90.0)
+    jaw_z = 0.5 * (lm["jaw_contour_1_right"][2] + lm["jaw_contour_1_left"][2])
+    o.crop_points = np.array([[0.0, 0.0, jaw_z - 15.0], [0.0, lm["chin"][1] - 10.0, 0.0]])
+    o.crop_normals = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0]])
+    front = core.simulate_scan(src, ict.F, o)
+    covered = np.asarray(front.covered)
+    new_id = -np.ones(len(src), dtype=np.int64)
+    new_id[covered] = np.arange(len(covered))
     if (new_id[ict.ibug] < 0).any():
         raise RuntimeError("annotate_lee_perry_smith: an ICT landmark fell outside the front face")
+    fV, fF = np.asarray(front.scan.V), np.asarray(front.scan.F)
     target = trimesh.Trimesh(V, np.asarray(core.triangulate(F)), process=False)
     matrix, _, _ = trimesh.registration.icp(fV, target, initial=start, threshold=1e-6, max_iterations=60,
                                             reflection=False, scale=True)
@@ -363,7 +382,10 @@ def annotate_lee_perry_smith(core, template, ict, V, F, trimesh):
     return np.asarray(core.ScanSurface(V, F).closest_points(carried).points)
 
 
-def lee_perry_smith_case(core, template, bench, cache_dir, trimesh, landmark_noise=0.5):
+LEE_PERRY_SMITH_SPEC = ScanSpec(coverage="front", edge_mm=1.0, noise_mm=0.1, landmark_noise_mm=1.0)
+
+
+def lee_perry_smith_case(core, template, bench, cache_dir, trimesh, landmark_noise=None):
     """The Lee Perry-Smith head (metres -> mm) as a case; its 68 points from
     annotate_lee_perry_smith, cached as lee_perry_smith_ibug68.json in cache_dir."""
     mesh = core.load_mesh(os.path.join(bench, "lee-perry-smith", "LeePerrySmith.obj"))
@@ -382,46 +404,27 @@ def lee_perry_smith_case(core, template, bench, cache_dir, trimesh, landmark_noi
             json.dump({"format": "head_recon.ibug68_annotation", "units": "mm",
                        "method": "transfer from the ICT neutral head (validation/ground_truth.py "
                                  "annotate_lee_perry_smith)", "points": truth68.tolist()}, fh, indent=1)
-    lm = named(truth68, template)
-    jaw_x = max(abs(lm["jaw_contour_1_right"][0]), abs(lm["jaw_contour_1_left"][0]))
-    ears = (np.abs(V[:, 0]) > jaw_x + 4.0) & (V[:, 1] > lm["chin"][1]) & \
-           (V[:, 1] < lm["brow_middle_left"][1])
-    whole, holed, n = front_scan(core, V, F, lm, ears, behind_jaw=15.0)
-    return finish_case(core, "lee_perry_smith", "Lee Perry-Smith head scan (eyes closed), mesh",
-                       V, F, whole, holed, n, truth68, 21, 0, landmark_noise)
+    spec = LEE_PERRY_SMITH_SPEC if landmark_noise is None else dataclasses.replace(
+        LEE_PERRY_SMITH_SPEC, landmark_noise_mm=landmark_noise)
+    return scan_case(core, template, "lee_perry_smith", "Lee Perry-Smith head scan (eyes closed); " +
+                     describe_spec(spec), V, F, truth68, spec, 21)
 
 
 # --- synthetic subject (no benchmark data) --------------------------------------------
 
-def range_scan(core, V, F, spacing=1.2, max_jump=4.0):
-    """A front range image of a surface (mm): rays along -z on a regular grid, every grid
-    square with four hits split into two triangles unless its depths jump by more than
-    max_jump. Returns (points, triangles)."""
-    lo, hi = V.min(axis=0), V.max(axis=0)
-    xs = np.arange(lo[0], hi[0], spacing)
-    ys = np.arange(lo[1], hi[1], spacing)
-    gx, gy = np.meshgrid(xs, ys)
-    origins = np.column_stack([gx.ravel(), gy.ravel(), np.full(gx.size, hi[2] + 10.0)])
-    hits = core.ScanSurface(V, F).cast_rays(origins, np.tile([0.0, 0.0, -1.0], (gx.size, 1)))
-    hit = np.asarray(hits.hit).reshape(gx.shape)
-    z = np.asarray(hits.points)[:, 2].reshape(gx.shape)
-    ids = -np.ones(gx.shape, dtype=np.int64)
-    ids[hit] = np.arange(hit.sum())
-    corner = lambda a, b, arr: arr[a:arr.shape[0] - 1 + a, b:arr.shape[1] - 1 + b]
-    faces = []
-    for tri in (((0, 0), (1, 1), (0, 1)), ((0, 0), (1, 0), (1, 1))):
-        i = [corner(a, b, ids) for a, b in tri]
-        d = [corner(a, b, z) for a, b in tri]
-        ok = (i[0] >= 0) & (i[1] >= 0) & (i[2] >= 0)
-        ok &= np.maximum(np.maximum(d[0], d[1]), d[2]) - np.minimum(np.minimum(d[0], d[1]), d[2]) < max_jump
-        faces.append(np.column_stack([i[0][ok], i[1][ok], i[2][ok]]))
-    return np.asarray(hits.points)[np.asarray(hits.hit)], np.vstack(faces).astype(np.int32)
+# The CI subject: front coverage at its own 1.2 mm tessellation, 0.1 mm noise, every
+# standard hole, 0.5 mm per axis of landmark placement noise (0.87 mm RMS); the cloud
+# variant sees it ear to ear as 100k points.
+SYNTHETIC_CASES = {
+    "synthetic_subject": ScanSpec(coverage="front", edge_mm=1.2, noise_mm=0.1, landmark_noise_mm=0.5 * np.sqrt(3.0)),
+    "synthetic_cloud": ScanSpec(coverage="ear_to_ear", edge_mm=2.0, noise_mm=0.1, cloud_points=100000,
+                                landmark_noise_mm=0.5 * np.sqrt(3.0)),
+}
 
 
-def synthetic_case(core, template, seed=31, landmark_noise=0.5):
-    """The generic head deformed into another face (samples/make_sample.py), in mm; its
-    scan is a front range image (1.2 mm grid) with the standard holes, cut under the
-    chin, so the scan's tessellation is its own. The truth keeps the generic's topology."""
+def synthetic_head(template):
+    """The generic head deformed into another face (samples/make_sample.py), in mm, with its
+    68 iBUG points (the template's point vertices). Returns (V, F, truth68)."""
     sys.path.insert(0, os.path.join(REPO, "samples"))
     try:
         import make_sample
@@ -432,31 +435,18 @@ def synthetic_case(core, template, seed=31, landmark_noise=0.5):
     nose = generic[template.points[template.index_of("nose_tip")].vertex]
     V = make_sample.another_person(generic, nose) * 1000.0
     truth68 = np.array([V[template.points[template.index_of(template.ibug68[i])].vertex] for i in range(68)])
-    lm = named(truth68, template)
-    # Only what faces the scanner: the grid sees the front; the cut under the chin and the
-    # plane behind the jaw bound it like the other cases.
-    below = (V[:, 1] < lm["chin"][1] - 20.0) | \
-            (V[:, 2] < 0.5 * (lm["jaw_contour_1_right"][2] + lm["jaw_contour_1_left"][2]) - 30.0)
-    front_F = faces_inside(F, ~below)
-    P, T = range_scan(core, V, np.asarray(core.triangulate(front_F)))
-    T = largest_piece(T, len(P))
-    keep = np.zeros(len(P), dtype=bool)
-    keep[T.ravel()] = True
-    holes = standard_holes(lm)
-    holed = manifold_piece(faces_inside(T, punch_holes(P, keep, holes)), len(P))
-    rng = np.random.default_rng(seed)
-    scan_V, scan_F, _ = compact(P, holed)
-    scan_V = normal_noise(core, scan_V, scan_F, 0.1, rng)
-    to_scan = random_similarity(rng)
-    # The truth the scan covers: truth vertices on the range image's surface (before holes).
-    near = core.ScanSurface(P, T).closest_points(V).distances
-    region = np.flatnonzero(np.asarray(near) < 0.5)
-    noisy = truth68 + rng.normal(scale=landmark_noise, size=truth68.shape)
-    return Case(name="synthetic_range_scan",
-                description="generic deformed into another face, 1.2 mm front range scan (own tessellation)",
-                scan_V=to_scan.apply(scan_V), scan_F=scan_F, scan_N=np.zeros((0, 3)),
-                truth_V=V, truth_F=F, region=region, landmarks=to_scan.apply(noisy),
-                truth_landmarks=truth68, to_scan=to_scan, holes=len(holes))
+    return V, F, truth68
+
+
+def synthetic_case(core, template, name="synthetic_subject", seed=31, landmark_noise=None):
+    """A synthetic case (SYNTHETIC_CASES) of the generic deformed into another face, scanned
+    by the simulator at its own tessellation. The truth keeps the generic's topology."""
+    spec = SYNTHETIC_CASES[name]
+    if landmark_noise is not None:
+        spec = dataclasses.replace(spec, landmark_noise_mm=landmark_noise)
+    V, F, truth68 = synthetic_head(template)
+    return scan_case(core, template, name, "generic deformed into another face; " + describe_spec(spec), V, F,
+                     truth68, spec, seed)
 
 
 def write_landmarks(path, case):

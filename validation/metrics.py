@@ -1,10 +1,13 @@
 """Measures of one fitted head against its scan and its truth (no bpy).
 
 Distances are exact closest points on triangulated surfaces (the native core's Embree
-ScanSurface); "over the face" keeps a distance when the closest point on the result lies
-on a facial face: every corner of it in the template's facial groups (face, lips,
-eyelids), carried through the subdivision as a label, as benchmarks/bench_fit.cpp does.
-All figures are in the unit of the points given (the validation works in mm).
+ScanSurface). Two ranges: "over everything the scan covers" (every scan point; the truth
+vertices the scanner saw) and "over the face", which keeps a distance when the closest
+point on the result lies on a facial face: every corner of it in the template's facial
+groups (face, lips, eyelids), carried through the subdivision as a label, as
+benchmarks/bench_fit.cpp does. Landmarks: each given landmark's result vertex against
+where the landmark is on the scan, and the face outline (iBUG 0-16) against the truth's
+jaw line. All figures are in the unit of the points given (the validation works in mm).
 """
 import numpy as np
 
@@ -123,76 +126,121 @@ def topology_identical(result, ref_mesh):
                 and all(np.array_equal(getattr(result, k), getattr(ref_mesh, k)) for k in ("F", "UV", "FUV")))
 
 
-def landmark_floor(core, case, template, scan_V=None):
-    """(distance in mm, name): the truth's key landmark farthest from the scan, among those
-    whose closest scan point is on no triangle touching the outer border (one beyond the
-    crop is no floor; a hole is filled before the fit, so one by a hole counts). A result
-    lying on the scan is at least that far from it, so no method's landmark error can be
-    smaller there. For a cloud, the distance to its nearest point, over every key landmark
-    within 5 mm. scan_V: the scan in the head frame, when already at hand."""
-    if scan_V is None:
-        scan_V = case.to_scan.inverse_apply(case.scan_V)
-    names, points = [], []
-    for p in template.points:
-        if p.key and p.ibug68 >= 0:
-            names.append(p.name)
-            points.append(case.truth_landmarks[p.ibug68])
-    if not names:
-        return 0.0, ""
-    points = np.asarray(points, dtype=float)
+# A truth landmark farther than this from the scan surface lies in a hole or beyond the
+# crop: its result vertex is measured against the truth landmark itself.
+ON_SCAN_MM = 1.0
+OUTLINE = tuple(range(17))  # iBUG 0-16: the face outline, right ear to left ear over the chin
+
+
+def landmark_targets(core, case, scan_V):
+    """(68 by 3 targets, 68 bool on_scan): where each truth landmark is on the scan, the
+    closest point of the scan surface, when within ON_SCAN_MM of it; otherwise (in a hole,
+    beyond the crop) the truth landmark. A point cloud's surface is the truth's up to its
+    noise: its targets are the truth landmarks, on the scan where a cloud point lies within
+    ON_SCAN_MM. scan_V: the scan in the head frame."""
+    truth = np.asarray(case.truth_landmarks, dtype=float)
     if case.is_point_cloud:
-        d = np.array([np.linalg.norm(scan_V - q, axis=1).min() for q in points])
-        d = np.where(d <= 5.0, d, 0.0)
-    else:
-        mesh = core.Mesh(scan_V, np.asarray(case.scan_F))
-        surface = core.ScanSurface(mesh)
-        near = surface.closest_points(points)
-        loops = core.boundary_loops(mesh)
-        crop = np.zeros(len(scan_V), dtype=bool)
-        if loops:
-            crop[np.asarray(max(loops, key=len))] = True  # the outer border; the rest are holes
-        corners = np.asarray(surface.triangles)[np.asarray(near.triangles)]
-        d = np.where(crop[corners].any(axis=1), 0.0, np.asarray(near.distances))
-    worst = int(np.argmax(d))
-    return float(d[worst]), names[worst] if d[worst] > 0 else ""
+        near = np.array([np.linalg.norm(scan_V - q, axis=1).min() for q in truth])
+        return truth.copy(), near <= ON_SCAN_MM
+    cp = core.ScanSurface(scan_V, np.asarray(case.scan_F)).closest_points(truth)
+    on_scan = np.asarray(cp.distances) <= ON_SCAN_MM
+    return np.where(on_scan[:, None], np.asarray(cp.points), truth), on_scan
+
+
+def jaw_line(truth_surface, truth68, step=0.5):
+    """The truth's jaw line: the polyline through its iBUG 0-16 points, resampled every step
+    mm and each sample moved to its closest point on the truth surface (so the line lies on
+    the skin, not on the chords). #P by 3."""
+    P = np.asarray(truth68, dtype=float)[list(OUTLINE)]
+    samples = [P[:1]]
+    for a, b in zip(P[:-1], P[1:]):
+        n = max(1, int(np.ceil(np.linalg.norm(b - a) / step)))
+        t = np.arange(1, n + 1)[:, None] / n
+        samples.append(a + t * (b - a))
+    return np.asarray(truth_surface.closest_points(np.vstack(samples)).points)
+
+
+def polyline_distances(points, line):
+    """Distance of each point (#P by 3) to the polyline through line's rows."""
+    points = np.asarray(points, dtype=float)
+    a, b = line[:-1], line[1:]
+    ab = b - a
+    length2 = np.maximum((ab * ab).sum(axis=1), 1e-300)
+    out = np.empty(len(points))
+    for i, q in enumerate(points):
+        t = np.clip(((q - a) * ab).sum(axis=1) / length2, 0.0, 1.0)
+        out[i] = np.linalg.norm(a + t[:, None] * ab - q, axis=1).min()
+    return out
+
+
+def _summary(errors):
+    if not errors:
+        return {"mean": 0.0, "max": 0.0, "worst": "", "count": 0}
+    worst = max(errors, key=errors.get)
+    return {"mean": float(np.mean(list(errors.values()))), "max": float(errors[worst]), "worst": worst,
+            "count": len(errors)}
+
+
+def landmark_figures(result_V, template, targets, on_scan, jaw):
+    """(landmarks, outline): the given landmarks (the template's points with an iBUG-68
+    number) off the outline, each result vertex against its target (landmark_targets), with
+    "off_scan" the number whose target is the truth point; and the outline points (iBUG
+    0-16), each result vertex's distance to the truth's jaw line (jaw_line). Each a dict of
+    mean, max, worst (the point's name), count."""
+    V = np.asarray(result_V)
+    inner, outline, off = {}, {}, 0
+    for p in template.points:
+        if p.ibug68 < 0:
+            continue
+        if p.ibug68 in OUTLINE:
+            outline[p.name] = float(polyline_distances(V[p.vertex][None, :], jaw)[0])
+        else:
+            inner[p.name] = float(np.linalg.norm(V[p.vertex] - targets[p.ibug68]))
+            off += int(not on_scan[p.ibug68])
+    return dict(_summary(inner), off_scan=off), _summary(outline)
 
 
 class CaseContext:
     """What measure needs of a case alone, computed once per case for all its methods: the
-    scan in the head frame, the truth's ScanSurface and the landmark floor."""
+    scan in the head frame, the truth's ScanSurface, the landmark targets and the jaw line."""
 
     def __init__(self, core, case, template):
         self.scan_V = case.to_scan.inverse_apply(case.scan_V)
         self.truth_surface = truth_surface(core, case.truth_V, case.truth_F)
-        self.floor = landmark_floor(core, case, template, self.scan_V)
+        self.targets, self.on_scan = landmark_targets(core, case, self.scan_V)
+        self.jaw = jaw_line(self.truth_surface, case.truth_landmarks)
 
 
 def measure(core, case, result, ref, template, context=None):
-    """Everything per case for one result (a core.Mesh in the scan frame): scan->result and
-    truth->result over the face, result->truth at the facial vertices, landmark errors,
-    self-intersections, flips against the subdivided template and topology. mm.
-    context: the case's CaseContext (built here when not given)."""
+    """Everything per case for one result (a core.Mesh in the scan frame), mm:
+    scan_to_result over every scan point and scan_to_result_face over the face;
+    truth_to_result over the truth vertices the scanner saw (case.region) and
+    truth_to_result_face over the face; result_to_truth at the facial vertices; landmarks
+    and outline (landmark_figures); self-intersections, flips against the subdivided
+    template and topology. context: the case's CaseContext (built here when not given)."""
     if context is None:
         context = CaseContext(core, case, template)
     V = case.to_scan.inverse_apply(np.asarray(result.V))
     F = np.asarray(result.F)
     labels = np.asarray(ref.labels)
     surface, facial_F = core.ScanSurface(V, F), facial_faces(F, labels)
-    scan_d, _ = _over_face(surface, facial_F, context.scan_V)
-    truth_d, _ = _over_face(surface, facial_F, case.truth_V[case.region])
+    scan_cp = surface.closest_points(context.scan_V)
+    truth_cp = surface.closest_points(case.truth_V[case.region])
+    face_of = np.asarray(surface.face_of_triangle)
+    scan_d, truth_d = np.asarray(scan_cp.distances), np.asarray(truth_cp.distances)
+    scan_face = facial_F[face_of[np.asarray(scan_cp.triangles)]]
+    truth_face = facial_F[face_of[np.asarray(truth_cp.triangles)]]
     to_truth = _distances(core, V, context.truth_surface)
-    result_d = to_truth[labels == 1]
-    lm = landmark_errors(V, template, case.truth_landmarks)
-    worst = max(lm, key=lm.get) if lm else ""
-    floor, floor_name = context.floor
+    landmarks, outline = landmark_figures(V, template, context.targets, context.on_scan, context.jaw)
     in_ref = to_reference_frame(core, V, ref.mesh.V)
     return {
         "scan_to_result": stats(scan_d),
+        "scan_to_result_face": stats(scan_d[scan_face]),
         "truth_to_result": stats(truth_d),
-        "result_to_truth": stats(result_d),
-        "landmarks": {"mean": float(np.mean(list(lm.values()))) if lm else 0.0,
-                      "max": float(lm[worst]) if lm else 0.0, "worst": worst, "count": len(lm),
-                      "truth_off_scan": floor, "truth_off_scan_name": floor_name},
+        "truth_to_result_face": stats(truth_d[truth_face]),
+        "result_to_truth": stats(to_truth[labels == 1]),
+        "landmarks": landmarks,
+        "outline": outline,
         "self_intersections": int(len(core.self_intersections(V, F))),
         "flips": int(len(core.flipped_faces(in_ref, np.asarray(ref.mesh.V), F))),
         "topology_identical": topology_identical(result, ref.mesh),

@@ -1,12 +1,51 @@
-"""The summary: markdown tables and the printed table of a validation run (no bpy).
+"""The summary: markdown tables and the printed tables of a validation run (no bpy).
 
-results: {"cases": [{"name", "description", "methods": {method: figures}}], ...} where
-figures are metrics.measure's (without arrays) plus "seconds" and, for drifting cases,
-"drift". "ours" is head_recon's fit; the other methods are peers on the same inputs.
+results: {"cases": [{"name", "description", "half", "person", "spec", "scan_faces",
+"methods": {method: figures}}], ...} where figures are metrics.measure's (without arrays)
+plus "seconds" and, for a person's non-neutral cases, "drift". "ours" is head_recon's fit;
+the other methods are peers on the same inputs. The targets are the project's, judged per
+case for ours and summed up per half of the identity split.
 """
+import numpy as np
+
 from . import peers
 
-TARGETS = {"scan_mean": 0.2, "scan_p95": 1.0, "landmark_max": 2.0}
+HALF_NAMES = ("tune", "held")
+MESH_SECONDS_FACES = (150000, 250000)  # a "200k-triangle mesh" for the time target
+CLOUD_SECONDS_POINTS = (80000, 120000)  # a "100k-point cloud"
+
+
+def _drift(m, entry):
+    return m["drift"]["mean"] if m.get("drift") else None
+
+
+def _mesh_seconds(m, entry):
+    lo, hi = MESH_SECONDS_FACES
+    return m["seconds"] if entry["scan_faces"] and lo <= entry["scan_faces"] <= hi else None
+
+
+def _cloud_seconds(m, entry):
+    lo, hi = CLOUD_SECONDS_POINTS
+    return m["seconds"] if not entry["scan_faces"] and lo <= entry["scan_vertices"] <= hi else None
+
+
+# (key, label, figure of (figures, case entry) or None where it does not apply, limit,
+# part of a case's badness). Distances in mm over everything the scan covers.
+TARGETS = (
+    ("scan_mean", "scan→result mean ≤ 0.15 mm", lambda m, e: m["scan_to_result"]["mean"], 0.15, True),
+    ("scan_p95", "scan→result P95 ≤ 0.6 mm", lambda m, e: m["scan_to_result"]["p95"], 0.6, True),
+    ("scan_max", "scan→result max ≤ 3 mm", lambda m, e: m["scan_to_result"]["max"], 3.0, True),
+    ("truth_mean", "truth→result mean ≤ 0.3 mm", lambda m, e: m["truth_to_result"]["mean"], 0.3, True),
+    ("truth_p95", "truth→result P95 ≤ 1 mm", lambda m, e: m["truth_to_result"]["p95"], 1.0, True),
+    ("landmark_max", "landmarks ≤ 1 mm (max)", lambda m, e: m["landmarks"]["max"], 1.0, True),
+    ("outline_max", "outline ≤ 1 mm (max, to the jaw line)", lambda m, e: m["outline"]["max"], 1.0, True),
+    ("drift_mean", "drift ≤ 1.5 mm (mean)", _drift, 1.5, True),
+    ("self_intersections", "0 self-intersections", lambda m, e: m["self_intersections"], 0, True),
+    ("flips", "0 flips", lambda m, e: m["flips"], 0, True),
+    ("topology", "topology identical", lambda m, e: 0 if m["topology_identical"] else 1, 0, True),
+    ("mesh_seconds", "200k-triangle mesh ≤ 0.5 s", _mesh_seconds, 0.5, False),
+    ("cloud_seconds", "100k-point cloud ≤ 3 s", _cloud_seconds, 3.0, False),
+)
 METHOD_TITLES = {"ours": "head_recon fit_head", "rough_fit": "RBF rough fit (no fine fit)",
                  "shrinkwrap_nearest": "Shrinkwrap, nearest surface point", "shrinkwrap_project": "Shrinkwrap, project",
                  "nricp_amberg": "trimesh nricp_amberg"}
@@ -20,26 +59,82 @@ def _ratio(a, b):
     return None if a is None or b is None or b == 0 else a / b
 
 
-def row(method, m):
-    s, t, lm = m["scan_to_result"], m["truth_to_result"], m["landmarks"]
-    drift = m.get("drift")
-    return [METHOD_TITLES.get(method, method),
-            "%s / %s / %s" % (_f(s["mean"]), _f(s["p95"]), _f(s["max"], 2)),
-            "%s / %s / %s" % (_f(t["mean"]), _f(t["p95"]), _f(t["max"], 2)),
-            "%s / %s" % (_f(lm["mean"], 2), _f(lm["max"], 2)),
-            "-" if not drift else "%s / %s" % (_f(drift["mean"]), _f(drift["p95"])),
-            str(m["self_intersections"]), str(m["flips"]), "yes" if m["topology_identical"] else "NO",
-            _f(m["seconds"], 2)]
+def verdicts(m, entry):
+    """{target key: (label, figure, met)} of the targets that apply to this case."""
+    out = {}
+    for key, label, figure, limit, _ in TARGETS:
+        value = figure(m, entry)
+        if value is not None:
+            out[key] = (label, value, value <= limit)
+    return out
 
 
-HEADER = ["method", "scan→result mean / P95 / max (mm)", "truth→result mean / P95 / max (mm)",
-          "landmarks mean / max (mm)", "drift mean / P95 (mm)", "self-int.", "flips", "topology", "seconds"]
+def badness(m, entry):
+    """How far a result is from its targets: the largest figure / limit over the quality
+    targets (a count target missed counts 1 + its count)."""
+    worst = 0.0
+    for key, label, figure, limit, quality in TARGETS:
+        value = figure(m, entry)
+        if not quality or value is None:
+            continue
+        worst = max(worst, value / limit if limit > 0 else (1.0 + value if value > 0 else 0.0))
+    return worst
+
+
+def worst(entries, half, n):
+    """Names of the n cases of a half with the largest badness, worst first."""
+    ranked = [e for e in entries if e["half"] == half and "ours" in e["methods"]]
+    ranked.sort(key=lambda e: -badness(e["methods"]["ours"], e))
+    return [e["name"] for e in ranked[:n]]
+
+
+def half_summary(entries, half):
+    """Per target of one half: {key: {"applies", "met", "median", "worst", "worst_case",
+    "misses": [(case, figure)]}}."""
+    out = {}
+    for key, label, figure, limit, _ in TARGETS:
+        values = []
+        for e in entries:
+            if e["half"] != half or "ours" not in e["methods"]:
+                continue
+            v = figure(e["methods"]["ours"], e)
+            if v is not None:
+                values.append((e["name"], float(v)))
+        if not values:
+            out[key] = {"applies": 0, "met": 0, "median": None, "worst": None, "worst_case": "", "misses": []}
+            continue
+        worst_case, worst_value = max(values, key=lambda nv: nv[1])
+        out[key] = {"applies": len(values), "met": sum(v <= limit for _, v in values),
+                    "median": float(np.median([v for _, v in values])), "worst": worst_value, "worst_case": worst_case,
+                    "misses": sorted([(n, v) for n, v in values if v > limit], key=lambda nv: -nv[1])}
+    return out
 
 
 def table(header, rows):
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
     return "\n".join(lines)
+
+
+def _mpm(s, digits=3):
+    return "%s / %s / %s" % (_f(s["mean"], digits), _f(s["p95"], digits), _f(s["max"], 2))
+
+
+def row(method, m):
+    drift = m.get("drift")
+    return [METHOD_TITLES.get(method, method), _mpm(m["scan_to_result"]), _f(m["scan_to_result_face"]["mean"]),
+            _mpm(m["truth_to_result"]),
+            "%s / %s (%d off scan)" % (_f(m["landmarks"]["mean"], 2), _f(m["landmarks"]["max"], 2),
+                                       m["landmarks"].get("off_scan", 0)),
+            "%s / %s" % (_f(m["outline"]["mean"], 2), _f(m["outline"]["max"], 2)),
+            "-" if not drift else "%s / %s" % (_f(drift["mean"]), _f(drift["p95"])),
+            str(m["self_intersections"]), str(m["flips"]), "yes" if m["topology_identical"] else "NO",
+            _f(m["seconds"], 2)]
+
+
+HEADER = ["method", "scan→result mean / P95 / max (mm)", "over the face mean", "truth→result mean / P95 / max (mm)",
+          "landmarks mean / max (mm)", "outline mean / max (mm)", "drift mean / P95 (mm)", "self-int.", "flips",
+          "topology", "seconds"]
 
 
 def ratios(case):
@@ -55,17 +150,6 @@ def ratios(case):
     return out
 
 
-def verdicts(m):
-    """The pipeline issue's targets for one result: {target: (figure, met)}."""
-    s, lm = m["scan_to_result"], m["landmarks"]
-    return {"scan→result mean ≤ %g mm" % TARGETS["scan_mean"]: (s["mean"], s["mean"] <= TARGETS["scan_mean"]),
-            "scan→result P95 ≤ %g mm" % TARGETS["scan_p95"]: (s["p95"], s["p95"] <= TARGETS["scan_p95"]),
-            "landmarks ≤ %g mm (max)" % TARGETS["landmark_max"]: (lm["max"], lm["max"] <= TARGETS["landmark_max"]),
-            "0 self-intersections": (m["self_intersections"], m["self_intersections"] == 0),
-            "0 flips": (m["flips"], m["flips"] == 0),
-            "topology identical": (m["topology_identical"], m["topology_identical"])}
-
-
 def thesis_section():
     e = peers.THESIS["errors"]
     rows = [[r["table"], r["case"], _f(r["input_to_output"]["mean"], 6), _f(r["input_to_output"]["max"], 6),
@@ -79,23 +163,94 @@ def thesis_section():
             "registration through repairing %.1f s.\n" % (times, peers.THESIS_FIT_SECONDS))
 
 
+def _scan_text(e):
+    s = e.get("spec", {})
+    what = ("%dk pts" % (e["scan_vertices"] // 1000)) if not e["scan_faces"] else ("%dk tri" % round(e["scan_faces"]
+                                                                                                  / 1000))
+    return "%s, %s, %s mm" % (s.get("coverage", "?").replace("_", "-"), what, _f(s.get("edge_mm"), 2))
+
+
+def _halves_present(entries):
+    return [h for h in HALF_NAMES if any(e["half"] == h for e in entries)]
+
+
+def halves_markdown(entries):
+    """The halves side by side: every target per half, its misses named with their figures,
+    the worst five cases of each half."""
+    present = _halves_present(entries)
+    if not present:
+        return ""
+    summaries = {h: half_summary(entries, h) for h in present}
+    header = ["target"]
+    for h in present:
+        n = sum(e["half"] == h for e in entries)
+        header += ["%s (%d cases): met" % (h, n), "%s: median" % h, "%s: worst (case)" % h]
+    rows = []
+    for key, label, _, _, _ in TARGETS:
+        r = [label]
+        for h in present:
+            s = summaries[h][key]
+            if not s["applies"]:
+                r += ["-", "-", "-"]
+                continue
+            digits = 0 if key in ("self_intersections", "flips", "topology") else 3
+            r += ["%d / %d%s" % (s["met"], s["applies"], "" if s["met"] == s["applies"] else " MISSED"),
+                  _f(s["median"], digits), "%s (%s)" % (_f(s["worst"], digits), s["worst_case"])]
+        rows.append(r)
+    out = ["## The two halves of the identity split\n",
+           "Tune: people from the identity modes %s; held: from %s (never tuned on). Per target: the cases "
+           "that meet it of those it applies to, the median and the worst figure of the half (ours). Distances "
+           "in mm over everything the scan covers: scan→result over every scan point, truth→result over the "
+           "truth vertices the scanner saw; landmarks: each given landmark's result vertex against its place on "
+           "the scan; outline: iBUG 0–16 against the truth's jaw line; drift: against the person's neutral case."
+           " Times: mesh cases of %dk–%dk triangles, clouds of %dk–%dk points.\n"
+           % ("identity000–002, 010–012", "identity013–019", MESH_SECONDS_FACES[0] // 1000,
+              MESH_SECONDS_FACES[1] // 1000, CLOUD_SECONDS_POINTS[0] // 1000, CLOUD_SECONDS_POINTS[1] // 1000),
+           table(header, rows), ""]
+    for h in present:
+        out.append("### Misses, %s half\n" % h)
+        any_miss = False
+        for key, label, _, _, _ in TARGETS:
+            misses = summaries[h][key]["misses"]
+            if misses:
+                any_miss = True
+                digits = 0 if key in ("self_intersections", "flips", "topology") else 3
+                out.append("- %s: %s" % (label, ", ".join("%s %s" % (n, _f(v, digits)) for n, v in misses)))
+        if not any_miss:
+            out.append("Every target met.")
+        out.append("")
+    by_name = {e["name"]: e for e in entries}
+    for h in present:
+        out.append("### The five worst cases, %s half\n" % h)
+        rows = []
+        for rank, name in enumerate(worst(entries, h, 5), 1):
+            e = by_name[name]
+            m = e["methods"]["ours"]
+            missed = [label for label, v, ok in verdicts(m, e).values() if not ok]
+            rows.append([str(rank), name, _f(badness(m, e), 2), _scan_text(e)] + row("ours", m)[1:] +
+                        ["; ".join(missed) or "-"])
+        out.append(table(["rank", "case", "badness", "scan"] + HEADER[1:] + ["missed"], rows))
+        for name in worst(entries, h, 5):
+            if by_name[name].get("images"):
+                out.append("\n**%s** — %s\n\n" % (name, by_name[name]["description"]) +
+                           " ".join("![%s](%s)" % (img, img) for img in by_name[name]["images"]))
+        out.append("")
+    return "\n".join(out)
+
+
 def markdown(results):
     """The whole summary as markdown."""
-    out = ["# head_recon validation\n", results.get("preamble", ""), ""]
+    entries = results["cases"]
+    out = ["# head_recon validation\n", results.get("preamble", ""), "", halves_markdown(entries)]
     tm = peers.thesis_means()
     summary = []
-    for case in results["cases"]:
+    for case in entries:
         ours = case["methods"].get("ours")
         if ours is None:
             continue
         cmp = ours.get("thesis_comparable_seconds")
         r = ratios(case)
-        summary.append([case["name"], _f(ours["scan_to_result"]["mean"]), _f(ours["scan_to_result"]["p95"]),
-                        _f(ours["truth_to_result"]["mean"]),
-                        "%s (%s)" % (_f(ours["landmarks"]["max"], 2), _f(ours["landmarks"].get("truth_off_scan"), 2)),
-                        "-" if not ours.get("drift") else _f(ours["drift"]["mean"]),
-                        str(ours["self_intersections"]), str(ours["flips"]),
-                        "yes" if ours["topology_identical"] else "NO", _f(ours["seconds"], 2)]
+        summary.append([case["name"], case["half"] or "-", _scan_text(case)] + row("ours", ours)[1:]
                        + ["%s (×%s, t×%s)" % (_f(case["methods"][p]["scan_to_result"]["mean"]),
                                               _f(r[p][0], 2), _f(r[p][2], 2))
                           if p in case["methods"] else "-"
@@ -103,27 +258,24 @@ def markdown(results):
                        + ["%s (×%s); t×%s" % (_f(tm["in_out_mean"], 4),
                                               _f(_ratio(ours["scan_to_result"]["mean"], tm["in_out_mean"]), 0),
                                               _f(_ratio(cmp, peers.THESIS_FIT_SECONDS), 3))])
-    out.append("## Summary\n")
+    out.append("## Every case\n")
     out.append("Per case: head_recon's figures; each peer's scan→result mean with (×error ratio peer/ours, "
                "t×time ratio peer/ours); the thesis's mean input→output error over Tables 4.5–4.8 with "
-               "(×ours/thesis) and the time ratio ours/thesis for registration..repair (Table 4.9, %.1f s).\n"
-               % peers.THESIS_FIT_SECONDS)
-    out.append(table(["case", "scan→res mean", "scan→res P95", "truth→res mean", "landmark max (truth off scan)",
-                      "drift mean",
-                      "SI", "flips", "topo", "s", "Shrinkwrap nearest", "Shrinkwrap project", "nricp_amberg",
-                      "thesis 4.5–4.9"], summary))
-    out.append("\nAll distances in mm over the face; targets: scan→result mean ≤ %g, P95 ≤ %g, landmarks ≤ %g "
-               "(max), 0 self-intersections, 0 flips, topology identical. \"Truth off scan\": the truth's key "
-               "landmark farthest from the scan surface, a floor for any result lying on the scan.\n"
-               % (TARGETS["scan_mean"], TARGETS["scan_p95"], TARGETS["landmark_max"]))
-    for case in results["cases"]:
+               "(×ours/thesis) and the time ratio ours/thesis for registration..repair (Table 4.9, %.1f s). "
+               "\"Off scan\": given landmarks whose truth lies in a hole or beyond the crop, measured against the "
+               "truth point.\n" % peers.THESIS_FIT_SECONDS)
+    out.append(table(["case", "half", "scan"] + HEADER[1:] + ["Shrinkwrap nearest", "Shrinkwrap project",
+                                                              "nricp_amberg", "thesis 4.5–4.9"], summary))
+    out.append("")
+    for case in entries:
+        if len(case["methods"]) < 2 and not case.get("images"):
+            continue
         out.append("## %s\n\n%s\n" % (case["name"], case["description"]))
         out.append(table(HEADER, [row(k, m) for k, m in case["methods"].items()]))
         ours = case["methods"].get("ours")
         if ours:
-            out.append("\nTargets: " + "; ".join("%s: %s %s" % (k, v if isinstance(v, bool) else _f(v), "met" if ok
-                                                                 else "MISSED")
-                                                  for k, (v, ok) in verdicts(ours).items()))
+            out.append("\nTargets: " + "; ".join("%s: %s %s" % (label, _f(v), "met" if ok else "MISSED")
+                                                  for label, v, ok in verdicts(ours, case).values()))
             out.append("\nSeconds per stage: " + ", ".join("%s %.3f" % kv for kv in ours.get("stages", {}).items()))
         for p, (rs, rt, rsec) in ratios(case).items():
             out.append("\n- %s / ours: scan→result mean ×%s, truth→result mean ×%s, time ×%s"
@@ -135,18 +287,37 @@ def markdown(results):
     return "\n".join(out)
 
 
+CONSOLE = "%-15s %-4s %-27s %6s %6s %6s %6s %6s %6s %6s %6s %3s %5s %4s %6s %6s"
+
+
+def case_line(entry, method="ours"):
+    """One console line of a case's figures (for one method)."""
+    m = entry["methods"][method]
+    return CONSOLE % (
+        entry["name"][:15], entry["half"] or "-", _scan_text(entry)[:27], _f(m["scan_to_result"]["mean"]),
+        _f(m["scan_to_result"]["p95"]), _f(m["scan_to_result"]["max"], 2), _f(m["truth_to_result"]["mean"]),
+        _f(m["truth_to_result"]["p95"]), _f(m["landmarks"]["max"], 2), _f(m["outline"]["max"], 2),
+        _f(m["drift"]["mean"]) if m.get("drift") else "-", m["self_intersections"], m["flips"],
+        "same" if m["topology_identical"] else "DIFF", _f(m["seconds"], 2), _f(entry.get("simulation_seconds"), 2))
+
+
 def printed(results):
-    """A compact plain-text table for the console."""
-    lines = ["%-22s %-20s %6s %6s %6s %6s %6s %4s %5s %4s %7s %8s %8s" % (
-        "case", "method", "s-mean", "s-P95", "t-mean", "lm-max", "drift", "SI", "flips", "topo", "seconds",
-        "err×ours", "time×ours")]
-    for case in results["cases"]:
-        r = ratios(case)
-        for method, m in case["methods"].items():
-            rs = r.get(method, (None, None, None))
-            lines.append("%-22s %-20s %6.3f %6.3f %6.3f %6.2f %6s %4d %5d %4s %7.2f %8s %8s" % (
-                case["name"][:22], method[:20], m["scan_to_result"]["mean"], m["scan_to_result"]["p95"],
-                m["truth_to_result"]["mean"], m["landmarks"]["max"],
-                _f(m["drift"]["mean"]) if m.get("drift") else "-", m["self_intersections"], m["flips"],
-                "same" if m["topology_identical"] else "DIFF", m["seconds"], _f(rs[0], 2), _f(rs[2], 2)))
+    """The console summary: every case (ours), the targets per half, the five worst."""
+    entries = results["cases"]
+    lines = [CONSOLE % ("case", "half", "scan", "s-mean", "s-P95", "s-max", "t-mean", "t-P95", "lm-max", "ol-max",
+                        "drift", "SI", "flips", "topo", "fit s", "sim s")]
+    lines += [case_line(e) for e in entries if "ours" in e["methods"]]
+    for h in _halves_present(entries):
+        s = half_summary(entries, h)
+        lines.append("\n%s half (%d cases): target, met, median, worst (case)" % (h, sum(e["half"] == h
+                                                                                         for e in entries)))
+        for key, label, _, _, _ in TARGETS:
+            t = s[key]
+            if t["applies"]:
+                lines.append("  %-40s %3d / %-3d %8s %8s (%s)%s" % (label, t["met"], t["applies"], _f(t["median"]),
+                                                                  _f(t["worst"]), t["worst_case"],
+                                                                  "" if t["met"] == t["applies"] else "  MISSED"))
+        lines.append("  five worst: " + ", ".join("%s (%.2f)" % (n, badness(
+            next(e for e in entries if e["name"] == n)["methods"]["ours"], next(e for e in entries if e["name"] == n)))
+            for n in worst(entries, h, 5)))
     return "\n".join(lines)

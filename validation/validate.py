@@ -1,22 +1,26 @@
 """Validation of head_recon's fit against ground truth, peers and the thesis: one command.
 
     blender -b --factory-startup --python-exit-code 1 -P validation/validate.py -- \\
-        [--bench ../shared/bench] [--out out/validation] [--fast] [--cases NAME ...] \\
-        [--no-peers] [--no-nricp] [--no-render] [--subdiv N] [--landmark-noise 0.5]
+        [--bench ../shared/bench] [--out out/validation] [--fast] [--half tune|held|both] \\
+        [--cases NAME ...] [--seed N] [--no-peers] [--nricp] [--no-render] [--subdiv N] \\
+        [--landmark-noise MM]
 
-Makes the cases (validation/ground_truth.py: the synthetic subject always, the ICT and
-Lee Perry-Smith cases when the benchmark folder is there) and fits the benchmark's scans
-without ground truth (validation/raw_scans.py: menpo3d's James, MeshMonk's demo face), fits each with
-head_recon._native.fit_head, runs the peers on the same inputs (Shrinkwrap in both
-modes on the RBF rough fit, trimesh's nricp_amberg), measures all of them
-(validation/metrics.py), renders the scan, our result and a heat map per case, and writes
-OUT/summary.md, OUT/results.json, OUT/cases/NAME/* (scan, landmarks, results, renders).
---fast runs the synthetic subject and the ICT id000 neutral/smile pair, without nricp.
-trimesh is looked for on sys.path and in $HEAD_RECON_PYDEPS (default /opt/head_recon/pydeps).
+Makes the cases (validation/ground_truth.py: with the benchmark folder the ICT set drawn
+from --seed, split by identity into a tune and a held half; --fast or without it the
+synthetic subject), fits the benchmark's scans without ground truth
+(validation/raw_scans.py: menpo3d's James, MeshMonk's demo face) unless --cases names
+others, fits each with head_recon._native.fit_head, runs the peers on the same inputs
+(Shrinkwrap in both modes on the RBF rough fit; trimesh's nricp_amberg with --nricp),
+measures all of them (validation/metrics.py), renders the worst five cases of each half
+(and every case outside the halves) and writes OUT/summary.md, OUT/results.json,
+OUT/cases/NAME/* (scan, landmarks, results, renders). The cases are made and fitted one at
+a time. trimesh is looked for on sys.path and in $HEAD_RECON_PYDEPS (default
+/opt/head_recon/pydeps).
 """
 import argparse
 import json
 import os
+import resource
 import sys
 import time
 
@@ -32,7 +36,9 @@ if os.path.isdir(PYDEPS) and PYDEPS not in sys.path:
 
 from validation import ground_truth, metrics, peers, raw_scans, report  # noqa: E402
 
-FAST_CASES = ("synthetic_range_scan", "ict_id000_neutral", "ict_id000_smile")
+FAST_CASES = tuple(ground_truth.SYNTHETIC_CASES)
+HALVES = {"tune": ("tune",), "held": ("held",), "both": ("tune", "held")}
+WORST_RENDERED = 5
 
 
 def load_trimesh():
@@ -44,23 +50,28 @@ def load_trimesh():
         return None
 
 
-def make_cases(core, template, bench, out_dir, names=None, landmark_noise=0.5, log=print):
-    """The synthetic case and, when bench has them, the ICT and Lee Perry-Smith cases."""
-    wanted = lambda n: not names or n in names
-    cases = []
-    if wanted("synthetic_range_scan"):
-        cases.append(ground_truth.synthetic_case(core, template, landmark_noise=landmark_noise))
-    if bench and os.path.isfile(os.path.join(bench, "ict-facekit", "generic_neutral_mesh.obj")):
-        cases += ground_truth.ict_cases(core, template, bench, names, landmark_noise)
-        if wanted("lee_perry_smith"):
+def has_ict(bench):
+    return bool(bench) and os.path.isfile(os.path.join(bench, "ict-facekit", "generic_neutral_mesh.obj"))
+
+
+def make_cases(core, template, bench, out_dir, names=None, halves=("tune", "held"), seed=ground_truth.SET_SEED,
+               landmark_noise=None, fast=False, log=print):
+    """The cases, one at a time: the synthetic ones when named, or with no names given when
+    fast or without the ICT data; the ICT set's halves (the named cases of them) when the
+    benchmark has it and not fast; Lee Perry-Smith when named."""
+    ict = has_ict(bench)
+    if bench and not ict:
+        log("validate: benchmark data not found in %s; only the synthetic subject runs" % bench)
+    for name in ground_truth.SYNTHETIC_CASES:
+        if (name in names) if names else (fast or not ict):
+            yield ground_truth.synthetic_case(core, template, name, landmark_noise=landmark_noise)
+    if ict and not fast:
+        yield from ground_truth.ict_cases(core, template, bench, names, halves, seed, landmark_noise)
+        if names and "lee_perry_smith" in names:
             try:
-                cases.append(ground_truth.lee_perry_smith_case(core, template, bench, out_dir, load_trimesh(),
-                                                               landmark_noise))
+                yield ground_truth.lee_perry_smith_case(core, template, bench, out_dir, load_trimesh(), landmark_noise)
             except (RuntimeError, OSError, ValueError) as error:
                 log("validate: Lee Perry-Smith skipped: %s" % error)
-    elif bench:
-        log("validate: benchmark data not found in %s; only the synthetic subject runs" % bench)
-    return cases
 
 
 def _scan_mesh(core, case):
@@ -74,7 +85,7 @@ def _in_head_frame(case, mesh):
     return case.to_scan.inverse_apply(np.asarray(mesh.V))
 
 
-def run_case(core, template, ref, case, case_dir, levels, with_peers=True, with_nricp=True, trimesh=None):
+def run_case(core, template, ref, case, case_dir, levels, with_peers=True, with_nricp=False, trimesh=None):
     """Fits and measures one case; returns (figures per method, head-frame vertices per
     method, extra data for drift and renders)."""
     os.makedirs(case_dir, exist_ok=True)
@@ -126,37 +137,65 @@ def run_case(core, template, ref, case, case_dir, levels, with_peers=True, with_
     return results, vertices, extra
 
 
-def add_drift(core, cases, per_case, labels):
-    """Correspondence drift of every non-reference case of a drift group, per method, over
-    the facial vertices (and, for ours, those the fine fit moved in both cases)."""
-    by_name = {c.name: c for c in cases}
-    for group in sorted({c.drift_group for c in cases if c.drift_group}):
-        refs = [c for c in cases if c.drift_group == group and c.drift_reference]
+def add_drift(core, kept, labels):
+    """Correspondence drift of every non-reference case of a person against the person's
+    neutral case, per method, over the facial vertices (and, for ours, those the fine fit
+    moved in both cases). kept: name -> {"case": the case's light record, "methods",
+    "vertices", "extra"}."""
+    for group in sorted({k["case"]["drift_group"] for k in kept.values() if k["case"]["drift_group"]}):
+        members = [k for k in kept.values() if k["case"]["drift_group"] == group]
+        refs = [k for k in members if k["case"]["drift_reference"]]
         if not refs:
             continue
         ref = refs[0]
-        for case in cases:
-            if case.drift_group != group or case is ref:
+        for k in members:
+            if k is ref:
                 continue
-            truth = by_name[case.name].truth_V
-            surfaces = (metrics.truth_surface(core, ref.truth_V, ref.truth_F),
-                        metrics.truth_surface(core, truth, ref.truth_F))
-            for method, V in per_case[case.name]["vertices"].items():
-                V_ref = per_case[ref.name]["vertices"].get(method)
+            truth_F = ref["case"]["truth_F"]
+            surfaces = (metrics.truth_surface(core, ref["case"]["truth_V"], truth_F),
+                        metrics.truth_surface(core, k["case"]["truth_V"], truth_F))
+            for method, V in k["vertices"].items():
+                V_ref = ref["vertices"].get(method)
                 if V_ref is None:
                     continue
                 use = labels == 1
                 if method == "ours":
-                    use &= (per_case[case.name]["extra"]["fitted"] == 1) & (per_case[ref.name]["extra"]["fitted"] == 1)
-                d = metrics.correspondence_drift(core, V_ref, ref.truth_V, ref.truth_F, V, truth, np.flatnonzero(use),
-                                                 *surfaces)
-                per_case[case.name]["methods"][method]["drift"] = dict(metrics.stats(d), reference=ref.name)
+                    use &= (k["extra"]["fitted"] == 1) & (ref["extra"]["fitted"] == 1)
+                d = metrics.correspondence_drift(core, V_ref, ref["case"]["truth_V"], truth_F, V, k["case"]["truth_V"],
+                                                 np.flatnonzero(use), *surfaces)
+                k["methods"][method]["drift"] = dict(metrics.stats(d), reference=ref["case"]["name"])
 
 
-def run(bench, out_dir, names=None, fast=False, with_peers=True, with_nricp=True, with_render=True, levels=None,
-        landmark_noise=0.5, log=print):
+def _light(case):
+    """What the run keeps of a case after it is fitted (the scan itself is dropped)."""
+    return {"name": case.name, "truth_V": case.truth_V, "truth_F": case.truth_F, "drift_group": case.drift_group,
+            "drift_reference": case.drift_reference, "half": case.half, "to_scan": case.to_scan,
+            "truth_landmarks": case.truth_landmarks, "is_point_cloud": case.is_point_cloud}
+
+
+def _render(core, out_dir, entry, kept, ref, labels, fit_options, resolution):
+    from validation import render
+    light = kept["case"]
+    case_dir = os.path.join(out_dir, "cases", light["name"])
+    scan = core.load_mesh(os.path.join(case_dir, "scan.ply"))
+    if light["is_point_cloud"]:
+        surface = kept["extra"].get("surface_head")
+        if surface is None:
+            rec = core.reconstruct_surface(np.asarray(scan.V), np.asarray(scan.N), fit_options.reconstruct).mesh
+            surface = (light["to_scan"].inverse_apply(np.asarray(rec.V)), np.asarray(rec.F))
+    else:
+        surface = (light["to_scan"].inverse_apply(np.asarray(scan.V)), np.asarray(scan.F))
+    paths = render.render_case(case_dir, light["name"], surface[0], surface[1], kept["vertices"]["ours"],
+                               np.asarray(ref.mesh.F), kept["extra"]["heat"], labels,
+                               light["truth_landmarks"].mean(axis=0), resolution, light["truth_landmarks"])
+    entry["images"] = [os.path.relpath(p, out_dir) for p in paths]
+
+
+def run(bench, out_dir, names=None, fast=False, with_peers=True, with_nricp=False, with_render=True, levels=None,
+        landmark_noise=None, log=print, half="both", seed=ground_truth.SET_SEED):
     """The whole validation; returns the results dict (also written to out_dir). levels: subdivision levels,
-    default the fit's (FitOptions)."""
+    default the fit's (FitOptions); landmark_noise: mm RMS for every case instead of each case's own; half:
+    "tune", "held" or "both"; seed: the ICT set's."""
     from head_recon.core import native
     core = native.module()
     fit_options = core.FitOptions()
@@ -166,48 +205,41 @@ def run(bench, out_dir, names=None, fast=False, with_peers=True, with_nricp=True
     ref = metrics.reference(core, template, levels)
     labels = np.asarray(ref.labels)
     os.makedirs(out_dir, exist_ok=True)
-    requested = names
-    if fast and not names:
-        names = FAST_CASES
-    trimesh = load_trimesh() if with_peers and with_nricp and not fast else None
-    if with_peers and with_nricp and not fast and trimesh is None:
+    trimesh = load_trimesh() if with_peers and with_nricp else None
+    if with_peers and with_nricp and trimesh is None:
         log("validate: trimesh not importable (pip install --target %s trimesh); nricp_amberg skipped" % PYDEPS)
-    cases = make_cases(core, template, bench, out_dir, names, landmark_noise, log)
-    per_case = {}
-    for case in cases:
+    run_start = time.perf_counter()
+    kept, entries = {}, []
+    for case in make_cases(core, template, bench, out_dir, names, HALVES[half], seed, landmark_noise, fast, log):
         log("validate: %s (%s)" % (case.name, case.description))
         case_dir = os.path.join(out_dir, "cases", case.name)
-        methods, vertices, extra = run_case(core, template, ref, case, case_dir, levels, with_peers,
-                                            with_nricp and not fast, trimesh)
-        per_case[case.name] = {"methods": methods, "vertices": vertices, "extra": extra}
-    add_drift(core, cases, per_case, labels)
+        methods, vertices, extra = run_case(core, template, ref, case, case_dir, levels, with_peers, with_nricp,
+                                            trimesh)
+        kept[case.name] = {"case": _light(case), "methods": methods, "vertices": vertices, "extra": extra}
+        entries.append({"name": case.name, "description": case.description, "half": case.half,
+                        "person": case.drift_group, "methods": methods, "spec": dict(vars(case.spec)),
+                        "scan_vertices": int(len(case.scan_V)), "scan_faces": int(len(case.scan_F)),
+                        "holes": case.holes, "scale": case.to_scan.scale,
+                        "simulation_seconds": case.simulation_seconds, "remesh_seconds": case.remesh_seconds})
+        log(report.case_line(entries[-1]))
+        del case
+    add_drift(core, kept, labels)
+    fit_seconds = time.perf_counter() - run_start
 
-    results = {"preamble": "Benchmark data: %s. Subdivision %d; landmark placement noise %.2f mm per axis; scan noise "
-                           "0.1 mm along the normals; native core %s." % (bench if bench else "none", levels,
-                                                                         landmark_noise, core.version()),
-               "cases": []}
-    for case in cases:
-        entry = {"name": case.name, "description": case.description, "methods": per_case[case.name]["methods"],
-                 "scan_vertices": int(len(case.scan_V)), "scan_faces": int(len(case.scan_F)), "holes": case.holes,
-                 "scale": case.to_scan.scale}
-        if with_render:
-            from validation import render
-            case_dir = os.path.join(out_dir, "cases", case.name)
-            if case.is_point_cloud:
-                surface = per_case[case.name]["extra"].get("surface_head")
-                if surface is None:
-                    rec = core.reconstruct_surface(case.scan_V, case.scan_N, fit_options.reconstruct).mesh
-                    surface = (case.to_scan.inverse_apply(np.asarray(rec.V)), np.asarray(rec.F))
-            else:
-                surface = (case.to_scan.inverse_apply(case.scan_V), case.scan_F)
-            paths = render.render_case(case_dir, case.name, surface[0], surface[1],
-                                       per_case[case.name]["vertices"]["ours"], np.asarray(ref.mesh.F),
-                                       per_case[case.name]["extra"]["heat"], labels,
-                                       case.truth_landmarks.mean(axis=0), 400 if fast else 600,
-                                       case.truth_landmarks)
-            entry["images"] = [os.path.relpath(p, out_dir) for p in paths]
-        results["cases"].append(entry)
-    results["raw_scans"] = raw_scans.run(core, template, bench, out_dir, requested, levels, with_render,
+    if with_render:
+        rendered = {e["name"] for e in entries if not e["half"]}
+        for half_name in ("tune", "held"):
+            rendered |= set(report.worst(entries, half_name, WORST_RENDERED))
+        for entry in entries:
+            if entry["name"] in rendered:
+                _render(core, out_dir, entry, kept[entry["name"]], ref, labels, fit_options, 400 if fast else 600)
+    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    results = {"preamble": "Benchmark data: %s. Subdivision %d; ICT set seed %d; native core %s. %d cases made, "
+                           "fitted and measured in %.0f s; peak memory of the validation process (Blender "
+                           "included) %.0f MB." % (bench if bench else "none", levels, seed, core.version(),
+                                                   len(entries), fit_seconds, peak_mb),
+               "seconds": fit_seconds, "peak_mb": peak_mb, "cases": entries}
+    results["raw_scans"] = raw_scans.run(core, template, bench, out_dir, names, levels, with_render,
                                          400 if fast else 600, log, ref)
     with open(os.path.join(out_dir, "results.json"), "w") as fh:
         json.dump(results, fh, indent=1, default=float)
@@ -223,16 +255,20 @@ def main(argv):
     parser = argparse.ArgumentParser(prog="validate.py", description=__doc__.split("\n")[0])
     parser.add_argument("--bench", default=os.path.join(os.path.dirname(REPO), "shared", "bench"))
     parser.add_argument("--out", default=os.path.join(REPO, "out", "validation"))
-    parser.add_argument("--fast", action="store_true")
+    parser.add_argument("--fast", action="store_true", help="the synthetic cases only (no benchmark data needed)")
+    parser.add_argument("--half", choices=sorted(HALVES), default="both")
     parser.add_argument("--cases", nargs="+")
+    parser.add_argument("--seed", type=int, default=ground_truth.SET_SEED, help="seed of the ICT set")
     parser.add_argument("--no-peers", action="store_true")
-    parser.add_argument("--no-nricp", action="store_true")
+    parser.add_argument("--nricp", action="store_true", help="run trimesh's nricp_amberg too (minutes a case)")
+    parser.add_argument("--no-nricp", action="store_true", help="(the default) no nricp_amberg")
     parser.add_argument("--no-render", action="store_true")
     parser.add_argument("--subdiv", type=int, default=None, help="subdivision levels (default: the fit's)")
-    parser.add_argument("--landmark-noise", type=float, default=0.5)
+    parser.add_argument("--landmark-noise", type=float, default=None,
+                        help="landmark placement noise, mm RMS, for every case (default: each case's own, 1-2 mm)")
     args = parser.parse_args(argv)
-    run(args.bench, args.out, args.cases, args.fast, not args.no_peers, not args.no_nricp, not args.no_render,
-        args.subdiv, args.landmark_noise)
+    run(args.bench, args.out, args.cases, args.fast, not args.no_peers, args.nricp and not args.no_nricp,
+        not args.no_render, args.subdiv, args.landmark_noise, half=args.half, seed=args.seed)
     return 0
 
 

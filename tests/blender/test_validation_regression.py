@@ -2,10 +2,13 @@
 issue's targets as fixed thresholds (not figures the code gives today).
 
 The subject needs no benchmark data: the generic head deformed into another face and
-scanned as a front range image (its own tessellation), with holes, noise, a random
+scanned by the project's scan simulator (simulate_scan, as every validation case and
+bench_fit) at its own 1.2 mm tessellation, front only, with holes, noise, a random
 similarity and noisy iBUG-68 landmarks (validation/ground_truth.py). It runs through the
 same harness as the full validation (validation/validate.py run), Shrinkwrap peers
-included, so the bpy side is exercised too. A target the pipeline does not meet yet is
+included, so the bpy side is exercised too. The thresholds are on the figures over the
+face (scan_to_result_face) and on the given landmarks (landmarks: each result vertex
+against its place on the scan). A target the pipeline does not meet yet is
 marked xfail(strict=True) with its figure: that test turns red the day the target is met,
 and the mark must then go.
 """
@@ -21,7 +24,7 @@ if ROOT not in sys.path:
 
 from validation import validate  # noqa: E402
 
-CASE = "synthetic_range_scan"
+CASE = "synthetic_subject"
 
 
 @pytest.fixture(scope="module")
@@ -37,12 +40,12 @@ def ours(results):
 
 
 def test_scan_to_result_mean_over_the_face_at_most_0_2_mm(ours):
-    assert ours["scan_to_result"]["count"] > 1000
-    assert ours["scan_to_result"]["mean"] <= 0.2
+    assert ours["scan_to_result_face"]["count"] > 1000
+    assert ours["scan_to_result_face"]["mean"] <= 0.2
 
 
 def test_scan_to_result_p95_over_the_face_at_most_1_mm(ours):
-    assert ours["scan_to_result"]["p95"] <= 1.0
+    assert ours["scan_to_result_face"]["p95"] <= 1.0
 
 
 def test_landmark_error_at_most_2_mm(ours):
@@ -69,8 +72,8 @@ def test_the_peers_ran_on_the_same_case_and_the_summary_names_them(results):
         assert case["methods"][peer]["topology_identical"] is True
     # Shrinkwrap moves only the facial group: the rough fit elsewhere stays, so it is
     # closer to the scan than the rough fit it started from.
-    assert case["methods"]["shrinkwrap_nearest"]["scan_to_result"]["mean"] < \
-        case["methods"]["rough_fit"]["scan_to_result"]["mean"]
+    assert case["methods"]["shrinkwrap_nearest"]["scan_to_result_face"]["mean"] < \
+        case["methods"]["rough_fit"]["scan_to_result_face"]["mean"]
     summary = open(os.path.join(str(out), "summary.md")).read()
     assert CASE in summary and "Shrinkwrap" in summary and "4.5" in summary
 
