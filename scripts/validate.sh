@@ -2,11 +2,14 @@
 # Validation of the fit against ground truth, peers and the thesis (docs/validation.md).
 #
 #   bash scripts/validate.sh [--bench ../shared/bench] [--out out/validation] [--fast]
-#                            [--cases NAME ...] [--no-peers] [--no-nricp] [--no-render]
+#                            [--half tune|held|both] [--cases NAME ...] [--seed N]
+#                            [--no-peers] [--nricp] [--no-render] [--landmark-noise MM]
 #
+# --fast runs the synthetic cases only and needs no benchmark folder; otherwise the ICT
+# set (42 cases split by identity into a tune and a held half) runs when the folder has it.
 # Runs validation/validate.py inside Blender (BLENDER overrides the executable). Needs the
 # native module built into addon/head_recon/ (bash scripts/setup.sh) and, for the
-# nricp_amberg peer, trimesh in $HEAD_RECON_PYDEPS (default /opt/head_recon/pydeps).
+# nricp_amberg peer (--nricp), trimesh in $HEAD_RECON_PYDEPS (default /opt/head_recon/pydeps).
 set -euo pipefail
 REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 BLENDER="${BLENDER:-blender}"

@@ -260,21 +260,22 @@ class IctSpec:
 
 
 def _expression(rng):
-    """2-5 shapes of EXPRESSION_POOL at weights 0.3-1 (jawOpen at 1.0 in about a third;
-    mouthClose only with jawOpen, at most its weight; one of each EXCLUSIVE pair)."""
+    """2-5 shapes at once: in about a third of them jawOpen at 1.0 (and, in 40% of those,
+    mouthClose, which ARKit pairs with it), the rest from EXPRESSION_POOL at weights 0.3-1,
+    one of each EXCLUSIVE pair at most."""
     count = int(rng.integers(2, 6))
-    chosen = []
-    for name in rng.permutation(EXPRESSION_POOL):
-        if len(chosen) == count:
-            break
-        if any(name in pair and pair & set(chosen) for pair in EXCLUSIVE) or name == "mouthClose":
-            continue
-        chosen.append(str(name))
-    weights = {n: round(float(rng.uniform(0.3, 1.0)), 2) for n in chosen}
+    weights = {}
     if rng.uniform() < 0.35:
         weights["jawOpen"] = 1.0
-    if "jawOpen" in weights and rng.uniform() < 0.4:
-        weights["mouthClose"] = round(float(rng.uniform(0.2, weights["jawOpen"])), 2)
+        if rng.uniform() < 0.4:
+            weights["mouthClose"] = round(float(rng.uniform(0.2, 1.0)), 2)
+    for name in rng.permutation(EXPRESSION_POOL):
+        name = str(name)
+        if len(weights) >= count:
+            break
+        if name in weights or name == "mouthClose" or any(name in pair and pair & set(weights) for pair in EXCLUSIVE):
+            continue
+        weights[name] = round(float(rng.uniform(0.3, 1.0)), 2)
     return weights
 
 

@@ -7,7 +7,8 @@ import os
 import numpy as np
 import pytest
 
-from validation_support import ROOT, core  # noqa: E402,F401  (core is a fixture)
+from validation_support import ROOT, core, template  # noqa: E402,F401  (core, template: fixtures)
+from validation import ground_truth as gt  # noqa: E402
 from validation import metrics  # noqa: E402
 
 
@@ -49,17 +50,96 @@ def test_over_the_face_keeps_only_points_nearest_facial_faces(core):
     assert d == pytest.approx([1.0])
 
 
-def test_landmark_error_is_the_offset(core):
-    template = core.load_template(os.path.join(ROOT, "blend_templates"))
-    V = np.asarray(template.mesh.V) * 1000.0
+def test_polyline_distance_is_to_the_nearest_segment_or_end():
+    line = np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 0.0], [10.0, 10.0, 0.0]])
+    d = metrics.polyline_distances([[5.0, 3.0, 0.0], [-4.0, 0.0, 0.0], [12.0, 5.0, 1.0], [10.0, 12.0, 0.0]], line)
+    assert d == pytest.approx([3.0, 4.0, np.sqrt(5.0), 2.0])
+
+
+def test_the_jaw_line_lies_on_the_truth_through_its_outline_points(core):
+    sphere = core.ScanSurface(*_icosphere(core, 5, 50.0))
+    # 17 outline points on a 50 mm sphere, 10 degrees apart: their chords dip 0.2 mm inside.
+    a = np.radians(np.linspace(-80, 80, 17))
+    points = np.zeros((68, 3))
+    points[:17] = np.column_stack([50 * np.sin(a), np.zeros(17), 50 * np.cos(a)])
+    points[:17] = np.asarray(sphere.closest_points(points[:17]).points)
+    line = metrics.jaw_line(sphere, points)
+    assert np.abs(np.linalg.norm(line, axis=1) - 50.0).max() < 0.02  # on the (faceted) sphere
+    assert metrics.polyline_distances(points[:17], line).max() < 1e-9
+    # A point on the skin half-way between two outline points is on the line; the chord's
+    # midpoint 0.19 mm inside is that far off it.
+    mid = 50 * np.array([np.sin(np.radians(5)), 0.0, np.cos(np.radians(5))])
+    assert metrics.polyline_distances([mid], line)[0] < 0.02
+    chord = 0.5 * (points[8] + points[9])
+    assert metrics.polyline_distances([chord], line)[0] == pytest.approx(50 * (1 - np.cos(np.radians(5))), abs=0.05)
+
+
+def _icosphere(core, levels, radius):
+    t = (1 + 5 ** 0.5) / 2
+    V = np.array([[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t], [0, -1, -t], [0, 1, -t],
+                  [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1]], dtype=float)
+    F = np.array([[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4], [11, 10, 2],
+                  [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8], [3, 8, 9], [4, 9, 5], [2, 4, 11],
+                  [6, 2, 10], [8, 6, 7], [9, 8, 1]], dtype=np.int32)
+    mesh = core.Mesh(V / np.linalg.norm(V, axis=1, keepdims=True), F)
+    sub = core.loop_subdivide(mesh, core.SubdivideOptions(levels=levels)).mesh
+    V = np.asarray(sub.V)
+    return radius * V / np.linalg.norm(V, axis=1, keepdims=True), np.asarray(sub.F)
+
+
+def _case(scan_V, scan_F, truth_V, truth_F, truth68, scan_N=None):
+    return gt.Case(name="t", description="", scan_V=np.asarray(scan_V, dtype=float),
+                   scan_F=np.asarray(scan_F, dtype=np.int32).reshape(-1, 3),
+                   scan_N=np.zeros((0, 3)) if scan_N is None else scan_N, truth_V=np.asarray(truth_V, dtype=float),
+                   truth_F=np.asarray(truth_F), region=np.arange(len(truth_V)), landmarks=truth68,
+                   truth_landmarks=truth68, to_scan=gt.Similarity())
+
+
+def test_landmark_targets_are_on_the_scan_unless_it_has_a_hole_there(core):
+    V, F = grid(21, 20.0)  # 1 mm squares
+    keep = np.linalg.norm(V[:, :2] - [10.0, 10.0], axis=1) > 3.0  # a 3 mm hole in the middle
+    F_holed = F[keep[F].all(axis=1)]
+    truth68 = np.tile([[5.0, 5.0, 0.3]], (68, 1))
+    truth68[1] = [10.0, 10.0, 0.0]  # in the hole
+    case = _case(V, F_holed, V, F, truth68)
+    targets, on_scan = metrics.landmark_targets(core, case, V)
+    assert on_scan[0] and targets[0] == pytest.approx([5.0, 5.0, 0.0])
+    assert not on_scan[1] and targets[1] == pytest.approx(truth68[1])
+    # A cloud's targets are the truth points; on the scan where a point lies near.
+    cloud = _case(V[keep], np.zeros((0, 3)), V, F, truth68, scan_N=np.tile([0.0, 0.0, 1.0], (keep.sum(), 1)))
+    targets, on_scan = metrics.landmark_targets(core, cloud, V[keep])
+    assert np.array_equal(targets, truth68) and on_scan[0] and not on_scan[1]
+
+
+def test_measure_over_everything_and_over_the_face(core, template):
+    ref = metrics.reference(core, template, 1)
+    labels = np.asarray(ref.labels)
+    V = np.asarray(ref.mesh.V) * 1000.0
+    F = np.asarray(ref.mesh.F)
     truth68 = np.zeros((68, 3))
     for p in template.points:
         if p.ibug68 >= 0:
             truth68[p.ibug68] = V[p.vertex]
-    errors = metrics.landmark_errors(V, template, truth68)
-    assert len(errors) > 10 and max(errors.values()) < 1e-9
-    shifted = metrics.landmark_errors(V + [3.0, 4.0, 0.0], template, truth68)
-    assert np.allclose(list(shifted.values()), 5.0)
+    # The scan: the truth, its non-facial vertices 2 mm out along their normals.
+    N = np.asarray(core.vertex_normals(V, F))
+    scan_V = V + 2.0 * (labels != 1)[:, None] * N
+    case = _case(scan_V, np.asarray(core.triangulate(F)), V, F, truth68)
+    result = core.Mesh(V, F)
+    result.UV, result.FUV = ref.mesh.UV, ref.mesh.FUV
+    m = metrics.measure(core, case, result, ref, template)
+    assert m["scan_to_result"]["count"] == len(V) and m["scan_to_result"]["max"] == pytest.approx(2.0, abs=0.05)
+    assert m["scan_to_result_face"]["mean"] < 0.2 * m["scan_to_result"]["mean"]
+    assert m["truth_to_result"]["max"] < 1e-9 and m["truth_to_result"]["count"] == len(V)
+    assert m["landmarks"]["count"] == 51 and m["outline"]["count"] == 17
+    assert m["outline"]["max"] < 1e-9
+    assert m["landmarks"]["max"] < 1e-6  # the facial landmarks lie on the unmoved part of the scan
+    assert m["topology_identical"] and m["flips"] == 0
+    # A result 3 mm off along x: every inner landmark 3 mm off; the outline no more than that.
+    shifted = core.Mesh(V + [3.0, 0.0, 0.0], F)
+    m = metrics.measure(core, case, shifted, ref, template)
+    assert m["landmarks"]["mean"] == pytest.approx(3.0, abs=1e-6)
+    assert 0 < m["outline"]["max"] <= 3.0 + 1e-9
+    assert m["truth_to_result"]["max"] <= 3.0 + 1e-9 and not m["topology_identical"]
 
 
 def test_drift_of_identical_results_is_zero(core):
