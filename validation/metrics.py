@@ -202,13 +202,16 @@ def landmark_figures(result_V, template, targets, on_scan, jaw):
 
 class CaseContext:
     """What measure needs of a case alone, computed once per case for all its methods: the
-    scan in the head frame, the truth's ScanSurface, the landmark targets and the jaw line."""
+    scan in the head frame, the truth's ScanSurface, the landmark targets and the jaw line;
+    and scan_to_truth, the stats of every scan point's distance to the truth (its noise:
+    a result on the truth is that far from the scan)."""
 
     def __init__(self, core, case, template):
         self.scan_V = case.to_scan.inverse_apply(case.scan_V)
         self.truth_surface = truth_surface(core, case.truth_V, case.truth_F)
         self.targets, self.on_scan = landmark_targets(core, case, self.scan_V)
         self.jaw = jaw_line(self.truth_surface, case.truth_landmarks)
+        self.scan_to_truth = stats(_distances(core, self.scan_V, self.truth_surface))
 
 
 def measure(core, case, result, ref, template, context=None):

@@ -70,15 +70,17 @@ def verdicts(m, entry):
 
 
 def badness(m, entry):
-    """How far a result is from its targets: the largest figure / limit over the quality
-    targets (a count target missed counts 1 + its count)."""
-    worst = 0.0
+    """How far a result is from its targets: over the quality targets, the sum of log2 of
+    how many times its limit each figure is (0 when met; a count target missed is 1 + its
+    count times over), so no one target decides alone."""
+    total = 0.0
     for key, label, figure, limit, quality in TARGETS:
         value = figure(m, entry)
         if not quality or value is None:
             continue
-        worst = max(worst, value / limit if limit > 0 else (1.0 + value if value > 0 else 0.0))
-    return worst
+        times = value / limit if limit > 0 else 1.0 + value
+        total += float(np.log2(times)) if times > 1.0 else 0.0
+    return total
 
 
 def worst(entries, half, n):
@@ -170,6 +172,11 @@ def _scan_text(e):
     return "%s, %s, %s mm" % (s.get("coverage", "?").replace("_", "-"), what, _f(s.get("edge_mm"), 2))
 
 
+def _floor(e):
+    s = e.get("scan_to_truth")
+    return "-" if not s else "%s / %s" % (_f(s["mean"]), _f(s["p95"]))
+
+
 def _halves_present(entries):
     return [h for h in HALF_NAMES if any(e["half"] == h for e in entries)]
 
@@ -203,7 +210,8 @@ def halves_markdown(entries):
            "in mm over everything the scan covers: scan→result over every scan point, truth→result over the "
            "truth vertices the scanner saw; landmarks: each given landmark's result vertex against its place on "
            "the scan; outline: iBUG 0–16 against the truth's jaw line; drift: against the person's neutral case."
-           " Times: mesh cases of %dk–%dk triangles, clouds of %dk–%dk points.\n"
+           " Times: mesh cases of %dk–%dk triangles, clouds of %dk–%dk points. The scans' noise (0.1–0.3 mm) "
+           "puts a result on the truth 0.08–0.24 mm from the scan on average (scan→truth in the tables below).\n"
            % ("identity000–002, 010–012", "identity013–019", MESH_SECONDS_FACES[0] // 1000,
               MESH_SECONDS_FACES[1] // 1000, CLOUD_SECONDS_POINTS[0] // 1000, CLOUD_SECONDS_POINTS[1] // 1000),
            table(header, rows), ""]
@@ -226,10 +234,11 @@ def halves_markdown(entries):
         for rank, name in enumerate(worst(entries, h, 5), 1):
             e = by_name[name]
             m = e["methods"]["ours"]
-            missed = [label for label, v, ok in verdicts(m, e).values() if not ok]
-            rows.append([str(rank), name, _f(badness(m, e), 2), _scan_text(e)] + row("ours", m)[1:] +
-                        ["; ".join(missed) or "-"])
-        out.append(table(["rank", "case", "badness", "scan"] + HEADER[1:] + ["missed"], rows))
+            v = verdicts(m, e).values()
+            rows.append([str(rank), name, _f(badness(m, e), 1), _scan_text(e), _floor(e)] + row("ours", m)[1:] +
+                        ["%d of %d" % (sum(not ok for _, _, ok in v), len(v))])
+        out.append(table(["rank", "case", "badness", "scan", "scan→truth mean / P95"] + HEADER[1:] +
+                         ["targets missed"], rows))
         for name in worst(entries, h, 5):
             if by_name[name].get("images"):
                 out.append("\n**%s** — %s\n\n" % (name, by_name[name]["description"]) +
@@ -250,7 +259,7 @@ def markdown(results):
             continue
         cmp = ours.get("thesis_comparable_seconds")
         r = ratios(case)
-        summary.append([case["name"], case["half"] or "-", _scan_text(case)] + row("ours", ours)[1:]
+        summary.append([case["name"], case["half"] or "-", _scan_text(case), _floor(case)] + row("ours", ours)[1:]
                        + ["%s (×%s, t×%s)" % (_f(case["methods"][p]["scan_to_result"]["mean"]),
                                               _f(r[p][0], 2), _f(r[p][2], 2))
                           if p in case["methods"] else "-"
@@ -262,9 +271,12 @@ def markdown(results):
     out.append("Per case: head_recon's figures; each peer's scan→result mean with (×error ratio peer/ours, "
                "t×time ratio peer/ours); the thesis's mean input→output error over Tables 4.5–4.8 with "
                "(×ours/thesis) and the time ratio ours/thesis for registration..repair (Table 4.9, %.1f s). "
+               "scan→truth: the scan's own distance to the truth (its noise), what a result on the truth gives "
+               "for scan→result. "
                "\"Off scan\": given landmarks whose truth lies in a hole or beyond the crop, measured against the "
                "truth point.\n" % peers.THESIS_FIT_SECONDS)
-    out.append(table(["case", "half", "scan"] + HEADER[1:] + ["Shrinkwrap nearest", "Shrinkwrap project",
+    out.append(table(["case", "half", "scan", "scan→truth mean / P95"] + HEADER[1:] + ["Shrinkwrap nearest",
+                                                                                      "Shrinkwrap project",
                                                               "nricp_amberg", "thesis 4.5–4.9"], summary))
     out.append("")
     for case in entries:
