@@ -46,7 +46,8 @@ bool corners_kept(const Eigen::MatrixXi& F, Eigen::Index f, const std::vector<ch
 
 Eigen::MatrixXi rows_of(const Eigen::MatrixXi& F, const std::vector<Eigen::Index>& rows) {
   Eigen::MatrixXi out(static_cast<Eigen::Index>(rows.size()), F.cols());
-  for (std::size_t i = 0; i < rows.size(); ++i) out.row(static_cast<Eigen::Index>(i)) = F.row(rows[i]);
+  for (std::size_t i = 0; i < rows.size(); ++i)
+    out.row(static_cast<Eigen::Index>(i)) = F.row(rows[i]);
   return out;
 }
 
@@ -129,8 +130,7 @@ void check_options(const ScanSimulationOptions& o) {
     throw InvalidInput("simulate_scan: sensor_directions must be #S by 3 finite rows, #S >= 1");
   for (Eigen::Index s = 0; s < o.sensor_directions.rows(); ++s)
     if (!(o.sensor_directions.row(s).norm() > 0))
-      throw InvalidInput("simulate_scan: sensor_directions row " + std::to_string(s) +
-                         " is zero");
+      throw InvalidInput("simulate_scan: sensor_directions row " + std::to_string(s) + " is zero");
   if (!finite(o.rig_centre)) throw InvalidInput("simulate_scan: rig_centre must be finite");
   if (!(o.sensor_distance >= 0) || !std::isfinite(o.sensor_distance))
     throw InvalidInput("simulate_scan: sensor_distance must be >= 0 (0: infinitely far)");
@@ -238,13 +238,15 @@ SimulatedScan simulate_scan(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
     throw InvalidInput("simulate_scan: no face of the head is seen inside the crop planes");
   std::vector<int> covered;
   Mesh scan = compact(V, covered_F, &covered);
-  out.covered = Eigen::Map<const Eigen::VectorXi>(covered.data(), static_cast<Eigen::Index>(covered.size()));
+  out.covered =
+      Eigen::Map<const Eigen::VectorXi>(covered.data(), static_cast<Eigen::Index>(covered.size()));
 
   // The scan's own tessellation.
   if (options.edge_length > 0) {
     const auto remesh_start = Clock::now();
-    Mesh remeshed = isotropic_remesh(scan.V, scan.F, std::ldexp(options.edge_length, options.refine_levels),
-                                     options.remesh_iterations);
+    Mesh remeshed =
+        isotropic_remesh(scan.V, scan.F, std::ldexp(options.edge_length, options.refine_levels),
+                         options.remesh_iterations);
     out.remesh_seconds = std::chrono::duration<double>(Clock::now() - remesh_start).count();
     if (options.refine_levels > 0) {
       SubdivideOptions levels;
@@ -293,7 +295,8 @@ SimulatedScan simulate_scan(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
     Eigen::MatrixXd face_normal(T.rows(), 3);
     double total = 0;
     for (Eigen::Index t = 0; t < T.rows(); ++t) {
-      const Eigen::RowVector3d a = scan.V.row(T(t, 0)), b = scan.V.row(T(t, 1)), c = scan.V.row(T(t, 2));
+      const Eigen::RowVector3d a = scan.V.row(T(t, 0)), b = scan.V.row(T(t, 1)),
+                               c = scan.V.row(T(t, 2));
       const Eigen::RowVector3d n = (b - a).cross(c - a);
       total += 0.5 * n.norm();
       cumulative[static_cast<std::size_t>(t)] = total;
@@ -305,11 +308,12 @@ SimulatedScan simulate_scan(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
     cloud.N.resize(options.cloud_points, 3);
     cloud.F.resize(0, 3);
     for (Eigen::Index i = 0; i < options.cloud_points; ++i) {
-      const auto it = std::upper_bound(cumulative.begin(), cumulative.end(), unit_uniform(engine) * total);
+      const auto it =
+          std::upper_bound(cumulative.begin(), cumulative.end(), unit_uniform(engine) * total);
       const Eigen::Index t = std::min<Eigen::Index>(it - cumulative.begin(), T.rows() - 1);
       const double r = std::sqrt(unit_uniform(engine)), s = unit_uniform(engine);
-      const Eigen::RowVector3d p = (1 - r) * scan.V.row(T(t, 0)) + r * (1 - s) * scan.V.row(T(t, 1)) +
-                                   r * s * scan.V.row(T(t, 2));
+      const Eigen::RowVector3d p = (1 - r) * scan.V.row(T(t, 0)) +
+                                   r * (1 - s) * scan.V.row(T(t, 1)) + r * s * scan.V.row(T(t, 2));
       cloud.V.row(i) = p + options.noise * standard_normal(engine) * face_normal.row(t);
       cloud.N.row(i) = face_normal.row(t);
     }

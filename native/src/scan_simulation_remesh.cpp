@@ -38,10 +38,9 @@ Mesh isotropic_remesh(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, double
   for (Eigen::Index v = 0; v < V.rows(); ++v)
     vertex[static_cast<std::size_t>(v)] = mesh.add_vertex(Point(V(v, 0), V(v, 1), V(v, 2)));
   for (Eigen::Index t = 0; t < T.rows(); ++t) {
-    const SurfaceMesh::Face_index f =
-        mesh.add_face(vertex[static_cast<std::size_t>(T(t, 0))],
-                      vertex[static_cast<std::size_t>(T(t, 1))],
-                      vertex[static_cast<std::size_t>(T(t, 2))]);
+    const SurfaceMesh::Face_index f = mesh.add_face(vertex[static_cast<std::size_t>(T(t, 0))],
+                                                    vertex[static_cast<std::size_t>(T(t, 1))],
+                                                    vertex[static_cast<std::size_t>(T(t, 2))]);
     if (f == SurfaceMesh::null_face())
       throw InvalidInput("isotropic_remesh: triangle " + std::to_string(t) +
                          " makes the mesh non-manifold or inconsistently oriented");

@@ -105,8 +105,10 @@ TEST(ScanSimulation, AnOccluderHidesWhatLiesBehindIt) {
   for (Eigen::Index i = 0; i < s.covered.size(); ++i) {
     ASSERT_LT(s.covered[i], back.V.rows());  // the largest piece: the back plate
     const Eigen::RowVector3d p = both.V.row(s.covered[i]);
-    if (p.x() > 0.31 && p.x() < 0.59 && p.y() > 0.31 && p.y() < 0.59) ++shadowed;
-    else ++outside;
+    if (p.x() > 0.31 && p.x() < 0.59 && p.y() > 0.31 && p.y() < 0.59)
+      ++shadowed;
+    else
+      ++outside;
   }
   EXPECT_EQ(shadowed, 0);
   EXPECT_GT(outside, 700);
@@ -150,7 +152,8 @@ TEST(ScanSimulation, NearbySensorsSeeLessOfASphereThanFarOnes) {
   const SimulatedScan s = simulate_scan(sphere.V, sphere.F, near);
   for (Eigen::Index i = 0; i < s.covered.size(); ++i)
     EXPECT_GT(sphere.V(s.covered[i], 2), std::cos(48.2 * M_PI / 180) - 1e-9);
-  EXPECT_LT(s.covered.size(), simulate_scan(sphere.V, sphere.F, one_sensor({0, 0, 1})).covered.size());
+  EXPECT_LT(s.covered.size(),
+            simulate_scan(sphere.V, sphere.F, one_sensor({0, 0, 1})).covered.size());
 }
 
 TEST(ScanSimulation, CropPlanesKeepTheSideTheirNormalsPointTo) {
@@ -266,7 +269,7 @@ TEST(ScanSimulation, NoiseMovesVerticesAlongTheNormalWithTheGivenSpread) {
   EXPECT_NEAR(mean, 0.0, 0.001);
   EXPECT_NEAR(sd, 0.01, 0.0008);
   EXPECT_TRUE(s.scan.V.leftCols(2).isApprox(plate.V.leftCols(2)));  // along the normal only
-  EXPECT_EQ(simulate_scan(plate.V, plate.F, o).scan.V, s.scan.V);  // the same seed, the same scan
+  EXPECT_EQ(simulate_scan(plate.V, plate.F, o).scan.V, s.scan.V);   // the same seed, the same scan
   o.seed = 8;
   EXPECT_NE(simulate_scan(plate.V, plate.F, o).scan.V, s.scan.V);
 }

@@ -87,8 +87,8 @@ struct SimulatedScan {
 /// at bow-tie vertices (more than two boundary edges) are dropped until none is left and
 /// the largest connected piece stays (`covered`). That piece is re-tessellated (edge_length
 /// > 0, refine_levels), holed (then the largest manifold piece again), given noise and, for
-/// a cloud, sampled. Throws InvalidInput if the mesh is invalid or has no faces, an option is out of
-/// range or mis-shaped (the message names it), or nothing is left of the head.
+/// a cloud, sampled. Throws InvalidInput if the mesh is invalid or has no faces, an option is out
+/// of range or mis-shaped (the message names it), or nothing is left of the head.
 SimulatedScan simulate_scan(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
                             const ScanSimulationOptions& options = {});
 
