@@ -117,7 +117,7 @@ DATA_CLASSES = {"Mesh", "HeadTemplate", "FeaturePoint", "BackPoint", "LipData"}
 FIT_REPORT = {"FitResult", "FitReport", "StageTime", "FitState"}
 # Connectivity tables the stages build and read in C++ (topology.h, self_intersections.h): no
 # options or results, and no Python caller needs them.
-TABLES = {"EdgeTopology", "BoundaryLoop", "CompressedLists", "FaceTriangulation"}
+TABLES = {"EdgeTopology", "BoundaryLoop", "CompressedLists", "FaceTriangulation", "FaceOrientation"}
 
 
 def test_every_options_and_result_struct_is_a_class_with_its_defaults(core):

@@ -53,8 +53,6 @@ def test_five_points_are_completed_on_the_scan_and_fit(template, five_point_fit)
     assert report["topology_identical"]
 
 
-@pytest.mark.xfail(strict=True, reason="13 self-intersections after repair on the simulator's synthetic scan "
-                                       "fitted from five points and fifteen guessed ones")
 def test_the_fit_from_five_points_has_no_self_intersections(five_point_fit):
     assert five_point_fit[4]["self_intersections"]["after"] == 0
 
