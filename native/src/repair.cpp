@@ -312,6 +312,8 @@ RepairResult repair(const Eigen::MatrixXd& V, const Eigen::MatrixXd& V_reference
                        std::to_string(options.max_iterations));
   if (options.rings < 0)
     throw InvalidInput("repair: rings must be >= 0, got " + std::to_string(options.rings));
+  if (options.max_extra_rings < 0)
+    throw InvalidInput("repair: max_extra_rings must be >= 0, got " + std::to_string(options.max_extra_rings));
   if (!(options.step > 0 && options.step <= 1))
     throw InvalidInput("repair: step must be in (0, 1], got " + std::to_string(options.step));
   const Eigen::VectorXi& locked = options.locked;
@@ -349,17 +351,20 @@ RepairResult repair(const Eigen::MatrixXd& V, const Eigen::MatrixXd& V_reference
     std::vector<Eigen::Index> members;
     Eigen::MatrixXd H;
     Eigen::Index previous = std::numeric_limits<Eigen::Index>::max();
+    int extra = 0;  // rings beyond options.rings while the offenders do not get fewer
 
     for (int iteration = 1; iteration <= options.max_iterations && !offending.empty();
          ++iteration) {
       const Eigen::Index targets = static_cast<Eigen::Index>(offending.size());
-      std::vector<char> grown = region;
-      if (targets >= previous) add_rings(members, 1, neighbours, locked, grown);
+      if (targets >= previous) extra = std::min(extra + 1, options.max_extra_rings);
       previous = targets;
+      // Only the vertices around the faces still at fault move: a fixed fold keeps its
+      // smoothed displacement, and the fitted surface elsewhere stays as it was.
       std::vector<Eigen::Index> seeds;
       for (int f : offending)
         for (int k = 0; k < face_size(F, f); ++k) seeds.push_back(F(f, k));
-      add_rings(seeds, options.rings, neighbours, locked, grown);
+      std::vector<char> grown(static_cast<std::size_t>(V.rows()), 0);
+      add_rings(seeds, options.rings + extra, neighbours, locked, grown);
 
       if (grown != region || members.empty()) {
         region.swap(grown);
