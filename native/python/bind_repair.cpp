@@ -74,8 +74,8 @@ HEAD_RECON_BINDINGS(repair, 0) {
       .field("rings", &RepairOptions::rings,
              "Rings of neighbours around the offending faces' vertices that move with them (>= 0).")
       .field("max_extra_rings", &RepairOptions::max_extra_rings,
-             "Rings the region may grow by, beyond rings, around faces whose fault a round did "
-             "not lessen (>= 0).")
+             "Rings the whole region may grow by, one a round that did not lessen the faults "
+             "(>= 0).")
       .field("step", &RepairOptions::step,
              "Fraction (in (0, 1]) of the way each round moves the region's displacement towards "
              "its smooth (least bi-Laplacian) field.")

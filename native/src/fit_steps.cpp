@@ -517,6 +517,7 @@ void refine_nonrigid(FitState& state, const HeadTemplate& t, const FitOptions& o
   if (!options.refine || !options.nonrigid) return;
   require(state.surface != nullptr, "refine_nonrigid", "the scan surface");
   require(state.subdivided.labels.size() > 0, "refine_nonrigid", "the subdivided fit");
+  state.unrefined = state.subdivided.mesh.V;
   state.subdivided.mesh.V =
       held_nonrigid_fit(state, t, state.subdivided.mesh, state.subdivided.labels, options.nonrigid_refine).V;
 }
@@ -527,6 +528,7 @@ void subdivide_fit(FitState& state, const HeadTemplate& t, const FitOptions& opt
   const Eigen::VectorXi labels =
       fitted_of(state, t, options).cwiseMin(Eigen::VectorXi::Ones(t.mesh.V.rows()) - group_mask(t, options.coarse_groups));
   state.subdivided = subdivide(state.rough, options.subdivide, {}, labels);
+  state.unrefined.resize(0, 3);
 }
 
 void fit_fine(FitState& state, const FitOptions& options) {
@@ -597,7 +599,9 @@ void repair_fit(FitState& state, const HeadTemplate& t, const FitOptions& option
   rep.intersections.reset();
   FitReport& report = state.report;
   report.flipped_before_repair = flipped_faces(state.V, generic, F).size();
-  const RepairResult repaired = repair(state.V, state.subdivided.mesh.V, F, rep);
+  const Eigen::MatrixXd& before_fine =
+      state.unrefined.rows() == state.V.rows() ? state.unrefined : state.subdivided.mesh.V;
+  const RepairResult repaired = repair(state.V, before_fine, F, rep);
   state.V = repaired.V;
   report.intersections_before_repair = repaired.intersections_before;
   report.intersections = repaired.intersections_after;

@@ -351,20 +351,21 @@ RepairResult repair(const Eigen::MatrixXd& V, const Eigen::MatrixXd& V_reference
     std::vector<Eigen::Index> members;
     Eigen::MatrixXd H;
     Eigen::Index previous = std::numeric_limits<Eigen::Index>::max();
-    int extra = 0;  // rings beyond options.rings while the offenders do not get fewer
+    int extra = 0;  // rings the whole region grew by when a round did not lessen the faults
 
     for (int iteration = 1; iteration <= options.max_iterations && !offending.empty();
          ++iteration) {
       const Eigen::Index targets = static_cast<Eigen::Index>(offending.size());
-      if (targets >= previous) extra = std::min(extra + 1, options.max_extra_rings);
+      std::vector<char> grown = region;
+      if (targets >= previous && extra < options.max_extra_rings) {
+        add_rings(members, 1, neighbours, locked, grown);
+        ++extra;
+      }
       previous = targets;
-      // Only the vertices around the faces still at fault move: a fixed fold keeps its
-      // smoothed displacement, and the fitted surface elsewhere stays as it was.
       std::vector<Eigen::Index> seeds;
       for (int f : offending)
         for (int k = 0; k < face_size(F, f); ++k) seeds.push_back(F(f, k));
-      std::vector<char> grown(static_cast<std::size_t>(V.rows()), 0);
-      add_rings(seeds, options.rings + extra, neighbours, locked, grown);
+      add_rings(seeds, options.rings, neighbours, locked, grown);
 
       if (grown != region || members.empty()) {
         region.swap(grown);

@@ -255,6 +255,10 @@ struct FitState {
 
   // subdivide_fit: the rough (non-rigid) fit subdivided, labels 1 on the fitted vertices.
   SubdivisionResult subdivided;
+  /// refine_nonrigid: subdivided.mesh.V as subdivide_fit left it (the repair's first
+  /// reference: smoother than the refined fit, which may fold where it pulled hardest).
+  /// Empty when nothing was refined.
+  Eigen::MatrixXd unrefined;
 
   // fit_fine, pin_key_points, smooth_fit_seam, repair_fit: #V of subdivided.mesh.
   Eigen::MatrixXd V;      ///< #V by 3 fitted positions

@@ -35,9 +35,9 @@ struct RepairOptions {
   int max_iterations = 50;
   /// Rings of neighbours around the offending faces' vertices that move with them (>= 0).
   int rings = 2;
-  /// Rings the region may grow by, beyond `rings`, around faces whose fault a round did not
-  /// lessen (>= 0).
-  int max_extra_rings = 6;
+  /// Rings the whole region may grow by, one a round that did not lessen the faults (>= 0).
+  /// Every ring smooths more of the fitted surface towards V_reference.
+  int max_extra_rings = 50;
   /// Fraction (in (0, 1]) of the way each round moves the region's displacement towards
   /// its smooth (least bi-Laplacian) field.
   double step = 0.5;
@@ -77,11 +77,9 @@ struct RepairResult {
 /// ending in a fold at them), moves D towards it by `step` (D += step (H - D)), sets
 /// V = V_reference + D on the region, and re-examines the faces that moved (the first
 /// detection covers the whole mesh, later ones only faces with a moved corner against the
-/// triangles near them). Each round's region is the free vertices within `rings` of the
-/// faces still at fault, so a fold that is fixed keeps its smoothed displacement and the
-/// rest of the surface is left alone; when a round does not lower the number of offending
-/// faces the rings grow by one, up to max_extra_rings more. H is solved again only when the
-/// region changes. It stops when no offender is left or after
+/// triangles near them). New offenders join the region with their rings; when a round
+/// does not lower the number of offending faces the whole region grows by one ring, at most
+/// max_extra_rings times. H is solved again only when the region changes. It stops when no offender is left or after
 /// max_iterations rounds.
 /// Defects V_reference has as well (a face pair intersecting, a face degenerate in both)
 /// are counted in the result but not targeted: pulling towards the reference cannot
