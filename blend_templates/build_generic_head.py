@@ -10,9 +10,9 @@ sizes are adult anthropometric means, sampled by a quad layout that is fixed in 
   each column following its meridian curve by arc length, with the mouth and eye rows
   held at their anthropometric heights;
 * a quad cap closing the crown;
-* concentric edge loops around each closed eye (the lids meet on a seam row) and
-  around the mouth; the mouth slit is cut open between the lips and closed behind by
-  an inner mouth bag;
+* concentric edge loops around each eye and around the mouth; the eye slit is cut
+  open between the lids and closed behind by an eye socket, the mouth slit between
+  the lips and closed behind by an inner mouth bag;
 * one quad sheet per ear, grown out of a slot in the side of the head and zipped
   along the helix rim.
 
@@ -78,7 +78,20 @@ FACE_STEP = 0.0037       # arc length between rows near the mouth and the eyes
 PHI_CAP = math.radians(58.0)  # elevation (seen from CENTER) where the crown cap starts
 CENTER = np.array([0.0, 0.010, 0.0])  # ray centre for the head above the throat
 
-EYE_SEAM = (6, 14)       # columns of the inner and outer canthus (left eye): x ~ en, ex
+EYE_SEAM = (6, 14)       # columns of the inner and outer canthus (left eye): x ~ en, ex;
+                         # the lid margins between them have EYE_SEAM[1] - EYE_SEAM[0] - 1
+                         # vertices each
+EYE_OPEN_UPPER = 0.0055  # upper lid margin's highest point above the canthal line, and the
+EYE_OPEN_LOWER = 0.0045  # lower lid margin's lowest point below it: a 10 mm palpebral fissure
+                         # (adult fissure height ~ 9-11 mm, width en-ex ~ 28-30 mm)
+EYE_SKEW = (0.87, 1.15)  # almond shape: the upper margin peaks medially, the lower margin is
+                         # lowest laterally (exponents on the corner-to-corner parameter)
+EYE_MAKE_ROOM = (4.5, 3.5)  # grid rows above and below the canthal row over which the lid
+                            # rings move apart to make room for the opening
+SOCKET_RINGS = ((0.10, 0.0012), (0.55, 0.0015), (1.0, 0.0015))
+# The eye socket behind the slit: rings of (fraction of the way from the lid margin to the
+# canthal row, depth behind the closed-lid surface); the first ring is the lid margin's
+# thickness, the last one is zipped on the canthal row, like an eyeball seen in the slit.
 MOUTH_CORNER = 8         # column of the left mouth corner: x ~ ch; each lip edge has
                          # 2 x MOUTH_CORNER - 1 vertices between the corners
 MOUTH_DENSITY = 0.55     # extra column density across the mouth (1 = the face's)
@@ -398,6 +411,57 @@ def sample_grid(cols, rows):
     return out
 
 
+def lid_margin_heights(t):
+    """Heights (m) of the upper and lower lid margin above and below the canthal line at
+    the corner-to-corner parameter t in [0, 1] (0 the inner canthus): an almond."""
+    t = np.clip(np.asarray(t, float), 0.0, 1.0)
+    up = EYE_OPEN_UPPER * np.sin(math.pi * t ** EYE_SKEW[0]) ** 0.8
+    lo = EYE_OPEN_LOWER * np.sin(math.pi * t ** EYE_SKEW[1]) ** 0.8
+    return up, lo
+
+
+def lid_margin_rows():
+    """Row offsets (grid rows from ROW_EYE) of the upper and lower lid margin on every
+    column from the inner to the outer canthus (left eye; 0 at the corners), such that the
+    sampled surface is at the heights of lid_margin_heights."""
+    e0, e1 = EYE_SEAM
+    cols = np.arange(e0 + 1, e1, dtype=float)
+    up_h, lo_h = lid_margin_heights((cols - e0) / (e1 - e0))
+    curves = meridians(column_theta(cols))
+    sig, kr, ks = row_anchors(curves)
+    dense = np.linspace(-3.0, 3.0, 6001)
+    up = np.zeros(e1 - e0 + 1)
+    lo = np.zeros(e1 - e0 + 1)
+    for ci in range(len(cols)):
+        y = np.interp(np.interp(ROW_EYE + dense, kr, ks[ci]), sig[ci], curves[ci, :, 1]) - Y_EYE
+        above = np.nonzero((dense > 0) & (y >= up_h[ci]))[0][0]
+        below = np.nonzero((dense < 0) & (y <= -lo_h[ci]))[0][-1]
+        for out, i, j, h in ((up, above - 1, above, up_h[ci]), (lo, below, below + 1, -lo_h[ci])):
+            out[ci + 1] = abs(dense[i] + (dense[j] - dense[i]) * (h - y[i]) / (y[j] - y[i]))
+    return up, lo
+
+
+def open_lids(wj, wr, up, lo):
+    """Moves the warped grid coordinates of the lid rings apart so that the seam row can
+    open into the lid margins (row offsets up/lo per column from lid_margin_rows): a row
+    offset y above the seam becomes y + H(col) (1 - y / Y)^2 up to Y = EYE_MAKE_ROOM,
+    which is monotone in y, so no ring crosses the margin or its neighbour."""
+    e0, e1 = EYE_SEAM
+    c = np.abs(wj)
+    knots = np.arange(e0, e1 + 1, dtype=float)
+    h_up = np.interp(c, knots, up, left=0.0, right=0.0)
+    h_lo = np.interp(c, knots, lo, left=0.0, right=0.0)
+    y = wr - ROW_EYE
+    s_up = np.clip(y / EYE_MAKE_ROOM[0], 0.0, 1.0)
+    s_lo = np.clip(-y / EYE_MAKE_ROOM[1], 0.0, 1.0)
+    out = wr.copy()
+    above = (y > 0) & (c > e0) & (c < e1)
+    below = (y < 0) & (c > e0) & (c < e1)
+    out[above] += h_up[above] * (1.0 - s_up[above]) ** 2
+    out[below] -= h_lo[below] * (1.0 - s_lo[below]) ** 2
+    return out
+
+
 # ---------------------------------------------------------------------------------
 # Loop warps: concentric rectangles of grid cells around a segment become ellipses.
 # ---------------------------------------------------------------------------------
@@ -482,6 +546,10 @@ def mirror_key(key):
         L = BAG_LOOP
         i = (L // 2 - key[2]) % L
         return ("b", key[1], min(i, L - i) if key[1] == BAG_RINGS else i)
+    if kind == "el":
+        return ("el", -key[1])
+    if kind == "es":  # the right eye's socket loop is the mirror of the left's, index by index
+        return ("es", -key[1], key[2], key[3])
     raise KeyError(key)
 
 
@@ -506,17 +574,21 @@ def build():
     wj = np.where(left, np.where(np.abs(lj - np.abs(jsig)) > 0, lj, wj), wj)
     wj = np.where(~left, np.where(np.abs(lj - np.abs(jsig)) > 0, -lj, wj), wj)
     wr = np.where(np.abs(lr - rr) > 0, lr, wr)
+    # the lids open: the rings move apart and the seam row between the canthi becomes the
+    # upper lid margin (a copy of it, below, the lower lid margin)
+    lid_up, lid_lo = lid_margin_rows()
+    eye_knots = np.arange(e0, e1 + 1, dtype=float)
+    wr = open_lids(wj, wr, lid_up, lid_lo)
+    margin = (rr == ROW_EYE) & (np.abs(jsig) > e0) & (np.abs(jsig) < e1)
+    wr[margin] = ROW_EYE + np.interp(np.abs(jsig[margin]), eye_knots, lid_up)
 
     pts = sample_grid(wj, wr)
     pts = project(pts, iters=3)
-    # closed-lid line: the seam row sinks into a shallow crease
-    seam = np.zeros(len(pts), bool)
-    seam_cols = np.abs(jsig)
-    seam[(rr == ROW_EYE) & (seam_cols >= e0) & (seam_cols <= e1)] = True
-    g = gradient(pts[seam])
+    # the canthi sink into a shallow crease
+    canthi = (rr == ROW_EYE) & ((np.abs(jsig) == e0) | (np.abs(jsig) == e1))
+    g = gradient(pts[canthi])
     g /= np.linalg.norm(g, axis=1, keepdims=True)
-    ends = (seam_cols[seam] == e0) | (seam_cols[seam] == e1)
-    pts[seam] -= g * np.where(ends, 0.0004, 0.0007)[:, None]
+    pts[canthi] -= g * 0.0004
 
     grid_id = np.empty((R, n), int)
     for r in range(R):
@@ -549,6 +621,13 @@ def build():
     lower_id = {}
     for js in slit_cols:
         lower_id[js] = b.add(("sl", js), P[ROW_MOUTH, js % n])
+    # lower lid margins: on the surface below the upper ones, at the lower margin rows
+    lid_cols = [side * c for side in (1, -1) for c in range(e0 + 1, e1)]
+    lid_lower_row = {js: ROW_EYE - float(np.interp(abs(js), eye_knots, lid_lo)) for js in lid_cols}
+    lid_lower_pts = project(sample_grid(lid_cols, [lid_lower_row[js] for js in lid_cols]), iters=3)
+    eye_lower_id = {}
+    for js, p in zip(lid_cols, lid_lower_pts):
+        eye_lower_id[js] = b.add(("el", js), p)
 
     def vid(r, j):
         return grid_id[r, j % n]
@@ -562,6 +641,11 @@ def build():
         col = ((j_face - half) % n) + (j - j_face)
         off = UVJ[r, j % n] - signed(j)
         return ((col + off) / n, 0.30 + 0.68 * UVR[r, j % n] / (R - 1))
+
+    def uv_param(w, row):
+        """uv of the face grid at signed fractional column w and fractional row (what uv_of
+        gives a grid vertex whose warped coordinates they are)."""
+        return ((half + w) / n, 0.30 + 0.68 * row / (R - 1))
 
     ear_cells = set()
     for side in (1, -1):
@@ -583,9 +667,17 @@ def build():
                 js = js - n if js > half else js
                 if cr == ROW_MOUTH and r == ROW_MOUTH - 1 and js in lower_id:
                     ids.append(lower_id[js])
+                elif cr == ROW_EYE and r == ROW_EYE - 1 and js in eye_lower_id:
+                    ids.append(eye_lower_id[js])
                 else:
                     ids.append(vid(cr, cj))
-            uvs = [uv_of(cr, cj, j) for (cr, cj) in corners]
+            uvs = []
+            for (cr, cj) in corners:
+                js = signed(cj)
+                if cr == ROW_EYE and r == ROW_EYE - 1 and js in eye_lower_id:
+                    uvs.append(uv_param(js, lid_lower_row[js]))
+                else:
+                    uvs.append(uv_of(cr, cj, j))
             b.face(ids, uvs)
 
     # --- crown cap ---
@@ -687,6 +779,48 @@ def build():
             b.face(ids, uvs)
     orient_like_neighbours(b, bag_start, loop)
 
+    # --- eye sockets: rings behind each lid slit on the closed-lid surface pushed back,
+    # zipped on the canthal row; their uvs fill the slit's hole in the face's uv grid ---
+    sockets = {}
+    n_margin = e1 - e0 - 1
+    # the slit loop: inner canthus, upper margin, outer canthus, lower margin
+    loop_cols = [e0] + list(range(e0 + 1, e1)) + [e1] + list(range(e1 - 1, e0, -1))
+    loop_part = [0] + [1] * n_margin + [0] + [-1] * n_margin  # canthus, upper, lower
+    EL = len(loop_cols)
+    for side in (1, -1):
+        eye_loop = ([grid_id[ROW_EYE, (side * c) % n] for c in loop_cols[:n_margin + 2]]
+                    + [eye_lower_id[side * c] for c in loop_cols[n_margin + 2:]])
+
+        def socket_param(i, f):
+            """(signed column, row) of loop vertex i moved the fraction f of the way from
+            the margin to the canthal row (0: the margin itself)."""
+            c = loop_cols[i]
+            if loop_part[i] == 0:  # a ring's corner moves in from the canthus
+                return side * (c + 0.6 * f if c == e0 else c - 0.6 * f), float(ROW_EYE)
+            off = lid_up[c - e0] if loop_part[i] > 0 else -lid_lo[c - e0]
+            return side * float(c), ROW_EYE + (1.0 - f) * off
+
+        params = [[socket_param(i, 0.0) for i in range(EL)]]
+        eye_rings = [eye_loop]
+        for k, (f, depth) in enumerate(SOCKET_RINGS, start=1):
+            par = [socket_param(i, f) for i in range(EL)]
+            p = project(sample_grid([q[0] for q in par], [q[1] for q in par]), iters=3)
+            g = gradient(p)
+            p -= depth * g / np.linalg.norm(g, axis=1, keepdims=True)
+            last = k == len(SOCKET_RINGS)
+            eye_rings.append([b.add(("es", side, k, min(i, EL - i) if last else i), p[i])
+                              for i in range(EL)])
+            params.append(par)
+        first = len(b.faces)
+        for k in range(len(SOCKET_RINGS)):
+            for i in range(EL):
+                i1 = (i + 1) % EL
+                corners = ((i, k), (i1, k), (i1, k + 1), (i, k + 1))
+                b.face([eye_rings[kk][ii] for ii, kk in corners],
+                       [uv_param(*params[kk][ii]) for ii, kk in corners])
+        orient_like_neighbours(b, first, eye_loop)
+        sockets[side] = eye_rings
+
     # --- ears ---
     ears = {}
     for side in (1, -1):
@@ -699,7 +833,8 @@ def build():
     b.pos = list(V)
     info = dict(ear_col=ear_col, ear_r0=ear_r0, ear_r1=ear_r1, grid_id=grid_id,
                 lower_id=lower_id, slit_cols=slit_cols, UVJ=UVJ, UVR=UVR, mirror=mirror,
-                bag_rings=rings, ears=ears, head_face_count=head_face_count)
+                bag_rings=rings, ears=ears, head_face_count=head_face_count,
+                eye_lower_id=eye_lower_id, sockets=sockets)
     return b, info
 
 
@@ -833,11 +968,15 @@ def vertex_normals(V, faces):
     return N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-15)
 
 
+LID_GROUPS = ("upper_eyelid_left", "upper_eyelid_right", "lower_eyelid_left",
+              "lower_eyelid_right")
+
+
 def vertex_groups(b, info, V):
     n = N_COLUMNS
     half = n // 2
     groups = {g: set() for g in ("face", "scalp", "ears", "neck", "upper_lip", "lower_lip",
-                                 "eyelids")}
+                                 "eyelids", "eye_socket") + LID_GROUPS}
     e0, e1 = EYE_SEAM
     mc = MOUTH_CORNER
     for vid, key in enumerate(b.keys):
@@ -855,6 +994,14 @@ def vertex_groups(b, info, V):
         if kind == "sl":
             groups["lower_lip"].add(vid)
             groups["face"].add(vid)
+            continue
+        if kind == "el":
+            groups["lower_eyelid_" + ("left" if key[1] > 0 else "right")].add(vid)
+            groups["eyelids"].add(vid)
+            groups["face"].add(vid)
+            continue
+        if kind == "es":
+            groups["eye_socket"].add(vid)
             continue
         p = V[vid]
         theta = math.atan2(p[0], p[2])
@@ -879,6 +1026,8 @@ def vertex_groups(b, info, V):
         ring = max(max(abs(abs(js) - 0.5 * (e0 + e1)) - 0.5 * (e1 - e0), 0), abs(r - ROW_EYE))
         if ring <= 3 and js != 0:
             groups["eyelids"].add(vid)
+            lid = "upper" if r >= ROW_EYE else "lower"
+            groups["%s_eyelid_%s" % (lid, "left" if js > 0 else "right")].add(vid)
     return {g: sorted(int(i) for i in v) for g, v in groups.items()}
 
 
@@ -886,6 +1035,7 @@ def vertex_groups(b, info, V):
 # or on the midline; every *_left point has a *_right mirror generated from it.
 #   ("grid", row, column)      a grid vertex
 #   ("slit", +1|-1, column)    an upper (+1) or lower (-1) inner lip vertex
+#   ("lid", +1|-1, column)     an upper (+1) or lower (-1) lid margin vertex
 #   ("front", x, y)            nearest front-facing face vertex in the front view
 #   ("near", x, y, z)          nearest surface vertex (grid, cap) in 3D
 #   ("mid_max_z", y0, y1)      most forward midline vertex with y0 < y < y1
@@ -923,10 +1073,10 @@ POINTS = [
     ("brow_inner_mid_left", False, 23, ("front", 0.022, Y_EYE + 0.020)),
     ("brow_outer_mid_left", False, 25, ("front", 0.042, Y_EYE + 0.020)),
     ("brow_outer_left", False, 26, ("front", 0.051, Y_EYE + 0.015)),
-    ("upper_lid_inner_left", False, 43, ("grid", R_E + 1, E_IN)),
-    ("upper_lid_outer_left", False, 44, ("grid", R_E + 1, E_OUT)),
-    ("lower_lid_outer_left", False, 46, ("grid", R_E - 1, E_OUT)),
-    ("lower_lid_inner_left", False, 47, ("grid", R_E - 1, E_IN)),
+    ("upper_lid_inner_left", False, 43, ("lid", 1, E_IN)),
+    ("upper_lid_outer_left", False, 44, ("lid", 1, E_OUT)),
+    ("lower_lid_outer_left", False, 46, ("lid", -1, E_OUT)),
+    ("lower_lid_inner_left", False, 47, ("lid", -1, E_IN)),
     ("nose_bridge_upper", False, 28, ("mid_y", Y_NASION - 0.012)),
     ("nose_bridge_lower", False, 29, ("mid_y", Y_NASION - 0.025)),
     ("subnasale", False, 33, ("near", 0.0, Y_SUBNASALE, 0.092)),
@@ -941,9 +1091,9 @@ POINTS = [
     ("inner_lip_lower_left", False, 65, ("slit", -1, MOUTH_CORNER // 2)),
     ("inner_lip_corner_left", False, 64, ("slit", 1, MOUTH_CORNER - 1)),
     # non-key points without an iBUG-68 equivalent
-    ("eyelid_seam_center_left", False, None, ("grid", R_E, E_MID)),
+    ("upper_lid_margin_center_left", False, None, ("lid", 1, E_MID)),
     ("upper_lid_center_left", False, None, ("grid", R_E + 1, E_MID)),
-    ("lower_lid_center_left", False, None, ("grid", R_E - 1, E_MID)),
+    ("lower_lid_margin_center_left", False, None, ("lid", -1, E_MID)),
     ("upper_lid_crease_left", False, None, ("grid", R_E + 3, E_MID)),
     ("infraorbital_left", False, None, ("front", 0.031, Y_EYE - 0.017)),
     ("lateral_orbital_rim_left", False, None, ("front", 0.053, Y_EYE + 0.002)),
@@ -1031,6 +1181,9 @@ def bind_points(b, info, V, N, groups):
         if kind == "slit":
             j = rule[2]
             return int(grid_id[ROW_MOUTH, j % n] if rule[1] > 0 else lower_id[j])
+        if kind == "lid":
+            j = rule[2]
+            return int(grid_id[ROW_EYE, j % n] if rule[1] > 0 else info["eye_lower_id"][j])
         if kind == "front":
             cand = face[(N[face, 2] > 0.25) & (V[face, 0] >= 0)]
             cand = np.array([c for c in cand if c not in used])
@@ -1263,6 +1416,41 @@ def lip_data(native, V, F, N, groups, vertex_of, mirror):
     return lip_contours, {k: list(v) for k, v in LIP_FRAMES.items()}, lip_regions, report
 
 
+def lid_data(info, V, groups, mirror):
+    """lid_margins and lid_regions of the template; raises RuntimeError when a margin is not
+    mirror symmetric, leaves its lid's group, or the upper margin is not above the lower."""
+    n = N_COLUMNS
+    e0, e1 = EYE_SEAM
+    grid_id, lower_id = info["grid_id"], info["eye_lower_id"]
+    margins = {}
+    for side, name in ((1, "left"), (-1, "right")):
+        cols = [side * c for c in range(e0 + 1, e1)]
+        pairs = sorted(((int(grid_id[ROW_EYE, c % n]), int(lower_id[c])) for c in cols),
+                       key=lambda ul: V[ul[0], 0])
+        for up, lo in pairs:
+            if V[up, 1] <= V[lo, 1] + 0.001:
+                raise RuntimeError("the %s eye's lid margins are not apart" % name)
+        margins[name] = {"upper_lid": [u for u, _ in pairs], "lower_lid": [l for _, l in pairs]}
+        for lid in ("upper", "lower"):
+            ids = margins[name][lid + "_lid"]
+            if not set(ids) <= set(groups["%s_eyelid_%s" % (lid, name)]):
+                raise RuntimeError("%s lid margin of the %s eye outside its group" % (lid, name))
+    for lid in ("upper_lid", "lower_lid"):
+        if [int(mirror[i]) for i in margins["left"][lid]] != margins["right"][lid][::-1]:
+            raise RuntimeError("the %s margins are not mirror symmetric" % lid)
+    # the canthal row outside the slits (the canthi and beyond) belongs to neither lid
+    canthal = {int(v) for v in grid_id[ROW_EYE] if v >= 0} - {
+        v for m in margins.values() for v in m["upper_lid"]}
+    regions = {
+        "upper_lid": sorted(set(groups["upper_eyelid_left"] + groups["upper_eyelid_right"]) - canthal),
+        "lower_lid": sorted(set(groups["lower_eyelid_left"] + groups["lower_eyelid_right"])),
+    }
+    for ids in regions.values():
+        if sorted(int(mirror[i]) for i in ids) != ids:
+            raise RuntimeError("the lid regions are not mirror symmetric")
+    return margins, regions
+
+
 def template_json(b, info, V, faces, native):
     N = vertex_normals(V, faces)
     groups = vertex_groups(b, info, V)
@@ -1309,6 +1497,7 @@ def template_json(b, info, V, faces, native):
     F = np.array([list(f) + [-1] * (4 - len(f)) for f in faces], dtype=np.int32)
     lip_contours, lip_frames, lip_regions, report = lip_data(
         native, V, F, N, groups, {p[0]: p[3] for p in pts}, info["mirror"])
+    lid_margins, lid_regions = lid_data(info, V, groups, info["mirror"])
     for name, (agree, crossed, n_front, n_lab, reach) in sorted(report.items()):
         print("%s mask: labels %.1f%% of the group's %d front vertices, %d as the other lip; "
               "%d vertices labelled, farthest %.1f mm from the group"
@@ -1338,6 +1527,8 @@ def template_json(b, info, V, faces, native):
         "lip_contours": lip_contours,
         "lip_frames": lip_frames,
         "lip_regions": lip_regions,
+        "lid_margins": lid_margins,
+        "lid_regions": lid_regions,
         "grid": {"columns": N_COLUMNS, "rows": N_ROWS, "mouth_row": ROW_MOUTH,
                  "eye_row": ROW_EYE},
     }

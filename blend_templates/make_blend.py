@@ -4,7 +4,8 @@
 
 The text files are the source; the .blend is derived from them and can be rebuilt at
 any time. The object "HeadRecon_Generic" keeps the OBJ's vertex order exactly, has the
-UV map "UVMap", one vertex group per template region, a skin material, smooth shading,
+UV map "UVMap", one vertex group per template region, a skin material (and an eye
+material on the faces of the eye sockets behind the lid slits), smooth shading,
 and the template (feature points, landmarks, mirror pairs) as the custom property
 "head_recon_template" (the JSON text). Each feature point is also a child empty
 "FP_<name>" parented to its vertex, so it follows the mesh when the mesh is edited.
@@ -77,6 +78,13 @@ def build_object(obj_path=None, json_path=None, with_empties=True):
     mat.diffuse_color = (0.80, 0.62, 0.52, 1.0)
     mat.roughness = 0.6
     mesh.materials.append(mat)
+    # the eye sockets behind the lid slits (the faces touching the eye_socket group)
+    eye = bpy.data.materials.get("HeadRecon_Eye") or bpy.data.materials.new("HeadRecon_Eye")
+    eye.diffuse_color = (0.86, 0.84, 0.80, 1.0)
+    eye.roughness = 0.3
+    mesh.materials.append(eye)
+    socket = set(template["vertex_groups"].get("eye_socket", []))
+    mesh.polygons.foreach_set("material_index", [int(any(v in socket for v in f[0])) for f in faces])
 
     obj["head_recon_template"] = json.dumps(template, sort_keys=True)
 

@@ -4,9 +4,10 @@
                                                                       [--no-points]
 
 Views: front, side (from the subject's left), back, three_quarter, and close-ups of
-the face and of the left ear. Key feature points are drawn yellow, non-key points red,
-the 10 back-of-head points blue. Workbench engine, so it runs headless without a GPU.
-The head is built from generic_head.obj + generic_head.json, as make_blend.py does.
+the face, of the left ear and of the left eye (from the front and from 45 degrees). Key
+feature points are drawn yellow, non-key points red, the 10 back-of-head points blue.
+Workbench engine, so it runs headless without a GPU. The head is built from
+generic_head.obj + generic_head.json, as make_blend.py does.
 """
 import math
 import os
@@ -34,7 +35,13 @@ def add_marker(name, location, colour, radius):
     obj = bpy.data.objects.new(name, mesh)
     obj.location = location
     obj.scale = (radius, radius, radius)
-    obj.color = colour
+    if not mesh.materials:
+        mesh.materials.append(None)
+    key = "HeadRecon_Marker_%.2f_%.2f_%.2f" % colour[:3]
+    mat = bpy.data.materials.get(key) or bpy.data.materials.new(key)
+    mat.diffuse_color = colour
+    obj.material_slots[0].link = "OBJECT"
+    obj.material_slots[0].material = mat
     bpy.context.scene.collection.objects.link(obj)
     return obj
 
@@ -47,7 +54,7 @@ def setup_scene(res):
     scene.render.film_transparent = False
     shading = scene.display.shading
     shading.light = "STUDIO"
-    shading.color_type = "OBJECT"
+    shading.color_type = "MATERIAL"  # the skin and the eye sockets
     shading.show_cavity = True
     shading.cavity_type = "WORLD"
     shading.show_specular_highlight = True
@@ -80,7 +87,6 @@ def main():
     bpy.ops.wm.read_factory_settings(use_empty=True)
     scene = setup_scene(900)
     head = make_blend.build_object(with_empties=False)
-    head.color = (0.82, 0.66, 0.57, 1.0)
     bpy.context.view_layer.update()
     import json
     template = json.loads(head["head_recon_template"])
@@ -111,6 +117,11 @@ def main():
     close = {
         "face_closeup": ((0.25, -d, 0.15), (0.0, 0.0, -0.005), 0.15),
         "ear_closeup": ((d, 0.25, 0.1), (0.075, 0.01, 0.0), 0.10),
+        # the subject's left eye, from the front and from 45 degrees to its side
+        "eye_closeup": ((0.030, -d, 0.015), (0.030, 0.0, 0.015), 0.05),
+        "eye_closeup_oblique": ((0.030 + d * math.sin(math.radians(45)),
+                                 -d * math.cos(math.radians(45)), 0.015 + 0.15),
+                                (0.030, -0.075, 0.015), 0.05),
     }
     for name, (loc, target, scale) in close.items():
         camera(scene, loc, target, scale)

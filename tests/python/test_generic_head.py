@@ -264,12 +264,24 @@ def test_template_header_and_groups(built):
     assert T["format"] == "head_recon.template" and T["version"] == 1 and T["units"] == "m"
     assert T["axes"]["up"] == "+y" and T["axes"]["front"] == "+z" and T["axes"]["left"] == "+x"
     groups = T["vertex_groups"]
-    for name in ("face", "scalp", "ears", "neck", "upper_lip", "lower_lip", "eyelids"):
+    for name in ("face", "scalp", "ears", "neck", "upper_lip", "lower_lip", "eyelids",
+                 "upper_eyelid_left", "upper_eyelid_right", "lower_eyelid_left",
+                 "lower_eyelid_right", "eye_socket"):
         ids = groups[name]
         assert ids and ids == sorted(set(ids)), name
         assert 0 <= min(ids) and max(ids) < len(V)
     assert not set(groups["upper_lip"]) & set(groups["lower_lip"])
-    covered = set(groups["face"]) | set(groups["scalp"]) | set(groups["ears"]) | set(groups["neck"])
+    lids = [set(groups[lid + "_eyelid_" + side]) for lid in ("upper", "lower")
+            for side in ("left", "right")]
+    assert set().union(*lids) == set(groups["eyelids"])
+    assert sum(len(g) for g in lids) == len(groups["eyelids"]), "the lid groups overlap"
+    assert set(groups["eyelids"]) <= set(groups["face"])
+    assert (V[groups["upper_eyelid_left"] + groups["lower_eyelid_left"], 0] > 0).all()
+    socket = set(groups["eye_socket"])
+    for name in ("face", "scalp", "ears", "neck", "eyelids", "upper_lip", "lower_lip"):
+        assert not socket & set(groups[name]), "eye_socket vertices in " + name
+    covered = set(groups["face"]) | set(groups["scalp"]) | set(groups["ears"]) | \
+        set(groups["neck"]) | socket
     assert covered == set(range(len(V)))
     ears = V[groups["ears"]]
     assert (np.abs(ears[:, 0]) > 0.06).all(), "ear vertices must stand off the side of the head"
@@ -590,3 +602,131 @@ def test_lip_masks_label_the_lip_groups_front_vertices(built):
         if f["name"].startswith("inner_lip_lower"):
             assert labels[f["vertex"]] == 0, f["name"]
     assert labels[by["nose_tip"]["vertex"]] == 2 and labels[by["chin"]["vertex"]] == 2
+
+
+# ----------------------------------------------------------------------------------------
+# Eyelids: an open slit between separate lids, closed behind by the eye socket
+def lid_faces(F, ids):
+    ids = set(ids)
+    return [f for f in F if ids & set(f)]
+
+
+def test_lid_margins_are_open_symmetric_and_almond_shaped(built):
+    V, T, F = built["V"], built["T"], built["F"]
+    by = {f["name"]: f for f in T["feature_points"]}
+    mirror = T["vertex_mirror"]
+    groups = T["vertex_groups"]
+    margins = T["lid_margins"]
+    assert set(margins) == {"left", "right"}
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        upper, lower = margins[side]["upper_lid"], margins[side]["lower_lid"]
+        assert len(upper) == len(lower) == 7
+        for ids in (upper, lower):
+            assert (np.diff(V[ids, 0]) > 0).all(), "margin not sorted by x"
+            assert (np.sign(V[ids, 0]) == sign).all()
+        assert set(upper) <= set(groups["upper_eyelid_" + side])
+        assert set(lower) <= set(groups["lower_eyelid_" + side])
+        # paired by x, the upper margin is above the lower one: the slit is open throughout
+        assert np.abs(V[upper, 0] - V[lower, 0]).max() < 0.0005
+        gap = V[upper, 1] - V[lower, 1]
+        assert gap.min() > 0.003
+        # an adult's palpebral fissure: 28-30 mm from canthus to canthus, 9-11 mm high
+        inner = V[by["eye_inner_corner_" + side]["vertex"]]
+        outer = V[by["eye_outer_corner_" + side]["vertex"]]
+        assert 0.028 <= np.linalg.norm(outer - inner) <= 0.030
+        assert 0.009 <= gap.max() <= 0.011
+        # an almond: the canthi on the canthal line, the margins curving away from it
+        assert abs(inner[1] - outer[1]) < 0.001
+        assert (V[upper, 1] > max(inner[1], outer[1])).all()
+        assert (V[lower, 1] < min(inner[1], outer[1])).all()
+        # the lid margin feature points lie on their margins
+        for name in ("upper_lid_inner", "upper_lid_outer", "upper_lid_margin_center"):
+            assert by[name + "_" + side]["vertex"] in upper, name
+        for name in ("lower_lid_inner", "lower_lid_outer", "lower_lid_margin_center"):
+            assert by[name + "_" + side]["vertex"] in lower, name
+    for lid in ("upper_lid", "lower_lid"):
+        assert [mirror[i] for i in margins["left"][lid]] == margins["right"][lid][::-1]
+    # the key points keep their names; the lids' iBUG points are the margins'
+    assert by["upper_lid_inner_left"]["ibug68"] == 43 and by["lower_lid_inner_left"]["ibug68"] == 47
+
+
+def test_each_slit_is_closed_behind_by_the_eye_socket(built):
+    V, T, F = built["V"], built["T"], built["F"]
+    by = {f["name"]: f for f in T["feature_points"]}
+    socket = set(T["vertex_groups"]["eye_socket"])
+    lid = set(T["vertex_groups"]["eyelids"])
+    for side in ("left", "right"):
+        m = T["lid_margins"][side]
+        # inner canthus, upper margin, outer canthus, lower margin (margins sorted by x)
+        inward = 1 if side == "left" else -1
+        loop = [by["eye_inner_corner_" + side]["vertex"]] + m["upper_lid"][::inward] + \
+            [by["eye_outer_corner_" + side]["vertex"]] + m["lower_lid"][::-inward]
+        # every edge of the slit loop has one lid face on one side and one socket face on
+        # the other: the lids are separate surfaces and the socket closes the slit
+        for a, b in zip(loop, loop[1:] + loop[:1]):
+            faces = [f for f in F if a in f and b in f]
+            assert len(faces) == 2, (side, a, b)
+            kinds = sorted(bool(socket & set(f)) for f in faces)
+            assert kinds == [False, True], (side, a, b)
+        # the socket lies behind the slit: inside the opening seen from the front, behind
+        # both lid margins (each taken from canthus to canthus, at the vertex's x)
+        ids = [i for i in socket if np.sign(V[i, 0]) == (1 if side == "left" else -1)]
+        assert len(ids) == 41
+        xs, ys = V[loop, 0], V[loop, 1]
+        assert V[ids, 0].min() >= xs.min() - 1e-9 and V[ids, 0].max() <= xs.max() + 1e-9
+        assert V[ids, 1].min() >= ys.min() - 0.0005 and V[ids, 1].max() <= ys.max() + 0.0005
+        corners = [by["eye_inner_corner_" + side]["vertex"], by["eye_outer_corner_" + side]["vertex"]]
+        for margin in ("upper_lid", "lower_lid"):
+            line = sorted(corners + m[margin], key=lambda i: V[i, 0])
+            margin_z = np.interp(V[ids, 0], V[line, 0], V[line, 2])
+            assert (V[ids, 2] < margin_z - 0.0002).all(), "socket vertex not behind " + margin
+    # the socket is reached only through the slits: its faces touch no other vertex
+    for f in lid_faces(F, socket):
+        assert set(f) <= socket | lid, f
+
+
+def test_the_slits_are_open_from_the_front(built):
+    # a ray from the front through the middle of each slit meets the socket, not a lid
+    V, T, F = built["V"], built["T"], built["F"]
+    tris = triangulate(F)
+    socket = set(T["vertex_groups"]["eye_socket"])
+    on_socket = np.array([bool(socket & set(t)) for t in tris.tolist()])
+    for side in ("left", "right"):
+        m = T["lid_margins"][side]
+        mid = 0.5 * (V[m["upper_lid"][3]] + V[m["lower_lid"][3]])
+        a, b, c = V[tris[:, 0]], V[tris[:, 1]], V[tris[:, 2]]
+        # 2D containment of (x, y) and the depth of the hit
+        d = (b[:, 1] - c[:, 1]) * (a[:, 0] - c[:, 0]) + (c[:, 0] - b[:, 0]) * (a[:, 1] - c[:, 1])
+        ok = np.abs(d) > 1e-18
+        d = np.where(ok, d, 1.0)
+        l1 = ((b[:, 1] - c[:, 1]) * (mid[0] - c[:, 0]) + (c[:, 0] - b[:, 0]) * (mid[1] - c[:, 1])) / d
+        l2 = ((c[:, 1] - a[:, 1]) * (mid[0] - c[:, 0]) + (a[:, 0] - c[:, 0]) * (mid[1] - c[:, 1])) / d
+        inside = ok & (l1 >= 0) & (l2 >= 0) & (1 - l1 - l2 >= 0)
+        z = l1 * a[:, 2] + l2 * b[:, 2] + (1 - l1 - l2) * c[:, 2]
+        front = np.argmax(np.where(inside, z, -np.inf))
+        assert inside[front] and on_socket[front], side
+
+
+def test_lid_regions_are_the_lid_groups_without_the_canthal_row(built):
+    V, T = built["V"], built["T"]
+    groups = T["vertex_groups"]
+    regions = T["lid_regions"]
+    mirror = np.array(T["vertex_mirror"])
+    upper = set(groups["upper_eyelid_left"]) | set(groups["upper_eyelid_right"])
+    lower = set(groups["lower_eyelid_left"]) | set(groups["lower_eyelid_right"])
+    assert set(regions["lower_lid"]) == lower
+    assert set(regions["upper_lid"]) <= upper
+    margins = {i for m in T["lid_margins"].values() for i in m["upper_lid"]}
+    assert margins <= set(regions["upper_lid"])
+    left_out = upper - set(regions["upper_lid"])
+    by = {f["name"]: f for f in T["feature_points"]}
+    corners = {by[n + "_" + s]["vertex"] for n in ("eye_inner_corner", "eye_outer_corner")
+               for s in ("left", "right")}
+    assert corners <= left_out
+    assert np.abs(V[sorted(left_out), 1] - V[sorted(corners), 1].mean()).max() < 0.002, \
+        "only the canthal row is left to neither lid"
+    for ids in regions.values():
+        assert sorted(mirror[ids].tolist()) == sorted(ids)
+    assert not set(regions["upper_lid"]) & set(regions["lower_lid"])
+    assert not (set(regions["upper_lid"]) | set(regions["lower_lid"])) & (
+        set(T["lip_regions"]["upper_lip"]) | set(T["lip_regions"]["lower_lip"]))
