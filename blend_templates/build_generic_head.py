@@ -88,10 +88,11 @@ EYE_SKEW = (0.87, 1.15)  # almond shape: the upper margin peaks medially, the lo
                          # lowest laterally (exponents on the corner-to-corner parameter)
 EYE_MAKE_ROOM = (4.5, 3.5)  # grid rows above and below the canthal row over which the lid
                             # rings move apart to make room for the opening
-SOCKET_RINGS = ((0.10, 0.0012), (0.55, 0.0015), (1.0, 0.0015))
+SOCKET_RINGS = ((0.15, 0.0015), (0.5, 0.0040), (1.0, 0.0060))
 # The eye socket behind the slit: rings of (fraction of the way from the lid margin to the
 # canthal row, depth behind the closed-lid surface); the first ring is the lid margin's
-# thickness, the last one is zipped on the canthal row, like an eyeball seen in the slit.
+# thickness, the last one is zipped on the canthal row 6 mm deep, so that when a fit closes
+# the lids the socket has room behind them.
 MOUTH_CORNER = 8         # column of the left mouth corner: x ~ ch; each lip edge has
                          # 2 x MOUTH_CORNER - 1 vertices between the corners
 MOUTH_DENSITY = 0.55     # extra column density across the mouth (1 = the face's)
@@ -1046,6 +1047,10 @@ R_E, R_M = ROW_EYE, ROW_MOUTH
 E_MID = (EYE_SEAM[0] + EYE_SEAM[1]) // 2           # lid centre column
 E_IN = EYE_SEAM[0] + (EYE_SEAM[1] - EYE_SEAM[0]) // 4  # inner and outer lid quarter columns
 E_OUT = EYE_SEAM[1] - (EYE_SEAM[1] - EYE_SEAM[0]) // 4
+# the margin columns nearest a third of the way from either canthus, where iBUG-68 puts its
+# two points on each lid
+E_THIRD_IN = EYE_SEAM[0] + int(round((EYE_SEAM[1] - EYE_SEAM[0]) / 3.0))
+E_THIRD_OUT = EYE_SEAM[1] - int(round((EYE_SEAM[1] - EYE_SEAM[0]) / 3.0))
 POINTS = [
     # key points (20)
     ("eye_outer_corner_left", True, 45, ("grid", R_E, EYE_SEAM[1])),
@@ -1073,10 +1078,10 @@ POINTS = [
     ("brow_inner_mid_left", False, 23, ("front", 0.022, Y_EYE + 0.020)),
     ("brow_outer_mid_left", False, 25, ("front", 0.042, Y_EYE + 0.020)),
     ("brow_outer_left", False, 26, ("front", 0.051, Y_EYE + 0.015)),
-    ("upper_lid_inner_left", False, 43, ("lid", 1, E_IN)),
-    ("upper_lid_outer_left", False, 44, ("lid", 1, E_OUT)),
-    ("lower_lid_outer_left", False, 46, ("lid", -1, E_OUT)),
-    ("lower_lid_inner_left", False, 47, ("lid", -1, E_IN)),
+    ("upper_lid_inner_left", False, 43, ("lid", 1, E_THIRD_IN)),
+    ("upper_lid_outer_left", False, 44, ("lid", 1, E_THIRD_OUT)),
+    ("lower_lid_outer_left", False, 46, ("lid", -1, E_THIRD_OUT)),
+    ("lower_lid_inner_left", False, 47, ("lid", -1, E_THIRD_IN)),
     ("nose_bridge_upper", False, 28, ("mid_y", Y_NASION - 0.012)),
     ("nose_bridge_lower", False, 29, ("mid_y", Y_NASION - 0.025)),
     ("subnasale", False, 33, ("near", 0.0, Y_SUBNASALE, 0.092)),
@@ -1091,9 +1096,9 @@ POINTS = [
     ("inner_lip_lower_left", False, 65, ("slit", -1, MOUTH_CORNER // 2)),
     ("inner_lip_corner_left", False, 64, ("slit", 1, MOUTH_CORNER - 1)),
     # non-key points without an iBUG-68 equivalent
-    ("upper_lid_margin_center_left", False, None, ("lid", 1, E_MID)),
-    ("upper_lid_center_left", False, None, ("grid", R_E + 1, E_MID)),
-    ("lower_lid_margin_center_left", False, None, ("lid", -1, E_MID)),
+    ("lower_lid_crease_inner_left", False, None, ("grid", R_E - 3, E_IN)),
+    ("lower_lid_crease_left", False, None, ("grid", R_E - 3, E_MID)),
+    ("lower_lid_crease_outer_left", False, None, ("grid", R_E - 3, E_OUT)),
     ("upper_lid_crease_left", False, None, ("grid", R_E + 3, E_MID)),
     ("infraorbital_left", False, None, ("front", 0.031, Y_EYE - 0.017)),
     ("lateral_orbital_rim_left", False, None, ("front", 0.053, Y_EYE + 0.002)),
@@ -1422,7 +1427,9 @@ def lid_data(info, V, groups, mirror):
     n = N_COLUMNS
     e0, e1 = EYE_SEAM
     grid_id, lower_id = info["grid_id"], info["eye_lower_id"]
-    margins = {}
+    # the canthal row outside the slits (the canthi and beyond) belongs to neither lid
+    canthal = {int(v) for v in grid_id[ROW_EYE] if v >= 0}
+    margins, regions = {}, {}
     for side, name in ((1, "left"), (-1, "right")):
         cols = [side * c for c in range(e0 + 1, e1)]
         pairs = sorted(((int(grid_id[ROW_EYE, c % n]), int(lower_id[c])) for c in cols),
@@ -1435,19 +1442,18 @@ def lid_data(info, V, groups, mirror):
             ids = margins[name][lid + "_lid"]
             if not set(ids) <= set(groups["%s_eyelid_%s" % (lid, name)]):
                 raise RuntimeError("%s lid margin of the %s eye outside its group" % (lid, name))
+        regions[name] = {
+            "upper_lid": sorted((set(groups["upper_eyelid_" + name]) - canthal) |
+                                set(margins[name]["upper_lid"])),
+            "lower_lid": list(groups["lower_eyelid_" + name])}
+    for key, lists in (("margins", margins), ("regions", regions)):
+        for lid in ("upper_lid", "lower_lid"):
+            left = sorted(int(mirror[i]) for i in lists["left"][lid])
+            if left != sorted(lists["right"][lid]):
+                raise RuntimeError("the lid %s are not mirror symmetric" % key)
     for lid in ("upper_lid", "lower_lid"):
         if [int(mirror[i]) for i in margins["left"][lid]] != margins["right"][lid][::-1]:
             raise RuntimeError("the %s margins are not mirror symmetric" % lid)
-    # the canthal row outside the slits (the canthi and beyond) belongs to neither lid
-    canthal = {int(v) for v in grid_id[ROW_EYE] if v >= 0} - {
-        v for m in margins.values() for v in m["upper_lid"]}
-    regions = {
-        "upper_lid": sorted(set(groups["upper_eyelid_left"] + groups["upper_eyelid_right"]) - canthal),
-        "lower_lid": sorted(set(groups["lower_eyelid_left"] + groups["lower_eyelid_right"])),
-    }
-    for ids in regions.values():
-        if sorted(int(mirror[i]) for i in ids) != ids:
-            raise RuntimeError("the lid regions are not mirror symmetric")
     return margins, regions
 
 

@@ -58,10 +58,21 @@ HEAD_RECON_BINDINGS(head_template, 0) {
       .def_readonly("region_upper", &LipData::region_upper)
       .def_readonly("region_lower", &LipData::region_lower);
 
+  py::class_<EyeLids>(m, "EyeLids", "One eye's lid margins (its slit) and lid regions in a template.")
+      .def_readonly("margin_upper", &EyeLids::margin_upper)
+      .def_readonly("margin_lower", &EyeLids::margin_lower)
+      .def_readonly("region_upper", &EyeLids::region_upper)
+      .def_readonly("region_lower", &EyeLids::region_lower);
+
+  py::class_<LidData>(m, "LidData", "A template's eyelid data: the left (x > 0) and the right eye.")
+      .def_readonly("left", &LidData::left)
+      .def_readonly("right", &LidData::right)
+      .def("margins", &LidData::margins, "Every margin vertex of both eyes, upper and lower.");
+
   py::class_<HeadTemplate>(
       m, "HeadTemplate",
       "A generic head: mesh, feature points, registration landmarks, back points,\n"
-      "vertex groups, vertex mirror map, iBUG-68 names and lip data.")
+      "vertex groups, vertex mirror map, iBUG-68 names, lip and lid data.")
       .def_readonly("json_path", &HeadTemplate::json_path)
       .def_readonly("units", &HeadTemplate::units)
       .def_readonly("mesh", &HeadTemplate::mesh)
@@ -73,6 +84,7 @@ HEAD_RECON_BINDINGS(head_template, 0) {
       .def_readonly("ibug68", &HeadTemplate::ibug68, "iBUG-68 index -> feature point name")
       .def_readonly("vertex_mirror", &HeadTemplate::vertex_mirror, "#V mirror vertex ids, or empty")
       .def_readonly("lips", &HeadTemplate::lips)
+      .def_readonly("lids", &HeadTemplate::lids)
       .def_property_readonly(
           "names",
           [](const HeadTemplate& t) {

@@ -49,16 +49,19 @@ HEAD_RECON_BINDINGS(rbf, 0) {
   m.attr("REGION_LOWER_LIP") = static_cast<int>(kLowerLip);
   m.attr("REGION_UPPER_LIP") = static_cast<int>(kUpperLip);
   m.attr("REGION_ELSEWHERE") = static_cast<int>(kElsewhere);
+  m.attr("REGION_LOWER_LID") = static_cast<int>(kLowerLid);
+  m.attr("REGION_UPPER_LID") = static_cast<int>(kUpperLid);
 
   m.def("deform_by_regions", &deform_by_regions, py::arg("vertices"), py::arg("vertex_region"),
         py::arg("centres"), py::arg("displacements"), py::arg("centre_region"),
         python::options_arg<RbfOptions>(), Release(),
         "Region-aware RBF deformation (thesis 3.6.4) of #V by 3 vertices (vertex_region #V in\n"
-        "0 lower lip, 1 upper lip, 2 elsewhere) by displacements at #M by 3 centres\n"
-        "(centre_region #M): lower-lip vertices follow every centre but the upper lip's,\n"
-        "upper-lip vertices every centre but the lower lip's, the rest all centres. Returns\n"
-        "#V by 3. Raises InvalidInput for mismatched sizes, labels outside {0, 1, 2}, or a\n"
-        "field whose centres RbfDeformer.fit rejects; SolverError as RbfDeformer.fit does.");
+        "0 lower lip, 1 upper lip, 2 elsewhere, 3 lower lid, 4 upper lid) by displacements at\n"
+        "#M by 3 centres (centre_region #M): lower-lip vertices follow every centre but the\n"
+        "upper lip's, upper-lip vertices every centre but the lower lip's, each lid every\n"
+        "centre but the other lid's, the rest all centres. Returns #V by 3. Raises\n"
+        "InvalidInput for mismatched sizes, labels outside {0, ..., 4}, or a field whose\n"
+        "centres RbfDeformer.fit rejects; SolverError as RbfDeformer.fit does.");
   m.def("regions_from_polygons", &regions_from_polygons, py::arg("points"),
         py::arg("lower_polygon"), py::arg("upper_polygon"), Release(),
         "Region labels (#P: 0 lower lip, 1 upper lip, 2 elsewhere) of #P by 3 points by\n"

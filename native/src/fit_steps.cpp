@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstddef>
 #include <limits>
+#include <map>
 #include <sstream>
 
 #include "head_recon/distance.h"
@@ -140,11 +141,30 @@ double facial_edge_length(const HeadTemplate& t, const Eigen::VectorXi& facial, 
   return std::ldexp(lengths[lengths.size() / 2], -levels);
 }
 
-/// Region label of every template vertex (thesis 3.6.3): lower lip 0, upper lip 1, else 2.
-Eigen::VectorXi lip_regions(const HeadTemplate& t) {
+/// Region label of every template vertex (thesis 3.6.3): lower lip 0, upper lip 1, lower
+/// lid 3, upper lid 4, else 2. An eye's lids are regions of their own only while the
+/// feature points' targets (#points by 3) keep its slit open: every upper-margin point at
+/// least a quarter of the generic's opening above its lower partner (along the generic's
+/// opening). Where they close or cross the slit (a shut eye, landmarks where the lids meet)
+/// both lids of that eye follow the field of all centres, which moves them together.
+Eigen::VectorXi lip_regions(const HeadTemplate& t, const Eigen::MatrixXd& targets) {
   Eigen::VectorXi region = Eigen::VectorXi::Constant(t.mesh.V.rows(), kElsewhere);
   for (int v : t.lips.region_lower) region[v] = kLowerLip;
   for (int v : t.lips.region_upper) region[v] = kUpperLip;
+  std::map<int, int> point_at;  // vertex -> feature point
+  for (const FeaturePoint& p : t.points) point_at[p.vertex] = p.index;
+  for (const EyeLids* eye : {&t.lids.left, &t.lids.right}) {
+    bool open = eye->margin_upper.size() == eye->margin_lower.size();
+    for (size_t i = 0; open && i < eye->margin_upper.size(); ++i) {
+      const auto up = point_at.find(eye->margin_upper[i]), down = point_at.find(eye->margin_lower[i]);
+      if (up == point_at.end() || down == point_at.end()) continue;
+      const Eigen::RowVector3d opening = t.mesh.V.row(up->first) - t.mesh.V.row(down->first);
+      open = (targets.row(up->second) - targets.row(down->second)).dot(opening) >= 0.25 * opening.squaredNorm();
+    }
+    if (!open) continue;
+    for (int v : eye->region_lower) region[v] = kLowerLid;
+    for (int v : eye->region_upper) region[v] = kUpperLid;
+  }
   return region;
 }
 
@@ -291,12 +311,26 @@ Eigen::Index carry_and_refit(FitState& state, const FitOptions& options, const F
   return more.n_moved;
 }
 
-/// The vertices the repair must not move: the lip contours (mouth open) and the pinned key
+/// The vertices the repair must not move: the lip contours (mouth open), the lid margins of
+/// an eye whose slit is open (every upper margin vertex above its lower partner by at least
+/// a quarter of the generic's opening there, so the repair cannot close or invert it; a
+/// slit the fit closed or crossed is left to the repair to untangle) and the pinned key
 /// points.
 Eigen::VectorXi repair_locks(const FitState& state, const HeadTemplate& t) {
   Eigen::VectorXi locked = Eigen::VectorXi::Zero(state.V.rows());
   for (int v : t.lips.contour_upper) locked[v] = 1;
   for (int v : t.lips.contour_lower) locked[v] = 1;
+  const auto lock_if_open = [&](const std::vector<int>& upper, const std::vector<int>& lower) {
+    if (upper.size() != lower.size()) return;
+    for (size_t i = 0; i < upper.size(); ++i) {
+      const Eigen::RowVector3d opening = t.mesh.V.row(upper[i]) - t.mesh.V.row(lower[i]);
+      if ((state.V.row(upper[i]) - state.V.row(lower[i])).dot(opening) < 0.25 * opening.squaredNorm()) return;
+    }
+    for (int v : upper) locked[v] = 1;
+    for (int v : lower) locked[v] = 1;
+  };
+  lock_if_open(t.lids.left.margin_upper, t.lids.left.margin_lower);
+  lock_if_open(t.lids.right.margin_upper, t.lids.right.margin_lower);
   for (int v : state.pinned_vertices) locked[v] = 1;
   return locked;
 }
@@ -419,7 +453,7 @@ void place_feature_points(FitState& state, const HeadTemplate& t, const FitOptio
 void fit_rough(FitState& state, const HeadTemplate& t, const FitOptions& options) {
   require(state.targets.rows() == static_cast<Eigen::Index>(t.points.size()), "fit_rough",
           "the feature points' targets");
-  const Eigen::VectorXi vertex_region = lip_regions(t);
+  const Eigen::VectorXi vertex_region = lip_regions(t, state.targets);
   const RoughFitCentres c = rough_fit_centres(state, t, vertex_region, options.back_of_head_proportion);
   state.rough = t.mesh;
   state.rough.V = deform_by_regions(t.mesh.V, vertex_region, c.centres, c.displacements, c.regions);

@@ -186,6 +186,15 @@ Eigen::MatrixXd HeadTemplate::positions() const {
   return P;
 }
 
+std::vector<int> LidData::margins() const {
+  std::vector<int> all;
+  for (const EyeLids* eye : {&left, &right}) {
+    all.insert(all.end(), eye->margin_upper.begin(), eye->margin_upper.end());
+    all.insert(all.end(), eye->margin_lower.begin(), eye->margin_lower.end());
+  }
+  return all;
+}
+
 std::vector<int> HeadTemplate::key_indices() const {
   std::vector<int> keys;
   for (const FeaturePoint& p : points) {
@@ -453,6 +462,26 @@ HeadTemplate load_template(const std::string& dir_or_json) {
     read_ids(*it, "upper_lip", "lip_regions", t.lips.region_upper);
     read_ids(*it, "lower_lip", "lip_regions", t.lips.region_lower);
   }
+  // Lid data (optional, each part on its own); no vertex is on both lids of an eye.
+  auto read_lids = [&](const char* key, std::vector<int> EyeLids::*upper, std::vector<int> EyeLids::*lower) {
+    const auto it = root.find(key);
+    if (it == root.end() || it->is_null()) return;
+    r.object(*it, key);
+    for (const char* eye : {"left", "right"}) {
+      const auto lids = it->find(eye);
+      if (lids == it->end() || lids->is_null()) continue;
+      const std::string f = std::string(key) + "." + eye;
+      r.object(*lids, f);
+      EyeLids& e = std::string(eye) == "left" ? t.lids.left : t.lids.right;
+      read_ids(*lids, "upper_lid", f, e.*upper);
+      read_ids(*lids, "lower_lid", f, e.*lower);
+      const std::set<int> up((e.*upper).begin(), (e.*upper).end());
+      for (int v : e.*lower)
+        if (up.count(v)) r.fail(f, "vertex " + std::to_string(v) + " is on the upper and the lower lid");
+    }
+  };
+  read_lids("lid_margins", &EyeLids::margin_upper, &EyeLids::margin_lower);
+  read_lids("lid_regions", &EyeLids::region_upper, &EyeLids::region_lower);
   return t;
 }
 

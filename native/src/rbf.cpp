@@ -202,6 +202,16 @@ MatrixXd RbfDeformer::evaluate(const MatrixXd& points) const {
   return result;
 }
 
+int opposite_region(int label) {
+  switch (label) {
+    case kLowerLip: return kUpperLip;
+    case kUpperLip: return kLowerLip;
+    case kLowerLid: return kUpperLid;
+    case kUpperLid: return kLowerLid;
+    default: return -1;
+  }
+}
+
 MatrixXd deform_by_regions(const MatrixXd& vertices, const Eigen::VectorXi& vertex_region,
                            const MatrixXd& centres, const MatrixXd& displacements,
                            const Eigen::VectorXi& centre_region, const RbfOptions& options) {
@@ -216,10 +226,11 @@ MatrixXd deform_by_regions(const MatrixXd& vertices, const Eigen::VectorXi& vert
                        " labels for " + std::to_string(centres.rows()) + " centres");
   const auto check_labels = [&](const Eigen::VectorXi& labels, const std::string& what) {
     for (Index i = 0; i < labels.size(); ++i)
-      if (labels(i) < kLowerLip || labels(i) > kElsewhere)
+      if (labels(i) < kLowerLip || labels(i) > kUpperLid)
         throw InvalidInput(where + ": " + what + " " + std::to_string(i) + " has region " +
                            std::to_string(labels(i)) +
-                           "; use 0 (lower lip), 1 (upper lip) or 2 (elsewhere)");
+                           "; use 0 (lower lip), 1 (upper lip), 2 (elsewhere), 3 (lower lid) "
+                           "or 4 (upper lid)");
   };
   check_labels(vertex_region, "vertex");
   check_labels(centre_region, "centre");
@@ -230,23 +241,26 @@ MatrixXd deform_by_regions(const MatrixXd& vertices, const Eigen::VectorXi& vert
                        std::to_string(displacements.rows()) +
                        " displacements; give one displacement per centre");
 
-  static const char* const field_names[3] = {"lower-lip field (all centres but the upper lip's)",
+  static const char* const field_names[5] = {"lower-lip field (all centres but the upper lip's)",
                                              "upper-lip field (all centres but the lower lip's)",
-                                             "field of all centres"};
+                                             "field of all centres",
+                                             "lower-lid field (all centres but the upper lid's)",
+                                             "upper-lid field (all centres but the lower lid's)"};
 
   MatrixXd deformed = vertices;
   std::vector<std::vector<Index>> fitted_ids;  // centre subsets already fitted ...
   std::vector<RbfDeformer> fitted_fields;      // ... and their fields
-  fitted_ids.reserve(3);
-  fitted_fields.reserve(3);
-  for (int label = kLowerLip; label <= kElsewhere; ++label) {
+  fitted_ids.reserve(5);
+  fitted_fields.reserve(5);
+  for (int label = kLowerLip; label <= kUpperLid; ++label) {
     std::vector<Index> targets;
     for (Index v = 0; v < vertex_region.size(); ++v)
       if (vertex_region(v) == label) targets.push_back(v);
     if (targets.empty()) continue;
 
-    // A lip's field ignores the other lip's centres; the field elsewhere uses them all.
-    const int excluded = label == kLowerLip ? kUpperLip : label == kUpperLip ? kLowerLip : -1;
+    // A lip's (lid's) field ignores the other lip's (lid's) centres; the field elsewhere
+    // uses them all.
+    const int excluded = opposite_region(label);
     std::vector<Index> ids;
     for (Index c = 0; c < centre_region.size(); ++c)
       if (centre_region(c) != excluded) ids.push_back(c);

@@ -111,7 +111,7 @@ def _header_structs():
 
 
 # Bound by hand: the mesh and the template's read-only records.
-DATA_CLASSES = {"Mesh", "HeadTemplate", "FeaturePoint", "BackPoint", "LipData"}
+DATA_CLASSES = {"Mesh", "HeadTemplate", "FeaturePoint", "BackPoint", "LipData", "LidData", "EyeLids"}
 # fit_head returns (mesh, fitted, report dict): the report is report_json's JSON, as the CLI writes it.
 # FitState is what the fit's steps hand on, in C++.
 FIT_REPORT = {"FitResult", "FitReport", "StageTime", "FitState"}

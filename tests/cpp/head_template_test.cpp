@@ -123,7 +123,7 @@ TEST(HeadTemplate, AcceptsAJsonPathAndOptionalFieldsAbsent) {
   const std::string path = write_edited([](json& j) {
     for (const char* field :
          {"back_of_head_points", "vertex_mirror", "lip_contours", "lip_frames", "lip_regions",
-          "vertex_groups", "units", "counts", "grid", "mirror_pairs"}) {
+          "lid_margins", "lid_regions", "vertex_groups", "units", "counts", "grid", "mirror_pairs"}) {
       j.erase(field);
     }
   });
@@ -135,6 +135,48 @@ TEST(HeadTemplate, AcceptsAJsonPathAndOptionalFieldsAbsent) {
   EXPECT_TRUE(t.lips.contour_upper.empty());
   EXPECT_TRUE(t.lips.frame_upper.empty());
   EXPECT_FALSE(t.lips.has_window);
+  EXPECT_TRUE(t.lids.margins().empty());
+  EXPECT_TRUE(t.lids.left.region_upper.empty());
+}
+
+TEST(HeadTemplate, ReadsLidDataAsStored) {
+  const json j = read_template_json();
+  const HeadTemplate& t = generic();
+  ASSERT_TRUE(j.contains("lid_margins") && j.contains("lid_regions"));
+  for (const char* eye : {"left", "right"}) {
+    const EyeLids& e = std::string(eye) == "left" ? t.lids.left : t.lids.right;
+    EXPECT_EQ(e.margin_upper, j["lid_margins"][eye]["upper_lid"].get<std::vector<int>>()) << eye;
+    EXPECT_EQ(e.margin_lower, j["lid_margins"][eye]["lower_lid"].get<std::vector<int>>()) << eye;
+    EXPECT_EQ(e.region_upper, j["lid_regions"][eye]["upper_lid"].get<std::vector<int>>()) << eye;
+    EXPECT_EQ(e.region_lower, j["lid_regions"][eye]["lower_lid"].get<std::vector<int>>()) << eye;
+    // The generic's eyes are open: every margin has vertices, on its eye's side, paired
+    // upper above lower, each in its own lid region.
+    ASSERT_FALSE(e.margin_upper.empty());
+    ASSERT_EQ(e.margin_upper.size(), e.margin_lower.size());
+    const std::set<int> upper(e.region_upper.begin(), e.region_upper.end());
+    const std::set<int> lower(e.region_lower.begin(), e.region_lower.end());
+    for (size_t i = 0; i < e.margin_upper.size(); ++i) {
+      const int up = e.margin_upper[i], down = e.margin_lower[i];
+      EXPECT_EQ(t.mesh.V(up, 0) > 0, std::string(eye) == "left");
+      EXPECT_GT(t.mesh.V(up, 1), t.mesh.V(down, 1) + 0.003);
+      EXPECT_TRUE(upper.count(up)) << up;
+      EXPECT_TRUE(lower.count(down)) << down;
+    }
+  }
+  EXPECT_EQ(t.lids.margins().size(), 2 * (t.lids.left.margin_upper.size() + t.lids.right.margin_upper.size()));
+  EXPECT_EQ(t.points[static_cast<std::size_t>(t.index_of("upper_lid_inner_left"))].region, "eyelids");
+
+  const std::string path = write_edited([](json& j) {
+    j["lid_margins"] = {{"left", {{"upper_lid", {5, 6}}, {"lower_lid", {7}}}}};
+    j["lid_regions"] = {{"right", {{"lower_lid", {1, 2}}}}};
+  });
+  const HeadTemplate e = load_template(path);
+  EXPECT_EQ(e.lids.left.margin_upper, (std::vector<int>{5, 6}));
+  EXPECT_EQ(e.lids.left.margin_lower, (std::vector<int>{7}));
+  EXPECT_TRUE(e.lids.right.margin_upper.empty());
+  EXPECT_EQ(e.lids.margins(), (std::vector<int>{5, 6, 7}));
+  EXPECT_TRUE(e.lids.left.region_lower.empty());
+  EXPECT_EQ(e.lids.right.region_lower, (std::vector<int>{1, 2}));
 }
 
 TEST(HeadTemplate, ReadsLipDataAsStored) {
@@ -236,6 +278,20 @@ TEST(HeadTemplate, EveryProblemNamesTheField) {
        [](json& j) {
          j["lip_contours"] = {{"window", {{"u_min", 0}, {"u_max", 1}, {"v_min", 0}}}};
        }},
+      {"'lid_margins.right.lower_lid[1]'",
+       [](json& j) {
+         j["lid_margins"] = {{"right", {{"lower_lid", {4, 99999999}}}}};
+       }},
+      {"'lid_margins.left'",
+       [](json& j) {
+         j["lid_margins"] = {{"left", {{"upper_lid", {4, 5}}, {"lower_lid", {6, 5}}}}};
+       }},
+      {"'lid_margins.left'", [](json& j) { j["lid_margins"] = {{"left", 3}}; }},
+      {"'lid_regions.right'",
+       [](json& j) {
+         j["lid_regions"] = {{"right", {{"upper_lid", {1, 2}}, {"lower_lid", {2}}}}};
+       }},
+      {"'lid_regions'", [](json& j) { j["lid_regions"] = {1, 2}; }},
       {"'back_of_head_points[0].reference'",
        [](json& j) { j["back_of_head_points"][0]["reference"] = "nowhere"; }},
   };

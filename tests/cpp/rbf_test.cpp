@@ -328,6 +328,84 @@ TEST(Rbf, LipsAreNotPulledByTheOtherLipsCentres) {
   EXPECT_GE(on_centre, 20);
 }
 
+TEST(Rbf, LidsAreRegionsLikeTheLips) {
+  // The mouth layout with lid labels instead of lip labels gives the same deformation.
+  const MouthLayout layout = make_mouth_layout();
+  const Eigen::MatrixXd d = smooth_field(layout.centres);
+  const auto as_lids = [](Eigen::VectorXi labels) {
+    for (Eigen::Index i = 0; i < labels.size(); ++i)
+      labels(i) = labels(i) == kLowerLip ? kLowerLid : labels(i) == kUpperLip ? kUpperLid : labels(i);
+    return labels;
+  };
+  const Eigen::MatrixXd lips =
+      deform_by_regions(layout.vertices, layout.vertex_region, layout.centres, d, layout.centre_region);
+  const Eigen::MatrixXd lids = deform_by_regions(layout.vertices, as_lids(layout.vertex_region), layout.centres, d,
+                                                 as_lids(layout.centre_region));
+  EXPECT_EQ(lips, lids);
+  EXPECT_EQ(opposite_region(kUpperLid), kLowerLid);
+  EXPECT_EQ(opposite_region(kLowerLid), kUpperLid);
+  EXPECT_EQ(opposite_region(kUpperLip), kLowerLip);
+  EXPECT_EQ(opposite_region(kElsewhere), -1);
+}
+
+// A face-like bowl with an open mouth below (y = -0.5) and an open eye above (y = +0.5),
+// lips and lids labelled as their own regions.
+int face_region(double x, double y) {
+  if (std::abs(x) < 0.4 && y > -0.75 && y < -0.52) return kLowerLip;
+  if (std::abs(x) < 0.4 && y > -0.48 && y < -0.25) return kUpperLip;
+  if (std::abs(x) < 0.4 && y > 0.25 && y < 0.46) return kLowerLid;
+  if (std::abs(x) < 0.4 && y > 0.54 && y < 0.8) return kUpperLid;
+  return kElsewhere;
+}
+
+TEST(Rbf, AShutEyesUpperLidDoesNotDragTheLowerLidOrTheLips) {
+  const int n = 11, m = 41;
+  std::vector<Eigen::RowVector3d> centres;
+  std::vector<int> regions;
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      const double x = -1.0 + 2.0 * i / (n - 1), y = -1.0 + 2.0 * j / (n - 1);
+      if (std::abs(x) < 0.4 && (std::abs(y - 0.5) < 0.04 || std::abs(y + 0.5) < 0.02)) continue;  // the slits
+      centres.emplace_back(x, y, bowl(x, y));
+      regions.push_back(face_region(x, y));
+    }
+  const Eigen::Index count = static_cast<Eigen::Index>(centres.size());
+  Eigen::MatrixXd C(count, 3);
+  Eigen::VectorXi centre_region(count);
+  for (Eigen::Index c = 0; c < count; ++c) {
+    C.row(c) = centres[static_cast<std::size_t>(c)];
+    centre_region(c) = regions[static_cast<std::size_t>(c)];
+  }
+  Eigen::MatrixXd V(m * m, 3);
+  Eigen::VectorXi vertex_region(m * m);
+  for (int j = 0; j < m; ++j)
+    for (int i = 0; i < m; ++i) {
+      const double x = -1.0 + 2.0 * i / (m - 1), y = -1.0 + 2.0 * j / (m - 1);
+      V.row(j * m + i) << x, y, bowl(x, y);
+      vertex_region(j * m + i) = face_region(x, y);
+    }
+  for (int label : {kLowerLid, kUpperLid}) ASSERT_GT((centre_region.array() == label).count(), 2);
+
+  // The open eye as it is, and the same eye shut: the upper lid's centres come down.
+  const Eigen::MatrixXd open = smooth_field(C);
+  Eigen::MatrixXd shut = open;
+  for (Eigen::Index c = 0; c < count; ++c)
+    if (centre_region(c) == kUpperLid) shut(c, 1) -= 0.25;
+  const Eigen::MatrixXd open_result = deform_by_regions(V, vertex_region, C, open, centre_region);
+  const Eigen::MatrixXd shut_result = deform_by_regions(V, vertex_region, C, shut, centre_region);
+  double change[5] = {0, 0, 0, 0, 0};
+  for (Eigen::Index v = 0; v < V.rows(); ++v) {
+    double& c = change[vertex_region(v)];
+    c = std::max(c, (shut_result.row(v) - open_result.row(v)).norm());
+  }
+  EXPECT_LT(change[kLowerLid], 1e-12);  // the lower lid stays ...
+  EXPECT_GT(change[kUpperLid], 0.2);    // ... while the upper lid comes down to it
+  // The lips are not lids: they follow the lid centres like everything else does, but
+  // from further away.
+  EXPECT_GT(change[kUpperLip], 0.0);
+  EXPECT_LT(change[kUpperLip], change[kUpperLid] / 2);
+}
+
 TEST(Rbf, DeformByRegionsRejectsBadLabelsAndNamesTheField) {
   const MouthLayout layout = make_mouth_layout();
   const Eigen::MatrixXd displacements = smooth_field(layout.centres);

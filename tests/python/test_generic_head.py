@@ -639,15 +639,28 @@ def test_lid_margins_are_open_symmetric_and_almond_shaped(built):
         assert abs(inner[1] - outer[1]) < 0.001
         assert (V[upper, 1] > max(inner[1], outer[1])).all()
         assert (V[lower, 1] < min(inner[1], outer[1])).all()
-        # the lid margin feature points lie on their margins
-        for name in ("upper_lid_inner", "upper_lid_outer", "upper_lid_margin_center"):
-            assert by[name + "_" + side]["vertex"] in upper, name
-        for name in ("lower_lid_inner", "lower_lid_outer", "lower_lid_margin_center"):
-            assert by[name + "_" + side]["vertex"] in lower, name
+        # the iBUG-68 lid points lie on their margins, a third of the way from either
+        # canthus (each margin's third and fifth of 7 vertices, counted from the inner one),
+        # and no other feature point does: a point derived from the key points alone would
+        # hold the margin where the generic has it, against the landmarks of a closed eye
+        inward = upper if side == "left" else upper[::-1]
+        assert [by[n + "_" + side]["vertex"] for n in ("upper_lid_inner", "upper_lid_outer")] == \
+            [inward[2], inward[4]]
+        inward = lower if side == "left" else lower[::-1]
+        assert [by[n + "_" + side]["vertex"] for n in ("lower_lid_inner", "lower_lid_outer")] == \
+            [inward[2], inward[4]]
+        on_margin = [f["name"] for f in T["feature_points"] if f["vertex"] in upper + lower]
+        assert sorted(on_margin) == sorted(n + "_" + side for n in (
+            "upper_lid_inner", "upper_lid_outer", "lower_lid_inner", "lower_lid_outer"))
+        # the lower lid's crease lies below its margin
+        crease = V[[by["lower_lid_crease%s_%s" % (k, side)]["vertex"] for k in ("_inner", "", "_outer")]]
+        assert (crease[:, 1] < V[lower, 1].min() - 0.003).all()
     for lid in ("upper_lid", "lower_lid"):
         assert [mirror[i] for i in margins["left"][lid]] == margins["right"][lid][::-1]
-    # the key points keep their names; the lids' iBUG points are the margins'
-    assert by["upper_lid_inner_left"]["ibug68"] == 43 and by["lower_lid_inner_left"]["ibug68"] == 47
+    ibug = {f["ibug68"]: f["name"] for f in T["feature_points"] if f["ibug68"] is not None}
+    assert [ibug[i] for i in (42, 43, 44, 45, 46, 47)] == [
+        "eye_inner_corner_left", "upper_lid_inner_left", "upper_lid_outer_left",
+        "eye_outer_corner_left", "lower_lid_outer_left", "lower_lid_inner_left"]
 
 
 def test_each_slit_is_closed_behind_by_the_eye_socket(built):
@@ -712,21 +725,19 @@ def test_lid_regions_are_the_lid_groups_without_the_canthal_row(built):
     groups = T["vertex_groups"]
     regions = T["lid_regions"]
     mirror = np.array(T["vertex_mirror"])
-    upper = set(groups["upper_eyelid_left"]) | set(groups["upper_eyelid_right"])
-    lower = set(groups["lower_eyelid_left"]) | set(groups["lower_eyelid_right"])
-    assert set(regions["lower_lid"]) == lower
-    assert set(regions["upper_lid"]) <= upper
-    margins = {i for m in T["lid_margins"].values() for i in m["upper_lid"]}
-    assert margins <= set(regions["upper_lid"])
-    left_out = upper - set(regions["upper_lid"])
     by = {f["name"]: f for f in T["feature_points"]}
-    corners = {by[n + "_" + s]["vertex"] for n in ("eye_inner_corner", "eye_outer_corner")
-               for s in ("left", "right")}
-    assert corners <= left_out
-    assert np.abs(V[sorted(left_out), 1] - V[sorted(corners), 1].mean()).max() < 0.002, \
-        "only the canthal row is left to neither lid"
-    for ids in regions.values():
-        assert sorted(mirror[ids].tolist()) == sorted(ids)
-    assert not set(regions["upper_lid"]) & set(regions["lower_lid"])
-    assert not (set(regions["upper_lid"]) | set(regions["lower_lid"])) & (
-        set(T["lip_regions"]["upper_lip"]) | set(T["lip_regions"]["lower_lip"]))
+    assert set(regions) == {"left", "right"}
+    for side in ("left", "right"):
+        upper, lower = set(regions[side]["upper_lid"]), set(regions[side]["lower_lid"])
+        assert lower == set(groups["lower_eyelid_" + side])
+        assert upper <= set(groups["upper_eyelid_" + side])
+        assert set(T["lid_margins"][side]["upper_lid"]) <= upper
+        left_out = set(groups["upper_eyelid_" + side]) - upper
+        corners = {by[n + "_" + side]["vertex"] for n in ("eye_inner_corner", "eye_outer_corner")}
+        assert corners <= left_out
+        assert np.abs(V[sorted(left_out), 1] - V[sorted(corners), 1].mean()).max() < 0.002, \
+            "only the canthal row is left to neither lid"
+        assert not upper & lower
+        assert not (upper | lower) & (set(T["lip_regions"]["upper_lip"]) | set(T["lip_regions"]["lower_lip"]))
+    for lid in ("upper_lid", "lower_lid"):
+        assert sorted(mirror[regions["left"][lid]].tolist()) == sorted(regions["right"][lid])

@@ -61,6 +61,25 @@ struct LipData {
   std::vector<int> region_upper, region_lower;
 };
 
+/// One eye's lids in a template (blend_templates/README.md, "Lid margins and regions").
+struct EyeLids {
+  /// `lid_margins.<eye>.upper_lid` / `lower_lid`: vertex ids on the upper lid's lower edge
+  /// and the lower lid's upper edge (the slit between them), sorted by x, paired by
+  /// position (upper i above lower i); the eye corners are not in them.
+  std::vector<int> margin_upper, margin_lower;
+  /// `lid_regions.<eye>.upper_lid` / `lower_lid`: the vertices the rough fit moves as upper
+  /// and lower lid (RegionLabel kUpperLid, kLowerLid).
+  std::vector<int> region_upper, region_lower;
+};
+
+/// The template's eyelid data: the subject's left eye (x > 0) and right eye.
+struct LidData {
+  EyeLids left, right;
+
+  /// Every margin vertex of both eyes, upper and lower.
+  std::vector<int> margins() const;
+};
+
 /// A loaded template. Point order is the JSON's `index` order.
 struct HeadTemplate {
   std::string json_path;  ///< the template JSON it was read from
@@ -76,6 +95,9 @@ struct HeadTemplate {
   /// Lip data of thesis 3.6.1-3.6.3 (`lip_contours`, `lip_frames`, `lip_regions`); every
   /// part empty when the JSON does not have it.
   LipData lips;
+  /// Eyelid data (`lid_margins`, `lid_regions`); every part empty when the JSON does not
+  /// have it (a template with closed eyes).
+  LidData lids;
 
   /// Index of the point called name. Throws InvalidInput naming the point and the file.
   int index_of(const std::string& name) const;
@@ -95,7 +117,8 @@ struct HeadTemplate {
 /// `feature_points`, `registration_landmarks`. Optional: `units`, `vertex_groups`,
 /// `back_of_head_points`, `vertex_mirror`, `ibug68` (otherwise built from the points'
 /// `ibug68` fields; when present it must agree with them), `lip_contours`, `lip_frames`,
-/// `lip_regions` (each part optional; names must be feature points, ids in range).
+/// `lip_regions`, `lid_margins`, `lid_regions` (each part optional; names must be feature
+/// points, ids in range).
 /// Other fields are ignored. Any number of key points is accepted as long as every
 /// registration landmark (at least 3) is one; every non-key point needs drivers.
 ///
@@ -106,7 +129,8 @@ struct HeadTemplate {
 /// a mirror that names an unknown point or is not mutual, drivers that name an unknown
 /// or non-key point (or the same point twice), `estimate_from` naming an unknown or
 /// non-key point, a registration landmark that is not a key point, a vertex_mirror that
-/// is not an involution of the right length; load_mesh's errors for the mesh.
+/// is not an involution of the right length, a vertex in both the upper and the lower lid
+/// margin or region; load_mesh's errors for the mesh.
 HeadTemplate load_template(const std::string& dir_or_json);
 
 }  // namespace head_recon

@@ -2,7 +2,8 @@
 // Radial basis function deformation (thesis 3.6.4): a displacement field interpolated from
 // displacements known at a few centres, with the shifted-log kernel
 // g(r) = sqrt(log(r^2 + k^2)) plus a linear polynomial, and the region-aware variant that
-// keeps the upper and lower lip from pulling on each other (thesis 3.6.3-3.6.4).
+// keeps the upper and lower lip from pulling on each other (thesis 3.6.3-3.6.4), and the
+// upper and lower eyelid alike.
 
 #include <Eigen/Core>
 
@@ -70,20 +71,28 @@ class RbfDeformer {
   Eigen::MatrixXd polynomial_weights_;  // 4 by 3
 };
 
-/// Region labels of thesis 3.6.3.
-enum RegionLabel : int { kLowerLip = 0, kUpperLip = 1, kElsewhere = 2 };
+/// Region labels of thesis 3.6.3, with the eyelids as two more regions like the lips.
+enum RegionLabel : int { kLowerLip = 0, kUpperLip = 1, kElsewhere = 2, kLowerLid = 3, kUpperLid = 4 };
+
+/// The region whose centres a region's vertices ignore: the other lip for a lip, the other
+/// lid for a lid; -1 for kElsewhere (and for a label that is not a RegionLabel).
+int opposite_region(int label);
 
 /// Region-aware RBF deformation (thesis 3.6.4). vertices is #V by 3 with vertex_region
-/// (#V) in {0 lower lip, 1 upper lip, 2 elsewhere}; centres and displacements are #M by 3
-/// with centre_region (#M) in the same labels. Three fields are fitted:
+/// (#V) in {0 lower lip, 1 upper lip, 2 elsewhere, 3 lower lid, 4 upper lid}; centres and
+/// displacements are #M by 3 with centre_region (#M) in the same labels. One field per
+/// region that some vertex has:
 ///   - lower-lip vertices move by the field of every centre except the upper lip's,
 ///   - upper-lip vertices move by the field of every centre except the lower lip's,
+///   - lower-lid vertices by every centre except the upper lid's, upper-lid vertices by
+///     every centre except the lower lid's,
 ///   - all other vertices move by the field of all centres,
-/// so neither lip is pulled by the other lip's centres. Only the fields some vertex needs
-/// are fitted. Returns the deformed vertices (#V by 3). Throws InvalidInput for mismatched
-/// sizes, labels outside {0, 1, 2}, or a field whose centres fail RbfDeformer::fit's
-/// checks (the message names the field and the centres' indices in the input); throws
-/// SolverError as RbfDeformer::fit does.
+/// so neither lip is pulled by the other lip's centres, nor either lid by the other lid's
+/// (a shut eye's upper lid does not drag the lower lid down). Fields with the same centres
+/// are fitted once. Returns the deformed vertices (#V by 3). Throws InvalidInput for
+/// mismatched sizes, labels outside {0, ..., 4}, or a field whose centres fail
+/// RbfDeformer::fit's checks (the message names the field and the centres' indices in the
+/// input); throws SolverError as RbfDeformer::fit does.
 Eigen::MatrixXd deform_by_regions(const Eigen::MatrixXd& vertices,
                                   const Eigen::VectorXi& vertex_region,
                                   const Eigen::MatrixXd& centres,
