@@ -75,5 +75,5 @@ def test_installed_extension_fits_a_scan(tmp_path):
     assert report["loaded"], result.stdout + result.stderr
     assert report["file"].startswith(str(tmp_path / "user")), report["file"]
     assert report["native"] and report["panel"]
-    assert report["vertices"] == 25473
+    assert report["vertices"] == 25857  # the generic head subdivided once: its V + E + F
     assert "face" in report["groups"]

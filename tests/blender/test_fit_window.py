@@ -22,7 +22,7 @@ def test_fit_from_the_panel_in_a_window(tmp_path):
     run_window_script(SCRIPT, ["--scan", scan, "--landmarks", landmarks, "--out", str(out)], 1600, 1200, timeout=600)
     facts = json.loads((out / "fit_window.json").read_text())
     assert not facts["is_error"] and facts["message"].startswith("Fitted 'face_scan'")
-    assert facts["vertices"] == 25473
+    assert facts["vertices"] == 25857  # the generic head subdivided once: its V + E + F
     assert (out / "fit_options.png").is_file()
 
     view = crop(load_pixels(str(out / "fit_result.png")), facts["viewport"])

@@ -84,7 +84,7 @@ def test_add_generic_head_builds_the_template_mesh(points_scene):
     np.testing.assert_allclose(vertex_array(head), np.asarray(layout.template.mesh.V), atol=1e-6)
     assert head.data.uv_layers.keys() == ["UVMap"]
     assert sorted(g.name for g in head.vertex_groups) == sorted(template["vertex_groups"])
-    assert len(head.vertex_groups) == 7
+    assert len(head.vertex_groups) == 12  # face, scalp, ears, neck, two lips, five lid groups, eye_socket
     face = head.vertex_groups["face"].index
     in_face = {v.index for v in head.data.vertices if any(g.group == face for g in v.groups)}
     assert in_face == set(template["vertex_groups"]["face"])
