@@ -140,8 +140,8 @@ struct FitOptions {
   }();
   /// The last smoothing of the whole seam, from the positions before the fine fit.
   SeamSmoothingOptions seam_smoothing;
-  /// Both repair passes. locked and intersections are set by the fit (the lip contours and
-  /// pinned key points, and the eyelids in the second pass).
+  /// Both repair passes. locked and intersections are set by the fit (the lip contours, an
+  /// open slit's lid margins and pinned key points, and the eyelids in the second pass).
   RepairOptions repair;
 };
 
@@ -304,8 +304,8 @@ void pin_key_points(FitState& state, const HeadTemplate& t, const FitOptions& op
 /// the whole seam (seam_smoothing). Writes V, moved and the report's fine-fit counts.
 void smooth_fit_seam(FitState& state, const FitOptions& options);
 
-/// 11. Repair without changing the topology; the lip contours and the pinned vertices stay
-/// put. First against the subdivided fit before the fine fit (only the fine fit's folds
+/// 11. Repair without changing the topology; the lip contours, the lid margins of an open
+/// slit and the pinned vertices stay put. First against the subdivided fit before the fine fit (only the fine fit's folds
 /// are smoothed), then, if intersections or flips remain, against the subdivided generic
 /// (whose layout is clean) with its eyelids left alone too (a shut eye turns its lid over).
 /// Writes V, generic when empty, and the report's intersections and flips.
