@@ -2,7 +2,9 @@
 // keep the slit open, one field for both lids of an eye the targets close.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <string>
+#include <vector>
 
 #include "head_recon/fit_steps.h"
 #include "head_recon/head_template.h"
