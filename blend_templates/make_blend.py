@@ -84,7 +84,8 @@ def build_object(obj_path=None, json_path=None, with_empties=True):
     eye.roughness = 0.3
     mesh.materials.append(eye)
     socket = set(template["vertex_groups"].get("eye_socket", []))
-    mesh.polygons.foreach_set("material_index", [int(any(v in socket for v in f[0])) for f in faces])
+    mesh.polygons.foreach_set("material_index",
+                              [int(any(v in socket for v in f[0])) for f in faces])
 
     obj["head_recon_template"] = json.dumps(template, sort_keys=True)
 

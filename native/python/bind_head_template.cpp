@@ -58,7 +58,8 @@ HEAD_RECON_BINDINGS(head_template, 0) {
       .def_readonly("region_upper", &LipData::region_upper)
       .def_readonly("region_lower", &LipData::region_lower);
 
-  py::class_<EyeLids>(m, "EyeLids", "One eye's lid margins (its slit) and lid regions in a template.")
+  py::class_<EyeLids>(m, "EyeLids",
+                      "One eye's lid margins (its slit) and lid regions in a template.")
       .def_readonly("margin_upper", &EyeLids::margin_upper)
       .def_readonly("margin_lower", &EyeLids::margin_lower)
       .def_readonly("region_upper", &EyeLids::region_upper)

@@ -463,7 +463,8 @@ HeadTemplate load_template(const std::string& dir_or_json) {
     read_ids(*it, "lower_lip", "lip_regions", t.lips.region_lower);
   }
   // Lid data (optional, each part on its own); no vertex is on both lids of an eye.
-  auto read_lids = [&](const char* key, std::vector<int> EyeLids::*upper, std::vector<int> EyeLids::*lower) {
+  auto read_lids = [&](const char* key, std::vector<int> EyeLids::*upper,
+                       std::vector<int> EyeLids::*lower) {
     const auto it = root.find(key);
     if (it == root.end() || it->is_null()) return;
     r.object(*it, key);
@@ -477,7 +478,9 @@ HeadTemplate load_template(const std::string& dir_or_json) {
       read_ids(*lids, "lower_lid", f, e.*lower);
       const std::set<int> up((e.*upper).begin(), (e.*upper).end());
       for (int v : e.*lower)
-        if (up.count(v)) r.fail(f, "vertex " + std::to_string(v) + " is on the upper and the lower lid");
+        if (up.count(v)) {
+          r.fail(f, "vertex " + std::to_string(v) + " is on the upper and the lower lid");
+        }
     }
   };
   read_lids("lid_margins", &EyeLids::margin_upper, &EyeLids::margin_lower);

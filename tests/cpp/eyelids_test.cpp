@@ -50,8 +50,8 @@ TEST(Eyelids, TheGenericHasOpenLidsWithMarginPointsOnThem) {
   }
   // The iBUG lid points are on the margins.
   const auto on = [&](const char* name, const std::vector<int>& margin) {
-    return std::find(margin.begin(), margin.end(), t.points[static_cast<size_t>(t.index_of(name))].vertex) !=
-           margin.end();
+    const int v = t.points[static_cast<size_t>(t.index_of(name))].vertex;
+    return std::find(margin.begin(), margin.end(), v) != margin.end();
   };
   EXPECT_TRUE(on("upper_lid_inner_left", t.lids.left.margin_upper));
   EXPECT_TRUE(on("lower_lid_outer_right", t.lids.right.margin_lower));
@@ -60,7 +60,9 @@ TEST(Eyelids, TheGenericHasOpenLidsWithMarginPointsOnThem) {
 TEST(Eyelids, OpeningTheUpperLidsDoesNotDragTheLowerLids) {
   const HeadTemplate& t = test::generic();
   Eigen::MatrixXd targets = t.positions();
-  move(t, targets, {"upper_lid_inner_left", "upper_lid_outer_left", "upper_lid_inner_right", "upper_lid_outer_right"},
+  move(t, targets,
+       {"upper_lid_inner_left", "upper_lid_outer_left", "upper_lid_inner_right",
+        "upper_lid_outer_right"},
        Eigen::RowVector3d(0, 0.003, 0));
   const Eigen::MatrixXd regions = rough(t, targets);
   const Eigen::MatrixXd one_field = rough(without_lids(t), targets);
@@ -69,7 +71,8 @@ TEST(Eyelids, OpeningTheUpperLidsDoesNotDragTheLowerLids) {
     // canthi, which stay) ...
     for (size_t i = 0; i < eye->margin_upper.size(); ++i) {
       const int v = eye->margin_upper[i];
-      EXPECT_GT(regions(v, 1) - t.mesh.V(v, 1), i == 0 || i + 1 == eye->margin_upper.size() ? 0.0008 : 0.0018) << i;
+      const bool end = i == 0 || i + 1 == eye->margin_upper.size();
+      EXPECT_GT(regions(v, 1) - t.mesh.V(v, 1), end ? 0.0008 : 0.0018) << i;
     }
     // ... and the lower margin stays, where one field over all centres drags it up.
     EXPECT_LT(moved(t, regions, eye->margin_lower), 1e-9);
@@ -87,7 +90,8 @@ TEST(Eyelids, AShutEyeMovesBothLidsInOneField) {
     const int down = t.index_of(std::string("lower_lid_") + side + "_left");
     targets.row(up) = targets.row(down) - Eigen::RowVector3d(0, 0.0005, 0);
   }
-  move(t, targets, {"upper_lid_inner_right", "upper_lid_outer_right"}, Eigen::RowVector3d(0, 0.003, 0));
+  move(t, targets, {"upper_lid_inner_right", "upper_lid_outer_right"},
+       Eigen::RowVector3d(0, 0.003, 0));
   const Eigen::MatrixXd regions = rough(t, targets);
   const Eigen::MatrixXd one_field = rough(without_lids(t), targets);
   // The shut eye's lids are elsewhere, so they move exactly as with no lid regions at all ...
@@ -101,7 +105,8 @@ TEST(Eyelids, AShutEyeMovesBothLidsInOneField) {
   for (size_t i = 0; i < left.margin_upper.size(); ++i) {
     const int up = left.margin_upper[i], down = left.margin_lower[i];
     const bool end = i == 0 || i + 1 == left.margin_upper.size();
-    EXPECT_LT(regions(up, 1) - regions(down, 1), (end ? 0.7 : 0.45) * (t.mesh.V(up, 1) - t.mesh.V(down, 1))) << i;
+    const double generic = t.mesh.V(up, 1) - t.mesh.V(down, 1);
+    EXPECT_LT(regions(up, 1) - regions(down, 1), (end ? 0.7 : 0.45) * generic) << i;
   }
   // ... while the open eye's lower lid keeps out of its upper lid's field (the shut eye's lid
   // centres, elsewhere now, stay in it, but they hardly move it).

@@ -123,7 +123,8 @@ TEST(HeadTemplate, AcceptsAJsonPathAndOptionalFieldsAbsent) {
   const std::string path = write_edited([](json& j) {
     for (const char* field :
          {"back_of_head_points", "vertex_mirror", "lip_contours", "lip_frames", "lip_regions",
-          "lid_margins", "lid_regions", "vertex_groups", "units", "counts", "grid", "mirror_pairs"}) {
+          "lid_margins", "lid_regions", "vertex_groups", "units", "counts", "grid",
+          "mirror_pairs"}) {
       j.erase(field);
     }
   });
@@ -163,8 +164,10 @@ TEST(HeadTemplate, ReadsLidDataAsStored) {
       EXPECT_TRUE(lower.count(down)) << down;
     }
   }
-  EXPECT_EQ(t.lids.margins().size(), 2 * (t.lids.left.margin_upper.size() + t.lids.right.margin_upper.size()));
-  EXPECT_EQ(t.points[static_cast<std::size_t>(t.index_of("upper_lid_inner_left"))].region, "eyelids");
+  EXPECT_EQ(t.lids.margins().size(),
+            2 * (t.lids.left.margin_upper.size() + t.lids.right.margin_upper.size()));
+  const int lid_point = t.index_of("upper_lid_inner_left");
+  EXPECT_EQ(t.points[static_cast<std::size_t>(lid_point)].region, "eyelids");
 
   const std::string path = write_edited([](json& j) {
     j["lid_margins"] = {{"left", {{"upper_lid", {5, 6}}, {"lower_lid", {7}}}}};

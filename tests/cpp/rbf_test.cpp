@@ -334,13 +334,14 @@ TEST(Rbf, LidsAreRegionsLikeTheLips) {
   const Eigen::MatrixXd d = smooth_field(layout.centres);
   const auto as_lids = [](Eigen::VectorXi labels) {
     for (Eigen::Index i = 0; i < labels.size(); ++i)
-      labels(i) = labels(i) == kLowerLip ? kLowerLid : labels(i) == kUpperLip ? kUpperLid : labels(i);
+      if (labels(i) == kLowerLip) labels(i) = kLowerLid;
+      else if (labels(i) == kUpperLip) labels(i) = kUpperLid;
     return labels;
   };
-  const Eigen::MatrixXd lips =
-      deform_by_regions(layout.vertices, layout.vertex_region, layout.centres, d, layout.centre_region);
-  const Eigen::MatrixXd lids = deform_by_regions(layout.vertices, as_lids(layout.vertex_region), layout.centres, d,
-                                                 as_lids(layout.centre_region));
+  const Eigen::MatrixXd lips = deform_by_regions(layout.vertices, layout.vertex_region,
+                                                 layout.centres, d, layout.centre_region);
+  const Eigen::MatrixXd lids = deform_by_regions(layout.vertices, as_lids(layout.vertex_region),
+                                                 layout.centres, d, as_lids(layout.centre_region));
   EXPECT_EQ(lips, lids);
   EXPECT_EQ(opposite_region(kUpperLid), kLowerLid);
   EXPECT_EQ(opposite_region(kLowerLid), kUpperLid);
@@ -365,7 +366,8 @@ TEST(Rbf, AShutEyesUpperLidDoesNotDragTheLowerLidOrTheLips) {
   for (int j = 0; j < n; ++j)
     for (int i = 0; i < n; ++i) {
       const double x = -1.0 + 2.0 * i / (n - 1), y = -1.0 + 2.0 * j / (n - 1);
-      if (std::abs(x) < 0.4 && (std::abs(y - 0.5) < 0.04 || std::abs(y + 0.5) < 0.02)) continue;  // the slits
+      const bool slit = std::abs(y - 0.5) < 0.04 || std::abs(y + 0.5) < 0.02;
+      if (std::abs(x) < 0.4 && slit) continue;  // the eye's and the mouth's opening
       centres.emplace_back(x, y, bowl(x, y));
       regions.push_back(face_region(x, y));
     }

@@ -653,7 +653,8 @@ def test_lid_margins_are_open_symmetric_and_almond_shaped(built):
         assert sorted(on_margin) == sorted(n + "_" + side for n in (
             "upper_lid_inner", "upper_lid_outer", "lower_lid_inner", "lower_lid_outer"))
         # the lower lid's crease lies below its margin
-        crease = V[[by["lower_lid_crease%s_%s" % (k, side)]["vertex"] for k in ("_inner", "", "_outer")]]
+        crease = V[[by["lower_lid_crease%s_%s" % (k, side)]["vertex"]
+                    for k in ("_inner", "", "_outer")]]
         assert (crease[:, 1] < V[lower, 1].min() - 0.003).all()
     for lid in ("upper_lid", "lower_lid"):
         assert [mirror[i] for i in margins["left"][lid]] == margins["right"][lid][::-1]
@@ -688,7 +689,7 @@ def test_each_slit_is_closed_behind_by_the_eye_socket(built):
         xs, ys = V[loop, 0], V[loop, 1]
         assert V[ids, 0].min() >= xs.min() - 1e-9 and V[ids, 0].max() <= xs.max() + 1e-9
         assert V[ids, 1].min() >= ys.min() - 0.0005 and V[ids, 1].max() <= ys.max() + 0.0005
-        corners = [by["eye_inner_corner_" + side]["vertex"], by["eye_outer_corner_" + side]["vertex"]]
+        corners = [by[n + "_" + side]["vertex"] for n in ("eye_inner_corner", "eye_outer_corner")]
         for margin in ("upper_lid", "lower_lid"):
             line = sorted(corners + m[margin], key=lambda i: V[i, 0])
             margin_z = np.interp(V[ids, 0], V[line, 0], V[line, 2])
@@ -712,8 +713,9 @@ def test_the_slits_are_open_from_the_front(built):
         d = (b[:, 1] - c[:, 1]) * (a[:, 0] - c[:, 0]) + (c[:, 0] - b[:, 0]) * (a[:, 1] - c[:, 1])
         ok = np.abs(d) > 1e-18
         d = np.where(ok, d, 1.0)
-        l1 = ((b[:, 1] - c[:, 1]) * (mid[0] - c[:, 0]) + (c[:, 0] - b[:, 0]) * (mid[1] - c[:, 1])) / d
-        l2 = ((c[:, 1] - a[:, 1]) * (mid[0] - c[:, 0]) + (a[:, 0] - c[:, 0]) * (mid[1] - c[:, 1])) / d
+        px, py = mid[0] - c[:, 0], mid[1] - c[:, 1]
+        l1 = ((b[:, 1] - c[:, 1]) * px + (c[:, 0] - b[:, 0]) * py) / d
+        l2 = ((c[:, 1] - a[:, 1]) * px + (a[:, 0] - c[:, 0]) * py) / d
         inside = ok & (l1 >= 0) & (l2 >= 0) & (1 - l1 - l2 >= 0)
         z = l1 * a[:, 2] + l2 * b[:, 2] + (1 - l1 - l2) * c[:, 2]
         front = np.argmax(np.where(inside, z, -np.inf))
@@ -738,6 +740,7 @@ def test_lid_regions_are_the_lid_groups_without_the_canthal_row(built):
         assert np.abs(V[sorted(left_out), 1] - V[sorted(corners), 1].mean()).max() < 0.002, \
             "only the canthal row is left to neither lid"
         assert not upper & lower
-        assert not (upper | lower) & (set(T["lip_regions"]["upper_lip"]) | set(T["lip_regions"]["lower_lip"]))
+        lips = set(T["lip_regions"]["upper_lip"]) | set(T["lip_regions"]["lower_lip"])
+        assert not (upper | lower) & lips
     for lid in ("upper_lid", "lower_lid"):
         assert sorted(mirror[regions["left"][lid]].tolist()) == sorted(regions["right"][lid])

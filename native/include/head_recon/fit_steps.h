@@ -305,10 +305,11 @@ void pin_key_points(FitState& state, const HeadTemplate& t, const FitOptions& op
 void smooth_fit_seam(FitState& state, const FitOptions& options);
 
 /// 11. Repair without changing the topology; the lip contours, the lid margins of an open
-/// slit and the pinned vertices stay put. First against the subdivided fit before the fine fit (only the fine fit's folds
-/// are smoothed), then, if intersections or flips remain, against the subdivided generic
-/// (whose layout is clean) with its eyelids left alone too (a shut eye turns its lid over).
-/// Writes V, generic when empty, and the report's intersections and flips.
+/// slit and the pinned vertices stay put. First against the subdivided fit before the fine
+/// fit (only the fine fit's folds are smoothed), then, if intersections or flips remain,
+/// against the subdivided generic (whose layout is clean) with its eyelids left alone too
+/// (a shut eye turns its lid over). Writes V, generic when empty, and the report's
+/// intersections and flips.
 void repair_fit(FitState& state, const HeadTemplate& t, const FitOptions& options);
 
 /// 12. Measures in the template's frame, scaled into the output frame's units: scan ->

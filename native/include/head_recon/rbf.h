@@ -72,7 +72,13 @@ class RbfDeformer {
 };
 
 /// Region labels of thesis 3.6.3, with the eyelids as two more regions like the lips.
-enum RegionLabel : int { kLowerLip = 0, kUpperLip = 1, kElsewhere = 2, kLowerLid = 3, kUpperLid = 4 };
+enum RegionLabel : int {
+  kLowerLip = 0,
+  kUpperLip = 1,
+  kElsewhere = 2,
+  kLowerLid = 3,
+  kUpperLid = 4
+};
 
 /// The region whose centres a region's vertices ignore: the other lip for a lip, the other
 /// lid for a lid; -1 for kElsewhere (and for a label that is not a RegionLabel).
