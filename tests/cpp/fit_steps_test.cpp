@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <set>
+
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
@@ -302,12 +304,15 @@ TEST_F(FitSteps, NonrigidFitBringsTheFaceCloserToTheScan) {
   FitState s = before(kNonrigid);
   const Eigen::MatrixXd rough = s.rough.V;
   fit_nonrigid(s, t, {});
-  // Every vertex is fitted but the inner mouth's.
+  // Every vertex is fitted but the inner mouth's and the eye sockets'.
   ASSERT_EQ(s.fitted.size(), t.mesh.V.rows());
-  const std::vector<int>& bag = t.vertex_groups.at("mouth_bag");
-  ASSERT_FALSE(bag.empty());
-  for (int v : bag) EXPECT_EQ(s.fitted[v], 0);
-  EXPECT_EQ(s.fitted.sum(), t.mesh.V.rows() - static_cast<Eigen::Index>(bag.size()));
+  std::set<int> inside;
+  for (const char* group : {"mouth_bag", "eye_socket"}) {
+    ASSERT_FALSE(t.vertex_groups.at(group).empty()) << group;
+    inside.insert(t.vertex_groups.at(group).begin(), t.vertex_groups.at(group).end());
+  }
+  for (int v : inside) EXPECT_EQ(s.fitted[v], 0);
+  EXPECT_EQ(s.fitted.sum(), t.mesh.V.rows() - static_cast<Eigen::Index>(inside.size()));
   std::vector<int> facial;
   for (int v : t.vertex_groups.at("face"))
     if (s.fitted[v]) facial.push_back(v);
