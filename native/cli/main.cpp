@@ -42,10 +42,13 @@ const char* kUsage =
     "  distance A B [--samples N] [--seed S] [--json]\n"
     "                                A->B and B->A surface distances: mean, RMS, P95, max\n"
     "  fit --scan S --landmarks L --out OUT [--report R.json] [--subdiv N] [--template DIR]\n"
-    "      [--mode normal|cylindrical] [--generic-frame]\n"
+    "      [--mode normal|cylindrical] [--generic-frame] [--keep-generic G1,G2,...]\n"
     "                                the whole pipeline: a head with the template's topology\n"
-    "                                fitted to the scan (L: head_recon landmark JSON, or iBUG-68\n"
-    "                                / 51 points as JSON list, .ljson, .npy or .csv)\n"
+    "                                fitted to all of the scan (L: head_recon landmark JSON, or\n"
+    "                                iBUG-68 / 51 points as JSON list, .ljson, .npy or .csv);\n"
+    "                                --keep-generic: template vertex groups left as the generic\n"
+    "                                where the scan has surface (scalp under hair, neck under a\n"
+    "                                collar)\n"
     "  subdivide IN OUT [--levels N] Catmull-Clark (quad meshes) or Loop (triangles), N levels\n"
     "\n"
     "--json prints the result as JSON instead of text; --report R.json also writes it.\n"
@@ -343,7 +346,7 @@ int cmd_subdivide(const std::vector<std::string>& argv) {
 #endif
 
 int cmd_fit(const std::vector<std::string>& argv) {
-  const Args args = Args::parse(argv, {"scan", "landmarks", "out", "report", "subdiv", "template", "mode"},
+  const Args args = Args::parse(argv, {"scan", "landmarks", "out", "report", "subdiv", "template", "mode", "keep-generic"},
                                 {"generic-frame", "json"});
   if (!args.positional.empty()) throw InvalidInput("fit takes no positional arguments: " + args.positional[0]);
   const std::string& scan_path = args.require("scan");
@@ -362,6 +365,12 @@ int cmd_fit(const std::vector<std::string>& argv) {
     else throw InvalidInput("--mode must be normal or cylindrical, got '" + mode + "'");
   }
   options.output_in_scan_frame = !args.flag("generic-frame");
+  if (args.values.count("keep-generic")) {
+    std::stringstream groups(args.values.at("keep-generic"));
+    for (std::string group; std::getline(groups, group, ',');)
+      if (!group.empty()) options.inherit_groups.push_back(group);
+    if (options.inherit_groups.empty()) throw InvalidInput("--keep-generic needs vertex group names, e.g. scalp,neck");
+  }
   const head_recon::HeadTemplate t = head_recon::load_template(template_dir);
   const head_recon::Mesh scan = head_recon::load_mesh(scan_path);
   const head_recon::Landmarks landmarks = head_recon::load_landmarks(landmarks_path, t);

@@ -133,6 +133,22 @@ TEST(FitCli, SampleFitsWithTheSubdividedTemplatesTopology) {
   std::printf("  sample fit: %.2f s, peak memory %.0f MiB\n", r.seconds, r.max_rss_mib);
 }
 
+TEST(FitCli, KeepGenericLeavesThoseGroupsAsTheGeneric) {
+  const auto& [scan, landmarks] = sample_files();
+  const std::string all = test::temp_path(".obj"), kept = test::temp_path(".obj");
+  ASSERT_EQ(run_cli("fit --scan " + scan + " --landmarks " + landmarks + " --out " + all + " --generic-frame").code, 0);
+  const CliResult r = run_cli("fit --scan " + scan + " --landmarks " + landmarks + " --out " + kept +
+                              " --generic-frame --keep-generic scalp,neck");
+  ASSERT_EQ(r.code, 0) << r.err;
+  // The scan covers some scalp (the forehead's upper part): kept as the generic, the
+  // result there differs.
+  const Mesh a = load_mesh(all), b = load_mesh(kept);
+  ASSERT_EQ(a.V.rows(), b.V.rows());
+  EXPECT_GT((a.V - b.V).rowwise().norm().maxCoeff(), 1e-4);
+  expect_bad_input(fit(scan, landmarks, "--keep-generic hair"), "'hair', which is not a vertex group");
+  expect_bad_input(fit(scan, landmarks, "--keep-generic ,"), "--keep-generic needs vertex group names");
+}
+
 TEST(FitCli, NoLandmarks) {
   const std::string empty = write_landmarks({}, scanner_frame(0.001), "mm");
   expect_bad_input(fit(sample_files().first, empty), "no landmarks");
