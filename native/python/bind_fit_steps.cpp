@@ -110,7 +110,10 @@ HEAD_RECON_BINDINGS(fit_steps, 2) {
              "SeamSmoothingOptions: the last smoothing of the whole seam, from the positions "
              "before the fine fit.")
       .field("repair", &FitOptions::repair,
-             "RepairOptions: both repair passes. locked and intersections are set by the fit.");
+             "RepairOptions: both repair passes. locked and intersections are set by the fit.")
+      .field("repair_fallback_rings", &FitOptions::repair_fallback_rings,
+             "When the repair leaves faults it is run again with the region free to grow this "
+             "many rings, and that result kept only if it leaves none.");
 
   m.def("check_fit_options", &check_fit_options, py::arg("options"),
         "Raises InvalidInput naming the field when options are out of the ranges FitOptions\n"

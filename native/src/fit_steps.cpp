@@ -406,6 +406,43 @@ void orient_outward(Mesh& scan) {
     }
 }
 
+/// What the repair's passes leave.
+struct RepairOutcome {
+  Eigen::MatrixXd V;
+  Eigen::Index intersections_before = 0, intersections = 0, flipped = 0;
+  Eigen::Index faults() const { return intersections + flipped; }
+};
+
+/// The repair of state.V: first against the subdivided fit before the refinement, then, if
+/// faults remain, against the subdivided generic (the eyelids left alone too), that pass
+/// kept only when it leaves fewer faults (pulled towards the generic's layout, a fold on
+/// the fitted scan can meet the surface beside it instead).
+RepairOutcome repair_passes(const FitState& state, const HeadTemplate& t, const RepairOptions& options) {
+  const Eigen::MatrixXi& F = state.subdivided.mesh.F;
+  const Eigen::MatrixXd& generic = state.generic.mesh.V;
+  RepairOptions rep = options;
+  rep.locked = repair_locks(state, t);
+  rep.intersections.reset();
+  const Eigen::MatrixXd& before_fine =
+      state.unrefined.rows() == state.V.rows() ? state.unrefined : state.subdivided.mesh.V;
+  RepairResult repaired = repair(state.V, before_fine, F, rep);
+  RepairOutcome out;
+  out.intersections_before = repaired.intersections_before;
+  out.intersections = repaired.intersections_after;
+  out.flipped = flipped_faces(repaired.V, generic, F).size();
+  out.V = std::move(repaired.V);
+  if (out.faults() == 0) return out;
+  rep.intersections = repaired.intersecting_pairs;
+  for (Eigen::Index v = 0; v < out.V.rows(); ++v)
+    if (state.generic.labels[v] == 1) rep.locked[v] = 1;
+  RepairResult again = repair(out.V, generic, F, rep);
+  if (again.intersections_after + again.flipped_after >= out.faults()) return out;
+  out.V = std::move(again.V);
+  out.intersections = again.intersections_after;
+  out.flipped = again.flipped_after;
+  return out;
+}
+
 /// Mean, P95 and max of d, times unit.
 void store(const DistanceStats& d, double unit, double& mean, double& p95, double& max) {
   mean = unit * d.mean;
@@ -626,31 +663,21 @@ void smooth_fit_seam(FitState& state, const FitOptions& options) {
 void repair_fit(FitState& state, const HeadTemplate& t, const FitOptions& options) {
   require(state.V.rows() == state.subdivided.mesh.V.rows() && state.V.rows() > 0, "repair_fit", "the fine fit");
   if (state.generic.mesh.V.rows() == 0) state.generic = subdivide_generic(t, options.subdivide);
-  const Eigen::MatrixXi& F = state.subdivided.mesh.F;
-  const Eigen::MatrixXd& generic = state.generic.mesh.V;
-  RepairOptions rep = options.repair;
-  rep.locked = repair_locks(state, t);
-  rep.intersections.reset();
   FitReport& report = state.report;
-  report.flipped_before_repair = flipped_faces(state.V, generic, F).size();
-  const Eigen::MatrixXd& before_fine =
-      state.unrefined.rows() == state.V.rows() ? state.unrefined : state.subdivided.mesh.V;
-  const RepairResult repaired = repair(state.V, before_fine, F, rep);
-  state.V = repaired.V;
-  report.intersections_before_repair = repaired.intersections_before;
-  report.intersections = repaired.intersections_after;
-  report.flipped = flipped_faces(state.V, generic, F).size();
-  if (repaired.intersections_after == 0 && report.flipped == 0) return;
-  rep.intersections = repaired.intersecting_pairs;
-  for (Eigen::Index v = 0; v < state.V.rows(); ++v)
-    if (state.generic.labels[v] == 1) rep.locked[v] = 1;
-  const RepairResult again = repair(state.V, generic, F, rep);
-  // Kept only when it leaves fewer faults: pulled towards the generic's layout, a fold on
-  // the fitted scan can meet the surface beside it instead.
-  if (again.intersections_after + again.flipped_after >= report.intersections + report.flipped) return;
-  state.V = again.V;
-  report.intersections = again.intersections_after;
-  report.flipped = again.flipped_after;
+  report.flipped_before_repair = flipped_faces(state.V, state.generic.mesh.V, state.subdivided.mesh.F).size();
+  RepairOutcome best = repair_passes(state, t, options.repair);
+  report.intersections_before_repair = best.intersections_before;
+  // A region free to grow further smooths more of the fitted surface: worth it only when
+  // it leaves the head clean.
+  if (best.faults() > 0 && options.repair_fallback_rings > options.repair.max_extra_rings) {
+    RepairOptions wider = options.repair;
+    wider.max_extra_rings = options.repair_fallback_rings;
+    RepairOutcome clean = repair_passes(state, t, wider);
+    if (clean.faults() == 0) best = std::move(clean);
+  }
+  state.V = std::move(best.V);
+  report.intersections = best.intersections;
+  report.flipped = best.flipped;
 }
 
 void measure_fit(FitState& state, const HeadTemplate& t, const FitOptions& options) {

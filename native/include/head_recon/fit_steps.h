@@ -172,8 +172,20 @@ struct FitOptions {
   /// The last smoothing of the whole seam, from the positions before the fine fit.
   SeamSmoothingOptions seam_smoothing;
   /// Both repair passes. locked and intersections are set by the fit (the lip contours, an
-  /// open slit's lid margins and pinned key points, and the eyelids in the second pass).
-  RepairOptions repair;
+  /// open slit's lid margins and pinned key points, and the eyelids in the second pass). The
+  /// region grows by at most 6 rings (max_extra_rings): each further ring smooths more of
+  /// the fitted surface towards the fit before the projection (on the ICT validation heads,
+  /// 50 rings made the face's scan -> result 2 to 4 times larger and removed a third of the
+  /// self-intersections).
+  RepairOptions repair = [] {
+    RepairOptions o;
+    o.max_extra_rings = 6;
+    return o;
+  }();
+  /// When the repair leaves faults it is run again with the region free to grow this many
+  /// rings, and that result is kept only if it leaves none. <= repair.max_extra_rings runs
+  /// no second attempt.
+  int repair_fallback_rings = 50;
 };
 
 /// Throws InvalidInput naming the field when options are out of the ranges FitOptions
