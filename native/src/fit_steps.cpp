@@ -127,8 +127,9 @@ const Eigen::VectorXi& fitted_of(FitState& state, const HeadTemplate& t, const F
       if (!t.vertex_groups.count(group))
         throw InvalidInput("fit: inherit_groups names '" + group + "', which is not a vertex group of " +
                            t.json_path);
-    state.fitted = Eigen::VectorXi::Ones(t.mesh.V.rows()) - group_mask(t, kInteriorGroups);
-    state.fitted = state.fitted.cwiseMin(Eigen::VectorXi::Ones(t.mesh.V.rows()) - group_mask(t, options.inherit_groups));
+    std::vector<std::string> unfitted(std::begin(kInteriorGroups), std::end(kInteriorGroups));
+    unfitted.insert(unfitted.end(), options.inherit_groups.begin(), options.inherit_groups.end());
+    state.fitted = Eigen::VectorXi::Ones(t.mesh.V.rows()) - group_mask(t, unfitted);
   }
   return state.fitted;
 }

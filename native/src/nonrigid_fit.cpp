@@ -241,7 +241,6 @@ NonrigidFitResult nonrigid_fit(const Mesh& mesh, const Eigen::VectorXi& region, 
   const MatrixXd& X0 = mesh.V;
   const Eigen::SparseMatrix<double> L = uniform_laplacian(face_side_neighbours(mesh.F, n));
   const MatrixXd LX0 = L * X0;
-  const Eigen::MatrixXi mesh_T = triangulate(mesh.F);
 
   // Constant part of the diagonal and the right-hand side: anchors, constraints, and a tiny
   // pull to the start so a piece with no data or anchor is never singular.
@@ -265,23 +264,27 @@ NonrigidFitResult nonrigid_fit(const Mesh& mesh, const Eigen::VectorXi& region, 
   const double reverse_weight =
       samples.ids.empty() ? 0.0 : options.reverse_weight * static_cast<double>(m) / static_cast<double>(samples.ids.size());
 
+  // The mesh's triangles, which the reverse pairs' closest points lie on.
+  const Eigen::MatrixXi mesh_T = reverse_weight > 0 ? triangulate(mesh.F) : Eigen::MatrixXi(0, 3);
+
   NonrigidFitResult result;
   result.V = X0;
   result.matched = Eigen::VectorXi::Zero(n);
-  // One pattern for every round: the Laplacian's and every pair of corners of a triangle
-  // (a reverse pair couples them; a quad's diagonal is not a Laplacian entry).
-  std::vector<Eigen::Triplet<double>> pattern;
-  for (Index t = 0; t < mesh_T.rows(); ++t)
-    for (int a = 0; a < 3; ++a)
-      for (int b = 0; b < 3; ++b) pattern.emplace_back(mesh_T(t, a), mesh_T(t, b), 0.0);
-  for (Index k = 0; k < L.outerSize(); ++k)
-    for (Eigen::SparseMatrix<double>::InnerIterator it(L, k); it; ++it) pattern.emplace_back(it.row(), it.col(), 0.0);
-  SparseCholesky solver(kWhere);
-  {
+  // One pattern for every round: the Laplacian's, and with reverse pairs every pair of
+  // corners of a triangle (a reverse pair couples them; a quad's diagonal is not a
+  // Laplacian entry). L_pattern is L on that pattern (explicit zeros where L has none).
+  Eigen::SparseMatrix<double> L_pattern = L;
+  if (reverse_weight > 0) {
+    std::vector<Eigen::Triplet<double>> corners;
+    for (Index t = 0; t < mesh_T.rows(); ++t)
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) corners.emplace_back(mesh_T(t, a), mesh_T(t, b), 0.0);
     Eigen::SparseMatrix<double> P(n, n);
-    P.setFromTriplets(pattern.begin(), pattern.end());
-    solver.analyze_pattern(P);
+    P.setFromTriplets(corners.begin(), corners.end());
+    L_pattern = L + P;
   }
+  SparseCholesky solver(kWhere);
+  solver.analyze_pattern(L_pattern);
   MatrixXd targets;
   const std::size_t steps = options.stiffness.size();
   std::vector<unsigned char> verdict(static_cast<std::size_t>(m));
@@ -327,16 +330,16 @@ NonrigidFitResult nonrigid_fit(const Mesh& mesh, const Eigen::VectorXi& region, 
             break;
         }
       }
-      std::vector<Eigen::Triplet<double>> entries = pattern;
-      for (Index k = 0; k < L.outerSize(); ++k)
-        for (Eigen::SparseMatrix<double>::InnerIterator it(L, k); it; ++it)
-          entries.emplace_back(it.row(), it.col(), stiffness * it.value());
-      for (Index v = 0; v < n; ++v) entries.emplace_back(v, v, diag(v));
-      if (reverse_weight > 0)
+      Eigen::SparseMatrix<double> A = stiffness * L_pattern;
+      A.diagonal() += diag;
+      if (reverse_weight > 0) {
+        std::vector<Eigen::Triplet<double>> entries;
         result.n_reverse_matched =
             add_reverse_pairs(result.V, mesh.F, mesh_T, region, rules, samples, threshold, reverse_weight, entries, rhs);
-      Eigen::SparseMatrix<double> A(n, n);
-      A.setFromTriplets(entries.begin(), entries.end());
+        Eigen::SparseMatrix<double> R(n, n);
+        R.setFromTriplets(entries.begin(), entries.end());
+        A += R;  // R lies within the pattern, so A keeps it
+      }
       solver.factorize(A);
       result.V = solver.solve(rhs);
       ++result.rounds;
