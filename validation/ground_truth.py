@@ -360,19 +360,18 @@ def annotate_lee_perry_smith(core, template, ict, V, F, trimesh):
     start = np.eye(4)
     start[:3, :3] *= scale
     start[:3, 3] = dst_tip - scale * src_tip
-    # ICT's front face at its own tessellation: what the whole sphere of directions in front sees.
+    # ICT's front face at its own tessellation: the faces in front of a plane 15 mm behind
+    # the jaw points (the ears stay behind it) and above a cut 10 mm under the chin.
     lm = named(src[ict.ibug], template)
-    o = core.ScanSimulationOptions(max_incidence_deg=90.0)
     jaw_z = 0.5 * (lm["jaw_contour_1_right"][2] + lm["jaw_contour_1_left"][2])
-    o.crop_points = np.array([[0.0, 0.0, jaw_z - 15.0], [0.0, lm["chin"][1] - 10.0, 0.0]])
-    o.crop_normals = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0]])
-    front = core.simulate_scan(src, ict.F, o)
-    covered = np.asarray(front.covered)
+    keep = (src[:, 2] > jaw_z - 15.0) & (src[:, 1] > lm["chin"][1] - 10.0)
+    front = ict.F[np.where(ict.F >= 0, keep[np.maximum(ict.F, 0)], True).all(axis=1)]
+    used = np.unique(front[front >= 0])
     new_id = -np.ones(len(src), dtype=np.int64)
-    new_id[covered] = np.arange(len(covered))
+    new_id[used] = np.arange(len(used))
     if (new_id[ict.ibug] < 0).any():
         raise RuntimeError("annotate_lee_perry_smith: an ICT landmark fell outside the front face")
-    fV, fF = np.asarray(front.scan.V), np.asarray(front.scan.F)
+    fV, fF = src[used], np.where(front >= 0, new_id[np.maximum(front, 0)], -1).astype(np.int32)
     target = trimesh.Trimesh(V, np.asarray(core.triangulate(F)), process=False)
     matrix, _, _ = trimesh.registration.icp(fV, target, initial=start, threshold=1e-6, max_iterations=60,
                                             reflection=False, scale=True)
