@@ -75,7 +75,7 @@ class ScanSpec:
     edge_mm: float = 1.0
     noise_mm: float = 0.1
     cloud_points: int = 0
-    landmark_noise_mm: float = 1.0  # RMS distance of a landmark from its truth
+    landmark_noise_mm: float = 1.0  # RMS placement error drawn about the truth, then put on the scan (on_scan)
     eyes: str = "open"
     chin_hole: bool = True
     dropouts: int = 0
@@ -133,16 +133,20 @@ COVERAGES = {"front": ("front", 15.0, 15.0), "front_wide": ("front", 40.0, 30.0)
 
 
 def standard_holes(lm, eyes="open", chin=True):
-    """Hole centres and radii (mm, head frame) from named landmarks: each open eye (glossy:
-    radius 0.3 x its corner-to-corner width), both nostrils (no line of sight) and, if
-    chin, under the chin (seen at a grazing angle). A shut eye is skin and keeps no hole."""
+    """Hole centres and radii (mm, head frame) from named landmarks: each open eye's
+    eyeball (glossy) between its lids, three balls along the slit (at 0.3, 0.5 and 0.7 of
+    the way between the corners, radius 0.4 x the opening between the lid landmarks, so the
+    lid margins stay skin); both nostrils (no line of sight) and, if chin, under the chin
+    (seen at a grazing angle). A shut eye is skin and keeps no hole."""
     holes = []
     for side in ("left", "right"):
         if eyes == "shut" or eyes == side + "_shut":
             continue
-        eye = 0.5 * (lm["eye_outer_corner_" + side] + lm["eye_inner_corner_" + side])
-        width = np.linalg.norm(lm["eye_outer_corner_" + side] - lm["eye_inner_corner_" + side])
-        holes.append((eye, 0.3 * width))
+        inner, outer = lm["eye_inner_corner_" + side], lm["eye_outer_corner_" + side]
+        opening = 0.5 * sum(np.linalg.norm(lm["upper_lid_%s_%s" % (k, side)] - lm["lower_lid_%s_%s" % (k, side)])
+                            for k in ("inner", "outer"))
+        for f in (0.3, 0.5, 0.7):
+            holes.append((inner + f * (outer - inner), 0.4 * opening))
     for side in ("left", "right"):
         nostril = (0.5 * (lm["nose_wing_" + side] + lm["subnasale"]) + np.array([0.0, 0.0, -3.0]))
         holes.append((nostril, 3.5))
@@ -186,6 +190,16 @@ def simulation_options(core, lm, spec, holes, seed):
     return o
 
 
+def on_scan(core, scan, points):
+    """Each point (#P by 3) moved to where a click on the scan puts it: its closest point on
+    the scan's surface, or its nearest point of a cloud. Landmarks placed by hand or detected
+    in views and cast back lie on the scan; their error runs along it."""
+    V = np.asarray(scan.V, dtype=float)
+    if len(np.asarray(scan.F)) == 0:
+        return np.array([V[np.argmin(((V - q) ** 2).sum(axis=1))] for q in points])
+    return np.asarray(core.ScanSurface(V, np.asarray(scan.F)).closest_points(np.asarray(points, dtype=float)).points)
+
+
 def scan_case(core, template, name, description, V, F, truth68, spec, seed, drift_group="", drift_reference=False,
               half=""):
     """One case: the head (V, F; mm, head frame) scanned per spec, a random similarity and
@@ -198,7 +212,7 @@ def scan_case(core, template, name, description, V, F, truth68, spec, seed, drif
     simulated = core.simulate_scan(V, F, simulation_options(core, lm, spec, holes, rng.integers(1 << 31)))
     scan = simulated.scan
     to_scan = random_similarity(rng)
-    noisy = truth68 + rng.normal(scale=spec.landmark_noise_mm / np.sqrt(3.0), size=truth68.shape)
+    noisy = on_scan(core, scan, truth68 + rng.normal(scale=spec.landmark_noise_mm / np.sqrt(3.0), size=truth68.shape))
     scan_N = np.asarray(scan.N)
     return Case(name=name, description=description,
                 scan_V=to_scan.apply(np.asarray(scan.V)), scan_F=np.asarray(scan.F, dtype=np.int32),

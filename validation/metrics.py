@@ -129,6 +129,9 @@ def topology_identical(result, ref_mesh):
 # A truth landmark farther than this from the scan surface lies in a hole or beyond the
 # crop: its result vertex is measured against the truth landmark itself.
 ON_SCAN_MM = 1.0
+# A given landmark (placement noise up to a few mm, off the skin as much as along it)
+# farther than this from the scan surface is off the scan: its vertex cannot be put on it.
+GIVEN_ON_SCAN_MM = 5.0
 OUTLINE = tuple(range(17))  # iBUG 0-16: the face outline, right ear to left ear over the chin
 
 
@@ -138,13 +141,33 @@ def landmark_targets(core, case, scan_V):
     beyond the crop) the truth landmark. A point cloud's surface is the truth's up to its
     noise: its targets are the truth landmarks, on the scan where a cloud point lies within
     ON_SCAN_MM. scan_V: the scan in the head frame."""
-    truth = np.asarray(case.truth_landmarks, dtype=float)
+    return _on_scan(core, case, scan_V, np.asarray(case.truth_landmarks, dtype=float))
+
+
+def given_targets(core, case, scan_V):
+    """(68 by 3 targets, 68 bool on_scan) of the landmarks as given (with their placement
+    noise): each one's closest point on the scan surface (on the truth for a point cloud,
+    whose surface it is up to the noise), when within GIVEN_ON_SCAN_MM of it; otherwise the
+    given point. The fit is asked to put each landmark's vertex there."""
+    given = case.to_scan.inverse_apply(np.asarray(case.landmarks, dtype=float))
+    surface = (core.ScanSurface(np.asarray(case.truth_V, dtype=float), np.asarray(case.truth_F))
+               if case.is_point_cloud else core.ScanSurface(scan_V, np.asarray(case.scan_F)))
+    cp = surface.closest_points(given)
+    on_scan = np.asarray(cp.distances) <= GIVEN_ON_SCAN_MM
     if case.is_point_cloud:
-        near = np.array([np.linalg.norm(scan_V - q, axis=1).min() for q in truth])
-        return truth.copy(), near <= ON_SCAN_MM
-    cp = core.ScanSurface(scan_V, np.asarray(case.scan_F)).closest_points(truth)
+        near = np.array([np.linalg.norm(scan_V - q, axis=1).min() for q in np.asarray(cp.points)])
+        on_scan &= near <= ON_SCAN_MM
+    return np.where(on_scan[:, None], np.asarray(cp.points), given), on_scan
+
+
+def _on_scan(core, case, scan_V, points):
+    """landmark_targets for the 68 points (head frame)."""
+    if case.is_point_cloud:
+        near = np.array([np.linalg.norm(scan_V - q, axis=1).min() for q in points])
+        return points.copy(), near <= ON_SCAN_MM
+    cp = core.ScanSurface(scan_V, np.asarray(case.scan_F)).closest_points(points)
     on_scan = np.asarray(cp.distances) <= ON_SCAN_MM
-    return np.where(on_scan[:, None], np.asarray(cp.points), truth), on_scan
+    return np.where(on_scan[:, None], np.asarray(cp.points), points), on_scan
 
 
 def jaw_line(truth_surface, truth68, step=0.5):
@@ -210,6 +233,7 @@ class CaseContext:
         self.scan_V = case.to_scan.inverse_apply(case.scan_V)
         self.truth_surface = truth_surface(core, case.truth_V, case.truth_F)
         self.targets, self.on_scan = landmark_targets(core, case, self.scan_V)
+        self.given, self.given_on_scan = given_targets(core, case, self.scan_V)
         self.jaw = jaw_line(self.truth_surface, case.truth_landmarks)
         self.scan_to_truth = stats(_distances(core, self.scan_V, self.truth_surface))
 
@@ -234,7 +258,8 @@ def measure(core, case, result, ref, template, context=None):
     scan_face = facial_F[face_of[np.asarray(scan_cp.triangles)]]
     truth_face = facial_F[face_of[np.asarray(truth_cp.triangles)]]
     to_truth = _distances(core, V, context.truth_surface)
-    landmarks, outline = landmark_figures(V, template, context.targets, context.on_scan, context.jaw)
+    landmarks, outline = landmark_figures(V, template, context.given, context.given_on_scan, context.jaw)
+    landmarks_truth, _ = landmark_figures(V, template, context.targets, context.on_scan, context.jaw)
     in_ref = to_reference_frame(core, V, ref.mesh.V)
     return {
         "scan_to_result": stats(scan_d),
@@ -243,6 +268,7 @@ def measure(core, case, result, ref, template, context=None):
         "truth_to_result_face": stats(truth_d[truth_face]),
         "result_to_truth": stats(to_truth[labels == 1]),
         "landmarks": landmarks,
+        "landmarks_truth": landmarks_truth,
         "outline": outline,
         "self_intersections": int(len(core.self_intersections(V, F))),
         "flips": int(len(core.flipped_faces(in_ref, np.asarray(ref.mesh.V), F))),

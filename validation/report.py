@@ -273,8 +273,8 @@ def markdown(results):
                "(×ours/thesis) and the time ratio ours/thesis for registration..repair (Table 4.9, %.1f s). "
                "scan→truth: the scan's own distance to the truth (its noise), what a result on the truth gives "
                "for scan→result. "
-               "\"Off scan\": given landmarks whose truth lies in a hole or beyond the crop, measured against the "
-               "truth point.\n" % peers.THESIS_FIT_SECONDS)
+               "\"Off scan\": given landmarks more than 5 mm from the scan surface, measured against the given "
+               "point.\n" % peers.THESIS_FIT_SECONDS)
     out.append(table(["case", "half", "scan", "scan→truth mean / P95"] + HEADER[1:] + ["Shrinkwrap nearest",
                                                                                       "Shrinkwrap project",
                                                               "nricp_amberg", "thesis 4.5–4.9"], summary))

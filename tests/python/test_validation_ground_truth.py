@@ -87,16 +87,21 @@ def test_the_set_is_the_same_for_the_same_seed_only(specs):
 def test_simulation_options_put_the_crop_and_the_rig_in_the_head_frame(core, template, synthetic):
     lm = gt.named(synthetic.truth_landmarks, template)
     holes = gt.standard_holes(lm)
-    assert len(holes) == 5
+    assert len(holes) == 9  # three balls along each open eye's slit, the nostrils, the chin
     assert len(gt.standard_holes(lm, "shut", chin=False)) == 2  # the nostrils only
-    assert len(gt.standard_holes(lm, "left_shut")) == 4
+    assert len(gt.standard_holes(lm, "left_shut")) == 6
+    # The lid margins stay skin: each lid landmark is outside every ball of its eye.
+    for side in ("left", "right"):
+        for lid in ("upper_lid_inner", "upper_lid_outer", "lower_lid_inner", "lower_lid_outer"):
+            p = lm["%s_%s" % (lid, side)]
+            assert all(np.linalg.norm(p - c) > r for c, r in holes[:6])
     for coverage, (rig, behind, under) in gt.COVERAGES.items():
         o = gt.simulation_options(core, lm, gt.ScanSpec(coverage=coverage, edge_mm=0.8), holes, 3)
         assert o.sensor_directions.shape == core.scan_rig(getattr(core.ScanRig, rig)).shape
         jaw_z = 0.5 * (lm["jaw_contour_1_right"][2] + lm["jaw_contour_1_left"][2])
         assert o.crop_points[0][2] == pytest.approx(jaw_z - behind)
         assert o.crop_points[1][1] == pytest.approx(lm["chin"][1] - under)
-        assert o.hole_centres.shape == (5, 3) and o.hole_radii.shape == (5,)
+        assert o.hole_centres.shape == (9, 3) and o.hole_radii.shape == (9,)
         assert o.refine_levels == 1 and o.edge_length == 0.8 and o.seed == 3
 
 
@@ -113,16 +118,22 @@ def test_synthetic_scan_lies_on_the_truth_within_its_noise(core, synthetic):
     assert d.max() < 0.8
 
 
-def test_synthetic_landmarks_carry_the_placement_noise(synthetic):
-    err = synthetic.to_scan.inverse_apply(synthetic.landmarks) - synthetic.truth_landmarks
-    assert 0.35 < err.std() < 0.65  # 0.5 mm per axis
+def test_synthetic_landmarks_carry_the_placement_noise_along_the_scan(core, synthetic):
+    given = synthetic.to_scan.inverse_apply(synthetic.landmarks)
+    err = given - synthetic.truth_landmarks
+    rms = np.sqrt((err ** 2).sum(axis=1).mean())
+    # 0.5 mm per axis (0.87 mm RMS) less the part across the skin that putting them on the scan removes.
+    assert 0.55 < rms < 0.95
     assert abs(err.mean()) < 0.2
+    head = synthetic.to_scan.inverse_apply(synthetic.scan_V)
+    off = np.asarray(core.ScanSurface(head, synthetic.scan_F).closest_points(given).distances)
+    assert off.max() < 1e-6
 
 
 def test_synthetic_scan_has_the_holes_and_an_outer_border(core, synthetic):
     loops = core.boundary_loops(core.Mesh(synthetic.scan_V, synthetic.scan_F))
-    assert synthetic.holes == 5
-    assert len(loops) >= synthetic.holes + 1
+    assert synthetic.holes == 9
+    assert len(loops) >= 5 + 1  # each eye's balls open one hole; the nostrils, the chin; the border
     assert len(synthetic.region) > 1000
     assert synthetic.region.max() < len(synthetic.truth_V)
 
