@@ -72,6 +72,13 @@ HEAD_RECON_BINDINGS(fit_steps, 2) {
       .field("coarse_groups", &FitOptions::coarse_groups,
              "Template vertex groups fitted by the first non-rigid fit alone, not refined or "
              "projected (the generic's ears). Names that are not vertex groups are ignored.")
+      .field("rigid_groups", &FitOptions::rigid_groups,
+             "Template vertex groups whose fitted shape is replaced, part by connected part, by "
+             "the generic's under the similarity that best maps it onto the fit: the part keeps "
+             "its place, size and turn and the generic's clean shape (the generic's ears, a thin "
+             "shell that folds through itself when projected). Unknown names are ignored.")
+      .field("rigid_blend_rings", &FitOptions::rigid_blend_rings,
+             "Rings from a rigid part's border over which the fit blends into the carried shape (>= 1).")
       .field("back_of_head_proportion", &FitOptions::back_of_head_proportion,
              "side-view proportion for the 10 back points")
       .field("output_in_scan_frame", &FitOptions::output_in_scan_frame,

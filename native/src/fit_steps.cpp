@@ -8,6 +8,8 @@
 #include <map>
 #include <sstream>
 
+#include <Eigen/Geometry>
+
 #include "head_recon/distance.h"
 #include "head_recon/exceptions.h"
 #include "head_recon/rbf.h"
@@ -208,13 +210,14 @@ Eigen::MatrixXd select_rows(const Eigen::MatrixXd& M, const Ids& rows) {
 }
 
 /// The points of a cloud (scan frame) within options.margin of the bounding box of the
-/// template's facial region, registered on the landmarks: the octree spans them alone, so
-/// its cells are finer for the same depth. Throws InvalidInput for fewer than min_points.
-std::vector<Eigen::Index> cloud_at_face(const Mesh& cloud, const HeadTemplate& t, const Eigen::VectorXi& facial,
+/// template's fitted vertices, registered on the landmarks: the octree spans them alone
+/// (not a torso or a room), so its cells are finer for the same depth. Throws InvalidInput
+/// for fewer than min_points.
+std::vector<Eigen::Index> cloud_at_head(const Mesh& cloud, const HeadTemplate& t, const Eigen::VectorXi& fitted,
                                         const Similarity& to_generic, const CloudCropOptions& options) {
   Eigen::RowVector3d lo = Eigen::RowVector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
-  for (Eigen::Index v = 0; v < facial.size(); ++v)
-    if (facial[v]) {
+  for (Eigen::Index v = 0; v < fitted.size(); ++v)
+    if (fitted[v]) {
       lo = lo.cwiseMin(t.mesh.V.row(v));
       hi = hi.cwiseMax(t.mesh.V.row(v));
     }
@@ -228,20 +231,19 @@ std::vector<Eigen::Index> cloud_at_face(const Mesh& cloud, const HeadTemplate& t
   if (static_cast<Eigen::Index>(used.size()) < options.min_points)
     throw InvalidInput("fit: registered on the landmarks, " + std::to_string(used.size()) + " of the cloud's " +
                        std::to_string(cloud.V.rows()) +
-                       " points lie at the face; the landmarks are not on this scan, or in another frame");
+                       " points lie at the head; the landmarks are not on this scan, or in another frame");
   return used;
 }
 
-/// A point cloud's face reconstructed: the points cloud_at_face keeps, at the fitted face's
+/// A point cloud's head reconstructed: the points cloud_at_head keeps, at the fitted face's
 /// resolution unless options.reconstruct gives one.
-Mesh reconstruct_face(FitState& state, const Mesh& cloud, const HeadTemplate& t, const FitOptions& options) {
-  const Eigen::VectorXi& facial = facial_of(state, t);
+Mesh reconstruct_head(FitState& state, const Mesh& cloud, const HeadTemplate& t, const FitOptions& options) {
   ReconstructOptions ro = options.reconstruct;
   if (ro.target_resolution == 0)
     ro.target_resolution =
-        facial_edge_length(t, facial, options.subdivide.levels) / state.registration.transform.scale;
+        facial_edge_length(t, facial_of(state, t), options.subdivide.levels) / state.registration.transform.scale;
   const std::vector<Eigen::Index> used =
-      cloud_at_face(cloud, t, facial, state.registration.transform, options.cloud_crop);
+      cloud_at_head(cloud, t, fitted_of(state, t, options), state.registration.transform, options.cloud_crop);
   const Eigen::MatrixXd points = select_rows(cloud.V, used);
   const Eigen::MatrixXd normals = cloud.has_normals() ? select_rows(cloud.N, used) : Eigen::MatrixXd(0, 3);
   state.report.cloud_points_used = points.rows();
@@ -457,6 +459,7 @@ void check_fit_options(const FitOptions& o) {
   if (o.subdivide.levels < 0 || o.subdivide.levels > 3) throw InvalidInput("fit: subdivision levels must be 0 to 3");
   if (!(o.fine_fit.max_distance > 0)) throw InvalidInput("fit: the fine-fit distance threshold must be positive");
   if (o.fine_fit_passes < 1) throw InvalidInput("fit: the fine fit needs at least one pass");
+  if (o.rigid_blend_rings < 1) throw InvalidInput("fit: rigid_blend_rings must be at least 1");
   const RegistrationChecks& c = o.registration_checks;
   if (!(c.max_rms_fraction > 0) || !(c.units_factor >= 1) || !(c.head_size_factor >= 1) ||
       !(c.max_landmark_distance > 0))
@@ -508,7 +511,7 @@ void prepare_surface(FitState& state, const Mesh& scan, const HeadTemplate& t, c
   require(!state.registration_landmarks.empty(), "prepare_surface", "the registration");
   state.report.scan_was_point_cloud = scan.is_point_cloud();
   if (scan.is_point_cloud()) {
-    state.scan = reconstruct_face(state, scan, t, options);
+    state.scan = reconstruct_head(state, scan, t, options);
   } else {
     FillHolesResult filled = fill_holes(scan, options.fill_holes);
     state.report.holes_filled = static_cast<Eigen::Index>(filled.filled.size());
@@ -659,6 +662,74 @@ void smooth_fit_seam(FitState& state, const FitOptions& options) {
     if (carry_and_refit(state, options, ff) == 0) break;
   const Mesh& fitted = state.subdivided.mesh;
   if (has_seam(state)) state.V = smooth_seam(fitted.F, fitted.V, state.V, state.moved, options.seam_smoothing).V;
+}
+
+void carry_rigid_groups(FitState& state, const HeadTemplate& t, const FitOptions& options) {
+  require(state.V.rows() == state.subdivided.mesh.V.rows() && state.V.rows() > 0, "carry_rigid_groups",
+          "the fine fit");
+  const Eigen::VectorXi in_template = group_mask(t, options.rigid_groups);
+  if (in_template.sum() == 0) return;
+  if (state.generic.mesh.V.rows() == 0) state.generic = subdivide_generic(t, options.subdivide);
+  const Mesh& fitted = state.subdivided.mesh;
+  const Eigen::VectorXi in_group = subdivide(t.mesh, options.subdivide, {}, in_template).labels;
+  const Eigen::MatrixXi ends = edge_topology(fitted.F, fitted.V.rows()).ends;
+  std::vector<std::vector<int>> next(static_cast<size_t>(fitted.V.rows()));
+  for (Eigen::Index e = 0; e < ends.rows(); ++e) {
+    next[static_cast<size_t>(ends(e, 0))].push_back(ends(e, 1));
+    next[static_cast<size_t>(ends(e, 1))].push_back(ends(e, 0));
+  }
+  // Rings from the border: 0 at group vertices with a neighbour outside the group.
+  std::vector<int> ring(static_cast<size_t>(fitted.V.rows()), -1);
+  std::vector<int> front;
+  for (Eigen::Index v = 0; v < in_group.size(); ++v) {
+    if (!in_group[v]) continue;
+    for (int w : next[static_cast<size_t>(v)])
+      if (!in_group[w]) {
+        ring[static_cast<size_t>(v)] = 0;
+        front.push_back(static_cast<int>(v));
+        break;
+      }
+  }
+  for (size_t i = 0; i < front.size(); ++i)
+    for (int w : next[static_cast<size_t>(front[i])])
+      if (in_group[w] && ring[static_cast<size_t>(w)] < 0) {
+        ring[static_cast<size_t>(w)] = ring[static_cast<size_t>(front[i])] + 1;
+        front.push_back(w);
+      }
+  // Connected parts of the group, each carried by its own similarity.
+  std::vector<int> part(static_cast<size_t>(fitted.V.rows()), -1);
+  int parts = 0;
+  for (Eigen::Index seed = 0; seed < in_group.size(); ++seed) {
+    if (!in_group[seed] || part[static_cast<size_t>(seed)] >= 0) continue;
+    std::vector<int> members{static_cast<int>(seed)};
+    part[static_cast<size_t>(seed)] = parts;
+    for (size_t i = 0; i < members.size(); ++i)
+      for (int w : next[static_cast<size_t>(members[i])])
+        if (in_group[w] && part[static_cast<size_t>(w)] < 0) {
+          part[static_cast<size_t>(w)] = parts;
+          members.push_back(w);
+        }
+    ++parts;
+    if (members.size() < 4) continue;
+    Eigen::Matrix3Xd from(3, static_cast<Eigen::Index>(members.size())), to(3, from.cols());
+    for (size_t i = 0; i < members.size(); ++i) {
+      from.col(static_cast<Eigen::Index>(i)) = state.generic.mesh.V.row(members[i]).transpose();
+      to.col(static_cast<Eigen::Index>(i)) = state.V.row(members[i]).transpose();
+    }
+    const Eigen::Matrix4d similarity = Eigen::umeyama(from, to, true);
+    const double blend = std::max(1, options.rigid_blend_rings);
+    for (size_t i = 0; i < members.size(); ++i) {
+      const int v = members[i];
+      const int r = ring[static_cast<size_t>(v)];
+      const double w = r < 0 ? 1.0 : std::min(1.0, r / blend);  // a part with no border is carried whole
+      const Eigen::Vector3d carried =
+          similarity.topLeftCorner<3, 3>() * from.col(static_cast<Eigen::Index>(i)) + similarity.topRightCorner<3, 1>();
+      state.V.row(v) = (1.0 - w) * state.V.row(v) + w * carried.transpose();
+      // The repair's first reference is the fit before the refinement: there too the part
+      // is the carried one, or the repair would pull it back towards the fold.
+      if (state.unrefined.rows() == state.V.rows()) state.unrefined.row(v) = state.V.row(v);
+    }
+  }
 }
 
 void repair_fit(FitState& state, const HeadTemplate& t, const FitOptions& options) {

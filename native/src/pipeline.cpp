@@ -71,8 +71,9 @@ FitResult fit_head(const Mesh& scan, const Landmarks& landmarks, const HeadTempl
   timer.done("fine_fit");
   pin_key_points(state, t, options);
   smooth_fit_seam(state, options);
-  timer.done("seam_smoothing");
   state.generic = generic.get();
+  carry_rigid_groups(state, t, options);
+  timer.done("seam_smoothing");
   repair_fit(state, t, options);
   timer.done("repair");
   measure_fit(state, t, options);

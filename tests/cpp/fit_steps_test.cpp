@@ -60,6 +60,7 @@ enum Step {
   kFine,
   kPin,
   kSeam,
+  kRigid,
   kRepair,
   kMeasure,
   kStepCount
@@ -79,6 +80,7 @@ void run_step(int step, FitState& s, const Case& c, const FitOptions& o) {
     case kFine: return fit_fine(s, o);
     case kPin: return pin_key_points(s, t, o);
     case kSeam: return smooth_fit_seam(s, o);
+    case kRigid: return carry_rigid_groups(s, t, o);
     case kRepair: return repair_fit(s, t, o);
     case kMeasure: return measure_fit(s, t, o);
   }
@@ -453,6 +455,68 @@ TEST_F(FitSteps, SeamSmoothingKeepsTheFittedVerticesAndAddsMore) {
   EXPECT_EQ(only_smoothed.moved, first.moved);
 }
 
+TEST_F(FitSteps, RigidGroupsKeepTheGenericsShapeWhereTheFitPutsThem) {
+  const HeadTemplate& t = test::generic();
+  FitState s = before(kRigid);
+  s.generic = subdivide_generic(t, FitOptions{}.subdivide);
+  const Mesh& m = s.subdivided.mesh;
+  Eigen::VectorXi ears = Eigen::VectorXi::Zero(t.mesh.V.rows());
+  for (int v : t.vertex_groups.at("ears")) ears[v] = 1;
+  const Eigen::VectorXi in_ears = subdivide(t.mesh, FitOptions{}.subdivide, {}, ears).labels;
+  // A crumpled ear: every ear vertex pushed 4 mm along a pseudo-random direction.
+  for (Eigen::Index v = 0; v < s.V.rows(); ++v)
+    if (in_ears[v]) s.V.row(v) += 0.004 * Eigen::RowVector3d(std::sin(v * 1.3), std::cos(v * 2.1), std::sin(v * 0.7));
+  const Eigen::MatrixXd crumpled = s.V;
+  ASSERT_FALSE(self_intersections(s.V, m.F).empty());
+  carry_rigid_groups(s, t, {});
+  // Outside the ears nothing moves.
+  for (Eigen::Index v = 0; v < s.V.rows(); ++v)
+    if (!in_ears[v]) ASSERT_EQ(s.V.row(v), crumpled.row(v)) << v;
+  // Inside each ear (x > 0 and x < 0 are the two ears) the result is the generic under the
+  // similarity that best maps the generic's ear onto the crumpled one; the blend rings by
+  // the ear's border are between the two.
+  for (const double side : {1.0, -1.0}) {
+    std::vector<int> ear;
+    for (Eigen::Index v = 0; v < s.V.rows(); ++v)
+      if (in_ears[v] && side * s.generic.mesh.V(v, 0) > 0) ear.push_back(static_cast<int>(v));
+    ASSERT_GT(ear.size(), 100u);
+    Eigen::Matrix3Xd from(3, static_cast<Eigen::Index>(ear.size())), to(3, from.cols());
+    for (size_t i = 0; i < ear.size(); ++i) {
+      from.col(static_cast<Eigen::Index>(i)) = s.generic.mesh.V.row(ear[i]).transpose();
+      to.col(static_cast<Eigen::Index>(i)) = crumpled.row(ear[i]).transpose();
+    }
+    const Eigen::Matrix4d sim = Eigen::umeyama(from, to, true);
+    Eigen::Index exact = 0;
+    for (size_t i = 0; i < ear.size(); ++i) {
+      const Eigen::Vector3d carried =
+          sim.topLeftCorner<3, 3>() * from.col(static_cast<Eigen::Index>(i)) + sim.topRightCorner<3, 1>();
+      exact += (carried - s.V.row(ear[i]).transpose()).norm() < 1e-9;
+    }
+    EXPECT_GT(exact, from.cols() / 3);
+  }
+  // The ears cut through themselves far less (what is left is in the blend rings).
+  const auto ear_pairs = [&](const Eigen::MatrixXd& V) {
+    size_t n = 0;
+    for (const auto& [a, b] : self_intersections(V, m.F)) {
+      bool ear_a = true, ear_b = true;
+      for (int k = 0; k < m.F.cols(); ++k) {
+        if (m.F(a, k) >= 0) ear_a = ear_a && in_ears[m.F(a, k)];
+        if (m.F(b, k) >= 0) ear_b = ear_b && in_ears[m.F(b, k)];
+      }
+      n += ear_a && ear_b;
+    }
+    return n;
+  };
+  EXPECT_LT(4 * ear_pairs(s.V), ear_pairs(crumpled));
+  // With no rigid groups the step does nothing.
+  FitOptions none;
+  none.rigid_groups.clear();
+  FitState unchanged = before(kRigid);
+  unchanged.V = crumpled;
+  carry_rigid_groups(unchanged, t, none);
+  EXPECT_EQ(unchanged.V, crumpled);
+}
+
 TEST_F(FitSteps, RepairUndoesAFoldAndKeepsThePins) {
   const HeadTemplate& t = test::generic();
   FitState s = before(kRepair);
@@ -524,6 +588,9 @@ TEST(FitOptions, OutOfRangeOptionsAreNamed) {
   EXPECT_THROW(check_fit_options(o), InvalidInput);
   o = {};
   o.fine_fit_passes = 0;
+  EXPECT_THROW(check_fit_options(o), InvalidInput);
+  o = {};
+  o.rigid_blend_rings = 0;
   EXPECT_THROW(check_fit_options(o), InvalidInput);
   o = {};
   o.pin.max_distance = -1;

@@ -46,9 +46,10 @@ struct RegistrationChecks {
 
 /// Which points of a point cloud prepare_surface reconstructs.
 struct CloudCropOptions {
-  /// The points within this margin of the bounding box of the template's facial region,
-  /// registered on the landmarks, are reconstructed (template units: 2 cm; the non-rigid
-  /// fit matches within 12 mm at most). >= 0.
+  /// The points within this margin of the bounding box of the template's fitted vertices
+  /// (all but the interior and inherited groups), registered on the landmarks, are
+  /// reconstructed (template units: 2 cm; the non-rigid fit matches within 12 mm at most).
+  /// >= 0.
   double margin = 0.02;
   /// Fewer points there than this is an error: the landmarks are not on the cloud. >= 100
   /// (reconstruct_surface's own minimum).
@@ -100,6 +101,15 @@ struct FitOptions {
   /// shell, and pulled closer onto a scanned ear they fold through themselves. Names that
   /// are not vertex groups of the template are ignored.
   std::vector<std::string> coarse_groups = {"ears"};
+  /// Template vertex groups whose fitted shape is replaced, each connected part on its own,
+  /// by the generic's under the similarity that best maps it onto the fit (Umeyama, all of
+  /// the part's vertices): the part keeps the place, size and turn the fit gives it and
+  /// the generic's clean shape. For thin shells a projection folds through themselves: the
+  /// generic's ears. Names that are not vertex groups of the template are ignored.
+  std::vector<std::string> rigid_groups = {"ears"};
+  /// Rings from a rigid part's border over which the fit blends into the carried shape
+  /// (the border itself keeps the fit). >= 1.
+  int rigid_blend_rings = 3;
   double back_of_head_proportion = 1.0;  ///< side-view proportion for the 10 back points
   bool output_in_scan_frame = true;      ///< false: leave the result in generic space
   /// Called after each stage with the stage's name and the fraction of the fit done, in
@@ -359,6 +369,12 @@ void pin_key_points(FitState& state, const HeadTemplate& t, const FitOptions& op
 /// still unmoved by the seam's field, seam_carry, then projects them) and the smoothing of
 /// the whole seam (seam_smoothing). Writes V, moved and the report's fine-fit counts.
 void smooth_fit_seam(FitState& state, const FitOptions& options);
+
+/// 10b. The rigid groups (options.rigid_groups) carried: each connected part of them set to
+/// the subdivided generic's under the similarity that best maps the part onto state.V,
+/// blended into the fit over options.rigid_blend_rings rings from its border. Writes V and
+/// generic when empty.
+void carry_rigid_groups(FitState& state, const HeadTemplate& t, const FitOptions& options);
 
 /// 11. Repair without changing the topology; the lip contours, the lid margins of an open
 /// slit and the pinned vertices stay put. First against the subdivided fit before the fine
