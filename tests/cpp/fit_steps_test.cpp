@@ -205,7 +205,7 @@ TEST_F(FitSteps, PrepareFillsTheScansHoles) {
   EXPECT_THROW(prepare_surface(unregistered, punched, t, {}), InvalidInput);
 }
 
-TEST_F(FitSteps, PrepareReconstructsACloudsFaceOnly) {
+TEST_F(FitSteps, PrepareReconstructsACloudsHeadOnly) {
   const HeadTemplate& t = test::generic();
   // The scan's vertices as a cloud, with a far-off cluster the fit has no use for.
   Mesh cloud;
