@@ -102,9 +102,7 @@ struct Args {
 void write_report(const Args& args, const Json& j) {
   auto it = args.values.find("report");
   if (it == args.values.end()) return;
-  std::ofstream out(it->second);
-  if (!out) throw InvalidInput(it->second + ": cannot write the report file");
-  out << j.dump(2) << '\n';
+  head_recon::write_file_atomically(it->second, j.dump(2) + '\n');
 }
 
 Json vec_json(const Eigen::Vector3d& v) { return Json::array({v.x(), v.y(), v.z()}); }
@@ -275,6 +273,8 @@ int cmd_distance(const std::vector<std::string>& argv) {
   const std::string& b_path = args.positional[1];
   const head_recon::Mesh a = head_recon::load_mesh(a_path);
   const head_recon::Mesh b = head_recon::load_mesh(b_path);
+  head_recon::check_extent(a, a_path);
+  head_recon::check_extent(b, b_path);
   if (a.is_point_cloud() && b.is_point_cloud())
     throw InvalidInput(a_path + " and " + b_path + ": both are point clouds; at least one must be a mesh");
   Json j = {{"a", a_path}, {"b", b_path}};

@@ -18,7 +18,11 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <fcntl.h>
 #include <filesystem>
+#include <sys/stat.h>
+#include <unistd.h>
+#include <atomic>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -57,17 +61,6 @@ std::string read_file(const std::string& path) {
     fail(path, std::string("cannot read file (") + std::strerror(errno) + ")");
   }
   return data;
-}
-
-void write_file(const std::string& path, const std::string& data) {
-  errno = 0;
-  FilePtr file(std::fopen(path.c_str(), "wb"));
-  if (!file) fail(path, std::string("cannot open file for writing (") + std::strerror(errno) + ")");
-  if (std::fwrite(data.data(), 1, data.size(), file.get()) != data.size()) {
-    fail(path, std::string("write failed (") + std::strerror(errno) + ")");
-  }
-  std::FILE* raw = file.release();
-  if (std::fclose(raw) != 0) fail(path, std::string("write failed (") + std::strerror(errno) + ")");
 }
 
 // --- formats --------------------------------------------------------------------------
@@ -179,7 +172,11 @@ Mesh load_mesh(const std::string& path, const LoadOptions& options) {
   if (format.blank_is_empty && text.find_first_not_of(" \t\r\n") == std::string_view::npos) {
     fail(path, "no vertices (empty input)");
   }
-  Mesh mesh = to_mesh(format.read(path, text, options), options);
+  // A UTF-8 byte-order mark (from Windows editors) is not content; STL is binary.
+  const std::string_view kBom = "\xEF\xBB\xBF";
+  const std::string_view content =
+      format.blank_is_empty && text.substr(0, kBom.size()) == kBom ? text.substr(kBom.size()) : text;
+  Mesh mesh = to_mesh(format.read(path, content, options), options);
   validate_mesh(mesh, path);
   return mesh;
 }
@@ -187,7 +184,96 @@ Mesh load_mesh(const std::string& path, const LoadOptions& options) {
 void save_mesh(const std::string& path, const Mesh& mesh, const SaveOptions& options) {
   const FormatIo& format = format_of(path);
   check_for_save(path, mesh);
-  write_file(path, format.write(path, mesh, options));
+  write_file_atomically(path, format.write(path, mesh, options));
+}
+
+namespace {
+
+// Closes a POSIX descriptor and removes the temporary file unless released.
+class PendingFile {
+ public:
+  PendingFile(int fd, std::string path) : fd_(fd), path_(std::move(path)) {}
+  PendingFile(const PendingFile&) = delete;
+  PendingFile& operator=(const PendingFile&) = delete;
+  ~PendingFile() {
+    if (fd_ >= 0) ::close(fd_);
+    if (!path_.empty()) ::unlink(path_.c_str());
+  }
+  int fd() const { return fd_; }
+  /// Closes the descriptor; false (errno set) when close reports a failed write.
+  bool close() {
+    const int fd = fd_;
+    fd_ = -1;
+    return ::close(fd) == 0;
+  }
+  void keep() { path_.clear(); }
+
+ private:
+  int fd_;
+  std::string path_;
+};
+
+[[noreturn]] void fail_write(const std::string& path, const std::string& what, int error) {
+  fail(path, "cannot write the file: " + what + " (" + std::strerror(error) + ")" +
+                 (error == ENOSPC || error == EDQUOT ? "; free some disk space"
+                  : error == EFBIG                   ? "; the file size limit was reached"
+                                                     : "") +
+                 "; the previous file, if any, is unchanged");
+}
+
+}  // namespace
+
+void write_file_atomically(const std::string& path, std::string_view data) {
+  namespace fs = std::filesystem;
+  if (path.empty()) fail("(empty path)", "no output file name");
+  std::error_code ec;
+  fs::path target(path);
+  // Writing through a symbolic link replaces the file it points to, not the link.
+  if (fs::is_symlink(target, ec)) {
+    const fs::path resolved = fs::weakly_canonical(target, ec);
+    if (!ec) target = resolved;
+  }
+  const fs::file_status status = fs::status(target, ec);
+  if (fs::is_directory(status)) fail(path, "cannot write the file: the path is a folder");
+  if (fs::exists(status) && !fs::is_regular_file(status))
+    fail(path, "cannot write the file: the path is not a regular file");
+  fs::path folder = target.parent_path();
+  if (folder.empty()) folder = ".";
+  if (!fs::is_directory(folder, ec)) {
+    fail(path, "cannot write the file: the folder " + folder.string() + " does not exist");
+  }
+  static std::atomic<unsigned> counter{0};
+  const std::string temp = (folder / ("." + target.filename().string() + ".tmp-" +
+                                      std::to_string(::getpid()) + "-" +
+                                      std::to_string(counter++)))
+                               .string();
+  const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+  if (fd < 0) fail_write(path, "cannot create a file in " + folder.string(), errno);
+  PendingFile file(fd, temp);
+  // An existing file keeps its permissions.
+  struct stat old_status {};
+  if (::stat(target.c_str(), &old_status) == 0) ::fchmod(fd, old_status.st_mode & 07777);
+  const char* p = data.data();
+  size_t left = data.size();
+  while (left > 0) {
+    const ssize_t n = ::write(fd, p, left);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      fail_write(path, "write failed", errno);
+    }
+    p += n;
+    left -= static_cast<size_t>(n);
+  }
+  if (::fsync(fd) != 0) fail_write(path, "flushing to disk failed", errno);
+  if (!file.close()) fail_write(path, "closing failed", errno);
+  if (::rename(temp.c_str(), target.c_str()) != 0) fail_write(path, "renaming into place failed", errno);
+  file.keep();
+  // The rename itself reaches the disk with the folder's entry.
+  const int dir = ::open(folder.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dir >= 0) {
+    ::fsync(dir);
+    ::close(dir);
+  }
 }
 
 }  // namespace head_recon

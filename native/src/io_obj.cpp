@@ -51,6 +51,30 @@ void check_obj_range(const std::vector<int>& indices, const std::vector<long>& f
   }
 }
 
+// Statements that carry nothing a Mesh holds: grouping, smoothing, materials, display
+// attributes, lines and points (not surface), parameter-space vertices.
+bool ignorable_obj_statement(std::string_view key) {
+  static const char* const kIgnored[] = {"g",      "o",         "s",        "mg",       "mtllib",
+                                         "usemtl", "maplib",    "usemap",   "lod",      "bevel",
+                                         "c_interp", "d_interp", "shadow_obj", "trace_obj", "l",
+                                         "p",      "vp"};
+  for (const char* k : kIgnored) {
+    if (key == k) return true;
+  }
+  return false;
+}
+
+// Free-form geometry statements: a surface the reader cannot turn into polygons.
+bool free_form_obj_statement(std::string_view key) {
+  static const char* const kFreeForm[] = {"cstype", "deg",  "bmat", "step", "curv", "curv2",
+                                          "surf",   "parm", "trim", "hole", "scrv", "sp",
+                                          "end",    "con",  "ctech", "stech"};
+  for (const char* k : kFreeForm) {
+    if (key == k) return true;
+  }
+  return false;
+}
+
 }  // namespace
 
 Soup read_obj(const std::string& file, std::string_view text, const LoadOptions& /*options*/) {
@@ -154,8 +178,14 @@ Soup read_obj(const std::string& file, std::string_view text, const LoadOptions&
       if (every_corner_uv) add_polygon(soup.face_uvs, corner_uvs.data(), corner_uvs.size());
       if (every_corner_normal)
         add_polygon(face_normals, corner_normals.data(), corner_normals.size());
+    } else if (free_form_obj_statement(key)) {
+      fail_line(file, n,
+                "free-form geometry (" + quoted(key) +
+                    ") is not supported; export the surface as polygons");
+    } else if (!ignorable_obj_statement(key)) {
+      // An unknown statement is not skipped: a mistyped 'v' would shift every later index.
+      fail_line(file, n, "unknown statement " + quoted(key) + "; expected v, vn, vt, f, g, o, s, usemtl, mtllib, l, p or a # comment");
     }
-    // Other statements (o, g, s, usemtl, mtllib, l, p, vp, ...) carry nothing a Mesh holds.
   }
   const size_t nv = soup.vertex_count();
   if (nv == 0) fail(file, "no vertices (empty input)");

@@ -124,6 +124,11 @@ class BinaryPlySource {
   }
   size_t remaining() const { return static_cast<size_t>(end_ - p_); }
   std::string where() const { return ""; }
+  /// "" when every byte was read, else what follows the last element.
+  std::string trailing() {
+    if (p_ == end_) return "";
+    return std::to_string(end_ - p_) + " bytes follow the last element";
+  }
 
  private:
   const char* p_;
@@ -154,6 +159,13 @@ class AsciiPlySource {
   }
   size_t remaining() const { return size_; }
   std::string where() const { return "line " + std::to_string(tokens_.line_number()) + ": "; }
+  /// "" when only white space is left, else where the first value after the last element is.
+  std::string trailing() {
+    std::string_view token;
+    if (!tokens_.next(token)) return "";
+    return "line " + std::to_string(tokens_.line_number()) + ": " + quoted(token) +
+           " follows the last element";
+  }
 
  private:
   TokenCursor tokens_;
@@ -289,6 +301,47 @@ void read_ply_body(Source& source, const std::vector<PlyElement>& elements, long
       }
     }
   }
+  const std::string trailing = source.trailing();
+  if (!trailing.empty()) {
+    fail(file, trailing +
+                   " (the header declares fewer elements than the file holds, or the file is not "
+                   "one PLY)");
+  }
+}
+
+// The fewest bytes one entry of `element` takes: its scalars and list lengths in binary, a
+// value and a separator per property in ASCII.
+unsigned long long min_entry_bytes(const PlyElement& element, bool ascii) {
+  unsigned long long bytes = 0;
+  for (const PlyProperty& prop : element.properties) {
+    bytes += ascii ? 2 : ply_size(prop.is_list ? prop.count_type : prop.type);
+  }
+  return bytes;
+}
+
+// Rejects counts the data after the header cannot hold (so that no count, up to 2^63, is
+// looped over) and elements that declare entries but no properties.
+void check_counts(const std::string& file, const std::vector<PlyElement>& elements,
+                  size_t body_bytes, bool ascii) {
+  // One more byte in ASCII: the last value needs no separator after it.
+  const unsigned long long available = body_bytes + (ascii ? 1 : 0);
+  unsigned long long needed = 0;
+  for (const PlyElement& element : elements) {
+    if (element.count == 0) continue;
+    if (element.properties.empty()) {
+      fail(file, "the header declares " + std::to_string(element.count) + " " +
+                     plural_of(element) + " with no properties");
+    }
+    const unsigned long long each = min_entry_bytes(element, ascii);
+    const unsigned long long count = static_cast<unsigned long long>(element.count);
+    if (count > (available - std::min(needed, available)) / each) {
+      fail(file, "file ends before the " + std::to_string(element.count) + " " +
+                     plural_of(element) + " the header declares (at least " +
+                     std::to_string(each) + " bytes each; " + std::to_string(body_bytes) +
+                     " bytes follow the header; truncated, or a wrong count?)");
+    }
+    needed += count * each;
+  }
 }
 
 unsigned char color_byte(double c) {
@@ -316,6 +369,9 @@ Soup read_ply(const std::string& file, std::string_view data, const LoadOptions&
       ended = true;
     } else if (key == "format") {
       if (tokens.size() < 2) fail_line(file, n, "format line without a format");
+      if (format != Format::kNone) fail_line(file, n, "a second format line");
+      if (tokens.size() > 3 || (tokens.size() == 3 && tokens[2] != "1.0" && tokens[2] != "1"))
+        fail_line(file, n, "unsupported PLY version (expected 'format <type> 1.0')");
       if (tokens[1] == "ascii")
         format = Format::kAscii;
       else if (tokens[1] == "binary_little_endian")
@@ -330,6 +386,10 @@ Soup read_ply(const std::string& file, std::string_view data, const LoadOptions&
       element.name = std::string(tokens[1]);
       element.count = integer_at(tokens[2], file, n);
       if (element.count < 0) fail_line(file, n, "negative element count");
+      for (const PlyElement& other : elements) {
+        if (other.name == element.name)
+          fail_line(file, n, "a second '" + element.name + "' element");
+      }
       elements.push_back(std::move(element));
     } else if (key == "property") {
       if (elements.empty()) fail_line(file, n, "property before any element");
@@ -351,6 +411,12 @@ Soup read_ply(const std::string& file, std::string_view data, const LoadOptions&
         fail_line(file, n,
                   "property line must be 'property <type> <name>' or 'property list <type> <type> "
                   "<name>'");
+      }
+      for (const PlyProperty& other : elements.back().properties) {
+        if (other.name == prop.name) {
+          fail_line(file, n, "element '" + elements.back().name + "' has two properties named " +
+                                 quoted(prop.name));
+        }
       }
       elements.back().properties.push_back(std::move(prop));
     } else {
@@ -393,6 +459,7 @@ Soup read_ply(const std::string& file, std::string_view data, const LoadOptions&
 
   Soup soup;
   const std::string_view body = data.substr(std::min(lines.position(), data.size()));
+  check_counts(file, elements, body.size(), format == Format::kAscii);
   if (format == Format::kAscii) {
     AsciiPlySource source(body, lines.line_number() + 1, file);
     read_ply_body(source, elements, n_vertices, file, soup);

@@ -15,11 +15,24 @@ void fail_line(const std::string& file, long line, const std::string& problem) {
   fail(file, "line " + std::to_string(line) + ": " + problem);
 }
 
-std::string quoted(std::string_view token) {
-  constexpr size_t kMax = 40;
-  if (token.size() > kMax) return "'" + std::string(token.substr(0, kMax)) + "...'";
-  return "'" + std::string(token) + "'";
+std::string printable(std::string_view bytes, size_t max_bytes) {
+  static const char kHex[] = "0123456789abcdef";
+  std::string out;
+  for (size_t i = 0; i < bytes.size() && i < max_bytes; ++i) {
+    const auto c = static_cast<unsigned char>(bytes[i]);
+    if (c >= 0x20 && c < 0x7f && c != '\\') {
+      out += static_cast<char>(c);
+    } else {
+      out += "\\x";
+      out += kHex[c >> 4];
+      out += kHex[c & 15];
+    }
+  }
+  if (bytes.size() > max_bytes) out += "...";
+  return out;
 }
+
+std::string quoted(std::string_view token) { return "'" + printable(token, 40) + "'"; }
 
 std::string describe_non_finite(double x) {
   if (std::isnan(x)) return "nan";

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "head_recon/exceptions.h"
+#include "io_text.h"
 
 namespace head_recon {
 
@@ -101,8 +102,9 @@ json parse_json(std::string_view text, const std::string& name) {
     return json::parse(TrackingIterator(text.data(), &last_read),
                        TrackingIterator(text.data() + text.size(), &last_read), reject_duplicates);
   } catch (const json::exception& e) {
+    // nlohmann quotes what it last read: raw bytes of the file, made printable here.
     throw InvalidInput(name + ": " + position_of(text, last_read, true) +
-                       ": malformed JSON: " + description(e));
+                       ": malformed JSON: " + io_detail::printable(description(e), 200));
   }
 }
 

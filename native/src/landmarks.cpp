@@ -10,10 +10,12 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <map>
+#include <set>
 #include <sstream>
 #include <utility>
 
 #include "head_recon/exceptions.h"
+#include "head_recon/io.h"
 #include "head_recon/json_file.h"
 #include "head_recon/number_parse.h"
 
@@ -27,7 +29,25 @@ using nlohmann::json;
   throw InvalidInput(path + ": " + problem);
 }
 
+// Names of the landmark pairs that meet on a closed mouth (inner lips: iBUG-68 61/67,
+// 62/66, 63/65) or a shut eye (lids: 37/41, 38/40, 43/47, 44/46), both orders.
+std::set<std::pair<std::string, std::string>> meeting_pairs(const HeadTemplate& t) {
+  static const int kPairs[][2] = {{61, 67}, {62, 66}, {63, 65}, {37, 41},
+                                  {38, 40}, {43, 47}, {44, 46}};
+  std::set<std::pair<std::string, std::string>> pairs;
+  for (const auto& pair : kPairs) {
+    const auto a = t.ibug68.find(pair[0]), b = t.ibug68.find(pair[1]);
+    if (a == t.ibug68.end() || b == t.ibug68.end()) continue;
+    pairs.insert({a->second, b->second});
+    pairs.insert({b->second, a->second});
+  }
+  return pairs;
+}
+
 std::string read_bytes(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    fail(path, "cannot open the landmark file (it is a directory)");
   std::ifstream in(path, std::ios::binary);
   if (!in) fail(path, "cannot open the landmark file");
   std::ostringstream bytes;
@@ -427,14 +447,16 @@ Landmarks load_csv(const std::string& path, const HeadTemplate& t) {
   return labelled;
 }
 
-// Two different landmarks at one position mean a mislabelled or duplicated row.
-void reject_coincident(const std::string& path, const Landmarks& landmarks) {
+// Two different landmarks at one position mean a mislabelled or duplicated row, unless
+// they are a pair that meets on a closed mouth or shut eye.
+void reject_coincident(const std::string& path, const Landmarks& landmarks, const HeadTemplate& t) {
   Eigen::AlignedBox3d box;
   for (const auto& [name, p] : landmarks.points) box.extend(p);
   const double tolerance = 1e-9 * box.diagonal().norm();
+  const auto pairs = meeting_pairs(t);
   for (auto a = landmarks.points.begin(); a != landmarks.points.end(); ++a) {
     for (auto b = std::next(a); b != landmarks.points.end(); ++b) {
-      if ((a->second - b->second).norm() <= tolerance) {
+      if ((a->second - b->second).norm() <= tolerance && !pairs.count({a->first, b->first})) {
         fail(path,
              "landmarks \"" + a->first + "\" and \"" + b->first + "\" are at the same position");
       }
@@ -466,7 +488,7 @@ Landmarks load_landmarks(const std::string& path, const HeadTemplate& t) {
                    "' (expected .json, .ljson, .npy, .csv or .txt)");
   }
   if (out.points.empty()) fail(path, "no landmarks");
-  reject_coincident(path, out);
+  reject_coincident(path, out, t);
   return out;
 }
 
@@ -480,11 +502,7 @@ void save_landmarks(const std::string& path, const Landmarks& landmarks) {
                      {"version", 1},
                      {"units", landmarks.units},
                      {"points", points}};
-  std::ofstream out(path, std::ios::binary);
-  if (!out) fail(path, "cannot write the landmark file");
-  out << root.dump(2) << '\n';
-  out.close();
-  if (!out) fail(path, "cannot write the landmark file");
+  write_file_atomically(path, root.dump(2) + '\n');
 }
 
 Landmarks complete_key_points(const Landmarks& landmarks, const HeadTemplate& t) {
@@ -538,6 +556,109 @@ Landmarks complete_key_points(const Landmarks& landmarks, const HeadTemplate& t)
     throw InvalidInput(what + ": missing key points: " + list);
   }
   return out;
+}
+
+namespace {
+
+// The best similarity taking the points P onto the template's T (both n by 3, matched by
+// row), restricted to a rotation (reflect = false) or to a reflection (true): its scale and
+// its RMS residual in template units.
+struct SimilarityFit {
+  double scale = 0;
+  double rms = 0;
+};
+
+SimilarityFit fit_similarity(const Eigen::MatrixX3d& P, const Eigen::MatrixX3d& T, bool reflect) {
+  const Eigen::MatrixX3d Pc = P.rowwise() - P.colwise().mean();
+  const Eigen::MatrixX3d Tc = T.rowwise() - T.colwise().mean();
+  const Eigen::Matrix3d cross = Tc.transpose() * Pc;
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(cross, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  const double d = (svd.matrixU().determinant() * svd.matrixV().determinant()) < 0 ? -1.0 : 1.0;
+  Eigen::Vector3d D(1, 1, reflect ? -d : d);
+  const Eigen::Matrix3d R = svd.matrixU() * D.asDiagonal() * svd.matrixV().transpose();
+  const double variance = Pc.squaredNorm();
+  SimilarityFit fit;
+  fit.scale = variance > 0 ? svd.singularValues().dot(D) / variance : 0;
+  if (fit.scale < 0) fit.scale = 0;
+  const Eigen::MatrixX3d residual = Tc - fit.scale * Pc * R.transpose();
+  fit.rms = std::sqrt(residual.squaredNorm() / static_cast<double>(P.rows()));
+  return fit;
+}
+
+std::string percent(double fraction) {
+  std::ostringstream s;
+  s.precision(2);
+  s << 100 * fraction << "%";
+  return s.str();
+}
+
+std::string length(double x) {
+  std::ostringstream s;
+  s.precision(3);
+  s << x;
+  return s.str();
+}
+
+}  // namespace
+
+void check_landmark_layout(const Landmarks& landmarks, const HeadTemplate& t,
+                           const LandmarkChecks& checks) {
+  const std::string what = landmarks.source.empty() ? "landmarks" : landmarks.source;
+  std::vector<std::string> names;
+  for (const auto& [name, p] : landmarks.points) {
+    if (t.has_point(name)) names.push_back(name);
+  }
+  const auto n = static_cast<Eigen::Index>(names.size());
+  if (n < 3) return;  // too few to judge; the registration says what is missing
+  Eigen::MatrixX3d P(n, 3), T(n, 3);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    P.row(i) = landmarks.points.at(names[static_cast<size_t>(i)]).transpose();
+    T.row(i) = t.points[static_cast<size_t>(t.index_of(names[static_cast<size_t>(i)]))].position.transpose();
+  }
+  const double face = (T.colwise().maxCoeff() - T.colwise().minCoeff()).norm();
+  if (!(face > 0)) return;
+  const SimilarityFit proper = fit_similarity(P, T, false);
+  if (!(proper.scale > 0)) {
+    throw InvalidInput(what + ": the landmarks are all at one point");
+  }
+  // Handedness: a mirrored file (left and right swapped) matches the template far better
+  // through a reflection than through any rotation. Coplanar points (fewer than 4 or on one
+  // plane) match both ways equally and are not judged.
+  if (n >= 4) {
+    const SimilarityFit mirrored = fit_similarity(P, T, true);
+    if (proper.rms > checks.noise_fraction * face &&
+        mirrored.rms < checks.mirror_ratio * proper.rms) {
+      throw InvalidInput(what + ": the landmarks are mirrored (left and right swapped: RMS " +
+                         percent(mirrored.rms / face) + " of the face size when mirrored, " +
+                         percent(proper.rms / face) +
+                         " as given); check that '_left' names the subject's own left");
+    }
+  }
+  // Near-coincident points: far closer than on the template, except the pairs that meet on
+  // a closed mouth or a shut eye.
+  const auto pairs = meeting_pairs(t);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    for (Eigen::Index j = i + 1; j < n; ++j) {
+      const std::string& a = names[static_cast<size_t>(i)];
+      const std::string& b = names[static_cast<size_t>(j)];
+      if (pairs.count({a, b})) continue;
+      const double on_template = (T.row(i) - T.row(j)).norm();
+      const double given = proper.scale * (P.row(i) - P.row(j)).norm();
+      if (given < checks.min_separation_fraction * on_template) {
+        throw InvalidInput(what + ": landmarks \"" + a + "\" and \"" + b + "\" are " +
+                           length((P.row(i) - P.row(j)).norm()) + " apart, " +
+                           percent(given / on_template) + " of their distance on the template (" +
+                           length(on_template / proper.scale) +
+                           " at this scale); one of them is misplaced or duplicated");
+      }
+    }
+  }
+  if (proper.rms > checks.max_rms_fraction * face) {
+    throw InvalidInput(what + ": the landmarks do not match the template's layout (RMS " +
+                       percent(proper.rms / face) + " of the face size after the best similarity, "
+                       "at most " + percent(checks.max_rms_fraction) +
+                       " expected); check the landmark order and names");
+  }
 }
 
 }  // namespace head_recon

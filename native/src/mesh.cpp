@@ -64,6 +64,13 @@ void validate_mesh(const Mesh& mesh, const std::string& what) {
         msg << what << ": vertex " << v << " has a non-finite coordinate (NaN or Inf)";
         throw InvalidInput(msg.str());
       }
+      if (std::abs(mesh.V(v, k)) > kMaxCoordinate) {
+        std::ostringstream msg;
+        msg << what << ": vertex " << v << " has the coordinate " << mesh.V(v, k)
+            << ", beyond +-" << kMaxCoordinate
+            << " (distances would overflow; check the file's units or its numbers)";
+        throw InvalidInput(msg.str());
+      }
     }
   }
   if (mesh.F.rows() == 0) return;
@@ -84,6 +91,28 @@ void validate_mesh(const Mesh& mesh, const std::string& what) {
       }
     }
   }
+}
+
+void check_extent(const Mesh& mesh, const std::string& what) {
+  if (mesh.V.rows() == 0) return;
+  const Eigen::RowVector3d size = mesh.V.colwise().maxCoeff() - mesh.V.colwise().minCoeff();
+  if (!(size.maxCoeff() > 0)) {
+    std::ostringstream msg;
+    msg << what << ": all " << mesh.V.rows() << " vertices are at one point (zero extent)";
+    throw InvalidInput(msg.str());
+  }
+  if (mesh.F.rows() == 0) return;
+  const Eigen::MatrixXi T = triangulate(mesh.F);
+  // Zero area relative to the extent: products of coordinates round below this.
+  const double tiny = 1e-24 * size.squaredNorm();
+  for (Eigen::Index t = 0; t < T.rows(); ++t) {
+    const Eigen::Vector3d a = mesh.V.row(T(t, 0)), b = mesh.V.row(T(t, 1)), c = mesh.V.row(T(t, 2));
+    if ((b - a).cross(c - a).norm() > tiny) return;
+  }
+  std::ostringstream msg;
+  msg << what << ": every one of the " << mesh.F.rows()
+      << " faces has zero area (degenerate: its corners coincide or lie on one line)";
+  throw InvalidInput(msg.str());
 }
 
 }  // namespace head_recon

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "head_recon/exceptions.h"
+#include "head_recon/landmarks.h"
 
 namespace head_recon {
 namespace {
@@ -51,6 +52,10 @@ FitResult fit_head(const Mesh& scan, const Landmarks& landmarks, const HeadTempl
       std::async(std::launch::async, [&t, subdivide = options.subdivide] { return subdivide_generic(t, subdivide); });
   // The similarity needs the landmarks only; it is found first so the scan's size can be
   // checked, and a point cloud's reconstruction resolution chosen, in generic units.
+  // Hostile or mistaken input stops here, before any expensive stage.
+  validate_mesh(scan, "scan");
+  check_extent(scan, "scan");
+  check_landmark_layout(landmarks, t);
   register_landmarks(state, scan, landmarks, t, options);
   prepare_surface(state, scan, t, options);
   timer.done(scan.is_point_cloud() ? "reconstruct" : "fill_holes");

@@ -287,6 +287,7 @@ ScanSurface::ScanSurface(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, Sur
   mesh.V = V;
   mesh.F = F;
   validate_mesh(mesh, "scan surface");
+  check_extent(mesh, "scan surface");
   V_ = std::move(mesh.V);
   T_ = triangulate(F, &face_of_triangle_);
 

@@ -513,7 +513,7 @@ TEST(Io, TruncatedFilesAreRejected) {
   std::string path;
   std::string message = load_error(".ply", ply, &path);
   EXPECT_CONTAINS(message, file_name(path));
-  EXPECT_CONTAINS(message, "file ends after 120 of 5000 vertices (truncated?)");
+  EXPECT_CONTAINS(message, "file ends before the 5000 vertices the header declares");
 
   std::string faces =
       "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
@@ -532,7 +532,7 @@ TEST(Io, TruncatedFilesAreRejected) {
       load_error(".ply",
                  "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
                  "property float z\nend_header\n0 0 0\n1 0 0\n");
-  EXPECT_CONTAINS(message, "file ends after 2 of 4 vertices (truncated?)");
+  EXPECT_CONTAINS(message, "file ends before the 4 vertices the header declares");
   message = load_error(".ply", "ply\nformat ascii 1.0\nelement vertex 4\n");
   EXPECT_CONTAINS(message, "no end_header");
 
@@ -554,7 +554,7 @@ TEST(Io, SaveRejectsBadPathsExtensionsAndMeshes) {
   const std::string dir_missing = test::temp_path("_no_such_dir") + "/out.obj";
   std::string message = invalid_input_message([&] { save_mesh(dir_missing, m); });
   EXPECT_CONTAINS(message, dir_missing);
-  EXPECT_CONTAINS(message, "cannot open file for writing");
+  EXPECT_CONTAINS(message, "does not exist");
 
   const std::string foo = test::temp_path(".foo");
   message = invalid_input_message([&] { save_mesh(foo, m); });
@@ -598,13 +598,13 @@ TEST(Io, HugeCountsAndIndicesAreRejectedWithoutAllocatingForThem) {
   for (int v = 0; v < 9; ++v) put_little_endian(faces, 0.5f * static_cast<float>(v % 4));
   const std::string three_faces = faces;
   message = load_error(".ply", faces);
-  EXPECT_CONTAINS(message, "file ends after 0 of 4611686018427387904 faces (truncated?)");
+  EXPECT_CONTAINS(message, "file ends before the 4611686018427387904 faces the header declares");
   // A face whose list length (uint) is 2^32 - 1 in a file that holds 3 indices.
   faces = three_faces;
   put_little_endian(faces, std::uint32_t{0xffffffffu});
   for (std::int32_t i : {0, 1, 2}) put_little_endian(faces, i);
   message = load_error(".ply", faces);
-  EXPECT_CONTAINS(message, "file ends after 0 of 4611686018427387904 faces (truncated?)");
+  EXPECT_CONTAINS(message, "file ends before the 4611686018427387904 faces the header declares");
 
   // OFF counts.
   message = load_error(".off", "OFF\n9223372036854775808 1 0\n");

@@ -3,6 +3,7 @@
 // an InvalidInput naming the file) and written losslessly for text formats.
 
 #include <string>
+#include <string_view>
 
 #include "head_recon/mesh.h"
 
@@ -63,5 +64,16 @@ Mesh load_mesh(const std::string& path, const LoadOptions& options = {});
 /// attribute matrices of the wrong shape, an unsupported extension, a point cloud saved
 /// as STL, or a path that cannot be written.
 void save_mesh(const std::string& path, const Mesh& mesh, const SaveOptions& options = {});
+
+/// Writes `data` to `path` so that a failure never leaves a partial file: the bytes go to a
+/// temporary file in the same folder (".<name>.tmp-<pid>-<n>"), every write is checked,
+/// the file is fsynced and renamed over `path` (atomic on one file system), then the folder
+/// is fsynced. An existing file keeps its permissions; a symbolic link's target is replaced.
+/// On any failure the temporary file is removed and `path` keeps its previous content.
+/// Every output of the project (meshes, reports, landmark files) is written with it.
+/// Throws InvalidInput "<path>: cannot write the file: <what> (<reason>)" for a path that is
+/// a folder or not a regular file, a missing folder, a folder that cannot be written, a
+/// full disk, a file size limit, or any failed write, flush or rename.
+void write_file_atomically(const std::string& path, std::string_view data);
 
 }  // namespace head_recon

@@ -37,7 +37,8 @@ struct Landmarks {
 /// Throws InvalidInput (one line naming the file) for a missing or unreadable file, an
 /// unsupported extension or layout, malformed content, no points, a count other than 68 or
 /// 51 for the iBUG layouts, NaN/Inf, 2D points, the same name or iBUG index twice, two
-/// names at the same position, names the template does not know (listing the first valid
+/// names at the same position (except the pairs that meet on a closed mouth or a shut eye:
+/// iBUG-68 61/67, 62/66, 63/65, 37/41, 38/40, 43/47, 44/46), names the template does not know (listing the first valid
 /// ones), or an iBUG index the template has no name for.
 Landmarks load_landmarks(const std::string& path, const HeadTemplate& t);
 
@@ -54,5 +55,31 @@ void save_landmarks(const std::string& path, const Landmarks& landmarks);
 /// whose estimate_from points are not all given, or whose estimate_from points (template
 /// or given) are collinear or coincide; a landmark name the template does not know.
 Landmarks complete_key_points(const Landmarks& landmarks, const HeadTemplate& t);
+
+/// What check_landmark_layout accepts; fractions are of the face size (the bounding-box
+/// diagonal of the given landmarks' template positions).
+struct LandmarkChecks {
+  /// Largest RMS residual of the best similarity from the landmarks onto the template's
+  /// positions. Careful placement on real faces gives 2-5%; a wrong order or names give
+  /// more. > 0.
+  double max_rms_fraction = 0.12;
+  /// Mirrored when the best reflection's RMS is below this times the best rotation's...
+  double mirror_ratio = 0.6;
+  /// ...and the rotation's RMS is above this fraction (placement noise alone is not judged).
+  double noise_fraction = 0.03;
+  /// Two landmarks (other than the pairs that meet on a closed mouth or a shut eye:
+  /// iBUG-68 61/67, 62/66, 63/65, 37/41, 38/40, 43/47, 44/46) closer than this fraction of
+  /// their template distance (at the similarity's scale) are misplaced or duplicated.
+  double min_separation_fraction = 0.05;
+};
+
+/// Checks, before any expensive stage, that the landmarks can be a face in the template's
+/// layout (landmarks the template does not know are ignored; fewer than 3 are not judged):
+/// not mirrored (left and right swapped, judged with 4 or more points), no two landmarks
+/// near-coincident relative to their distance on the template (except the pairs that meet),
+/// and an RMS residual of the best similarity within checks.max_rms_fraction.
+/// Throws InvalidInput "<landmarks.source>: ..." saying what to fix.
+void check_landmark_layout(const Landmarks& landmarks, const HeadTemplate& t,
+                           const LandmarkChecks& checks = {});
 
 }  // namespace head_recon

@@ -43,8 +43,18 @@ Eigen::MatrixXi triangulate(const Eigen::MatrixXi& F, Eigen::VectorXi* face_of_t
 /// validate_mesh rejects.
 Eigen::MatrixXd vertex_normals(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F);
 
-/// Throws InvalidInput (naming `what`) if V is empty, not #V by 3, holds NaN/Inf, or F
-/// holds indices outside [0, #V) or has a column count other than 3 or 4.
+/// The largest coordinate magnitude a mesh may hold: squared distances and sums of them
+/// stay far from overflow (1e15 m is beyond any scan in any unit).
+constexpr double kMaxCoordinate = 1e15;
+
+/// Throws InvalidInput (naming `what`) if V is empty, not #V by 3, holds NaN/Inf or a
+/// coordinate beyond +-kMaxCoordinate, or F holds indices outside [0, #V) or has a column
+/// count other than 3 or 4.
 void validate_mesh(const Mesh& mesh, const std::string& what);
+
+/// Throws InvalidInput (naming `what`) if every vertex is at one point (zero extent) or, for
+/// a mesh with faces, if every face has zero area (all degenerate): such input has no
+/// surface to fit or measure, and queries against it would visit every face.
+void check_extent(const Mesh& mesh, const std::string& what);
 
 }  // namespace head_recon
