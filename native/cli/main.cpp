@@ -99,6 +99,14 @@ struct Args {
   bool flag(const std::string& key) const { return flags.count(key) > 0; }
 };
 
+/// Fails before any work when an output (the --report file and the named paths) cannot be
+/// written: a folder, a missing folder, a folder that refuses new files.
+void check_outputs(const Args& args, const std::vector<std::string>& paths = {}) {
+  auto it = args.values.find("report");
+  if (it != args.values.end()) head_recon::check_writable(it->second);
+  for (const std::string& path : paths) head_recon::check_writable(path);
+}
+
 void write_report(const Args& args, const Json& j) {
   auto it = args.values.find("report");
   if (it == args.values.end()) return;
@@ -117,6 +125,7 @@ int cmd_info(const std::vector<std::string>& argv) {
   const Args args = Args::parse(argv, {"report"}, {"json"});
   if (args.positional.size() != 1) throw InvalidInput("info takes one file (head-recon info FILE)");
   const std::string& path = args.positional[0];
+  check_outputs(args);
   const auto start = std::chrono::steady_clock::now();
   const head_recon::Mesh mesh = head_recon::load_mesh(path);
   const head_recon::MeshInfo info = head_recon::mesh_info(mesh);
@@ -201,6 +210,7 @@ int cmd_register(const std::vector<std::string>& argv) {
   const std::string& target_path = args.require("target");
   const std::string& pairs_path = args.require("pairs");
   const std::string& out_path = args.require("out");
+  check_outputs(args, {out_path});
   head_recon::Mesh source = head_recon::load_mesh(source_path);
   const head_recon::Mesh target = head_recon::load_mesh(target_path);
   const auto [A, B] = read_pairs(pairs_path);
@@ -271,6 +281,7 @@ int cmd_distance(const std::vector<std::string>& argv) {
   }
   const std::string& a_path = args.positional[0];
   const std::string& b_path = args.positional[1];
+  check_outputs(args);
   const head_recon::Mesh a = head_recon::load_mesh(a_path);
   const head_recon::Mesh b = head_recon::load_mesh(b_path);
   head_recon::check_extent(a, a_path);
@@ -318,6 +329,7 @@ int cmd_subdivide(const std::vector<std::string>& argv) {
   }
   const std::string& in_path = args.positional[0];
   const std::string& out_path = args.positional[1];
+  check_outputs(args, {out_path});
   const head_recon::Mesh mesh = head_recon::load_mesh(in_path);
   head_recon::SubdivisionResult result;
   try {
@@ -371,6 +383,7 @@ int cmd_fit(const std::vector<std::string>& argv) {
       if (!group.empty()) options.inherit_groups.push_back(group);
     if (options.inherit_groups.empty()) throw InvalidInput("--keep-generic needs vertex group names, e.g. scalp,neck");
   }
+  check_outputs(args, {out_path});
   const head_recon::HeadTemplate t = head_recon::load_template(template_dir);
   const head_recon::Mesh scan = head_recon::load_mesh(scan_path);
   const head_recon::Landmarks landmarks = head_recon::load_landmarks(landmarks_path, t);

@@ -1,4 +1,5 @@
-// Python bindings of landmark files: load_landmarks, save_landmarks, complete_key_points.
+// Python bindings of landmark files: load_landmarks, save_landmarks, complete_key_points,
+// check_landmark_layout.
 #include <string>
 
 #include "bindings.h"
@@ -21,4 +22,12 @@ HEAD_RECON_BINDINGS(landmarks, 1) {
         "Add the missing key points that have estimate_from in the template, by the 3D\n"
         "similarity (Umeyama, with scale) from the template to the given positions of those\n"
         "points. Raises InvalidInput naming key points that are missing and cannot be estimated.");
+  m.def(
+      "check_landmark_layout",
+      [](const Landmarks& landmarks, const HeadTemplate& t) { check_landmark_layout(landmarks, t); },
+      py::arg("landmarks"), py::arg("template"), Release(),
+      "Check that the landmarks can be a face in the template's layout (fit_head does this\n"
+      "first): not mirrored, no two near-coincident (the inner-lip and lid pairs that meet on a\n"
+      "closed mouth or shut eye excepted), and close to the template's layout after a\n"
+      "similarity. Raises InvalidInput naming the landmark file and what to fix.");
 }

@@ -223,7 +223,11 @@ class PendingFile {
 
 }  // namespace
 
-void write_file_atomically(const std::string& path, std::string_view data) {
+namespace {
+
+// The file a write to `path` replaces (a symbolic link's target) and its folder; fails for
+// a folder, a non-regular file or a missing folder.
+std::pair<std::filesystem::path, std::filesystem::path> output_target(const std::string& path) {
   namespace fs = std::filesystem;
   if (path.empty()) fail("(empty path)", "no output file name");
   std::error_code ec;
@@ -242,11 +246,32 @@ void write_file_atomically(const std::string& path, std::string_view data) {
   if (!fs::is_directory(folder, ec)) {
     fail(path, "cannot write the file: the folder " + folder.string() + " does not exist");
   }
+  return {target, folder};
+}
+
+std::string temp_name(const std::filesystem::path& target, const std::filesystem::path& folder) {
   static std::atomic<unsigned> counter{0};
   const std::string temp = (folder / ("." + target.filename().string() + ".tmp-" +
                                       std::to_string(::getpid()) + "-" +
                                       std::to_string(counter++)))
                                .string();
+  return temp;
+}
+
+}  // namespace
+
+void check_writable(const std::string& path) {
+  const auto [target, folder] = output_target(path);
+  const std::string temp = temp_name(target, folder);
+  const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+  if (fd < 0) fail_write(path, "cannot create a file in " + folder.string(), errno);
+  ::close(fd);
+  ::unlink(temp.c_str());
+}
+
+void write_file_atomically(const std::string& path, std::string_view data) {
+  const auto [target, folder] = output_target(path);
+  const std::string temp = temp_name(target, folder);
   const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
   if (fd < 0) fail_write(path, "cannot create a file in " + folder.string(), errno);
   PendingFile file(fd, temp);

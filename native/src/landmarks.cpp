@@ -587,7 +587,8 @@ SimilarityFit fit_similarity(const Eigen::MatrixX3d& P, const Eigen::MatrixX3d& 
 
 std::string percent(double fraction) {
   std::ostringstream s;
-  s.precision(2);
+  s.setf(std::ios::fixed);
+  s.precision(fraction < 0.01 ? 2 : 1);
   s << 100 * fraction << "%";
   return s.str();
 }

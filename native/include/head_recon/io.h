@@ -76,4 +76,9 @@ void save_mesh(const std::string& path, const Mesh& mesh, const SaveOptions& opt
 /// full disk, a file size limit, or any failed write, flush or rename.
 void write_file_atomically(const std::string& path, std::string_view data);
 
+/// Checks, before any long work, that write_file_atomically(path, ...) can succeed as far as
+/// can be known: the folder exists and a file can be created in it, and path is not a
+/// folder or another non-regular file. Throws InvalidInput as write_file_atomically does.
+void check_writable(const std::string& path);
+
 }  // namespace head_recon
