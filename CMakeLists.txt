@@ -93,6 +93,17 @@ if(HEAD_RECON_BUILD_TESTS)
   target_link_libraries(head_recon_tests PRIVATE head_recon GTest::gtest GTest::gtest_main)
   add_dependencies(head_recon_tests head-recon)
   gtest_discover_tests(head_recon_tests DISCOVERY_TIMEOUT 60)
+  # The bad-input corpus (tests/corpus): generated hostile files through the CLI and, when
+  # it is built, the Python module (imported by the system Python it is built for).
+  find_program(HEAD_RECON_SYSTEM_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+  if(HEAD_RECON_SYSTEM_PYTHON)
+    add_test(NAME Corpus.Cli COMMAND ${HEAD_RECON_SYSTEM_PYTHON} ${CMAKE_SOURCE_DIR}/tests/corpus/run_corpus.py
+             --cli $<TARGET_FILE:head-recon>)
+    if(HEAD_RECON_BUILD_PYTHON)
+      add_test(NAME Corpus.Module COMMAND ${HEAD_RECON_SYSTEM_PYTHON} ${CMAKE_SOURCE_DIR}/tests/corpus/run_corpus.py
+               --module ${CMAKE_SOURCE_DIR}/addon/head_recon)
+    endif()
+  endif()
 endif()
 
 # --- benchmarks (programs that print figures; never run as tests) ------------------------

@@ -12,8 +12,9 @@ Python module. A case is a dict:
     code      expected exit code: 0 accepted, 2 bad input
     message   a fragment the one-line error (code 2) or stdout (code 0) must hold
     names     a path the error must name ("" when the error is about an option)
-    module    [function, path] for the Python module (load_mesh, load_landmarks,
-              load_template, check_landmarks), or None
+    module    [function, path] for the Python module (load_mesh, surface: load_mesh and
+              ScanSurface, load_landmarks, load_template, check_landmarks), or None when
+              the check is the fit's alone
 """
 
 import json
@@ -97,7 +98,7 @@ def make_cases(out_dir):
         path = "{dir}/" + file_name
         argv = ["distance", "{dir}/good.obj", path] if command == "distance" else [command, path]
         add(category, name, {file_name: content}, argv, code, message,
-            names=path if code == 2 else "", module=["load_mesh", path])
+            names=path if code == 2 else "", module=["surface" if command == "distance" else "load_mesh", path])
 
     # --- PLY ---------------------------------------------------------------------------------
     big = "9223372036854775807"
@@ -377,11 +378,11 @@ def make_cases(out_dir):
     t, key, ibug = template_points()
     scan = TEMPLATE_OBJ
 
-    def lm_case(name, file_name, content, message, names=True):
+    def lm_case(name, file_name, content, message, names=True, module=True):
         path = "{dir}/" + file_name
         add("landmarks", name, {file_name: content},
             ["fit", "--scan", scan, "--landmarks", path, "--out", "{dir}/fit_out.obj"], 2, message,
-            path if names else "", ["check_landmarks", path])
+            path if names else "", ["check_landmarks", path] if module else None)
 
     add("landmarks", "good-accepted", {"lm_good.json": landmark_json(key)}, [], 0, "", "",
         ["check_landmarks", "{dir}/lm_good.json"])
@@ -450,10 +451,10 @@ def make_cases(out_dir):
     lm_case("ljson-no-groups", "lm_empty.ljson", "{}", "")
     lm_case("ljson-2d", "lm_2d.ljson", json.dumps({"version": 2, "landmarks": {"points": [[0, 0]] * 68}}), "")
     units_mm = {n: [1000 * c for c in p] for n, p in key.items()}
-    lm_case("units-say-m-but-mm", "lm_units.json", landmark_json(units_mm, "m"), "units")
-    lm_case("units-unknown", "lm_units_bad.json", landmark_json(key, "furlongs"), "furlongs")
+    lm_case("units-say-m-but-mm", "lm_units.json", landmark_json(units_mm, "m"), "units", module=False)
+    lm_case("units-unknown", "lm_units_bad.json", landmark_json(key, "furlongs"), "furlongs", module=False)
     few = {n: key[n] for n in ("nose_tip", "chin")}
-    lm_case("two-landmarks", "lm_two.json", landmark_json(few), "")
+    lm_case("two-landmarks", "lm_two.json", landmark_json(few), "", module=False)
     noisy_far = dict(key)
     noisy_far["chin"] = [key["chin"][0] + 0.08, key["chin"][1] + 0.08, key["chin"][2]]
     noisy_far["forehead_center"] = [key["forehead_center"][0] - 0.08, key["forehead_center"][1] - 0.1,

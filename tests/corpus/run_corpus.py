@@ -72,6 +72,9 @@ def run_module(native, template, case, folder):
     try:
         if function == "load_mesh":
             native.load_mesh(path)
+        elif function == "surface":
+            mesh = native.load_mesh(path)
+            native.ScanSurface(mesh.V, mesh.F)
         elif function == "load_template":
             native.load_template(path)
         elif function == "load_landmarks":
@@ -102,7 +105,8 @@ def module_judge(case, code, text, folder):
     if any(ord(c) < 0x20 or ord(c) == 0x7f for c in text):
         return "unclear", "raw bytes: %r" % text[:300]
     names = expand(case["names"], folder)
-    if names and names not in text:
+    # ScanSurface is given arrays, not a file: its message cannot name one.
+    if names and names not in text and case["module"][0] != "surface":
         return "unclear", "does not name %s: %s" % (names, text)
     return None
 
