@@ -15,6 +15,7 @@ endif()
 option(HEAD_RECON_BUILD_TESTS "Build the GoogleTest tests" ON)
 option(HEAD_RECON_BUILD_PYTHON "Build the Python module loaded by the Blender add-on" ON)
 option(HEAD_RECON_BUILD_BENCHMARKS "Build the benchmark programs" ON)
+option(HEAD_RECON_BUILD_FUZZERS "Build the readers' libFuzzer harnesses (clang only; tests/fuzz)" OFF)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenMesh REQUIRED)
@@ -126,4 +127,9 @@ if(HEAD_RECON_BUILD_BENCHMARKS)
   if(TARGET bench_readers)
     target_link_libraries(bench_readers PRIVATE tinyobjloader::tinyobjloader_double)
   endif()
+endif()
+
+# --- fuzzers (clang; target `fuzzers`; tests/fuzz/README.md) -----------------------------
+if(HEAD_RECON_BUILD_FUZZERS)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Builds everything (via setup.sh) and runs every test: the C++ tests through CTest, then
+# Builds everything (via setup.sh) and runs every test: the C++ tests through CTest (with the
+# bad-input corpus, tests/corpus), a short fuzzing run of the readers (scripts/fuzz.sh), then
 # the Python tests inside Debian's Blender 3.4 (pytest, run by tests/blender/run_tests.py),
 # then the same tests with PyPI's bpy 4.5 LTS (current Blender; installed by setup.sh).
 # Exits non-zero if any test fails.
@@ -11,6 +12,9 @@ bash "$here/scripts/setup.sh"
 
 echo "== C++ tests (CTest) =="
 ctest --test-dir "$build_dir" --output-on-failure -j "$(nproc)"
+
+echo "== Fuzzing the readers (libFuzzer, 15 s each) =="
+bash "$here/scripts/fuzz.sh"
 
 echo "== Python tests inside Blender =="
 HEAD_RECON_BUILD_DIR="$build_dir" blender -b --factory-startup --python-exit-code 1 \
