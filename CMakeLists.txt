@@ -16,6 +16,12 @@ option(HEAD_RECON_BUILD_TESTS "Build the GoogleTest tests" ON)
 option(HEAD_RECON_BUILD_PYTHON "Build the Python module loaded by the Blender add-on" ON)
 option(HEAD_RECON_BUILD_BENCHMARKS "Build the benchmark programs" ON)
 option(HEAD_RECON_BUILD_FUZZERS "Build the readers' libFuzzer harnesses (clang only; tests/fuzz)" OFF)
+option(HEAD_RECON_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer (scripts/sanitize.sh)" OFF)
+if(HEAD_RECON_SANITIZE)
+  # Every target of this project; the libraries it links (Open3D, Embree, TBB) stay as built.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenMesh REQUIRED)

@@ -3,7 +3,9 @@
 // outputs that must survive a failed write. Each case once hung, lost data silently or
 // exited 0 with a wrong result.
 #include <gtest/gtest.h>
+#include <signal.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdint>
@@ -11,6 +13,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -416,4 +419,77 @@ TEST(HostileOutput, AReadOnlyOrFullFileSystemKeepsThePreviousFile) {
   EXPECT_EQ(code, 2) << err;
   EXPECT_CONTAINS(err, "Read-only file system");
   EXPECT_CONTAINS(err, "\nold\n");
+}
+
+namespace {
+
+// Starts the CLI with `args` (stdout and stderr discarded) and returns its process id.
+pid_t start_cli(const std::string& args) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    const std::string cmd = "exec " + kCli + " " + args + " > /dev/null 2>&1";
+    execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  return pid;
+}
+
+}  // namespace
+
+TEST(HostileOutput, AKilledOrConcurrentWriteLeavesTheOldFileOrACompleteNewOne) {
+  // Outputs were written in place: a SIGKILL during the write (3 of 3 trials) or two fits
+  // on one path left a corrupt file.
+  const std::string dir = test::temp_path("_kill");
+  fs::create_directories(dir);
+  const std::string in = dir + "/in.obj", out = dir + "/out.ply";
+  save_mesh(in, test::make_icosphere(4));
+  const Mesh old_mesh = test::make_tetrahedron();
+  save_mesh(out, old_mesh);
+  const std::string probe = dir + "/probe.ply";
+  const test::CliResult run = test::run_cli("subdivide " + in + " " + probe + " --levels 2");
+  EXPECT_EQ(run.code, 0);
+  const Eigen::Index new_vertices = load_mesh(probe).V.rows();
+  int old_kept = 0, new_complete = 0;
+  const auto old_size = fs::file_size(out);
+  for (int trial = 0; trial < 6; ++trial) {
+    // Killed the moment the write starts: when out.ply or a new file in the folder changes.
+    const pid_t pid = start_cli("subdivide " + in + " " + out + " --levels 2");
+    const auto files = [&] { return std::distance(fs::directory_iterator(dir), fs::directory_iterator()); };
+    const auto before = files();
+    int status = 0;
+    bool exited = false;
+    for (int poll = 0; poll < 200000 && !exited; ++poll) {
+      std::error_code ec;
+      if (fs::file_size(out, ec) != old_size || files() != before) break;
+      exited = ::waitpid(pid, &status, WNOHANG) == pid;
+      ::usleep(50);
+    }
+    if (!exited) {
+      ::usleep(static_cast<useconds_t>(1000 * trial));  // 0 .. 5 ms into the write
+      ::kill(pid, SIGKILL);
+      ::waitpid(pid, &status, 0);
+    }
+    const Eigen::Index n = load_mesh(out).V.rows();  // throws for a partial file
+    EXPECT_TRUE(n == old_mesh.V.rows() || n == new_vertices) << n;
+    (n == new_vertices ? new_complete : old_kept) += 1;
+    save_mesh(out, old_mesh);
+    for (const auto& entry : fs::directory_iterator(dir)) {
+      if (entry.path().filename().string()[0] == '.') fs::remove(entry.path());
+    }
+  }
+  // Two writers on one path: both finish, the file is one of their complete results.
+  const pid_t a = start_cli("subdivide " + in + " " + out + " --levels 2");
+  const pid_t b = start_cli("subdivide " + in + " " + out + " --levels 1");
+  int status_a = 0, status_b = 0;
+  ::waitpid(a, &status_a, 0);
+  ::waitpid(b, &status_b, 0);
+  EXPECT_EQ(WEXITSTATUS(status_a), 0);
+  EXPECT_EQ(WEXITSTATUS(status_b), 0);
+  const Eigen::Index n = load_mesh(out).V.rows();
+  EXPECT_TRUE(n == new_vertices || n < new_vertices / 3) << n;
+  int entries = 0;
+  for (const auto& entry : fs::directory_iterator(dir)) entries += entry.is_regular_file();
+  EXPECT_EQ(entries, 3);  // in.obj, out.ply, probe.ply
+  std::cout << "killed writes: " << old_kept << " kept the old file, " << new_complete
+            << " left the complete new one\n";
 }
