@@ -394,7 +394,9 @@ int cmd_fit(const std::vector<std::string>& argv) {
     // A message that names the landmark file is about that file, not the scan.
     const std::string message = e.what();
     if (message.find(landmarks_path) != std::string::npos) throw;
-    throw InvalidInput(scan_path + ": " + message);
+    // A wrong landmark order is the landmark file's problem, whichever check finds it.
+    const bool about_landmarks = message.find("landmark order") != std::string::npos;
+    throw InvalidInput((about_landmarks ? landmarks_path : scan_path) + ": " + message);
   }
   head_recon::save_mesh(out_path, fit.mesh);
   const head_recon::FitReport& r = fit.report;

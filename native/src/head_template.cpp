@@ -12,6 +12,7 @@
 #include "head_recon/io.h"
 #include "head_recon/json_file.h"
 #include "head_recon/number_parse.h"
+#include "io_text.h"
 
 namespace head_recon {
 
@@ -26,7 +27,8 @@ class FieldReader {
   explicit FieldReader(std::string file) : file_(std::move(file)) {}
 
   [[noreturn]] void fail(const std::string& field, const std::string& problem) const {
-    throw InvalidInput(file_ + ": field '" + field + "': " + problem);
+    throw InvalidInput(file_ + ": field '" + io_detail::printable(field, 200) + "': " +
+                       io_detail::printable(problem, 2000));
   }
 
   const json& require(const json& object, const std::string& key, const std::string& field) const {

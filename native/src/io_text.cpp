@@ -8,7 +8,8 @@
 namespace head_recon::io_detail {
 
 void fail(const std::string& file, const std::string& problem) {
-  throw InvalidInput(file + ": " + problem);
+  // The problem may quote the file's bytes (names, tokens): never raw.
+  throw InvalidInput(file + ": " + printable(problem, 2000));
 }
 
 void fail_line(const std::string& file, long line, const std::string& problem) {
@@ -20,7 +21,7 @@ std::string printable(std::string_view bytes, size_t max_bytes) {
   std::string out;
   for (size_t i = 0; i < bytes.size() && i < max_bytes; ++i) {
     const auto c = static_cast<unsigned char>(bytes[i]);
-    if (c >= 0x20 && c < 0x7f && c != '\\') {
+    if (c >= 0x20 && c < 0x7f) {
       out += static_cast<char>(c);
     } else {
       out += "\\x";

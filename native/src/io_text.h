@@ -15,12 +15,12 @@ namespace head_recon::io_detail {
 
 // --- errors ---------------------------------------------------------------------------
 
-/// Throws InvalidInput "<file>: <problem>".
+/// Throws InvalidInput "<file>: <problem>", the problem made printable (see printable).
 [[noreturn]] void fail(const std::string& file, const std::string& problem);
 /// Throws InvalidInput "<file>: line <line>: <problem>".
 [[noreturn]] void fail_line(const std::string& file, long line, const std::string& problem);
-/// The bytes as printable ASCII: others (control bytes, bytes >= 0x7f, and '\\') as
-/// \\xNN, cut after max_bytes with "...". Messages never echo raw bytes of a file.
+/// The bytes as printable ASCII: others (control bytes and bytes >= 0x7f) as \\xNN, cut
+/// after max_bytes with "...". Messages never echo raw bytes of a file.
 std::string printable(std::string_view bytes, size_t max_bytes);
 /// The token in single quotes, printable, cut after 40 bytes.
 std::string quoted(std::string_view token);

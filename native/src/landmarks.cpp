@@ -18,6 +18,7 @@
 #include "head_recon/io.h"
 #include "head_recon/json_file.h"
 #include "head_recon/number_parse.h"
+#include "io_text.h"
 
 namespace head_recon {
 
@@ -26,7 +27,8 @@ namespace {
 using nlohmann::json;
 
 [[noreturn]] void fail(const std::string& path, const std::string& problem) {
-  throw InvalidInput(path + ": " + problem);
+  // The problem may quote the file's names or tokens: never raw bytes.
+  throw InvalidInput(path + ": " + io_detail::printable(problem, 2000));
 }
 
 // Names of the landmark pairs that meet on a closed mouth (inner lips: iBUG-68 61/67,
@@ -509,7 +511,8 @@ Landmarks complete_key_points(const Landmarks& landmarks, const HeadTemplate& t)
   const std::string what =
       "complete_key_points" + (landmarks.source.empty() ? "" : " (" + landmarks.source + ")");
   for (const auto& [name, p] : landmarks.points) {
-    if (!t.has_point(name)) throw InvalidInput(what + ": unknown landmark \"" + name + "\"");
+    if (!t.has_point(name))
+      throw InvalidInput(what + ": unknown landmark \"" + io_detail::printable(name, 40) + "\"");
   }
   Landmarks out = landmarks;
   std::vector<std::string> problems;

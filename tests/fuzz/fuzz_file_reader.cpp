@@ -16,6 +16,14 @@
 
 namespace {
 
+// A message is one line of printable ASCII: raw bytes of the input are never echoed.
+void check_message(const head_recon::InvalidInput& e) {
+  for (const char* c = e.what(); *c; ++c) {
+    const auto u = static_cast<unsigned char>(*c);
+    if (u < 0x20 || u >= 0x7f) __builtin_trap();
+  }
+}
+
 namespace fs = std::filesystem;
 
 // A private folder in /dev/shm (or the temp folder) for the file under test.
@@ -46,7 +54,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* bytes, std::size_t siz
   write(json, bytes, size);
   try {
     head_recon::load_template(json.string());
-  } catch (const head_recon::InvalidInput&) {
+  } catch (const head_recon::InvalidInput& e) {
+    check_message(e);
   }
 #else
   static const head_recon::HeadTemplate t = head_recon::load_template(HEAD_RECON_TEMPLATE_DIR);
@@ -58,7 +67,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* bytes, std::size_t siz
     const head_recon::Landmarks landmarks = head_recon::load_landmarks(path.string(), t);
     head_recon::check_landmark_layout(landmarks, t);
     head_recon::complete_key_points(landmarks, t);
-  } catch (const head_recon::InvalidInput&) {
+  } catch (const head_recon::InvalidInput& e) {
+    check_message(e);
   }
   fs::remove(path);
 #endif

@@ -14,6 +14,14 @@
 
 namespace {
 
+// A message is one line of printable ASCII: raw bytes of the input are never echoed.
+void check_message(const head_recon::InvalidInput& e) {
+  for (const char* c = e.what(); *c; ++c) {
+    const auto u = static_cast<unsigned char>(*c);
+    if (u < 0x20 || u >= 0x7f) __builtin_trap();
+  }
+}
+
 using head_recon::io_detail::Soup;
 
 Soup read(std::string_view data) {
@@ -42,7 +50,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* bytes, std::size_t siz
     }
     if (!soup.normals.empty() && soup.normals.size() != soup.positions.size()) __builtin_trap();
     if (!soup.colors.empty() && soup.colors.size() != soup.positions.size()) __builtin_trap();
-  } catch (const head_recon::InvalidInput&) {
+  } catch (const head_recon::InvalidInput& e) {
+    check_message(e);
   }
   return 0;
 }
