@@ -22,10 +22,19 @@ HEAD_RECON_BINDINGS(landmarks, 1) {
         "Add the missing key points that have estimate_from in the template, by the 3D\n"
         "similarity (Umeyama, with scale) from the template to the given positions of those\n"
         "points. Raises InvalidInput naming key points that are missing and cannot be estimated.");
-  m.def(
-      "check_landmark_layout",
-      [](const Landmarks& landmarks, const HeadTemplate& t) { check_landmark_layout(landmarks, t); },
-      py::arg("landmarks"), py::arg("template"), Release(),
+  python::Struct<LandmarkChecks>(m, "LandmarkChecks", "What check_landmark_layout accepts.")
+      .field("max_rms_fraction", &LandmarkChecks::max_rms_fraction,
+             "Largest RMS residual of the best similarity onto the template's positions, as a "
+             "fraction of the face size.")
+      .field("mirror_ratio", &LandmarkChecks::mirror_ratio,
+             "Mirrored when the best reflection's RMS is below this times the best rotation's...")
+      .field("noise_fraction", &LandmarkChecks::noise_fraction,
+             "...and the rotation's RMS is above this fraction of the face size.")
+      .field("min_separation_fraction", &LandmarkChecks::min_separation_fraction,
+             "Two landmarks (other than the pairs that meet on a closed mouth or shut eyes) "
+             "closer than this fraction of their template distance are refused.");
+  m.def("check_landmark_layout", &check_landmark_layout, py::arg("landmarks"), py::arg("template"),
+        py::arg("checks") = LandmarkChecks{}, Release(),
       "Check that the landmarks can be a face in the template's layout (fit_head does this\n"
       "first): not mirrored, no two near-coincident (the inner-lip and lid pairs that meet on a\n"
       "closed mouth or shut eye excepted), and close to the template's layout after a\n"
