@@ -15,6 +15,13 @@ endif()
 option(HEAD_RECON_BUILD_TESTS "Build the GoogleTest tests" ON)
 option(HEAD_RECON_BUILD_PYTHON "Build the Python module loaded by the Blender add-on" ON)
 option(HEAD_RECON_BUILD_BENCHMARKS "Build the benchmark programs" ON)
+option(HEAD_RECON_BUILD_FUZZERS "Build the readers' libFuzzer harnesses (clang only; tests/fuzz)" OFF)
+option(HEAD_RECON_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer (scripts/sanitize.sh)" OFF)
+if(HEAD_RECON_SANITIZE)
+  # Every target of this project; the libraries it links (Open3D, Embree, TBB) stay as built.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenMesh REQUIRED)
@@ -93,6 +100,17 @@ if(HEAD_RECON_BUILD_TESTS)
   target_link_libraries(head_recon_tests PRIVATE head_recon GTest::gtest GTest::gtest_main)
   add_dependencies(head_recon_tests head-recon)
   gtest_discover_tests(head_recon_tests DISCOVERY_TIMEOUT 60)
+  # The bad-input corpus (tests/corpus): generated hostile files through the CLI and, when
+  # it is built, the Python module (imported by the system Python it is built for).
+  find_program(HEAD_RECON_SYSTEM_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+  if(HEAD_RECON_SYSTEM_PYTHON)
+    add_test(NAME Corpus.Cli COMMAND ${HEAD_RECON_SYSTEM_PYTHON} ${CMAKE_SOURCE_DIR}/tests/corpus/run_corpus.py
+             --cli $<TARGET_FILE:head-recon>)
+    if(HEAD_RECON_BUILD_PYTHON)
+      add_test(NAME Corpus.Module COMMAND ${HEAD_RECON_SYSTEM_PYTHON} ${CMAKE_SOURCE_DIR}/tests/corpus/run_corpus.py
+               --module ${CMAKE_SOURCE_DIR}/addon/head_recon)
+    endif()
+  endif()
 endif()
 
 # --- benchmarks (programs that print figures; never run as tests) ------------------------
@@ -115,4 +133,9 @@ if(HEAD_RECON_BUILD_BENCHMARKS)
   if(TARGET bench_readers)
     target_link_libraries(bench_readers PRIVATE tinyobjloader::tinyobjloader_double)
   endif()
+endif()
+
+# --- fuzzers (clang; target `fuzzers`; tests/fuzz/README.md) -----------------------------
+if(HEAD_RECON_BUILD_FUZZERS)
+  add_subdirectory(tests/fuzz)
 endif()
