@@ -77,6 +77,21 @@ if(HEAD_RECON_BUILD_PYTHON)
     COMMENT "Copying the native module into addon/head_recon/")
 endif()
 
+# --- the add-on's own copy of the generic head ---------------------------------------------
+# The add-on finds its default template in addon/head_recon/data/ next to its own files, so a
+# copied, linked or zipped add-on carries it; the files are copied from blend_templates/.
+set(HEAD_RECON_ADDON_DATA ${CMAKE_SOURCE_DIR}/addon/head_recon/data)
+set(HEAD_RECON_ADDON_DATA_OUTPUTS)
+foreach(name generic_head.json generic_head.obj README.md)
+  add_custom_command(OUTPUT ${HEAD_RECON_ADDON_DATA}/${name}
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${HEAD_RECON_ADDON_DATA}
+    COMMAND ${CMAKE_COMMAND} -E copy ${CMAKE_SOURCE_DIR}/blend_templates/${name} ${HEAD_RECON_ADDON_DATA}/${name}
+    DEPENDS ${CMAKE_SOURCE_DIR}/blend_templates/${name}
+    COMMENT "Copying blend_templates/${name} into addon/head_recon/data/")
+  list(APPEND HEAD_RECON_ADDON_DATA_OUTPUTS ${HEAD_RECON_ADDON_DATA}/${name})
+endforeach()
+add_custom_target(addon_data ALL DEPENDS ${HEAD_RECON_ADDON_DATA_OUTPUTS})
+
 # --- tests ------------------------------------------------------------------------------
 if(HEAD_RECON_BUILD_TESTS)
   enable_testing()

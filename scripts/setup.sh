@@ -61,11 +61,12 @@ cmake --build "$build_dir" -j "$(nproc)"
 # native module for the lip contours), then the .blend from that text.
 echo "setup: building the generic head (blend_templates/)"
 /usr/bin/python3 "$here/blend_templates/build_generic_head.py"
+cmake --build "$build_dir" --target addon_data >/dev/null  # the add-on's copy (addon/head_recon/data/)
 log="$build_dir/make_blend.log"
 if ! blender -b --factory-startup --python-exit-code 1 -P "$here/blend_templates/make_blend.py" > "$log" 2>&1; then
   cat "$log" >&2
   echo "setup: building blend_templates/generic_head.blend failed (log above)" >&2
   exit 1
 fi
-echo "setup: done — CLI at $build_dir/head-recon, Python module copied into addon/head_recon/,"
+echo "setup: done — CLI at $build_dir/head-recon, Python module and generic head copied into addon/head_recon/,"
 echo "       generic head in blend_templates/ (generic_head.obj, generic_head.json, generic_head.blend)"

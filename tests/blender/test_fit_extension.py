@@ -31,6 +31,7 @@ if module is not None:
     report["file"] = module.__file__
     report["native"] = module.core.native.available()
     report["panel"] = hasattr(bpy.types, "HEADRECON_PT_fit")
+    report["template"] = sys.modules["bl_ext.user_default.head_recon.core.feature_layout"].default_template_path()
     fit = sys.modules["bl_ext.user_default.head_recon.blender.fit"]
     obj = fit.fit_scan_file(scan, landmarks)
     report["vertices"] = len(obj.data.vertices)
@@ -54,7 +55,7 @@ def test_installed_extension_fits_a_scan(tmp_path):
     zip_path = package(str(tmp_path))
     with zipfile.ZipFile(zip_path) as archive:
         names = archive.namelist()
-    assert "blender_manifest.toml" in names and "blend_templates/generic_head.json" in names
+    assert "blender_manifest.toml" in names and "data/generic_head.json" in names
     assert any(n.startswith("_native") and n.endswith(".so") for n in names), "the compiled core must be bundled"
 
     script = tmp_path / "check.py"
@@ -74,6 +75,7 @@ def test_installed_extension_fits_a_scan(tmp_path):
     report = json.loads(out.read_text())
     assert report["loaded"], result.stdout + result.stderr
     assert report["file"].startswith(str(tmp_path / "user")), report["file"]
+    assert report["template"].startswith(str(tmp_path / "user")), report["template"]  # its own generic head
     assert report["native"] and report["panel"]
     assert report["vertices"] == 25857  # the generic head subdivided once: its V + E + F
     assert "face" in report["groups"]

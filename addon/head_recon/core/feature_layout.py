@@ -28,26 +28,50 @@ VISIBLE_TOLERANCE = 0.002
 _templates = {}  # absolute JSON path -> (mtime, FeatureLayout)
 
 
+DATA_DIR = "data"
+BUILD_HINT = ("build it with `bash scripts/setup.sh` in the head_recon source repository (it copies "
+              "blend_templates/ into addon/head_recon/data/), or install the packaged add-on "
+              "(scripts/package_extension.py)")
+
+
+def package_dir():
+    """The add-on's own folder with links resolved, so a linked add-on finds the files beside its real ones."""
+    return os.path.dirname(os.path.dirname(os.path.realpath(__file__)))
+
+
+def data_dir():
+    """The add-on's data folder (head_recon/data/): the generic head's template JSON and mesh."""
+    return os.path.join(package_dir(), DATA_DIR)
+
+
 def default_template_path():
-    """generic_head.json bundled with the add-on (head_recon/blend_templates/) or in the source checkout."""
-    package = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    candidates = (os.path.join(package, "blend_templates", TEMPLATE_FILE),
-                  os.path.join(os.path.dirname(os.path.dirname(package)), "blend_templates", TEMPLATE_FILE))
-    for path in candidates:
-        if os.path.isfile(path):
-            return path
-    return candidates[-1]
+    """generic_head.json in the add-on's own data folder (it may not exist: see missing_template_message)."""
+    return os.path.join(data_dir(), TEMPLATE_FILE)
+
+
+def missing_template_message():
+    """Why the generic head cannot be loaded and how to fix it, or "" when its files are in place."""
+    path = default_template_path()
+    if not os.path.isfile(path):
+        return f"The generic head is missing from the add-on ({path} not found): {BUILD_HINT}."
+    return ""
 
 
 def layout_for(json_path=""):
     """The FeatureLayout of a template JSON (default: the generic head), loaded once per file version.
 
-    Raises InputError naming the file and field for a missing or malformed template.
+    A generic_head.json path that no longer exists (a .blend saved with another copy of
+    the add-on) means the add-on's own generic head. Raises InputError naming the file
+    and field for a missing or malformed template.
     """
+    if json_path and not os.path.isfile(json_path) and os.path.basename(json_path) == TEMPLATE_FILE:
+        json_path = ""
     path = os.path.abspath(json_path or default_template_path())
     try:
         mtime = os.path.getmtime(path)
     except OSError:
+        if not json_path:
+            raise InputError(missing_template_message()) from None
         raise InputError(f"Template file not found: {path}") from None
     cached = _templates.get(path)
     if cached is not None and cached[0] == mtime:

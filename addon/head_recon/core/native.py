@@ -23,7 +23,7 @@ BUILD_COMMAND = "bash scripts/setup.sh"
 
 # The add-on package ("head_recon", or "bl_ext.<repo>.head_recon" as a 4.2+ extension).
 _PACKAGE = __package__.rpartition(".")[0]
-_PACKAGE_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+_PACKAGE_DIR = os.path.dirname(os.path.dirname(os.path.realpath(__file__)))  # links resolved
 
 _module_name = DEFAULT_MODULE_NAME
 _loaded = False

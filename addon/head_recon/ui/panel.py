@@ -5,6 +5,7 @@ import textwrap
 import bpy
 
 from .. import core
+from ..core import feature_layout
 
 
 def wrap_width(context, pixels_per_character=8.5):
@@ -65,6 +66,14 @@ class HEADRECON_PT_main(SidebarPanel, bpy.types.Panel):
                 icon = 'CONSOLE' if core.native.BUILD_COMMAND in line else 'BLANK1'
                 label_wrapped(box, line, width, icon=icon)
             box.operator("head_recon.check_native", icon='FILE_REFRESH')
+
+        missing = feature_layout.missing_template_message()
+        if missing:
+            box = layout.box()
+            box.alert = True
+            box.label(text="Generic head missing", icon='ERROR')
+            box.alert = False
+            label_wrapped(box, missing, width, icon='BLANK1')
 
         layout.separator()
         column = layout.column(align=True)
