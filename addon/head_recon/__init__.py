@@ -17,10 +17,10 @@ bl_info = {
 
 # Submodules in dependency order, for Blender's "Reload Scripts".
 _SUBMODULES = (
-    "core.errors", "core.native", "core.mesh_info", "core.feature_layout", "core.fit_job", "core.report_format", "core",
-    "blender.mesh", "blender.properties", "blender.scan_import", "blender.feature_empties",
-    "blender.fit_properties", "blender.shape_keys", "blender.fit", "blender",
-    "ui.operators", "ui.panel", "ui.ops_points", "ui.panel_points", "ui.ops_fit", "ui.panel_fit", "ui",
+    "core.errors", "core.native", "core.scan_units", "core.mesh_info", "core.feature_layout", "core.fit_job", "core.report_format", "core",
+    "blender.mesh", "blender.viewport", "blender.properties", "blender.scan_import", "blender.feature_empties",
+    "blender.fit_properties", "blender.shape_keys", "blender.fit", "blender.pins", "blender",
+    "ui.operators", "ui.panel", "ui.ops_points", "ui.panel_points", "ui.ops_fit", "ui.panel_fit", "ui.menus", "ui",
 )
 
 if "bpy" in locals():
@@ -49,12 +49,16 @@ def register():
     blender.properties.attach()
     blender.fit_properties.attach()
     blender.feature_empties.install_handlers()
+    blender.pins.install()
+    ui.menus.add()
     ok, lines = core.native.status()
     if not ok:
         print("Head Recon: " + " | ".join(lines))
 
 
 def unregister():
+    ui.menus.remove()
+    blender.pins.remove()
     blender.feature_empties.remove_handlers()
     blender.properties.detach()
     blender.fit_properties.detach()

@@ -22,15 +22,24 @@ def test_heat_map_runs_blue_green_red_and_greys_vertices_without_scan():
         report_format.heat_map_colours([0.0], 0.0)
 
 
-def test_summary_and_json_keep_the_stage_order_and_convert_units():
+def test_report_leads_with_quality_warns_over_target_and_keeps_the_stage_order():
     report = {"seconds": {"register": 0.1, "fine_fit": 0.2, "repair": 0.3}, "total_seconds": 0.6,
               "scan_to_result": {"mean": 0.5, "p95": 1.0, "max": 2.0}, "landmark_residuals": {"a": 0.1, "b": 0.3},
               "flipped_triangles": {"after": 0, "before_repair": 4}, "topology_identical": True}
-    rows = dict(report_format.summary(report, unit_mm=10.0))
-    assert [label for label, _ in report_format.summary(report)][1:4] == ["Register", "Fine fit", "Repair"]
-    assert rows["Scan→result"] == "5.00 mm mean"
-    assert rows["Landmarks"] == "2.00 mm mean"
-    assert rows["Flipped"] == "0 (4 before repair)"
+    rows = report_format.summary(report, unit_mm=10.0)
+    assert rows[0] == ("Scan→result", "5.00 mm mean")  # quality first, then the timings
+    assert [label for label, _ in report_format.timings(report)] == ["Total", "Register", "Fine fit", "Repair"]
+    assert rows[-4:] == report_format.timings(report)
+    values = dict(rows)
+    assert values["Landmarks"] == "2.00 mm mean, 3.00 max"
+    assert values["Flipped"] == "0 (4 before repair)"
+    # In mm the scan is over every distance target; in scan units of 0.1 mm it meets them.
+    over = report_format.warnings(report, unit_mm=10.0)
+    assert any("Scan→result mean 5.00 mm" in w for w in over) and any("Landmark b is 3.00 mm" in w for w in over)
+    assert report_format.warnings(report, unit_mm=0.1) == []
+    assert not any(w for _, _, w in report_format.quality(report, unit_mm=0.1))
+    report["self_intersections"] = {"after": 2, "before_repair": 9}
+    assert "2 self-intersecting faces left after repair" in report_format.warnings(report, unit_mm=0.1)
     data = json.loads(report_format.to_json(report, 10.0, {"scan": "s"}))
     assert list(data["seconds"]) == ["register", "fine_fit", "repair"]
     assert data["scan_unit_mm"] == 10.0 and data["scan"] == "s"

@@ -28,10 +28,10 @@ def positions(data):
 
 
 def second_scan(scene, sample, name, turn_degrees):
-    """Another scan object of the same file, turned about z and moved in the world."""
+    """Another scan object of the same file (mm, imported at real size), turned about z and moved 3 cm in the world."""
     other = scan_import.import_scan(sample[0], scene.collection)
     other.name = name
-    other.matrix_world = Matrix.Translation((30.0, -10.0, 5.0)) @ Matrix.Rotation(math.radians(turn_degrees), 4, 'Z') \
+    other.matrix_world = Matrix.Translation((0.03, -0.01, 0.005)) @ Matrix.Rotation(math.radians(turn_degrees), 4, 'Z') \
         @ other.matrix_world
     bpy.context.view_layer.update()
     return other

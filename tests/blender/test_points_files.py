@@ -183,5 +183,5 @@ def test_undo_after_moving_a_key_restores_the_driven_points(undo_scene, scan_fil
 def test_every_points_operator_pushes_an_undo_step(addon):
     from head_recon.ui import ops_points
     for operator in ops_points.classes:
-        if operator.bl_idname != "head_recon.frame_feature_views":  # changes the view only
+        if operator.bl_idname not in ("head_recon.frame_feature_views", "head_recon.split_front_side"):  # views only
             assert operator.bl_options >= {'REGISTER', 'UNDO'}, operator.bl_idname

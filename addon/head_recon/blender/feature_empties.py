@@ -95,6 +95,23 @@ def _empties(collection):
     return {obj[POINT_PROP]: obj for obj in collection.objects if POINT_PROP in obj}
 
 
+def counts(collection):
+    """{'key': n, 'derived': n, 'back': n}: the collection's empties by kind."""
+    kinds = {KEY: 0, DERIVED: 0, BACK: 0}
+    for obj in collection.objects:
+        kind = obj.get(KIND_PROP)
+        if kind in kinds:
+            kinds[kind] += 1
+    return kinds
+
+
+def count_text(collection):
+    """The collection's points as the panel and the reports count them, e.g. "138 feature points (20 key, ...)"."""
+    kinds = counts(collection)
+    return (f"{sum(kinds.values())} feature points ({kinds[KEY]} key, {kinds[DERIVED]} derived, "
+            f"{kinds[BACK]} back of head)")
+
+
 def scan_of(collection):
     scan = collection.get(SCAN_PROP)
     if scan is None or scan.type != 'MESH':
@@ -217,6 +234,7 @@ def _snap(scan, layout, names, positions, to_generic_scale):
     surface = scan_surface(scan)
     to_local = _view_to_local(scan)
     directions = np.array([to_local @ layout.view_direction(n) for n in names])
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)  # the object's scale (a mm scan) is not a length
     side = SIDE_SNAP_DISTANCE / to_generic_scale
     limits = [math.inf if layout.view[n] == feature_layout.FRONT else side for n in names]
     snapped, _ = feature_layout.snap(surface, positions, directions, limits)
@@ -321,6 +339,9 @@ def place_feature_points(scene, scan, layout, landmarks=None):
             _new_empty(name, BACK, scan, collection, LOOK[BACK][1] / scale)
         _write(collection, layout.names, P)
         _write(collection, layout.back_names, back)
+    view_layer = bpy.context.view_layer
+    set_points_visible(view_layer, collection, True)
+    show_derived(view_layer, collection, scene.head_recon.show_derived_points)
     return collection
 
 
@@ -405,6 +426,148 @@ def save_landmark_file(path, collection, file_format='JSON'):
     native.call("save_landmarks", path, landmarks)
 
 
+# --- Visibility, selection, deleted scans ---------------------------------------------------------
+
+def _layer_collection(layer, collection):
+    if layer.collection == collection:
+        return layer
+    for child in layer.children:
+        found = _layer_collection(child, collection)
+        if found is not None:
+            return found
+    return None
+
+
+def points_visible(view_layer, collection):
+    """True unless the feature-point collection is hidden in the view layer (the eye in the outliner)."""
+    layer = _layer_collection(view_layer.layer_collection, collection)
+    return layer is not None and not layer.hide_viewport and not layer.exclude
+
+
+def set_points_visible(view_layer, collection, visible):
+    """Shows or hides the feature-point collection in the view layer (the eye in the outliner)."""
+    layer = _layer_collection(view_layer.layer_collection, collection)
+    if layer is not None:
+        layer.hide_viewport = not visible
+
+
+def show_derived(view_layer, collection, visible):
+    """Shows or hides the derived and back-of-head empties (the key points stay); a hidden empty is not selectable."""
+    for obj in collection.objects:
+        if obj.get(KIND_PROP) in (DERIVED, BACK) and obj.name in view_layer.objects:
+            obj.hide_set(not visible, view_layer=view_layer)
+
+
+def on_show_derived_changed(scene, view_layer):
+    scan = scene.head_recon.scan_object
+    collection = points_collection(scan) if scan is not None else None
+    if collection is not None:
+        show_derived(view_layer, collection, scene.head_recon.show_derived_points)
+
+
+def face_size(collection):
+    """The largest extent of the key points in world space (the face's size), 0 without key points."""
+    keys = [obj.matrix_world.translation for obj in collection.objects if obj.get(KIND_PROP) == KEY]
+    if not keys:
+        return 0.0
+    return max(max(k[i] for k in keys) - min(k[i] for k in keys) for i in range(3))
+
+
+def select_point(view_layer, collection, name):
+    """Shows the collection, selects the empty of point `name` alone and makes it active; returns it.
+
+    Raises InputError when the collection has no such point.
+    """
+    obj = _empties(collection).get(name)
+    if obj is None:
+        raise InputError(f"'{collection.name}' has no point '{name}'.")
+    set_points_visible(view_layer, collection, True)
+    for other in view_layer.objects:
+        if other.select_get():
+            other.select_set(False)
+    obj.hide_set(False, view_layer=view_layer)
+    obj.select_set(True, view_layer=view_layer)
+    view_layer.objects.active = obj
+    return obj
+
+
+def point_named_in(text, layout):
+    """The longest feature-point name that appears as a word in `text` (an error message), or None."""
+    import re
+    for name in sorted(layout.names + layout.back_names, key=len, reverse=True):
+        if re.search(rf"(?<![A-Za-z0-9_]){re.escape(name)}(?![A-Za-z0-9_])", text):
+            return name
+    return None
+
+
+def _deleted(obj):
+    """True for an object that is in no collection (deleted from the scene; only a pointer keeps it)."""
+    try:
+        return obj is None or not obj.users_collection
+    except ReferenceError:
+        return True
+
+
+def deleted_scan_collections():
+    """The feature-point collections whose scan was deleted."""
+    return [c for c in bpy.data.collections if SCAN_PROP in c.keys() and _deleted(c.get(SCAN_PROP))]
+
+
+def _needs_cleanup():
+    if deleted_scan_collections():
+        return True
+    for scene in bpy.data.scenes:
+        settings = getattr(scene, "head_recon", None)
+        if settings is not None and settings.scan_object is not None and _deleted(settings.scan_object):
+            return True
+    return False
+
+
+def remove_deleted_scans():
+    """Removes the feature points of deleted scans and clears the panel's pointers to deleted objects.
+
+    Returns the number of feature-point collections removed.
+    """
+    removed = 0
+    with _not_following():
+        for collection in deleted_scan_collections():
+            _clear(collection)
+            bpy.data.collections.remove(collection)
+            removed += 1
+    for scene in bpy.data.scenes:
+        settings = getattr(scene, "head_recon", None)
+        if settings is not None and settings.scan_object is not None and _deleted(settings.scan_object):
+            settings.scan_object = None
+        options = getattr(scene, "head_recon_fit", None)
+        if options is not None:
+            for name in ("result_object", "target_object"):
+                if getattr(options, name) is not None and _deleted(getattr(options, name)):
+                    setattr(options, name, None)
+    return removed
+
+
+_cleanup_pending = False
+
+
+def _cleanup_later():
+    global _cleanup_pending
+    _cleanup_pending = False
+    try:
+        remove_deleted_scans()
+    except (HeadReconError, ValueError, RuntimeError, ReferenceError) as exc:
+        _log.warning("Head Recon: the points of a deleted scan were not removed: %s", exc)
+    return None
+
+
+def _schedule_cleanup():
+    """After a scan was deleted: its points go at the next timer tick (not inside the depsgraph handler)."""
+    global _cleanup_pending
+    if _cleanup_pending:
+        return
+    _cleanup_pending = True
+    bpy.app.timers.register(_cleanup_later, first_interval=0.0)
+
+
 # --- Handlers ---------------------------------------------------------------------------------
 
 def _moved_empties(depsgraph):
@@ -435,6 +598,8 @@ def _moved_empties(depsgraph):
 def _on_depsgraph_update(scene, depsgraph):
     if _busy:
         return
+    if _needs_cleanup():
+        _schedule_cleanup()
     moved = _moved_empties(depsgraph)
     if not moved:
         return

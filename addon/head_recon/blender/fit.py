@@ -20,10 +20,10 @@ import numpy as np
 
 from ..core import fit_job, native, report_format
 from ..core.errors import InputError
-from . import scan_import, shape_keys
+from . import scan_import, shape_keys, viewport
+from .fit_properties import REPORT_PROP
 from .mesh import mesh_to_arrays, new_object, smooth_mesh
 
-REPORT_PROP = "head_recon_fit_report"
 SHAPE_KEY_REPORTS_PROP = "head_recon_shape_key_reports"
 RESULT_OF_PROP = "head_recon_result_of"
 HEAT_MAP_ATTRIBUTE = "fit_error"
@@ -177,7 +177,10 @@ def build_result(request, output):
     obj = new_object(name, mesh, _result_collection(request))
     obj.matrix_world = scan.matrix_world.copy()
     _add_vertex_groups(obj, output.groups, output.fitted)
-    obj[REPORT_PROP] = report_format.to_json(output.report, unit_mm, {"scan": scan.name})
+    extra = {"scan": scan.name}
+    if request.heat_map:
+        extra["heat_map_max_mm"] = request.heat_map_max_mm
+    obj[REPORT_PROP] = report_format.to_json(output.report, unit_mm, extra)
     obj[RESULT_OF_PROP] = scan.name
     return obj
 
@@ -265,6 +268,37 @@ def fit_scan_file(scan_path, landmarks_path, y_up=True, scene=None, **options):
         raise
 
 
+def in_scene(obj, scene):
+    """True when `obj` is an object of `scene` (not deleted, not only kept by a pointer)."""
+    return obj is not None and scene.objects.get(obj.name) == obj
+
+
+def present(scene, view_layer, obj, request, screen=None):
+    """Shows a finished fit: the result (or the shape-key target, its new key active) selected alone and framed, the
+    scan drawn as `scene.head_recon_fit.scan_display` says, the heat map shading on when the result has one, and the
+    panel's last result and shape-key target set. `screen`: the window's (None: every screen in the file)."""
+    options = scene.head_recon_fit
+    options.result_object = obj
+    if request.add_to is None or options.target_object is None:
+        options.target_object = obj  # the next expression goes onto the last result
+    if request.add_to is not None:
+        obj.active_shape_key_index = len(obj.data.shape_keys.key_blocks) - 1
+    if in_scene(request.scan, scene) and request.scan != obj:
+        viewport.set_scan_display(request.scan, options.scan_display)
+    from . import feature_empties
+    collection = feature_empties.points_collection(request.scan)
+    if collection is not None:
+        feature_empties.set_points_visible(view_layer, collection, False)
+    viewport.select_only(view_layer, obj)
+    view_layer.update()
+    viewport.frame([obj], screen=screen, views=[viewport.FRONT_VIEW])
+    heat_map = HEAT_MAP_ATTRIBUTE in obj.data.attributes
+    if options.show_heat_map != heat_map:
+        options.show_heat_map = heat_map  # its update sets the shading
+    else:
+        viewport.show_heat_map(heat_map, screen=screen)
+
+
 def request_from_scene(scene):
     """The FitRequest the panel's settings describe (`scene.head_recon` and `scene.head_recon_fit`).
 
@@ -275,6 +309,11 @@ def request_from_scene(scene):
     options = scene.head_recon_fit
     scan, template_object, template_json, _, _ = fit_properties.scene_inputs(scene)
     check_scan(scan)
+    if not in_scene(scan, scene):
+        raise InputError(f"The scan '{scan.name}' is no longer in the scene (deleted?): import or pick a scan.")
+    if options.add_to_existing and (options.target_object is None or not in_scene(options.target_object, scene)):
+        last = options.result_object
+        options.target_object = last if last is not None and in_scene(last, scene) and REPORT_PROP in last else None
     request = FitRequest(
         scan=scan, template_json=template_json, template_object=template_object,
         settings=fit_properties.fit_settings(scene),
@@ -282,7 +321,8 @@ def request_from_scene(scene):
         add_to=options.target_object if options.add_to_existing else None,
         align_to_basis=options.align_to_basis, scene=scene)
     if options.add_to_existing and options.target_object is None:
-        raise InputError("Add to Existing Result is on but no result is picked: choose the target object.")
+        raise InputError("Add as Shape Key is on but there is no result to add it to: fit a head first, "
+                         "or pick an earlier result.")
     if options.landmark_source == 'FILE':
         if not options.landmarks_file:
             raise InputError("No landmark file chosen: pick one, or take the landmarks from the feature points.")

@@ -8,8 +8,47 @@ import bpy
 from bpy.props import (BoolProperty, EnumProperty, FloatProperty, PointerProperty,
                        StringProperty)
 
-from ..core import fit_job
-from .properties import fit_default, is_mesh
+from ..core import fit_job, report_format
+from . import viewport
+from .properties import fit_default
+
+REPORT_PROP = "head_recon_fit_report"  # a result object's report (blender.fit writes it)
+
+
+def is_result(_settings, obj):
+    """PointerProperty poll: the add-on's results (mesh objects with a fit report) only."""
+    return obj.type == 'MESH' and REPORT_PROP in obj
+
+
+def _add_to_existing_changed(options, _context):
+    if options.add_to_existing and options.target_object is None:
+        last = options.result_object
+        if last is not None and REPORT_PROP in last and last.users_collection:
+            options.target_object = last
+
+
+def _show_heat_map_changed(options, context):
+    viewport.show_heat_map(options.show_heat_map, screen=None if context.screen is None else context.screen)
+
+
+def _template_mm(context):
+    """Millimetres per template unit (the generic head's are metres)."""
+    units = "m"
+    try:
+        from ..core import feature_layout
+        units = getattr(feature_layout.layout_for(bpy.path.abspath(context.scene.head_recon.template_json)).template,
+                        "units", "m") or "m"
+    except Exception:  # the template cannot be loaded: the panel says why elsewhere
+        pass
+    return report_format.TEMPLATE_UNITS_IN_MM.get(units, 1000.0)
+
+
+def _get_max_fit_distance_mm(options):
+    return options.max_fit_distance * _template_mm(bpy.context)
+
+
+def _set_max_fit_distance_mm(options, value):
+    options.max_fit_distance = value / _template_mm(bpy.context)
 
 
 class HeadReconFitSettings(bpy.types.PropertyGroup):
@@ -25,6 +64,10 @@ class HeadReconFitSettings(bpy.types.PropertyGroup):
     max_fit_distance: FloatProperty(
         name="Max Fit Distance", min=0.0005, soft_max=0.03, precision=4, **fit_default("max_fit_distance"),
         description="Farthest a vertex is moved onto the scan by the fine fit, in template units (metres for the generic head)")
+    max_fit_distance_mm: FloatProperty(
+        name="Max Fit Distance", min=0.5, soft_max=30.0, precision=1, unit='NONE',
+        get=_get_max_fit_distance_mm, set=_set_max_fit_distance_mm,
+        description="Farthest a vertex is moved onto the scan by the fine fit, in millimetres on the face")
     pin_key_points: BoolProperty(
         name="Pin Key Points", **fit_default("pin_key_points"),
         description="Put the vertex of every facial key point you placed at that point's closest spot on the scan, "
@@ -32,11 +75,11 @@ class HeadReconFitSettings(bpy.types.PropertyGroup):
 
     # --- Output ---
     add_to_existing: BoolProperty(
-        name="Add to Existing Result", default=False,
+        name="Add as Shape Key", default=False, update=_add_to_existing_changed,
         description="Add the fit as a shape key of an earlier result (same topology) instead of a new object")
     target_object: PointerProperty(
-        name="Result", type=bpy.types.Object, poll=is_mesh,
-        description="The earlier result the fit is added to as a shape key")
+        name="Result", type=bpy.types.Object, poll=is_result,
+        description="The earlier result the fit is added to as a shape key (default: the last result)")
     align_to_basis: BoolProperty(
         name="Align to Basis", default=True,
         description="Remove the head's rigid motion relative to the target's basis, so the shape key holds "
@@ -47,6 +90,18 @@ class HeadReconFitSettings(bpy.types.PropertyGroup):
     heat_map_max_mm: FloatProperty(
         name="Red At", default=2.0, min=0.01, soft_max=10.0, precision=2,
         description="Distance to the scan in millimetres shown as red in the heat map")
+
+    scan_display: EnumProperty(
+        name="Scan After Fit", default='WIRE',
+        items=(('WIRE', "Wire", "Draw the scan as wire, so the result reads through it"),
+               ('HIDE', "Hide", "Hide the scan"),
+               ('KEEP', "Keep", "Leave the scan as it is")),
+        description="How the scan is shown once the result is there")
+    show_heat_map: BoolProperty(
+        name="Show Heat Map", default=False, update=_show_heat_map_changed,
+        description="Shade the 3D Viewport by the result's fit_error colours (Solid, Attribute colour); off: by material")
+    show_timings: BoolProperty(name="Stage Timings", default=False,
+                               description="Show how long each stage of the fit took")
 
     # --- Last fit (written by the Fit operator, read by the panel) ---
     message: StringProperty(name="Message", default="")
@@ -61,6 +116,8 @@ class HeadReconFitJob(bpy.types.PropertyGroup):
     stage: StringProperty(default="")
     progress: FloatProperty(name="Progress", default=0.0, min=0.0, max=1.0, subtype='FACTOR')
     cancel_requested: BoolProperty(default=False)
+    show_versions: BoolProperty(name="Library Versions", default=False,
+                                description="Show the versions of the libraries the native core was built with")
 
 
 classes = (HeadReconFitSettings, HeadReconFitJob)

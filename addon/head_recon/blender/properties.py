@@ -32,7 +32,18 @@ def is_mesh(_settings, obj):
 
 
 def _is_scan(_settings, obj):
-    return obj.type == 'MESH' and "head_recon_point" not in obj
+    return obj.type == 'MESH' and "head_recon_point" not in obj and "head_recon_fit_report" not in obj
+
+
+def _show_derived_changed(_settings, context):
+    from . import feature_empties
+    feature_empties.on_show_derived_changed(context.scene, context.view_layer)
+
+
+def _scan_changed(_settings, context):
+    options = getattr(context.scene, "head_recon_fit", None)
+    if options is not None and options.message_is_error:
+        options.message, options.message_is_error = "", False  # an error about another scan
 
 
 def _back_proportion_changed(settings, context):
@@ -43,7 +54,7 @@ def _back_proportion_changed(settings, context):
 class HeadReconSettings(bpy.types.PropertyGroup):
     # --- Scan: the object the head is fitted to (never modified) ---
     scan_object: PointerProperty(
-        name="Scan", type=bpy.types.Object, poll=_is_scan,
+        name="Scan", type=bpy.types.Object, poll=_is_scan, update=_scan_changed,
         description="The face scan (mesh or point cloud) the head is fitted to; it is never modified")
 
     # --- Template: the base mesh and its feature-point JSON ---
@@ -61,6 +72,12 @@ class HeadReconSettings(bpy.types.PropertyGroup):
     symmetric_eyes: BoolProperty(
         name="Symmetric Eyes", default=False,
         description="Moving one eye's points moves the other eye's mirror points too")
+    show_derived_points: BoolProperty(
+        name="Show Derived Points", default=False, update=_show_derived_changed,
+        description="Show the 108 points derived from the key points and the 10 back-of-head points "
+                    "(hidden: only the 20 key points are drawn and selectable)")
+    show_point_labels: BoolProperty(
+        name="Labels", default=True, description="Draw the key points' names beside their dots")
     back_of_head_proportion: FloatProperty(
         name="Back of Head", min=0.0, soft_max=2.0, update=_back_proportion_changed, **fit_default("back_of_head_proportion"),
         description="How far the back of the head follows the face's side-view proportion "

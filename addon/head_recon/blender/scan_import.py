@@ -11,8 +11,9 @@ import os
 
 import bpy
 import numpy as np
+from mathutils import Matrix
 
-from ..core import native
+from ..core import native, scan_units
 from ..core.errors import InputError
 from .mesh import arrays_to_mesh, new_object, smooth_mesh
 
@@ -60,15 +61,23 @@ def skin_material():
     return material
 
 
-def import_scan(path, collection, y_up=True):
+def import_scan(path, collection, y_up=True, unit="auto"):
     """A new object holding the scan in `path` (.obj, .ply or .stl), linked into `collection`.
 
-    A file without faces becomes a vertices-only mesh shown as points. Raises InputError
-    naming the file for a missing, unsupported or unreadable file; nothing is created then.
+    unit ('m', 'cm', 'mm', or 'auto': told from the scan's size, core.scan_units) is the
+    file's length unit: the object is scaled to metres, so the scan shows at real size
+    (the mesh keeps the file's coordinates; custom property "head_recon_unit"). A file
+    without faces becomes a vertices-only mesh shown as points. Raises InputError naming
+    the file for a missing, unsupported or unreadable file; nothing is created then.
     """
     if os.path.splitext(path)[1].lower() not in SCAN_EXTENSIONS:
         raise InputError(f"{path}: not an OBJ, PLY or STL file.")
     scan = native.call("load_mesh", path)
+    try:
+        unit = scan_units.guess_unit(scan.V) if unit == "auto" else unit
+        metres = scan_units.metres_per_unit(unit)
+    except InputError as exc:
+        raise InputError(f"{path}: {exc}") from None
     name = os.path.splitext(os.path.basename(path))[0]
     F = scan.F
     mesh = arrays_to_mesh(name, scan.V, F)
@@ -77,9 +86,11 @@ def import_scan(path, collection, y_up=True):
         rgba = np.column_stack([scan.C, np.ones(len(scan.C))]).astype(np.float32)
         layer.data.foreach_set("color", rgba.ravel())
     obj = new_object(name, mesh, collection)
-    if y_up:
-        obj.rotation_euler = (math.pi / 2.0, 0.0, 0.0)
+    # matrix_world rather than rotation and scale, so it is right before the next depsgraph update too.
+    stand_up = Matrix.Rotation(math.pi / 2.0, 4, 'X') if y_up else Matrix.Identity(4)
+    obj.matrix_world = stand_up @ Matrix.Scale(metres, 4)
     obj["head_recon_source"] = os.path.abspath(path)
+    obj["head_recon_unit"] = unit
     if len(F) == 0:
         show_as_points(obj)
     return obj

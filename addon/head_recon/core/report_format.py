@@ -12,7 +12,8 @@ TEMPLATE_UNITS_IN_MM = {"m": 1000.0, "cm": 10.0, "mm": 1.0}
 STAGE_LABELS = {
     "fill_holes": "Fill holes", "reconstruct": "Reconstruct", "register": "Register",
     "feature_points": "Feature points", "rough_fit": "Rough fit", "subdivide": "Subdivide",
-    "fine_fit": "Fine fit", "seam_smoothing": "Seam smoothing", "repair": "Repair", "measure": "Measure",
+    "nonrigid_fit": "Non-rigid fit", "fine_fit": "Fine fit", "seam_smoothing": "Seam smoothing", "repair": "Repair",
+    "measure": "Measure",
 }
 
 
@@ -56,30 +57,77 @@ def _mm(value, unit_mm):
     return f"{float(value) * unit_mm:.2f} mm"
 
 
-def summary(report, unit_mm=1.0, max_residuals=3):
-    """Short (label, value) rows for the panel: time, per-stage seconds, distances, residuals, repair."""
+# What a good fit reaches on a clean scan (mm, counts); a figure over its target is a warning in the panel.
+# The scan's own noise (0.1-0.3 mm) sets the floor of the distances.
+TARGETS_MM = {"scan_to_result_mean": 0.3, "scan_to_result_p95": 1.0, "landmark": 1.0}
+
+
+def quality(report, unit_mm=1.0, max_residuals=3):
+    """(label, value, over_target) rows for the panel, quality first: distances, landmark residuals, intersections,
+    flipped triangles, topology. Distances in mm; the `max_residuals` worst landmarks are listed by name."""
+    rows = []
+    d = report.get("scan_to_result")
+    if d:
+        rows.append(("Scan→result", f"{_mm(d['mean'], unit_mm)} mean",
+                     float(d["mean"]) * unit_mm > TARGETS_MM["scan_to_result_mean"]))
+        rows.append(("", f"{_mm(d['p95'], unit_mm)} p95, {float(d['max']) * unit_mm:.1f} max",
+                     float(d["p95"]) * unit_mm > TARGETS_MM["scan_to_result_p95"]))
+    d = report.get("result_to_scan")
+    if d:
+        rows.append(("Result→scan", f"{_mm(d['mean'], unit_mm)} mean, {_mm(d['p95'], unit_mm)} p95", False))
+    residuals = report.get("landmark_residuals", {})
+    if residuals:
+        values = np.array(list(residuals.values()), dtype=np.float64) * unit_mm
+        rows.append(("Landmarks", f"{values.mean():.2f} mm mean, {values.max():.2f} max",
+                     values.max() > TARGETS_MM["landmark"]))
+        worst = sorted(residuals.items(), key=lambda item: -item[1])[:max_residuals]
+        for name, value in worst:
+            rows.append(("  " + name, _mm(value, unit_mm), float(value) * unit_mm > TARGETS_MM["landmark"]))
+    for key, label in (("self_intersections", "Intersections"), ("flipped_triangles", "Flipped")):
+        d = report.get(key)
+        if d is not None:
+            after = int(d.get("after", 0))
+            rows.append((label, f"{after} ({d.get('before_repair', 0)} before repair)", after > 0))
+    if "topology_identical" in report:
+        same = bool(report["topology_identical"])
+        rows.append(("Topology", "as the template" if same else "CHANGED", not same))
+    return rows
+
+
+def warnings(report, unit_mm=1.0):
+    """One short line per figure over its target (empty when the fit meets them all)."""
+    out = []
+    d = report.get("scan_to_result") or {}
+    if d and float(d["mean"]) * unit_mm > TARGETS_MM["scan_to_result_mean"]:
+        out.append(f"Scan→result mean {_mm(d['mean'], unit_mm)} is over {TARGETS_MM['scan_to_result_mean']} mm")
+    if d and float(d["p95"]) * unit_mm > TARGETS_MM["scan_to_result_p95"]:
+        out.append(f"Scan→result p95 {_mm(d['p95'], unit_mm)} is over {TARGETS_MM['scan_to_result_p95']} mm")
+    residuals = report.get("landmark_residuals", {})
+    far = [(n, v) for n, v in residuals.items() if float(v) * unit_mm > TARGETS_MM["landmark"]]
+    if far:
+        name, value = max(far, key=lambda item: item[1])
+        more = f" and {len(far) - 1} more" if len(far) > 1 else ""
+        out.append(f"Landmark {name} is {_mm(value, unit_mm)} off the scan{more}")
+    for key, label in (("self_intersections", "self-intersecting faces"), ("flipped_triangles", "flipped triangles")):
+        after = int((report.get(key) or {}).get("after", 0))
+        if after:
+            out.append(f"{after} {label} left after repair")
+    if report.get("topology_identical") is False:
+        out.append("The topology differs from the template's")
+    return out
+
+
+def timings(report):
+    """(label, seconds text) rows: the total first, then each stage in the order it ran."""
     rows = [("Total", f"{report.get('total_seconds', 0.0):.2f} s")]
     for stage, seconds in report.get("seconds", {}).items():
         rows.append((STAGE_LABELS.get(stage, stage.replace("_", " ").capitalize()), f"{seconds:.2f} s"))
-    for key, label in (("scan_to_result", "Scan→result"), ("result_to_scan", "Result→scan")):
-        d = report.get(key)
-        if d:
-            rows.append((label, f"{_mm(d['mean'], unit_mm)} mean"))
-            rows.append(("", f"{_mm(d['p95'], unit_mm)} p95, {float(d['max']) * unit_mm:.1f} max"))
-    residuals = report.get("landmark_residuals", {})
-    if residuals:
-        values = np.array(list(residuals.values()), dtype=np.float64)
-        rows.append(("Landmarks", f"{_mm(values.mean(), unit_mm)} mean"))
-        worst = sorted(residuals.items(), key=lambda item: -item[1])[:max_residuals]
-        for name, value in worst:
-            rows.append(("  " + name, _mm(value, unit_mm)))
-    for key, label in (("self_intersections", "Intersections"), ("flipped_triangles", "Flipped")):
-        d = report.get(key)
-        if d:
-            rows.append((label, f"{d.get('after', 0)} ({d.get('before_repair', 0)} before repair)"))
-    if "topology_identical" in report:
-        rows.append(("Topology", "as the template" if report["topology_identical"] else "CHANGED"))
     return rows
+
+
+def summary(report, unit_mm=1.0, max_residuals=3):
+    """(label, value) rows: quality() then timings()."""
+    return [(label, value) for label, value, _ in quality(report, unit_mm, max_residuals)] + timings(report)
 
 
 def to_dict(report, unit_mm=1.0, extra=None):

@@ -1,7 +1,7 @@
 """Panels and operators. Depends on blender/ and core/."""
 
-from . import operators, ops_fit, ops_points, panel, panel_fit, panel_points
-from ..blender import fit_properties
+from . import menus, operators, ops_fit, ops_points, panel, panel_fit, panel_points
+from ..blender import fit_properties, pins, viewport  # noqa: F401  (pins: the draw handler register() adds)
 from ..blender.properties import HeadReconSettings
 from .operators import HEADRECON_OT_check_native, HEADRECON_OT_mesh_info, HeadReconOperator
 from .panel import HEADRECON_PT_main
@@ -18,6 +18,7 @@ classes = (
     *fit_properties.classes,
     *ops_fit.classes,
     panel_fit.HEADRECON_PT_fit,
+    *menus.classes,
 )
 
 __all__ = ["operators", "panel", "classes", "HeadReconOperator",

@@ -22,13 +22,26 @@ class HeadReconOperator(bpy.types.Operator):
     def run(self, context):
         raise NotImplementedError
 
+    # False: a successful run leaves the panel's last error shown (the fit writes its own messages).
+    clears_error = True
+
     def execute(self, context):
         try:
-            return self.run(context)
+            result = self.run(context)
         except (HeadReconError, ValueError, RuntimeError) as exc:
             _log.debug("%s failed", self.bl_idname, exc_info=True)
             self.report({'ERROR'}, str(exc))
             return {'CANCELLED'}
+        if self.clears_error and 'FINISHED' in result:
+            clear_error(context)
+        return result
+
+
+def clear_error(context):
+    """Removes the panel's error message once something succeeded after it (it would be stale)."""
+    options = getattr(context.scene, "head_recon_fit", None)
+    if options is not None and options.message_is_error:
+        options.message, options.message_is_error = "", False
 
 
 def active_mesh_object(context):

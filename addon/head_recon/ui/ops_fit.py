@@ -4,8 +4,9 @@ import logging
 
 import bpy
 
-from ..blender import fit
+from ..blender import feature_empties, fit, viewport
 from ..core.errors import HeadReconError
+from ..core.fit_job import FitCancelled
 from .operators import HeadReconOperator
 
 _log = logging.getLogger(__name__)
@@ -36,12 +37,32 @@ def _success_message(request, obj):
     return f"Fitted '{request.scan.name}': '{obj.name}' with {len(obj.data.vertices)} vertices"
 
 
+def select_named_point(context, message):
+    """Selects and frames the feature point an error message names, if the panel's scan has it; returns its name."""
+    scan = context.scene.head_recon.scan_object
+    collection = feature_empties.points_collection(scan) if scan is not None else None
+    if collection is None:
+        return None
+    try:
+        name = feature_empties.point_named_in(message, feature_empties.layout_of(collection))
+        if name is None:
+            return None
+        obj = feature_empties.select_point(context.view_layer, collection, name)
+    except HeadReconError:
+        return None
+    size = feature_empties.face_size(collection)
+    if context.screen is not None and size > 0:
+        viewport.focus(obj.matrix_world.translation, size, screen=context.screen)
+    return name
+
+
 class HEADRECON_OT_fit_head(HeadReconOperator):
     """Fit the base mesh to the scan: a new head with the base mesh's topology, UVs, vertex groups and materials (or a shape key of an earlier result). ESC cancels"""
 
     bl_idname = "head_recon.fit_head"
     bl_label = "Fit Head"
     bl_options = {'REGISTER', 'UNDO'}
+    clears_error = False
 
     _request = None
     _job = None
@@ -52,10 +73,14 @@ class HEADRECON_OT_fit_head(HeadReconOperator):
         return hasattr(context.scene, "head_recon_fit") and not _job_state(context).running
 
     def _fail(self, context, exc):
+        """Shows the error in the panel, selects the feature point it names, and raises it (the base reports it)."""
         _set_message(context, str(exc), True)
+        if select_named_point(context, str(exc)):
+            _redraw(context)
         raise exc
 
     def _prepare(self, context):
+        _set_message(context, "", False)  # an earlier fit's message is not about this one
         try:
             self._request = fit.request_from_scene(context.scene)
             self._job = fit.prepare(self._request)
@@ -65,11 +90,14 @@ class HEADRECON_OT_fit_head(HeadReconOperator):
     def _finish(self, context):
         try:
             obj = fit.finish(self._request, self._job)
+        except FitCancelled as exc:  # the artist's own choice: information, not an error
+            _set_message(context, str(exc), False)
+            self.report({'INFO'}, str(exc))
+            return {'CANCELLED'}
         except (HeadReconError, ValueError, RuntimeError) as exc:
             self._fail(context, exc)
         message = _success_message(self._request, obj)
-        options = context.scene.head_recon_fit
-        options.result_object = obj
+        fit.present(context.scene, context.view_layer, obj, self._request, screen=context.screen)
         _set_message(context, f"{message} in {self._job.seconds:.1f} s", False)
         self.report({'INFO'}, message)
         return {'FINISHED'}
@@ -150,6 +178,7 @@ class HEADRECON_OT_cancel_fit(HeadReconOperator):
     bl_idname = "head_recon.cancel_fit"
     bl_label = "Cancel Fit"
     bl_options = {'REGISTER'}
+    clears_error = False
 
     @classmethod
     def poll(cls, context):

@@ -1,13 +1,11 @@
 """Operators for the scan, the base mesh and the feature-point empties."""
 
-import itertools
 import os
 
 import bpy
 from bpy.props import BoolProperty, EnumProperty, StringProperty
-from mathutils import Euler, Vector
 
-from ..blender import feature_empties, scan_import
+from ..blender import feature_empties, scan_import, viewport
 from ..core import feature_layout
 from ..core.errors import InputError
 from .operators import HeadReconOperator, active_mesh_object
@@ -82,22 +80,37 @@ class _FileOperator(_UndoOperator):
         return bpy.path.abspath(self.filepath)
 
 
+UNIT_NAMES = {"m": "metres", "cm": "centimetres", "mm": "millimetres"}
+
+
 class HEADRECON_OT_import_scan(_FileOperator):
-    """Import a face scan (OBJ, PLY or STL mesh or point cloud) and use it as the scan"""
+    """Import a face scan (OBJ, PLY or STL mesh or point cloud) at real size, use it as the scan and frame it"""
 
     bl_idname = "head_recon.import_scan"
-    bl_label = "Import Scan"
+    bl_label = "Import Face Scan"
 
     filter_glob: StringProperty(default="*.obj;*.ply;*.stl", options={'HIDDEN'})
     y_up: BoolProperty(name="Y Up", default=True,
                        description="The file is y up (most scanners): stand it up in Blender (z up)")
+    unit: EnumProperty(
+        name="Unit", default='AUTO',
+        items=(('AUTO', "Automatic", "Tell the unit from the scan's size (a head is about 0.2 m across)"),
+               ('MM', "Millimetres", "The file's coordinates are millimetres"),
+               ('CM', "Centimetres", "The file's coordinates are centimetres"),
+               ('M', "Metres", "The file's coordinates are metres")),
+        description="The length unit of the file's coordinates; the scan is scaled to show at real size")
 
     def run(self, context):
-        obj = scan_import.import_scan(self.path(), context.scene.collection, y_up=self.y_up)
+        unit = "auto" if self.unit == 'AUTO' else self.unit.lower()
+        obj = scan_import.import_scan(self.path(), context.scene.collection, y_up=self.y_up, unit=unit)
         _settings(context).scan_object = obj
         _select_only(context, obj)
+        context.view_layer.update()
+        frame_views(context, obj, views=[FRONT_VIEW])
         kind = "points" if len(obj.data.polygons) == 0 else f"{len(obj.data.polygons)} faces"
-        self.report({'INFO'}, f"Imported '{obj.name}': {len(obj.data.vertices)} vertices, {kind}")
+        how = " (told from its size)" if self.unit == 'AUTO' else ""
+        self.report({'INFO'}, f"Imported '{obj.name}': {len(obj.data.vertices)} vertices, {kind}, "
+                              f"in {UNIT_NAMES[obj['head_recon_unit']]}{how}")
         return {'FINISHED'}
 
 
@@ -149,31 +162,16 @@ class HEADRECON_OT_use_base_mesh(_FileOperator):
         return {'FINISHED'}
 
 
-FRONT_VIEW = Euler((1.5707963267948966, 0.0, 0.0)).to_quaternion()  # numpad 1
-SIDE_VIEW = Euler((1.5707963267948966, 0.0, 1.5707963267948966)).to_quaternion()  # numpad 3
+FRONT_VIEW = viewport.FRONT_VIEW  # numpad 1
+SIDE_VIEW = viewport.SIDE_VIEW  # numpad 3
 
 
-def frame_views(context, scan, views=(FRONT_VIEW, SIDE_VIEW)):
-    """Front view in the first 3D viewport, side view (numpad 3) in the second (or `views`, one rotation per 3D
-    viewport in order), framing the scan; nothing without a UI.
-
-    Relationship lines are hidden in those viewports: every empty is a child of the scan,
-    and the lines to the scan's origin would cross the face.
-    """
-    if bpy.app.background or context.screen is None:
+def frame_views(context, obj, views=(FRONT_VIEW, SIDE_VIEW)):
+    """Front view in the first 3D viewport, side view (numpad 3) in the second (or `views`: one rotation per 3D
+    viewport in order, the last for the rest), framing the object, in the window's screen."""
+    if context.screen is None:
         return
-    corners = [scan.matrix_world @ Vector(c) for c in scan.bound_box]
-    centre = sum(corners, Vector()) / 8.0
-    size = max((a - b).length for a in corners for b in corners) or 1.0
-    areas = [a for a in context.screen.areas if a.type == 'VIEW_3D']
-    for area, rotation in zip(areas, views):
-        r3d = area.spaces.active.region_3d
-        r3d.view_perspective = 'ORTHO'
-        r3d.view_rotation = rotation
-        r3d.view_location = centre
-        r3d.view_distance = 0.8 * size
-        area.spaces.active.overlay.show_relationship_lines = False
-        area.tag_redraw()
+    viewport.frame([obj], views=views, screen=context.screen)
 
 
 class HEADRECON_OT_place_feature_points(_UndoOperator):
@@ -192,8 +190,8 @@ class HEADRECON_OT_place_feature_points(_UndoOperator):
 
         scan, layout, landmarks, collection = _place_points(context, read_landmarks)
         frame_views(context, scan)
-        source = "the landmark file" if landmarks is not None else "the scan's bounds"
-        self.report({'INFO'}, f"Placed {len(layout.names)} feature points in '{collection.name}' from {source}")
+        source = "the landmark file" if landmarks is not None else "a first guess from the scan's shape"
+        self.report({'INFO'}, f"Placed {feature_empties.count_text(collection)} on '{scan.name}' from {source}")
         return {'FINISHED'}
 
 
@@ -216,7 +214,7 @@ class HEADRECON_OT_frame_feature_views(HeadReconOperator):
             frame_views(context, scan)
         else:
             rotation = FRONT_VIEW if self.view == 'FRONT' else SIDE_VIEW
-            frame_views(context, scan, views=itertools.repeat(rotation))
+            frame_views(context, scan, views=[rotation])
         return {'FINISHED'}
 
 
@@ -248,7 +246,8 @@ class HEADRECON_OT_load_landmarks(_FileOperator):
         _, _, points, collection = _place_points(
             context, lambda layout: feature_empties.read_landmark_file(self.path(), layout))
         _settings(context).landmarks_file = self.filepath
-        self.report({'INFO'}, f"Loaded {len(points)} points into '{collection.name}'")
+        self.report({'INFO'}, f"Loaded {len(points)} points from {os.path.basename(self.path())}: "
+                              f"{feature_empties.count_text(collection)}")
         return {'FINISHED'}
 
 
@@ -261,7 +260,7 @@ class HEADRECON_OT_save_landmarks(_FileOperator):
     filter_glob: StringProperty(default="*.json", options={'HIDDEN'})
     file_format: EnumProperty(
         name="Format", default='JSON',
-        items=(('JSON', "Head Recon JSON", "All 128 feature points by name"),
+        items=(('JSON', "Head Recon JSON", "The 128 face feature points by name (the back of the head follows them)"),
                ('IBUG68', "iBUG-68", "The 68 iBUG points as a JSON list of [x, y, z]")))
 
     def run(self, context):
@@ -271,6 +270,63 @@ class HEADRECON_OT_save_landmarks(_FileOperator):
         collection = _points_of(_picked_scan(context), "No feature points to save: press Place Feature Points first.")
         feature_empties.save_landmark_file(path, collection, self.file_format)
         self.report({'INFO'}, f"Saved {os.path.basename(path)}")
+        return {'FINISHED'}
+
+
+class HEADRECON_OT_select_point(HeadReconOperator):
+    """Select this feature point and centre the view on it (G moves it along the view; it snaps onto the scan)"""
+
+    bl_idname = "head_recon.select_point"
+    bl_label = "Select Feature Point"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    name: StringProperty(name="Point", description="The feature point's name, e.g. nose_tip")
+
+    def run(self, context):
+        scan = _picked_scan(context)
+        collection = _points_of(scan, "No feature points yet: press Place Feature Points first.")
+        obj = feature_empties.select_point(context.view_layer, collection, self.name)
+        size = feature_empties.face_size(collection)
+        if context.screen is not None and size > 0:
+            viewport.focus(obj.matrix_world.translation, size, screen=context.screen)
+        return {'FINISHED'}
+
+
+class HEADRECON_OT_show_points(HeadReconOperator):
+    """Show or hide the scan's feature points"""
+
+    bl_idname = "head_recon.show_points"
+    bl_label = "Show Feature Points"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    show: BoolProperty(name="Show", default=True)
+
+    def run(self, context):
+        collection = _points_of(_picked_scan(context), "No feature points yet: press Place Feature Points first.")
+        feature_empties.set_points_visible(context.view_layer, collection, self.show)
+        return {'FINISHED'}
+
+
+class HEADRECON_OT_split_front_side(HeadReconOperator):
+    """Split the 3D Viewport in two, front view (numpad 1) on the left and side view (numpad 3) on the right, both framing the scan"""
+
+    bl_idname = "head_recon.split_front_side"
+    bl_label = "Split Front and Side"
+    bl_options = {'REGISTER'}
+
+    @classmethod
+    def poll(cls, context):
+        return context.screen is not None and any(a.type == 'VIEW_3D' for a in context.screen.areas)
+
+    def run(self, context):
+        scan = _picked_scan(context)
+        areas = [a for a in context.screen.areas if a.type == 'VIEW_3D']
+        if len(areas) == 1:
+            area = areas[0]
+            region = next(r for r in area.regions if r.type == 'WINDOW')
+            with context.temp_override(window=context.window, screen=context.screen, area=area, region=region):
+                bpy.ops.screen.area_split(direction='VERTICAL', factor=0.5)
+        frame_views(context, scan)
         return {'FINISHED'}
 
 
@@ -284,4 +340,7 @@ classes = (
     HEADRECON_OT_stand_scan_up,
     HEADRECON_OT_load_landmarks,
     HEADRECON_OT_save_landmarks,
+    HEADRECON_OT_select_point,
+    HEADRECON_OT_show_points,
+    HEADRECON_OT_split_front_side,
 )

@@ -1,4 +1,5 @@
-"""The Fit sub-panel: landmarks, options, Fit Head with its progress and Cancel, the last message and the report."""
+"""The Fit sub-panel: the fit's options, then the result: how it is shown, the heat map's legend in mm, the report
+(quality first, stage timings folded away)."""
 
 import functools
 import json
@@ -10,40 +11,45 @@ from .. import core
 from ..blender import fit
 from ..blender.fit_properties import scene_inputs
 from ..core import report_format
-from .panel import SubPanel, label_wrapped, wrap_width
+from .panel import SubPanel, fold, label_wrapped, shown_report, wrap_width
+
+# The heat map's ramp as Blender's colour-tag icons (blue, green, yellow, red) and grey for "no scan".
+LEGEND_ICONS = ((0.0, 'SEQUENCE_COLOR_05'), (0.5, 'SEQUENCE_COLOR_04'), (0.75, 'SEQUENCE_COLOR_03'),
+                (1.0, 'SEQUENCE_COLOR_01'))
 
 
-@functools.lru_cache(maxsize=4)
-def _parsed(report_json):
+@functools.lru_cache(maxsize=8)
+def parsed(report_json):
     """json.loads, remembered: the panel redraws every 0.1 s during a fit. Callers must not change the dict."""
     return json.loads(report_json)
 
 
-def _shown_report(context):
-    """(object, report dict) of the active object if it is a result, else of the last result; (None, None) if none."""
-    candidates = (context.active_object, context.scene.head_recon_fit.result_object)
-    for obj in candidates:
-        if obj is not None and fit.REPORT_PROP in obj:
-            try:
-                return obj, _parsed(obj[fit.REPORT_PROP])
-            except (TypeError, ValueError):
-                continue
-    return None, None
-
-
 def _draw_rows(column, rows, width, factor=0.45):
-    """(label, value) rows in two columns, none cut short in a `width`-character sidebar: a label too long for its
-    column gets a row of its own, a value too long for its column goes on over the next rows."""
+    """(label, value[, over_target]) rows in two columns, none cut short in a `width`-character sidebar: a label too
+    long for its column gets a row of its own, a value too long goes on over the next rows; a row over its target is
+    drawn as an alert with a warning icon."""
     label_chars = max(4, int(width * factor))
-    value_chars = max(4, width - label_chars - 1)
-    for label, value in rows:
+    value_chars = max(4, width - label_chars - 3)
+    for row in rows:
+        label, value = row[0], row[1]
+        over = len(row) > 2 and row[2]
         if len(label) > label_chars:
             column.label(text=label)
             label = ""
         for index, line in enumerate(textwrap.wrap(value, value_chars) or [""]):
             split = column.split(factor=factor, align=True)
+            split.alert = over
             split.label(text=label if index == 0 else "")
-            split.label(text=line)
+            split.label(text=line, icon='ERROR' if over and index == 0 else 'NONE')
+
+
+def draw_legend(layout, max_mm):
+    """The heat map's colours with their distances in mm."""
+    row = layout.row(align=True)
+    for fraction, icon in LEGEND_ICONS:
+        row.label(text=f"{max_mm * fraction:.3g}", icon=icon)
+    row.label(text="mm")
+    layout.label(text=f"Red: {max_mm:.3g} mm or more; grey: no scan there", icon='SEQUENCE_COLOR_09')
 
 
 class HEADRECON_PT_fit(SubPanel, bpy.types.Panel):
@@ -65,7 +71,7 @@ class HEADRECON_PT_fit(SubPanel, bpy.types.Panel):
         column.prop(options, "landmark_source", expand=True)
         if options.landmark_source == 'FILE':
             column.prop(options, "landmarks_file", text="")
-        column.prop(options, "max_fit_distance")
+        column.prop(options, "max_fit_distance_mm", text="Max Fit Distance (mm)")
         column.prop(options, "pin_key_points")
 
         box = column.box()
@@ -78,36 +84,27 @@ class HEADRECON_PT_fit(SubPanel, bpy.types.Panel):
             row.prop(options, "heat_map", text="Heat Map")
             sub = row.row(align=True)
             sub.enabled = options.heat_map
-            sub.prop(options, "heat_map_max_mm", text="Red")
+            sub.prop(options, "heat_map_max_mm", text="Red at (mm)")
+            box.prop(options, "scan_display", text="Scan After")
+        if scan is None:
+            layout.label(text="Pick or import a scan first", icon='INFO')
 
-        if state.running:
-            row = layout.row(align=True)
-            row.prop(state, "progress", text=state.stage.replace("_", " ") or "fitting", slider=True)
-            row.operator("head_recon.cancel_fit", text="", icon='CANCEL')
-            layout.label(text="ESC or the cross cancels", icon='INFO')
-        else:
-            row = layout.row()
-            row.scale_y = 1.5
-            row.enabled = ok and scan is not None
-            label = "Add Shape Key" if options.add_to_existing else "Fit Head"
-            row.operator("head_recon.fit_head", text=label, icon='MOD_SHRINKWRAP')
-            if scan is None:
-                layout.label(text="Pick or import a scan first", icon='INFO')
-
-        if options.message:
-            box = layout.box()
-            box.alert = options.message_is_error
-            label_wrapped(box, options.message, width, icon='ERROR' if options.message_is_error else 'CHECKMARK')
-
-        obj, report = _shown_report(context)
+        obj, report, title = shown_report(context)
         if report is not None:
-            self._draw_report(layout, obj, report, width)
+            self._draw_report(context, layout, obj, report, title, width)
 
     @staticmethod
-    def _draw_report(layout, obj, report, width):
+    def _draw_report(context, layout, obj, report, title, width):
+        options = context.scene.head_recon_fit
         box = layout.box()
-        label_wrapped(box, f"Report: {obj.name}", width, icon='TEXT')
-        column = box.column(align=True)
-        _draw_rows(column, report_format.summary(report, report.get("scan_unit_mm", 1.0)), width)
+        label_wrapped(box, f"Report: {title}", width, icon='TEXT')
         if fit.HEAT_MAP_ATTRIBUTE in obj.data.attributes:
-            label_wrapped(box, f"Heat map: attribute {fit.HEAT_MAP_ATTRIBUTE}", width, icon='COLOR')
+            box.prop(options, "show_heat_map", icon='COLOR', toggle=True)
+            from ..blender import pins
+            draw_legend(box.column(align=True), pins.legend_max_mm(obj))
+        unit_mm = report.get("scan_unit_mm", 1.0)
+        column = box.column(align=True)
+        _draw_rows(column, report_format.quality(report, unit_mm), width)
+        if fold(box, options, "show_timings", "Stage Timings"):
+            column = box.column(align=True)
+            _draw_rows(column, report_format.timings(report), width)

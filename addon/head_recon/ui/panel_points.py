@@ -33,6 +33,7 @@ class HEADRECON_PT_scan(SubPanel, bpy.types.Panel):
         row = column.row(align=True)
         row.operator("head_recon.add_generic_head", text="Generic", icon='USER')
         row.operator("head_recon.use_base_mesh", text="Use Active", icon='RESTRICT_SELECT_OFF')
+        layout.operator("head_recon.mesh_info", icon='INFO')
 
 
 class HEADRECON_PT_points(SubPanel, bpy.types.Panel):
@@ -63,12 +64,16 @@ class HEADRECON_PT_points(SubPanel, bpy.types.Panel):
             layout.label(text=f"No feature points on '{scan.name}' yet", icon='INFO')
             return
 
-        kinds = {}
-        for obj in collection.objects:
-            kind = obj.get(feature_empties.KIND_PROP)
-            kinds[kind] = kinds.get(kind, 0) + 1
-        total = sum(kinds.get(k, 0) for k in (feature_empties.KEY, feature_empties.DERIVED, feature_empties.BACK))
-        layout.label(text=f"{total} points, {kinds.get(feature_empties.KEY, 0)} key", icon='OUTLINER_COLLECTION')
+        layout.label(text=feature_empties.count_text(collection).replace(" feature points", " points"),
+                     icon='OUTLINER_COLLECTION')
+        visible = feature_empties.points_visible(context.view_layer, collection)
+        row = layout.row(align=True)
+        row.operator("head_recon.show_points", text="Hide" if visible else "Show",
+                     icon='HIDE_OFF' if visible else 'HIDE_ON').show = not visible
+        row.prop(settings, "show_point_labels", toggle=True)
+        row.prop(settings, "show_derived_points", text="Derived", toggle=True)
+
+        self._draw_key_list(layout, collection, context)
 
         column = layout.column(align=True)
         column.prop(settings, "symmetric_eyes", icon='MOD_MIRROR')
@@ -77,7 +82,23 @@ class HEADRECON_PT_points(SubPanel, bpy.types.Panel):
         row = layout.row(align=True)
         row.operator("head_recon.frame_feature_views", text="Front", icon='VIEW_ORTHO').view = 'FRONT'
         row.operator("head_recon.frame_feature_views", text="Side").view = 'SIDE'
+        row.operator("head_recon.split_front_side", text="Split")
 
         row = layout.row(align=True)
         row.operator("head_recon.load_landmarks", text="Load", icon='FILEBROWSER')
         row.operator("head_recon.save_landmarks", text="Save", icon='FILE_TICK')
+
+    @staticmethod
+    def _draw_key_list(layout, collection, context):
+        """The 20 key points as buttons: a click selects the point and centres the view on it."""
+        from ..blender import pins
+        names = sorted(o[feature_empties.POINT_PROP] for o in collection.objects
+                       if o.get(feature_empties.KIND_PROP) == feature_empties.KEY)
+        active = context.active_object
+        active_name = active.get(feature_empties.POINT_PROP) if active is not None else None
+        box = layout.box()
+        box.label(text="Key Points (click to select)", icon='PIVOT_INDIVIDUAL')
+        grid = box.grid_flow(row_major=True, columns=2, even_columns=True, align=True)
+        for name in names:
+            grid.operator("head_recon.select_point", text=pins.label_of(name),
+                          depress=name == active_name).name = name
