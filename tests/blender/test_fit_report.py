@@ -31,8 +31,8 @@ def test_report_leads_with_quality_warns_over_target_and_keeps_the_stage_order()
     assert [label for label, _ in report_format.timings(report)] == ["Total", "Register", "Fine fit", "Repair"]
     assert rows[-4:] == report_format.timings(report)
     values = dict(rows)
-    assert values["Landmarks"] == "2.00 mm mean, 3.00 max"
-    assert values["Flipped"] == "0 (4 before repair)"
+    assert values["Landmarks"] == "2.00 mm mean" and ("", "3.00 max") in rows
+    assert values["Flipped"] == "0 (4 repaired)"
     # In mm the scan is over every distance target; in scan units of 0.1 mm it meets them.
     over = report_format.warnings(report, unit_mm=10.0)
     assert any("Scan→result mean 5.00 mm" in w for w in over) and any("Landmark b is 3.00 mm" in w for w in over)

@@ -13,14 +13,15 @@ def ui_script(name):
     return os.path.join(REPO, "tests", "ui", name)
 
 
-def run_window_script(script, script_args, width, height, timeout):
-    """Runs `script` (-P) in a `width` x `height` Blender window under Xvfb with the HEAD_RECON_ variables cleared;
-    asserts it exits 0 without a traceback and returns its output."""
+def run_window_script(script, script_args, width, height, timeout, env=None, cwd=None):
+    """Runs `script` (-P) in a `width` x `height` Blender window under Xvfb with the HEAD_RECON_ variables cleared
+    (and `env` set); asserts it exits 0 without a traceback and returns its output."""
     command = ["xvfb-run", "-a", "-s", f"-screen 0 {width}x{height}x24", bpy.app.binary_path,
                "--factory-startup", "--enable-event-simulate", "--window-geometry", "0", "0", str(width), str(height),
                "-P", script, "--"] + list(script_args)
     environment = {k: v for k, v in os.environ.items() if not k.startswith("HEAD_RECON_")}
-    result = subprocess.run(command, capture_output=True, text=True, timeout=timeout, env=environment)
+    environment.update(env or {})
+    result = subprocess.run(command, capture_output=True, text=True, timeout=timeout, env=environment, cwd=cwd)
     log = result.stdout + result.stderr
     assert result.returncode == 0, log
     assert "Traceback" not in log, log

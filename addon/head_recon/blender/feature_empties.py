@@ -177,8 +177,9 @@ def landmarks_from_empties(source, include_derived=False):
 
     Positions are in the scan object's local frame, what `_native.fit_head` takes as
     landmarks. By default the key points and the non-key points the user moved by hand
-    (the fit derives the others itself, and uses these as placed); include_derived adds
-    every non-key point. Raises InputError when there is no scan or no feature points.
+    (the fit derives the others itself, and uses these as placed); a key point placed by estimate
+    (the landmark file lacked it) and not moved since is left for the fit to estimate;
+    include_derived adds every non-key point. Raises InputError when there is no scan or no feature points.
     """
     collection = _collection_of(source)
     layout = layout_of(collection)
@@ -186,7 +187,9 @@ def landmarks_from_empties(source, include_derived=False):
         names = layout.names
     else:
         placed = set(placed_by_hand(collection))
-        names = [n for n in layout.names if layout.key[layout.index[n]] or n in placed]
+        estimated = set(estimated_points(collection))
+        names = [n for n in layout.names
+                 if (layout.key[layout.index[n]] and n not in estimated) or n in placed]
     return {n: tuple(float(c) for c in p) for n, p in zip(names, _read(collection, names))}
 
 
@@ -272,13 +275,31 @@ def read_landmark_file(path, layout):
     or key points that are missing and cannot be estimated.
     """
     landmarks = native.call("load_landmarks", path, layout.template)
+    given = set(landmarks.points)
     landmarks = native.call("complete_key_points", landmarks, layout.template)
-    points = {n: np.asarray(p, dtype=np.float64) for n, p in landmarks.points.items()}
+    points = LandmarkPoints((n, np.asarray(p, dtype=np.float64)) for n, p in landmarks.points.items())
+    points.estimated = {n for n in points if n not in given}
     try:
         layout.check_keys(points)
     except InputError as exc:
         raise InputError(f"{path}: {exc}") from None
     return points
+
+
+class LandmarkPoints(dict):
+    """name -> xyz, with `estimated`: the names the landmark file lacked (estimated from the others)."""
+
+    estimated = frozenset()
+
+
+# Custom property of a key empty the landmark file lacked: placed by estimate, so the fit estimates it itself
+# unless the user moves it.
+ESTIMATED_PROP = "head_recon_estimated"
+
+
+def estimated_points(collection):
+    """Names of the key empties placed by estimate and not moved since."""
+    return sorted(name for name, obj in _empties(collection).items() if obj.get(ESTIMATED_PROP))
 
 
 def first_guess(scan, layout):
@@ -337,6 +358,10 @@ def place_feature_points(scene, scan, layout, landmarks=None):
             _new_empty(name, kind, scan, collection, LOOK[kind][1] / scale)
         for name in layout.back_names:
             _new_empty(name, BACK, scan, collection, LOOK[BACK][1] / scale)
+        empties = _empties(collection)
+        for name in getattr(landmarks, "estimated", ()):
+            if name in empties:
+                empties[name][ESTIMATED_PROP] = True
         _write(collection, layout.names, P)
         _write(collection, layout.back_names, back)
     view_layer = bpy.context.view_layer
@@ -380,6 +405,9 @@ def follow(scene, collection, moved):
     # Non-key points moved by hand (and their mirrored partners) are fitted where they
     # are; points re-derived from moved key points are derived again.
     _mark_placed(empties, [n for n in moved if not layout.key[layout.index[n]]], True)
+    for name in moved:  # an estimated point the user moved is placed now
+        if ESTIMATED_PROP in empties[name]:
+            del empties[name][ESTIMATED_PROP]
     _mark_placed(empties, driven, False)
 
 

@@ -92,9 +92,9 @@ class HeadReconFitSettings(bpy.types.PropertyGroup):
         description="Distance to the scan in millimetres shown as red in the heat map")
 
     scan_display: EnumProperty(
-        name="Scan After Fit", default='WIRE',
-        items=(('WIRE', "Wire", "Draw the scan as wire, so the result reads through it"),
-               ('HIDE', "Hide", "Hide the scan"),
+        name="Scan After Fit", default='HIDE',
+        items=(('HIDE', "Hide", "Hide the scan: the result's heat map shows how far it is"),
+               ('WIRE', "Wire", "Draw the scan as wire over the result"),
                ('KEEP', "Keep", "Leave the scan as it is")),
         description="How the scan is shown once the result is there")
     show_heat_map: BoolProperty(

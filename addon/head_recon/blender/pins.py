@@ -58,6 +58,15 @@ def label_of(name):
     return " ".join(words)
 
 
+_SHORT_WORDS = {"left": "L", "right": "R", "middle": "mid", "outer": "out", "inner": "in", "corner": "", "center": ""}
+
+
+def short_label(name):
+    """A label short enough for a two-column list in the sidebar ("eye out L", "upper lip", "brow mid R")."""
+    words = [_SHORT_WORDS.get(w, w) for w in name.split("_")]
+    return " ".join(w for w in words if w)
+
+
 def _shader(kind):
     """A built-in 2D shader: kind 'UNIFORM_COLOR' or 'SMOOTH_COLOR' (Blender 3.4 also knows them as 2D_...)."""
     if kind not in _shaders:
@@ -144,10 +153,13 @@ def _draw_points(context, region, r3d, scale):
             continue
         radius = KEY_RADIUS * scale
         selected = obj.select_get(view_layer=context.view_layer)
-        discs.append((x, y, radius + 2.0 * scale, (1.0, 1.0, 1.0, 1.0) if selected else (0.0, 0.0, 0.0, 0.8)))
-        discs.append((x, y, radius, (*colour_of(name), 1.0)))
+        estimated = bool(obj.get(feature_empties.ESTIMATED_PROP))  # dimmer: the fit estimates it unless moved
+        alpha = 0.45 if estimated else 1.0
+        discs.append((x, y, radius + 2.0 * scale, (1.0, 1.0, 1.0, 1.0) if selected else (0.0, 0.0, 0.0, 0.8 * alpha)))
+        discs.append((x, y, radius, (*colour_of(name), alpha)))
         if labels or selected:
-            texts.append((x + radius + 4.0 * scale, y - 4.0 * scale, label_of(name), selected))
+            text = label_of(name) + (" (estimated)" if estimated else "")
+            texts.append((x + radius + 4.0 * scale, y - 4.0 * scale, text, selected))
     gpu.state.blend_set('ALPHA')
     _draw_discs(discs)
     size = int(LABEL_SIZE * scale)

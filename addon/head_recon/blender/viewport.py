@@ -53,13 +53,13 @@ def frame(objects, views=None, screen=None, ortho=True):
 
 
 def focus(location, size, screen=None):
-    """Centres the 3D Viewports on a world location, no wider than `size` (the view keeps its rotation)."""
+    """Centres the 3D Viewports on a world location, no farther out than 1.5 `size` (the view keeps its rotation)."""
     for area, space in view3d_spaces(screen):
         r3d = space.region_3d
         if r3d is None:
             continue
         r3d.view_location = location
-        r3d.view_distance = min(r3d.view_distance, size)
+        r3d.view_distance = min(r3d.view_distance, 1.5 * size)
         area.tag_redraw()
 
 

@@ -70,27 +70,30 @@ def quality(report, unit_mm=1.0, max_residuals=3):
     if d:
         rows.append(("Scan→result", f"{_mm(d['mean'], unit_mm)} mean",
                      float(d["mean"]) * unit_mm > TARGETS_MM["scan_to_result_mean"]))
-        rows.append(("", f"{_mm(d['p95'], unit_mm)} p95, {float(d['max']) * unit_mm:.1f} max",
+        rows.append(("", f"{float(d['p95']) * unit_mm:.2f} p95, {float(d['max']) * unit_mm:.1f} max",
                      float(d["p95"]) * unit_mm > TARGETS_MM["scan_to_result_p95"]))
     d = report.get("result_to_scan")
     if d:
-        rows.append(("Result→scan", f"{_mm(d['mean'], unit_mm)} mean, {_mm(d['p95'], unit_mm)} p95", False))
+        rows.append(("Result→scan", f"{_mm(d['mean'], unit_mm)} mean", False))
     residuals = report.get("landmark_residuals", {})
     if residuals:
         values = np.array(list(residuals.values()), dtype=np.float64) * unit_mm
-        rows.append(("Landmarks", f"{values.mean():.2f} mm mean, {values.max():.2f} max",
-                     values.max() > TARGETS_MM["landmark"]))
+        rows.append(("Landmarks", f"{values.mean():.2f} mm mean", False))
+        rows.append(("", f"{values.max():.2f} max", values.max() > TARGETS_MM["landmark"]))
         worst = sorted(residuals.items(), key=lambda item: -item[1])[:max_residuals]
         for name, value in worst:
             rows.append(("  " + name, _mm(value, unit_mm), float(value) * unit_mm > TARGETS_MM["landmark"]))
+    estimated = report.get("estimated_key_points") or []
+    if estimated:
+        rows.append(("Estimated", ", ".join(estimated), False))
     for key, label in (("self_intersections", "Intersections"), ("flipped_triangles", "Flipped")):
         d = report.get(key)
         if d is not None:
             after = int(d.get("after", 0))
-            rows.append((label, f"{after} ({d.get('before_repair', 0)} before repair)", after > 0))
+            rows.append((label, f"{after} ({d.get('before_repair', 0)} repaired)", after > 0))
     if "topology_identical" in report:
         same = bool(report["topology_identical"])
-        rows.append(("Topology", "as the template" if same else "CHANGED", not same))
+        rows.append(("Topology", "as template" if same else "CHANGED", not same))
     return rows
 
 

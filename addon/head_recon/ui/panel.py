@@ -133,8 +133,7 @@ class HEADRECON_PT_main(SidebarPanel, bpy.types.Panel):
             row.operator("head_recon.place_feature_points", text="2. Place Feature Points", icon='EMPTY_AXIS')
         else:
             kinds = feature_empties.counts(collection)
-            column.label(text=f"2. Points: {kinds['key']} key, {kinds['derived'] + kinds['back']} derived",
-                         icon='CHECKMARK')
+            column.label(text=f"2. Points: {sum(kinds.values())} ({kinds['key']} key)", icon='CHECKMARK')
         if options.landmark_source == 'FILE':
             column.label(text="    (the fit reads the landmark file)", icon='BLANK1')
 
@@ -153,8 +152,7 @@ class HEADRECON_PT_main(SidebarPanel, bpy.types.Panel):
             row.scale_y = 1.6
             row.enabled = ok and scan is not None
             if options.add_to_existing:
-                target = options.target_object or options.result_object
-                label = f"Add Shape Key to {target.name}" if target is not None else "Add Shape Key"
+                label = "3. Add Shape Key"
             else:
                 label = "3. Fit Head"
             row.operator("head_recon.fit_head", text=label, icon='MOD_SHRINKWRAP')
@@ -172,10 +170,10 @@ class HEADRECON_PT_main(SidebarPanel, bpy.types.Panel):
         box = layout.box()
         if over:
             box.alert = True
-            box.label(text=f"{title}: {len(over)} over target", icon='ERROR')
+            label_wrapped(box, f"{title}: {len(over)} over target", width, icon='ERROR')
             box.alert = False
             for line in over:
-                label_wrapped(box, line, width, icon='BLANK1')
+                label_wrapped(box, line, width, icon='DOT')
         else:
             label_wrapped(box, f"{title}: every figure on target", width, icon='CHECKMARK')
         row = box.row(align=True)

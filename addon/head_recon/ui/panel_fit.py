@@ -44,12 +44,11 @@ def _draw_rows(column, rows, width, factor=0.45):
 
 
 def draw_legend(layout, max_mm):
-    """The heat map's colours with their distances in mm."""
-    row = layout.row(align=True)
+    """The heat map's colours with their distances in mm, one per line."""
     for fraction, icon in LEGEND_ICONS:
-        row.label(text=f"{max_mm * fraction:.3g}", icon=icon)
-    row.label(text="mm")
-    layout.label(text=f"Red: {max_mm:.3g} mm or more; grey: no scan there", icon='SEQUENCE_COLOR_09')
+        more = " or more" if fraction == 1.0 else ""
+        layout.label(text=f"{max_mm * fraction:.3g} mm{more}", icon=icon)
+    layout.label(text="no scan there", icon='SEQUENCE_COLOR_09')
 
 
 class HEADRECON_PT_fit(SubPanel, bpy.types.Panel):
@@ -80,12 +79,12 @@ class HEADRECON_PT_fit(SubPanel, bpy.types.Panel):
             box.prop(options, "target_object")
             box.prop(options, "align_to_basis")
         else:
+            box.prop(options, "heat_map", text="Heat Map")
             row = box.row(align=True)
-            row.prop(options, "heat_map", text="Heat Map")
-            sub = row.row(align=True)
-            sub.enabled = options.heat_map
-            sub.prop(options, "heat_map_max_mm", text="Red at (mm)")
-            box.prop(options, "scan_display", text="Scan After")
+            row.enabled = options.heat_map
+            row.prop(options, "heat_map_max_mm", text="Red at (mm)")
+            box.label(text="Scan after the fit:")
+            box.row(align=True).prop(options, "scan_display", expand=True)
         if scan is None:
             layout.label(text="Pick or import a scan first", icon='INFO')
 
@@ -101,7 +100,9 @@ class HEADRECON_PT_fit(SubPanel, bpy.types.Panel):
         if fit.HEAT_MAP_ATTRIBUTE in obj.data.attributes:
             box.prop(options, "show_heat_map", icon='COLOR', toggle=True)
             from ..blender import pins
-            draw_legend(box.column(align=True), pins.legend_max_mm(obj))
+            legend = box.column(align=True)
+            legend.label(text="Distance to the scan:")
+            draw_legend(legend, pins.legend_max_mm(obj))
         unit_mm = report.get("scan_unit_mm", 1.0)
         column = box.column(align=True)
         _draw_rows(column, report_format.quality(report, unit_mm), width)

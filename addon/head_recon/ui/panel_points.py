@@ -12,6 +12,7 @@ class HEADRECON_PT_scan(SubPanel, bpy.types.Panel):
 
     bl_idname = "HEADRECON_PT_scan"
     bl_label = "Scan and Base Mesh"
+    bl_options = {'DEFAULT_CLOSED'}  # the main panel shows the scan; this is for changing it
 
     def draw(self, context):
         settings = context.scene.head_recon
@@ -61,10 +62,11 @@ class HEADRECON_PT_points(SubPanel, bpy.types.Panel):
             layout.label(text="Pick or import a scan first", icon='INFO')
             return
         if collection is None:
-            layout.label(text=f"No feature points on '{scan.name}' yet", icon='INFO')
+            layout.label(text="No feature points yet", icon='INFO')
             return
 
-        layout.label(text=feature_empties.count_text(collection).replace(" feature points", " points"),
+        kinds = feature_empties.counts(collection)
+        layout.label(text=f"{sum(kinds.values())} points: {kinds['key']} key + {kinds['derived'] + kinds['back']}",
                      icon='OUTLINER_COLLECTION')
         visible = feature_empties.points_visible(context.view_layer, collection)
         row = layout.row(align=True)
@@ -97,8 +99,8 @@ class HEADRECON_PT_points(SubPanel, bpy.types.Panel):
         active = context.active_object
         active_name = active.get(feature_empties.POINT_PROP) if active is not None else None
         box = layout.box()
-        box.label(text="Key Points (click to select)", icon='PIVOT_INDIVIDUAL')
+        box.label(text="Key Points", icon='PIVOT_INDIVIDUAL')
         grid = box.grid_flow(row_major=True, columns=2, even_columns=True, align=True)
         for name in names:
-            grid.operator("head_recon.select_point", text=pins.label_of(name),
+            grid.operator("head_recon.select_point", text=pins.short_label(name),
                           depress=name == active_name).name = name
