@@ -3,6 +3,7 @@
     blender -b -P scripts/fit_blend.py -- --scan S --landmarks L --out OUT.blend
         [--add-shape-key-to BASE.blend [--target NAME]] [--subdiv N] [--mode normal|cylindrical]
         [--template DIR_OR_JSON] [--max-fit-distance D] [--no-pin] [--no-heat-map] [--heat-map-max-mm MM] [--z-up]
+        [--unit auto|m|cm|mm]
 
 The scan (.obj, .ply, .stl; mesh or point cloud) is imported as an object and the result
 object "<scan> head" is added in the collection "<scan> result", with the template's
@@ -11,6 +12,12 @@ as its custom property "head_recon_fit_report". With --add-shape-key-to, BASE.bl
 opened instead of an empty scene and the fit becomes a shape key named after the scan on
 its result object (the one named by --target, else the only object with a fit report),
 after checking that the topology is identical. Landmarks are in the scan file's frame.
+
+The .blend opens as the add-on leaves a fit in a window: the result selected and framed in
+the 3D Viewport (front view), the scan hidden, the heat map shown (Solid shading by
+attribute colour), and the Head Recon panel filled in (scan, landmark file, last result,
+shape-key target, message). The scan is imported at real size (--unit: its length unit,
+told from its size by default).
 
 Exit code 0 on success; on failure one line "fit_blend: error: ..." on stderr and exit
 code 2 (bad arguments, files, landmarks, topology mismatch) or 1 (anything else).
@@ -55,6 +62,8 @@ def parse(argv):
     parser.add_argument("--no-heat-map", action="store_true", help="no fit_error colour attribute")
     parser.add_argument("--heat-map-max-mm", type=float, default=2.0, help="distance shown red (default 2 mm)")
     parser.add_argument("--z-up", action="store_true", help="the scan file is z up (default: y up)")
+    parser.add_argument("--unit", choices=("auto", "m", "cm", "mm"), default="auto",
+                        help="the scan file's length unit (default: told from its size)")
     return parser.parse_args(argv)
 
 
@@ -82,6 +91,30 @@ def _target(head_recon, name):
     return results[0]
 
 
+def _fill_panel(head_recon, obj, target, scan_path, landmarks_path, args):
+    """The scene as the panel leaves it after a fit: inputs set, the result shown and framed."""
+    from head_recon.blender import fit
+    scene, view_layer = bpy.context.scene, bpy.context.view_layer
+    scans = [o for o in scene.objects if o.get("head_recon_source") == scan_path]
+    scan = scans[-1]
+    settings, options = scene.head_recon, scene.head_recon_fit
+    settings.scan_object = scan
+    if args.template:
+        settings.template_json = os.path.abspath(args.template)
+    options.landmark_source = 'FILE'
+    options.landmarks_file = landmarks_path
+    options.heat_map = not args.no_heat_map
+    options.heat_map_max_mm = args.heat_map_max_mm
+    request = fit.FitRequest(scan=scan, add_to=target)
+    fit.present(scene, view_layer, obj, request)
+    if target is not None:
+        key = obj.data.shape_keys.key_blocks[-1]
+        options.message = f"Added shape key '{key.name}' to '{obj.name}' (scripts/fit_blend.py)"
+    else:
+        options.message = f"Fitted '{scan.name}': '{obj.name}' with {len(obj.data.vertices)} vertices (scripts/fit_blend.py)"
+    options.message_is_error = False
+
+
 def run(args, head_recon):
     for path, what in ((args.scan, "Scan"), (args.landmarks, "Landmark")):
         if not os.path.isfile(path):
@@ -92,13 +125,17 @@ def run(args, head_recon):
         bpy.ops.wm.open_mainfile(filepath=os.path.abspath(args.add_shape_key_to))
     else:
         bpy.ops.wm.read_factory_settings(use_empty=True)
+    if not hasattr(bpy.types, "HEADRECON_PT_main"):
+        head_recon.register()  # the panel's settings, filled in below
     from head_recon.blender import fit
     target = _target(head_recon, args.target) if args.add_shape_key_to else None
+    scan_path, landmarks_path = os.path.abspath(args.scan), os.path.abspath(args.landmarks)
     obj = fit.fit_scan_file(
-        os.path.abspath(args.scan), os.path.abspath(args.landmarks), y_up=not args.z_up,
+        scan_path, landmarks_path, y_up=not args.z_up, unit=args.unit,
         template_json=os.path.abspath(args.template) if args.template else "",
         subdivision_levels=args.subdiv, mode=args.mode, max_fit_distance=args.max_fit_distance,
         pin_key_points=False if args.no_pin else None, heat_map=not args.no_heat_map, heat_map_max_mm=args.heat_map_max_mm, add_to=target)
+    _fill_panel(head_recon, obj, target, scan_path, landmarks_path, args)
     out = os.path.abspath(args.out)
     os.makedirs(os.path.dirname(out), exist_ok=True)
     bpy.ops.wm.save_as_mainfile(filepath=out, check_existing=False)

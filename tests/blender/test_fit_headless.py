@@ -115,3 +115,57 @@ def test_failures_exit_non_zero_with_one_line(case, sample, base_blend, tmp_path
     expected = {"missing scan": "none.ply", "bad landmarks": "bad.json", "missing argument": "--landmarks",
                 "topology": "topology differs", "mode": "sideways"}[case]
     assert expected in lines[0]
+
+
+OPENED = r"""
+import json, sys
+import bpy
+blend, out = sys.argv[-2:]
+bpy.ops.wm.open_mainfile(filepath=blend)
+scene = bpy.context.scene
+settings, options = scene.get("head_recon", {}), scene.get("head_recon_fit", {})
+result = options.get("result_object")
+views = []
+for screen in bpy.data.screens:
+    for area in screen.areas:
+        if area.type == 'VIEW_3D':
+            space = area.spaces.active
+            views.append({"location": list(space.region_3d.view_location), "distance": space.region_3d.view_distance,
+                          "colour_type": space.shading.color_type, "shading": space.shading.type})
+scan = settings.get("scan_object")
+facts = {"scan": scan.name if scan else None, "result": result.name if result else None,
+         "landmarks_file": options.get("landmarks_file", ""), "message": options.get("message", ""),
+         "selected": [o.name for o in scene.objects if o.select_get()],
+         "active": bpy.context.view_layer.objects.active.name if bpy.context.view_layer.objects.active else None,
+         "scan_hidden": scan.hide_get() if scan else None, "views": views,
+         "centre": list(sum((result.matrix_world @ __import__("mathutils").Vector(c) for c in result.bound_box),
+                            __import__("mathutils").Vector()) / 8.0) if result else None,
+         "scan_scale": list(scan.scale) if scan else None}
+with open(out, "w") as f:
+    json.dump(facts, f)
+"""
+
+
+def test_saved_blend_opens_framed_with_the_panel_filled(base_blend, sample, tmp_path):
+    script = tmp_path / "opened.py"
+    script.write_text(OPENED)
+    out = tmp_path / "opened.json"
+    binary = bpy.app.binary_path
+    if binary and os.path.basename(binary).startswith("blender"):
+        cmd = [binary, "-b", "--factory-startup", "--python-exit-code", "1", "--python", str(script), "--"]
+    else:
+        cmd = [sys.executable, str(script)]
+    environment = {k: v for k, v in os.environ.items() if not k.startswith("HEAD_RECON_")}
+    result = subprocess.run(cmd + [base_blend, str(out)], capture_output=True, text=True, timeout=120,
+                            env=environment)
+    assert result.returncode == 0, result.stdout + result.stderr
+    facts = json.loads(out.read_text())
+    assert facts["scan"] == "face_scan" and facts["result"] == "face_scan head", facts
+    assert facts["landmarks_file"] == os.path.abspath(sample[1]) and facts["message"].startswith("Fitted"), facts
+    assert facts["selected"] == ["face_scan head"] and facts["active"] == "face_scan head", facts
+    assert facts["scan_hidden"] and facts["scan_scale"] == pytest.approx([0.001] * 3), facts  # mm at real size
+    assert facts["views"], "the .blend has a 3D Viewport"
+    for view in facts["views"]:  # every 3D Viewport looks at the result, the heat map shown
+        assert np.allclose(view["location"], facts["centre"], atol=1e-4), (view, facts["centre"])
+        assert 0.05 < view["distance"] < 1.0, view
+        assert view["shading"] == 'SOLID' and view["colour_type"] == 'VERTEX', view

@@ -243,9 +243,10 @@ def fit_object(scan, landmarks=None, landmarks_file="", template_json="", templa
     return finish(request, job)
 
 
-def fit_scan_file(scan_path, landmarks_path, y_up=True, scene=None, **options):
+def fit_scan_file(scan_path, landmarks_path, y_up=True, scene=None, unit="auto", **options):
     """Imports a scan file (.obj, .ply, .stl) and fits it with fit_object(landmarks_file=landmarks_path, **options).
 
+    unit is the scan file's length unit ('m', 'cm', 'mm'; 'auto': told from its size).
     Returns the result object (or the shape-key target, with a key named after the file
     unless shape_key_name is given). The imported scan object stays in the scene; it is
     removed again if the fit fails. Raises InputError naming the file for a missing or
@@ -256,7 +257,7 @@ def fit_scan_file(scan_path, landmarks_path, y_up=True, scene=None, **options):
         raise InputError(f"Scan file not found: {scan_path}")
     if not os.path.isfile(landmarks_path):
         raise InputError(f"Landmark file not found: {landmarks_path}")
-    scan = scan_import.import_scan(scan_path, scene.collection, y_up=y_up)
+    scan = scan_import.import_scan(scan_path, scene.collection, y_up=y_up, unit=unit)
     options.setdefault("shape_key_name", os.path.splitext(os.path.basename(scan_path))[0])
     try:
         return fit_object(scan, landmarks_file=landmarks_path, scene=scene, **options)
@@ -296,7 +297,7 @@ def present(scene, view_layer, obj, request, screen=None):
     if options.show_heat_map != heat_map:
         options.show_heat_map = heat_map  # its update sets the shading
     else:
-        viewport.show_heat_map(heat_map, screen=screen)
+        viewport.show_heat_map(heat_map)
 
 
 def request_from_scene(scene):

@@ -27,8 +27,8 @@ def _add_to_existing_changed(options, _context):
             options.target_object = last
 
 
-def _show_heat_map_changed(options, context):
-    viewport.show_heat_map(options.show_heat_map, screen=None if context.screen is None else context.screen)
+def _show_heat_map_changed(options, _context):
+    viewport.show_heat_map(options.show_heat_map)  # every workspace's 3D Viewports
 
 
 def _template_mm(context):
