@@ -158,7 +158,7 @@ def _draw_points(context, region, r3d, scale):
         discs.append((x, y, radius + 2.0 * scale, (1.0, 1.0, 1.0, 1.0) if selected else (0.0, 0.0, 0.0, 0.8 * alpha)))
         discs.append((x, y, radius, (*colour_of(name), alpha)))
         if labels or selected:
-            text = label_of(name) + (" (estimated)" if estimated else "")
+            text = short_label(name) + (" (estimated)" if estimated else "")
             texts.append((x + radius + 4.0 * scale, y - 4.0 * scale, text, selected))
     gpu.state.blend_set('ALPHA')
     _draw_discs(discs)
