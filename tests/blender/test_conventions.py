@@ -177,3 +177,54 @@ def test_quality_warnings_cover_shape_key_reports(scene, sample):
     obj, report, title = shown_report(bpy.context)
     assert obj == result and "smile" in title
     assert report_format.warnings(report, 1.0) == ["85 flipped triangles left after repair"]
+
+
+def five_point_files(sample, directory):
+    """The sample's five points (eye outer corners, nose tip, mouth corners) as a named file, as a list (subject's
+    right first, MeshMonk's order) and as a list the other way round; and all its points by name."""
+    with open(sample[1]) as f:
+        truth = json.load(f)["points"]
+    five = feature_layout.FIVE_POINTS
+    named = directory / "five.json"
+    named.write_text(json.dumps({"format": "head_recon.landmarks", "version": 1, "units": "mm",
+                                 "points": {n: truth[n] for n in five}}))
+    listed = directory / "five.txt"
+    listed.write_text("\n".join(" ".join(str(c) for c in truth[n]) for n in five) + "\n")
+    flipped = directory / "five_flipped.json"
+    flipped.write_text(json.dumps([truth[n] for n in (five[1], five[0], five[2], five[4], five[3])]))
+    return [str(named), str(listed), str(flipped)], truth
+
+
+def test_five_points_stand_the_scan_up_and_place_the_rest(scene, sample, tmp_path):
+    """A head in an unknown pose, five points: the scan is stood up from them, the other key points estimated and
+    snapped onto the scan near where they are, and the fit from them is as good as from all."""
+    files, truth = five_point_files(sample, tmp_path)
+    scan = scene.head_recon.scan_object
+    placed = []
+    for path in files:
+        scan.matrix_world = scan_import.Matrix.Rotation(1.5707963267948966, 4, 'X') @ scan_import.Matrix.Scale(0.001, 4)
+        before = np.array(scan.matrix_world)
+        assert bpy.ops.head_recon.load_landmarks(filepath=path) == {'FINISHED'}
+        assert not np.allclose(np.array(scan.matrix_world), before), "the scan was not stood up"
+        collection = feature_empties.points_collection(scan)
+        points = feature_empties.landmarks_from_empties(collection)
+        assert len(feature_empties.estimated_points(collection)) == 15
+        # The ear tops (and any other estimate with no scan under it) are left to the fit.
+        assert 16 <= len(points) <= 18 and "ear_top_left" not in points and "nasion" in points, sorted(points)
+        placed.append(points)
+    for other in placed[1:]:  # the same points whichever file and order
+        assert max(np.linalg.norm(np.subtract(other[n], placed[0][n])) for n in other) < 1e-3
+    errors = [np.linalg.norm(np.subtract(placed[0][n], truth[n])) for n in truth if n in placed[0]]
+    assert np.median(errors) < 3.0 and max(errors) < 12.0, errors  # mm
+    scene.head_recon_fit.landmark_source = 'EMPTIES'
+    assert bpy.ops.head_recon.fit_head() == {'FINISHED'}
+    report = json.loads(scene.head_recon_fit.result_object[fit.REPORT_PROP])
+    assert report["scan_to_result"]["mean"] < 0.3 and report["scan_to_result"]["p95"] < 1.0, report["scan_to_result"]
+
+
+def test_too_few_points_say_what_is_needed(scene, tmp_path):
+    two = tmp_path / "two.json"
+    two.write_text(json.dumps({"format": "head_recon.landmarks", "version": 1, "units": "mm",
+                               "points": {"nose_tip": [0, 0, 0], "chin": [0, -60, 0]}}))
+    with pytest.raises(RuntimeError, match="key points|registration landmarks"):
+        bpy.ops.head_recon.load_landmarks(filepath=str(two))

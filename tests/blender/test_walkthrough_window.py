@@ -1,6 +1,6 @@
 """The whole path an artist takes, in a real Blender window (under Xvfb): tests/ui/walkthrough.py installs the add-on
 from its zip into a fresh user folder, imports a millimetre scan, loads its landmarks, fits, shows the heat map, adds a
-second expression as a shape key and undoes it, taking a screenshot per step; this checks what each step found and
+second expression (five clicked points) as a shape key and undoes it, taking a screenshot per step; this checks what each step found and
 that each screenshot shows it."""
 
 import json
@@ -55,6 +55,12 @@ def test_first_fit_from_the_zip_to_a_shape_key(tmp_path):
     assert fit["scan_hidden"] and fit["colour_type"] == 'VERTEX' and fit["show_heat_map"], fit
     assert fit["target"] == fit["result"], "the next shape key goes onto the last result"
 
+    five = steps["five"]
+    assert five["imported"] == ["FINISHED"] and five["stood_up"], five
+    assert five["counts"] == {"key": 20, "derived": 108, "back": 10}, five
+    errors = sorted(five["errors_mm"].values())
+    assert errors[len(errors) // 2] < 3.0 and errors[-1] < 15.0, five["errors_mm"]  # mm: clicks, then estimates
+
     key = steps["shape_key"]
     assert key["target"] == fit["result"]
     assert key["keys"] == ["Basis", "smile_scan"] and key["active_key"] == "smile_scan", key
@@ -69,8 +75,9 @@ def test_first_fit_from_the_zip_to_a_shape_key(tmp_path):
 
     # Each step changes what the viewport shows.
     for before, after in (("01_installed.png", "02_imported.png"), ("02_imported.png", "03_points.png"),
-                          ("03_points.png", "04_fit.png"), ("04_fit.png", "05_shape_key.png"),
-                          ("05_shape_key.png", "06_undo.png")):
+                          ("03_points.png", "04_fit.png"), ("04_fit.png", "05_clicking.png"),
+                          ("05_clicking.png", "06_five_points.png"), ("06_five_points.png", "07_shape_key.png"),
+                          ("07_shape_key.png", "08_undo.png")):
         assert changed(before, after) > 0.002, (before, after)
     # The key points are coloured dots: the eye blue and the mouth red of the pins.
     view = views["03_points.png"]

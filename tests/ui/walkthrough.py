@@ -14,8 +14,11 @@ repository is on sys.path. Steps, each followed by a screenshot in DIR:
                       are coloured dots with names, nose_tip picked from the key-point list
  4. 04_fit.png        Fit Head (the modal operator): the result selected and framed, the scan as
                       wire, the heat map with its legend in mm, the verdict in the panel
- 5. 05_shape_key.png  a second expression fitted as a shape key of the result (dialled to 1)
- 6. 06_undo.png       Ctrl+Z: the shape key is gone again
+ 5. 05_clicking.png   a second expression (a smile) imported, the view turned to its face, Click
+                      Five Points with three clicks made: white numbered dots, the prompt in the header
+ 6. 06_five_points.png the fifth click: the scan stood up from the five, the other key points estimated
+ 7. 07_shape_key.png  the smile fitted as a shape key of the result (its target by default), dialled to 1
+ 8. 08_undo.png       Ctrl+Z: the shape key is gone again
 
 DIR/walkthrough.json records what each step found (rectangles in window pixels, origin
 bottom-left). Exits 0 once everything is written, 1 at the first failing step.
@@ -128,17 +131,80 @@ def check_fit():
          target=options.target_object.name if options.target_object else None)
 
 
-def add_expression():
-    scene = bpy.context.scene
+def _smile_points():
+    """The smile scan's five points (FIVE_POINTS order) in world space, from its landmark file."""
+    from head_recon.core import feature_layout
+    from mathutils import Vector
+    scan = bpy.context.scene.head_recon.scan_object
+    with open(LANDMARKS2) as f:
+        points = json.load(f)["points"]
+    return [scan.matrix_world @ Vector(points[n]) for n in feature_layout.FIVE_POINTS]
+
+
+def import_expression():
     with override():
         bpy.ops.object.select_all(action='DESELECT')
         imported = bpy.ops.head_recon.import_scan('EXEC_DEFAULT', True, filepath=SCAN2)
-        placed = bpy.ops.head_recon.load_landmarks('EXEC_DEFAULT', True, filepath=LANDMARKS2)
-        bpy.ops.head_recon.stand_scan_up('EXEC_DEFAULT', True)
-    options = scene.head_recon_fit
+    step("five", imported=sorted(imported))
+
+
+def face_the_view():
+    """Turns the view to look at the smile scan's face from the front (the artist orbits there)."""
+    from mathutils import Matrix
+    bpy.context.view_layer.update()
+    right_eye, left_eye, nose, right_mouth, left_mouth = _smile_points()
+    across = ((left_eye - right_eye) + (left_mouth - right_mouth)).normalized()
+    up = ((right_eye + left_eye) / 2 - (right_mouth + left_mouth) / 2)
+    out = across.cross(up).normalized()
+    up = out.cross(across).normalized()
+    rotation = Matrix((across, up, out)).transposed().to_quaternion()
+    _, area, _, _ = view3d()
+    r3d = area.spaces.active.region_3d
+    r3d.view_perspective = 'ORTHO'
+    r3d.view_rotation = rotation
+    r3d.view_location = nose
+    r3d.view_distance = 0.3
+    area.tag_redraw()
+
+
+def start_clicking():
+    with override():
+        result = bpy.ops.head_recon.click_five_points('INVOKE_DEFAULT')
+    if result != {'RUNNING_MODAL'}:
+        fail(f"Click Five Points did not start: {result}")
+
+
+def click(index):
+    def go():
+        from bpy_extras.view3d_utils import location_3d_to_region_2d
+        window, area, _, region = view3d()
+        xy = location_3d_to_region_2d(region, area.spaces.active.region_3d, _smile_points()[index])
+        x, y = int(region.x + xy[0]), int(region.y + xy[1])
+        window.event_simulate(type='MOUSEMOVE', value='NOTHING', x=x, y=y)
+        window.event_simulate(type='LEFTMOUSE', value='PRESS', x=x, y=y)
+        window.event_simulate(type='LEFTMOUSE', value='RELEASE', x=x, y=y)
+    return go
+
+
+def check_five():
+    from head_recon.blender import feature_empties
+    scene = bpy.context.scene
+    scan = scene.head_recon.scan_object
+    collection = feature_empties.points_collection(scan)
+    counts = feature_empties.counts(collection) if collection is not None else {}
+    with open(LANDMARKS2) as f:
+        truth = json.load(f)["points"]
+    errors = {}
+    if collection is not None:
+        placed = feature_empties.landmarks_from_empties(collection)
+        errors = {n: float(sum((a - b) ** 2 for a, b in zip(placed[n], truth[n])) ** 0.5) for n in truth if n in placed}
+    step("five", counts=counts, errors_mm=errors, stood_up=abs(scan.matrix_world.to_euler().x - 1.5708) > 1e-3)
+
+
+def add_expression():
+    options = bpy.context.scene.head_recon_fit
     options.add_to_existing = True  # the target defaults to the last result
-    step("shape_key", results=[sorted(imported), sorted(placed)],
-         target=options.target_object.name if options.target_object else None)
+    step("shape_key", target=options.target_object.name if options.target_object else None)
     with override():
         result = bpy.ops.head_recon.fit_head('INVOKE_DEFAULT')
     if result != {'RUNNING_MODAL'}:
@@ -185,8 +251,12 @@ def main():
                import_scan, lambda: None, screenshot("02_imported.png"),
                place_points, lambda: None, screenshot("03_points.png"),
                start_fit, fit_running, check_fit, lambda: None, screenshot("04_fit.png"),
-               add_expression, fit_running, check_shape_key, lambda: None, screenshot("05_shape_key.png"),
-               undo, lambda: None, screenshot("06_undo.png"),
+               import_expression, face_the_view, lambda: None, start_clicking, lambda: None,
+               click(0), lambda: None, click(1), lambda: None, click(2), lambda: None,
+               screenshot("05_clicking.png"), click(3), lambda: None, click(4), lambda: None, lambda: None,
+               check_five, screenshot("06_five_points.png"),
+               add_expression, fit_running, check_shape_key, lambda: None, screenshot("07_shape_key.png"),
+               undo, lambda: None, screenshot("08_undo.png"),
                finish], interval=0.5)
 
 

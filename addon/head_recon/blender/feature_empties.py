@@ -178,7 +178,8 @@ def landmarks_from_empties(source, include_derived=False):
     Positions are in the scan object's local frame, what `_native.fit_head` takes as
     landmarks. By default the key points and the non-key points the user moved by hand
     (the fit derives the others itself, and uses these as placed); a key point placed by estimate
-    (the landmark file lacked it) and not moved since is left for the fit to estimate;
+    (the landmark file lacked it) and not moved since is left for the fit to estimate, unless
+    most were (placed from five points, the estimates snapped onto the scan are given);
     include_derived adds every non-key point. Raises InputError when there is no scan or no feature points.
     """
     collection = _collection_of(source)
@@ -188,6 +189,10 @@ def landmarks_from_empties(source, include_derived=False):
     else:
         placed = set(placed_by_hand(collection))
         estimated = set(estimated_points(collection))
+        if len(estimated) * 2 >= len(layout.key_names):
+            # Placed from few points: the estimates snapped onto the scan are the best there is; those with no
+            # scan under them are left to the fit.
+            estimated = {n for n in estimated if _empties(collection)[n].get(OFF_SCAN_PROP)}
         names = [n for n in layout.names
                  if (layout.key[layout.index[n]] and n not in estimated) or n in placed]
     return {n: tuple(float(c) for c in p) for n, p in zip(names, _read(collection, names))}
@@ -230,8 +235,11 @@ def _view_to_local(scan):
     return np.linalg.inv(R) @ VIEW_TO_WORLD
 
 
-def _snap(scan, layout, names, positions, to_generic_scale):
-    """positions of `names` (#n by 3, scan frame) moved onto the scan along each point's view."""
+def _snap(scan, layout, names, positions, to_generic_scale, hits=None):
+    """positions of `names` (#n by 3, scan frame) moved onto the scan along each point's view.
+
+    hits, a set, gets the names that did land on the scan.
+    """
     if not names:
         return positions
     surface = scan_surface(scan)
@@ -240,7 +248,9 @@ def _snap(scan, layout, names, positions, to_generic_scale):
     directions /= np.linalg.norm(directions, axis=1, keepdims=True)  # the object's scale (a mm scan) is not a length
     side = SIDE_SNAP_DISTANCE / to_generic_scale
     limits = [math.inf if layout.view[n] == feature_layout.FRONT else side for n in names]
-    snapped, _ = feature_layout.snap(surface, positions, directions, limits)
+    snapped, hit = feature_layout.snap(surface, positions, directions, limits)
+    if hits is not None:
+        hits.update(n for n, h in zip(names, hit) if h)
     return snapped
 
 
@@ -268,22 +278,57 @@ def _clear(collection):
     _seen.pop(collection.name, None)
 
 
-def read_landmark_file(path, layout):
-    """name -> (x, y, z) from a landmark file (project JSON, iBUG-68/51, ...), missing key points estimated.
+def read_landmark_file(path, layout, scan=None):
+    """name -> (x, y, z) from a landmark file (project JSON, iBUG-68/51, ..., or a list of five points), missing key
+    points estimated; the result's `estimated` names the points the file lacked.
 
-    Raises InputError (one line naming the file) for an unreadable file, unknown names
-    or key points that are missing and cannot be estimated.
+    A plain list of five points is read as FIVE_POINTS (eye outer corners, nose tip, mouth
+    corners; the order of left and right told from `scan`'s shape). Key points the native
+    reader cannot estimate are taken from the template under the similarity of the
+    registration landmarks given. Raises InputError (one line naming the file) for an
+    unreadable file, unknown names or too few points to place the face.
     """
-    landmarks = native.call("load_landmarks", path, layout.template)
-    given = set(landmarks.points)
-    landmarks = native.call("complete_key_points", landmarks, layout.template)
-    points = LandmarkPoints((n, np.asarray(p, dtype=np.float64)) for n, p in landmarks.points.items())
+    P = feature_layout.read_point_list(path)
+    if P is not None and len(P) == 5:
+        if scan is None:
+            raise InputError(f"{path}: a list of five points needs the scan, to tell left from right.")
+        V, _ = mesh_to_arrays(scan)
+        named = feature_layout.five_points_facing(P, V.mean(axis=0))
+        given = set(named)
+        completed, _ = layout.estimate_key_points(named)
+    else:
+        landmarks = native.call("load_landmarks", path, layout.template)
+        given = set(landmarks.points)
+        try:
+            completed = native.call("complete_key_points", landmarks, layout.template).points
+        except InputError:
+            named = {n: np.asarray(p, dtype=np.float64) for n, p in landmarks.points.items()}
+            if sum(n in named for n in layout.registration_names) < 3:
+                raise
+            completed, _ = layout.estimate_key_points(named)
+    points = LandmarkPoints((n, np.asarray(p, dtype=np.float64)) for n, p in completed.items())
     points.estimated = {n for n in points if n not in given}
     try:
         layout.check_keys(points)
     except InputError as exc:
         raise InputError(f"{path}: {exc}") from None
     return points
+
+
+def needs_standing_up(points, layout):
+    """True when most key points of `points` (a LandmarkPoints) are estimates: they are snapped onto the scan along
+    the front and side views, which needs the scan stood up first."""
+    return len(getattr(points, "estimated", ())) * 2 >= len(layout.key_names)
+
+
+def stand_up_from(scan, layout, points):
+    """Sets the scan object's transform from the registration of `points` (name -> xyz, scan frame), as
+    stand_scan_up does from the empties; returns the similarity's scale."""
+    to_generic = layout.registration(points)
+    stand_up = np.eye(4)
+    stand_up[:3, :3] = VIEW_TO_WORLD
+    scan.matrix_world = Matrix([list(row) for row in stand_up @ to_generic.matrix()])
+    return to_generic.scale
 
 
 class LandmarkPoints(dict):
@@ -295,6 +340,10 @@ class LandmarkPoints(dict):
 # Custom property of a key empty the landmark file lacked: placed by estimate, so the fit estimates it itself
 # unless the user moves it.
 ESTIMATED_PROP = "head_recon_estimated"
+
+
+# Custom property of an estimated key empty that found no scan to snap onto.
+OFF_SCAN_PROP = "head_recon_off_scan"
 
 
 def estimated_points(collection):
@@ -332,10 +381,13 @@ def place_feature_points(scene, scan, layout, landmarks=None):
     scan_surface(scan)  # fails early for an unusable scan
     keys = dict(landmarks) if landmarks is not None else first_guess(scan, layout)
     scale = layout.registration(keys).scale
-    if landmarks is None:
-        names = layout.key_names
-        snapped = _snap(scan, layout, names, np.array([keys[n] for n in names]), scale)
-        keys = dict(zip(names, snapped))
+    # Snapped onto the scan along their views: a first guess, and estimates on a scan stood up from few points.
+    to_snap = layout.key_names if landmarks is None else (
+        sorted(landmarks.estimated) if needs_standing_up(landmarks, layout) else [])
+    on_scan = set()
+    if to_snap:
+        snapped = _snap(scan, layout, to_snap, np.array([keys[n] for n in to_snap]), scale, hits=on_scan)
+        keys.update(zip(to_snap, snapped))
     P = layout.derive(keys)
     unsnapped = [n for n in layout.names if n not in keys]  # derived, not given
     rows = [layout.index[n] for n in unsnapped]
@@ -362,6 +414,8 @@ def place_feature_points(scene, scan, layout, landmarks=None):
         for name in getattr(landmarks, "estimated", ()):
             if name in empties:
                 empties[name][ESTIMATED_PROP] = True
+                if to_snap and name not in on_scan:
+                    empties[name][OFF_SCAN_PROP] = True  # no scan there (the ears of a face scan)
         _write(collection, layout.names, P)
         _write(collection, layout.back_names, back)
     view_layer = bpy.context.view_layer
@@ -406,8 +460,9 @@ def follow(scene, collection, moved):
     # are; points re-derived from moved key points are derived again.
     _mark_placed(empties, [n for n in moved if not layout.key[layout.index[n]]], True)
     for name in moved:  # an estimated point the user moved is placed now
-        if ESTIMATED_PROP in empties[name]:
-            del empties[name][ESTIMATED_PROP]
+        for prop in (ESTIMATED_PROP, OFF_SCAN_PROP):
+            if prop in empties[name]:
+                del empties[name][prop]
     _mark_placed(empties, driven, False)
 
 
@@ -435,12 +490,7 @@ def stand_scan_up(collection):
     in Blender's views as the generic head does (z up, facing -y, template units). The mesh data and the
     scan-frame positions of the empties are unchanged. Returns the similarity's scale."""
     layout = layout_of(collection)
-    scan = scan_of(collection)
-    to_generic = layout.registration(dict(zip(layout.names, _read(collection, layout.names))))
-    stand_up = np.eye(4)
-    stand_up[:3, :3] = VIEW_TO_WORLD
-    scan.matrix_world = Matrix([list(row) for row in stand_up @ to_generic.matrix()])
-    return to_generic.scale
+    return stand_up_from(scan_of(collection), layout, dict(zip(layout.names, _read(collection, layout.names))))
 
 
 def save_landmark_file(path, collection, file_format='JSON'):

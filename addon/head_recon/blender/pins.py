@@ -41,6 +41,8 @@ SEGMENTS = 20
 
 _handle = None
 _shaders = {}
+# Points clicked so far by Click Five Points: (world location, label), drawn white.
+pending = []
 
 
 def colour_of(name):
@@ -134,8 +136,26 @@ def _points_to_draw(context):
     return out
 
 
+def _draw_pending(region, r3d, scale):
+    discs, texts = [], []
+    for location, label in pending:
+        xy = location_3d_to_region_2d(region, r3d, location)
+        if xy is None:
+            continue
+        x, y = float(xy[0]), float(xy[1])
+        discs += [(x, y, (KEY_RADIUS + 2.0) * scale, (0.0, 0.0, 0.0, 0.9)), (x, y, KEY_RADIUS * scale, (1.0, 1.0, 1.0, 1.0))]
+        texts.append((x + (KEY_RADIUS + 4.0) * scale, y - 4.0 * scale, label))
+    gpu.state.blend_set('ALPHA')
+    _draw_discs(discs)
+    for x, y, text in texts:
+        _text(x, y, text, int(LABEL_SIZE * scale), (1.0, 1.0, 1.0, 1.0))
+    gpu.state.blend_set('NONE')
+
+
 def _draw_points(context, region, r3d, scale):
     from . import feature_empties
+    if pending:
+        _draw_pending(region, r3d, scale)
     points = _points_to_draw(context)
     if not points:
         return
@@ -158,7 +178,7 @@ def _draw_points(context, region, r3d, scale):
         discs.append((x, y, radius + 2.0 * scale, (1.0, 1.0, 1.0, 1.0) if selected else (0.0, 0.0, 0.0, 0.8 * alpha)))
         discs.append((x, y, radius, (*colour_of(name), alpha)))
         if labels or selected:
-            text = short_label(name) + (" (estimated)" if estimated else "")
+            text = short_label(name) + (" (est.)" if estimated else "")
             texts.append((x + radius + 4.0 * scale, y - 4.0 * scale, text, selected))
     gpu.state.blend_set('ALPHA')
     _draw_discs(discs)
@@ -200,7 +220,7 @@ def _draw_legend(context, region, scale):
     if obj is None:
         return
     max_mm = legend_max_mm(obj)
-    x0, y0 = 20.0 * scale, 40.0 * scale
+    x0, y0 = 20.0 * scale, 70.0 * scale  # above the last operator's panel
     width, height = 220.0 * scale, 14.0 * scale
     ramp = _linear_to_srgb(report_format.RAMP)
     n = len(ramp) - 1

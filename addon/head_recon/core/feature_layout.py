@@ -28,6 +28,10 @@ VISIBLE_TOLERANCE = 0.002
 _templates = {}  # absolute JSON path -> (mtime, FeatureLayout)
 
 
+# A five-point landmark list (MeshMonk's, and what a click-five-points session gives), in this order: the subject's
+# right then left eye outer corner, the nose tip, the right then left mouth corner.
+FIVE_POINTS = ("eye_outer_corner_right", "eye_outer_corner_left", "nose_tip", "mouth_corner_right", "mouth_corner_left")
+
 DATA_DIR = "data"
 BUILD_HINT = ("build it with `bash scripts/setup.sh` in the head_recon source repository (it copies "
               "blend_templates/ into addon/head_recon/data/), or install the packaged add-on "
@@ -143,6 +147,24 @@ class FeatureLayout:
         source = np.array([points[name] for name in used], dtype=np.float64)
         target = self.positions[[self.index[name] for name in used]]
         return native.call("register_similarity", source, target).transform
+
+    def estimate_key_points(self, points):
+        """(all key points, estimated names): the key points missing from `points` (dict name -> xyz, scan frame) taken
+        from the template under the similarity of the registration landmarks given (at least 3, e.g. the five of
+        eye outer corners, nose tip and mouth corners); the given points are kept as they are.
+
+        Rough: snap the estimated points onto the scan and refine them. Raises InputError with fewer than 3
+        registration landmarks.
+        """
+        to_generic = self.registration(points)
+        template_keys = to_generic.inverse().apply(self.positions[self.key])
+        out = {name: np.asarray(points[name], dtype=np.float64) for name in points}
+        estimated = set()
+        for name, p in zip(self.key_names, template_keys):
+            if name not in out:
+                out[name] = p
+                estimated.add(name)
+        return out, estimated
 
     def derive(self, points):
         """All feature points (#points by 3, scan frame) from the key points in `points` (dict name -> xyz).
@@ -297,3 +319,44 @@ def write_ibug68(path, points68):
             json.dump([[float(c) for c in p] for p in points68], out, indent=1)
     except OSError as exc:
         raise InputError(f"Cannot write {path}: {exc.strerror}") from exc
+
+
+def read_point_list(path):
+    """#P by 3 points from a plain list file (a JSON list of [x, y, z], .npy, or text/CSV with three numbers a line),
+    or None when `path` holds something else (a named landmark file). Raises InputError for an unreadable file."""
+    ext = os.path.splitext(path)[1].lower()
+    try:
+        if ext == ".npy":
+            P = np.load(path, allow_pickle=False)
+        elif ext in (".json", ".ljson"):
+            with open(path) as f:
+                data = json.load(f)
+            if not isinstance(data, list):
+                return None
+            P = np.array(data, dtype=np.float64)
+        else:
+            rows = []
+            with open(path) as f:
+                for line in f:
+                    line = line.split("#")[0].strip()
+                    if line:
+                        rows.append([float(v) for v in line.replace(",", " ").split()])
+            P = np.array(rows, dtype=np.float64)
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{path}: cannot read it as a list of points ({exc}).") from None
+    if P.ndim != 2 or P.shape[1] != 3:
+        return None
+    return P
+
+
+def five_points_facing(P, surface_centre):
+    """The five points (5 by 3, FIVE_POINTS order) as name -> xyz, the eyes and mouth corners swapped if the order
+    is the other way round (subject's left first): eyes' right-to-left direction × the face's up must point out
+    of the face, away from `surface_centre` (the scan's centroid, behind the nose tip)."""
+    P = np.asarray(P, dtype=np.float64)
+    right_to_left = (P[1] - P[0]) + (P[4] - P[3])
+    up = 0.5 * (P[0] + P[1]) - 0.5 * (P[3] + P[4])
+    outward = P[2] - np.asarray(surface_centre, dtype=np.float64)
+    if np.dot(np.cross(right_to_left, up), outward) < 0:
+        P = P[[1, 0, 2, 4, 3]]
+    return dict(zip(FIVE_POINTS, P))

@@ -17,6 +17,7 @@ class HEADRECON_MT_object(bpy.types.Menu):
         layout.operator("head_recon.add_generic_head")
         layout.separator()
         layout.operator("head_recon.place_feature_points", icon='EMPTY_AXIS')
+        layout.operator("head_recon.click_five_points")
         layout.operator("head_recon.load_landmarks")
         layout.operator("head_recon.save_landmarks")
         layout.operator("head_recon.stand_scan_up")

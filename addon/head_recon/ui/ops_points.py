@@ -4,11 +4,12 @@ import os
 
 import bpy
 from bpy.props import BoolProperty, EnumProperty, StringProperty
+from mathutils import Vector
 
 from ..blender import feature_empties, scan_import, viewport
 from ..core import feature_layout
-from ..core.errors import InputError
-from .operators import HeadReconOperator, active_mesh_object
+from ..core.errors import HeadReconError, InputError
+from .operators import HeadReconOperator, active_mesh_object, clear_error
 
 
 def _settings(context):
@@ -50,13 +51,20 @@ def _points_of(scan, what_to_do):
 
 
 def _place_points(context, read_landmarks):
-    """Places the feature points on the picked scan from read_landmarks(layout) (None: a first guess).
+    """Places the feature points on the picked scan from read_landmarks(scan, layout) (None: a first guess).
+
+    With few points (five: most key points estimated), the scan is stood up from them first.
 
     Returns (scan, layout, landmarks, collection).
     """
     scan = _picked_scan(context)
     layout = _layout(context)
-    landmarks = read_landmarks(layout)
+    landmarks = read_landmarks(scan, layout)
+    if landmarks is not None and feature_empties.needs_standing_up(landmarks, layout):
+        # Few points (five): the face's pose comes from them; the rest is estimated and snapped in the views.
+        given = {n: p for n, p in landmarks.items() if n not in landmarks.estimated}
+        feature_empties.stand_up_from(scan, layout, given)
+        context.view_layer.update()
     collection = feature_empties.place_feature_points(context.scene, scan, layout, landmarks)
     return scan, layout, landmarks, collection
 
@@ -183,10 +191,10 @@ class HEADRECON_OT_place_feature_points(_UndoOperator):
     def run(self, context):
         landmarks_file = _settings(context).landmarks_file
 
-        def read_landmarks(layout):
+        def read_landmarks(scan, layout):
             if not landmarks_file:
                 return None
-            return feature_empties.read_landmark_file(bpy.path.abspath(landmarks_file), layout)
+            return feature_empties.read_landmark_file(bpy.path.abspath(landmarks_file), layout, scan)
 
         scan, layout, landmarks, collection = _place_points(context, read_landmarks)
         frame_views(context, scan)
@@ -244,7 +252,7 @@ class HEADRECON_OT_load_landmarks(_FileOperator):
 
     def run(self, context):
         _, _, points, collection = _place_points(
-            context, lambda layout: feature_empties.read_landmark_file(self.path(), layout))
+            context, lambda scan, layout: feature_empties.read_landmark_file(self.path(), layout, scan))
         _settings(context).landmarks_file = self.filepath
         self.report({'INFO'}, f"Loaded {len(points)} points from {os.path.basename(self.path())}: "
                               f"{feature_empties.count_text(collection)}")
@@ -271,6 +279,134 @@ class HEADRECON_OT_save_landmarks(_FileOperator):
         feature_empties.save_landmark_file(path, collection, self.file_format)
         self.report({'INFO'}, f"Saved {os.path.basename(path)}")
         return {'FINISHED'}
+
+
+FIVE_PROMPTS = ("the subject's RIGHT eye, outer corner", "the subject's LEFT eye, outer corner", "the nose tip",
+                "the RIGHT mouth corner", "the LEFT mouth corner")
+
+
+def _view_under_mouse(context, event):
+    """(region, region_3d, x, y in the region) of the 3D Viewport main region under the mouse, or None."""
+    for area in context.screen.areas:
+        if area.type != 'VIEW_3D':
+            continue
+        for region in area.regions:
+            if region.type == 'WINDOW' and region.x <= event.mouse_x < region.x + region.width \
+                    and region.y <= event.mouse_y < region.y + region.height:
+                return region, area.spaces.active.region_3d, event.mouse_x - region.x, event.mouse_y - region.y
+    return None
+
+
+def scan_point_under(scan, region, r3d, xy):
+    """The scan's surface point (local frame) under region pixel `xy`, or None."""
+    from bpy_extras import view3d_utils
+    origin = view3d_utils.region_2d_to_origin_3d(region, r3d, xy)
+    direction = view3d_utils.region_2d_to_vector_3d(region, r3d, xy)
+    to_local = scan.matrix_world.inverted()
+    local_origin = to_local @ origin
+    local_direction = (to_local.to_3x3() @ direction).normalized()
+    hit, location, _, _ = scan.ray_cast(local_origin, local_direction)
+    return tuple(location) if hit else None
+
+
+class HEADRECON_OT_click_five_points(bpy.types.Operator):
+    """Click five points on the scan: the subject's right then left eye outer corner, the nose tip, the right then left mouth corner. The scan is stood up from them and the other feature points are estimated and snapped onto it. Backspace takes a click back, Esc cancels"""
+
+    bl_idname = "head_recon.click_five_points"
+    bl_label = "Click Five Points"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    @classmethod
+    def poll(cls, context):
+        return context.screen is not None and any(a.type == 'VIEW_3D' for a in context.screen.areas)
+
+    def _prompt(self, context):
+        text = (f"Head Recon: click {FIVE_PROMPTS[len(self._points)]} ({len(self._points) + 1} of 5)"
+                "   Backspace: back   Esc: cancel   (the view can be turned and zoomed meanwhile)")
+        for area in context.screen.areas:
+            if area.type == 'VIEW_3D':
+                area.header_text_set(text)
+                area.tag_redraw()
+
+    def _end(self, context):
+        from ..blender import pins
+        pins.pending.clear()
+        for area in context.screen.areas:
+            if area.type == 'VIEW_3D':
+                area.header_text_set(None)
+                area.tag_redraw()
+
+    def invoke(self, context, _event):
+        try:
+            scan = _picked_scan(context)
+        except InputError as exc:
+            self.report({'ERROR'}, str(exc))
+            return {'CANCELLED'}
+        if len(scan.data.polygons) == 0:
+            self.report({'ERROR'}, f"'{scan.name}' is a point cloud: load a five-point landmark file instead.")
+            return {'CANCELLED'}
+        self._scan_name = scan.name
+        self._points = []
+        from ..blender import pins
+        pins.pending.clear()
+        self._prompt(context)
+        context.window_manager.modal_handler_add(self)
+        return {'RUNNING_MODAL'}
+
+    def modal(self, context, event):
+        from ..blender import pins
+        scan = bpy.data.objects.get(self._scan_name)
+        if scan is None or event.type in {'ESC', 'RIGHTMOUSE'} and event.value == 'PRESS':
+            self._end(context)
+            self.report({'INFO'}, "Five points cancelled.")
+            return {'CANCELLED'}
+        if event.type == 'BACK_SPACE' and event.value == 'PRESS' and self._points:
+            self._points.pop()
+            pins.pending.pop()
+            self._prompt(context)
+            return {'RUNNING_MODAL'}
+        if event.type != 'LEFTMOUSE' or event.value != 'PRESS':
+            return {'PASS_THROUGH'}  # navigation goes on
+        view = _view_under_mouse(context, event)
+        if view is None:
+            return {'PASS_THROUGH'}  # a click in the sidebar or elsewhere
+        region, r3d, x, y = view
+        point = scan_point_under(scan, region, r3d, (x, y))
+        if point is None:
+            self.report({'WARNING'}, "That click missed the scan: click on its surface.")
+            return {'RUNNING_MODAL'}
+        self._points.append(point)
+        pins.pending.append((scan.matrix_world @ Vector(point), str(len(self._points))))
+        if len(self._points) < 5:
+            self._prompt(context)
+            return {'RUNNING_MODAL'}
+        self._end(context)
+        try:
+            count = place_from_five(context, scan, self._points)
+        except (HeadReconError, ValueError, RuntimeError) as exc:
+            self.report({'ERROR'}, str(exc))
+            return {'CANCELLED'}
+        clear_error(context)
+        self.report({'INFO'}, f"Stood '{scan.name}' up from five points; {count}")
+        return {'FINISHED'}
+
+
+def place_from_five(context, scan, points):
+    """Stands the scan up from five clicked points (scan frame, FIVE_POINTS order; left and right swapped if
+    clicked the other way round), estimates and snaps the other feature points; returns the count text."""
+    from ..blender.mesh import mesh_to_arrays
+    V, _ = mesh_to_arrays(scan)
+    named = feature_layout.five_points_facing(points, V.mean(axis=0))
+
+    def read(_scan, layout):
+        completed, estimated = layout.estimate_key_points(named)
+        out = feature_empties.LandmarkPoints(completed)
+        out.estimated = estimated
+        return out
+
+    _, _, _, collection = _place_points(context, read)
+    frame_views(context, scan)
+    return feature_empties.count_text(collection)
 
 
 class HEADRECON_OT_select_point(HeadReconOperator):
@@ -342,5 +478,6 @@ classes = (
     HEADRECON_OT_save_landmarks,
     HEADRECON_OT_select_point,
     HEADRECON_OT_show_points,
+    HEADRECON_OT_click_five_points,
     HEADRECON_OT_split_front_side,
 )

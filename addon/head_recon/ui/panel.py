@@ -131,6 +131,9 @@ class HEADRECON_PT_main(SidebarPanel, bpy.types.Panel):
             row = column.row()
             row.enabled = ok
             row.operator("head_recon.place_feature_points", text="2. Place Feature Points", icon='EMPTY_AXIS')
+            row = column.row()
+            row.enabled = ok
+            row.operator("head_recon.click_five_points", text="or Click Five Points", icon='RESTRICT_SELECT_OFF')
         else:
             kinds = feature_empties.counts(collection)
             column.label(text=f"2. Points: {sum(kinds.values())} ({kinds['key']} key)", icon='CHECKMARK')

@@ -57,6 +57,9 @@ class HEADRECON_PT_points(SubPanel, bpy.types.Panel):
         row.scale_y = 1.4
         row.enabled = scan is not None
         row.operator("head_recon.place_feature_points", icon='EMPTY_AXIS')
+        row = layout.row()
+        row.enabled = scan is not None
+        row.operator("head_recon.click_five_points", text="Click Five Points", icon='RESTRICT_SELECT_OFF')
 
         if scan is None:
             layout.label(text="Pick or import a scan first", icon='INFO')
