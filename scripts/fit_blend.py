@@ -115,7 +115,7 @@ def _fill_panel(head_recon, obj, target, scan_path, landmarks_path, args):
     options.message_is_error = False
 
 
-def run(args, head_recon):
+def run(args, head_recon, register=False):
     for path, what in ((args.scan, "Scan"), (args.landmarks, "Landmark")):
         if not os.path.isfile(path):
             raise FileNotFoundError(f"{what} file not found: {path}")
@@ -125,8 +125,8 @@ def run(args, head_recon):
         bpy.ops.wm.open_mainfile(filepath=os.path.abspath(args.add_shape_key_to))
     else:
         bpy.ops.wm.read_factory_settings(use_empty=True)
-    if not hasattr(bpy.types, "HEADRECON_PT_main"):
-        head_recon.register()  # the panel's settings, filled in below
+    if register:
+        head_recon.register()  # after the file is read: the panel's settings live in it
     from head_recon.blender import fit
     target = _target(head_recon, args.target) if args.add_shape_key_to else None
     scan_path, landmarks_path = os.path.abspath(args.scan), os.path.abspath(args.landmarks)
@@ -153,12 +153,18 @@ def main():
         head_recon = _import_addon()
     except ImportError as exc:
         return _fail(exc, 2)
+    # The panel's settings are filled in, so the add-on must be registered; it is unregistered again at the end
+    # (PyPI's bpy does not exit with an add-on's classes still registered).
+    registered_here = not hasattr(bpy.types, "HEADRECON_PT_main")
     try:
-        run(args, head_recon)
+        run(args, head_recon, register=registered_here)
     except (head_recon.core.HeadReconError, ValueError, OSError) as exc:
         return _fail(exc, 2)
     except Exception as exc:
         return _fail(f"{type(exc).__name__}: {exc}", 1)
+    finally:
+        if registered_here and hasattr(bpy.types, "HEADRECON_PT_main"):
+            head_recon.unregister()
     return 0
 
 
