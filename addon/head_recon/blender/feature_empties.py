@@ -638,9 +638,12 @@ def _cleanup_later():
 
 
 def _schedule_cleanup():
-    """After a scan was deleted: its points go at the next timer tick (not inside the depsgraph handler)."""
+    """After a scan was deleted: its points go at the next timer tick (not inside the depsgraph handler).
+
+    Background Blender runs no timers (scripts call remove_deleted_scans() themselves).
+    """
     global _cleanup_pending
-    if _cleanup_pending:
+    if _cleanup_pending or bpy.app.background:
         return
     _cleanup_pending = True
     bpy.app.timers.register(_cleanup_later, first_interval=0.0)
@@ -721,6 +724,10 @@ def install_handlers():
 
 
 def remove_handlers():
+    global _cleanup_pending
     for handlers, function in _HANDLERS:
         while function in handlers:
             handlers.remove(function)
+    if bpy.app.timers.is_registered(_cleanup_later):
+        bpy.app.timers.unregister(_cleanup_later)
+    _cleanup_pending = False
