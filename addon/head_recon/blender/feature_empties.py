@@ -95,6 +95,23 @@ def _empties(collection):
     return {obj[POINT_PROP]: obj for obj in collection.objects if POINT_PROP in obj}
 
 
+def counts(collection):
+    """{'key': n, 'derived': n, 'back': n}: the collection's empties by kind."""
+    kinds = {KEY: 0, DERIVED: 0, BACK: 0}
+    for obj in collection.objects:
+        kind = obj.get(KIND_PROP)
+        if kind in kinds:
+            kinds[kind] += 1
+    return kinds
+
+
+def count_text(collection):
+    """The collection's points as the panel and the reports count them, e.g. "138 feature points (20 key, ...)"."""
+    kinds = counts(collection)
+    return (f"{sum(kinds.values())} feature points ({kinds[KEY]} key, {kinds[DERIVED]} derived, "
+            f"{kinds[BACK]} back of head)")
+
+
 def scan_of(collection):
     scan = collection.get(SCAN_PROP)
     if scan is None or scan.type != 'MESH':
@@ -160,8 +177,10 @@ def landmarks_from_empties(source, include_derived=False):
 
     Positions are in the scan object's local frame, what `_native.fit_head` takes as
     landmarks. By default the key points and the non-key points the user moved by hand
-    (the fit derives the others itself, and uses these as placed); include_derived adds
-    every non-key point. Raises InputError when there is no scan or no feature points.
+    (the fit derives the others itself, and uses these as placed); a key point placed by estimate
+    (the landmark file lacked it) and not moved since is left for the fit to estimate, unless
+    most were (placed from five points, the estimates snapped onto the scan are given);
+    include_derived adds every non-key point. Raises InputError when there is no scan or no feature points.
     """
     collection = _collection_of(source)
     layout = layout_of(collection)
@@ -169,7 +188,13 @@ def landmarks_from_empties(source, include_derived=False):
         names = layout.names
     else:
         placed = set(placed_by_hand(collection))
-        names = [n for n in layout.names if layout.key[layout.index[n]] or n in placed]
+        estimated = set(estimated_points(collection))
+        if len(estimated) * 2 >= len(layout.key_names):
+            # Placed from few points: the estimates snapped onto the scan are the best there is; those with no
+            # scan under them are left to the fit.
+            estimated = {n for n in estimated if _empties(collection)[n].get(OFF_SCAN_PROP)}
+        names = [n for n in layout.names
+                 if (layout.key[layout.index[n]] and n not in estimated) or n in placed]
     return {n: tuple(float(c) for c in p) for n, p in zip(names, _read(collection, names))}
 
 
@@ -210,16 +235,22 @@ def _view_to_local(scan):
     return np.linalg.inv(R) @ VIEW_TO_WORLD
 
 
-def _snap(scan, layout, names, positions, to_generic_scale):
-    """positions of `names` (#n by 3, scan frame) moved onto the scan along each point's view."""
+def _snap(scan, layout, names, positions, to_generic_scale, hits=None):
+    """positions of `names` (#n by 3, scan frame) moved onto the scan along each point's view.
+
+    hits, a set, gets the names that did land on the scan.
+    """
     if not names:
         return positions
     surface = scan_surface(scan)
     to_local = _view_to_local(scan)
     directions = np.array([to_local @ layout.view_direction(n) for n in names])
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)  # the object's scale (a mm scan) is not a length
     side = SIDE_SNAP_DISTANCE / to_generic_scale
     limits = [math.inf if layout.view[n] == feature_layout.FRONT else side for n in names]
-    snapped, _ = feature_layout.snap(surface, positions, directions, limits)
+    snapped, hit = feature_layout.snap(surface, positions, directions, limits)
+    if hits is not None:
+        hits.update(n for n, h in zip(names, hit) if h)
     return snapped
 
 
@@ -247,20 +278,77 @@ def _clear(collection):
     _seen.pop(collection.name, None)
 
 
-def read_landmark_file(path, layout):
-    """name -> (x, y, z) from a landmark file (project JSON, iBUG-68/51, ...), missing key points estimated.
+def read_landmark_file(path, layout, scan=None):
+    """name -> (x, y, z) from a landmark file (project JSON, iBUG-68/51, ..., or a list of five points), missing key
+    points estimated; the result's `estimated` names the points the file lacked.
 
-    Raises InputError (one line naming the file) for an unreadable file, unknown names
-    or key points that are missing and cannot be estimated.
+    A plain list of five points is read as FIVE_POINTS (eye outer corners, nose tip, mouth
+    corners; the order of left and right told from `scan`'s shape). Key points the native
+    reader cannot estimate are taken from the template under the similarity of the
+    registration landmarks given. Raises InputError (one line naming the file) for an
+    unreadable file, unknown names or too few points to place the face.
     """
-    landmarks = native.call("load_landmarks", path, layout.template)
-    landmarks = native.call("complete_key_points", landmarks, layout.template)
-    points = {n: np.asarray(p, dtype=np.float64) for n, p in landmarks.points.items()}
+    P = feature_layout.read_point_list(path)
+    if P is not None and len(P) == 5:
+        if scan is None:
+            raise InputError(f"{path}: a list of five points needs the scan, to tell left from right.")
+        V, _ = mesh_to_arrays(scan)
+        named = feature_layout.five_points_facing(P, V.mean(axis=0))
+        given = set(named)
+        completed, _ = layout.estimate_key_points(named)
+    else:
+        landmarks = native.call("load_landmarks", path, layout.template)
+        given = set(landmarks.points)
+        try:
+            completed = native.call("complete_key_points", landmarks, layout.template).points
+        except InputError:
+            named = {n: np.asarray(p, dtype=np.float64) for n, p in landmarks.points.items()}
+            if sum(n in named for n in layout.registration_names) < 3:
+                raise
+            completed, _ = layout.estimate_key_points(named)
+    points = LandmarkPoints((n, np.asarray(p, dtype=np.float64)) for n, p in completed.items())
+    points.estimated = {n for n in points if n not in given}
     try:
         layout.check_keys(points)
     except InputError as exc:
         raise InputError(f"{path}: {exc}") from None
     return points
+
+
+def needs_standing_up(points, layout):
+    """True when most key points of `points` (a LandmarkPoints) are estimates: they are snapped onto the scan along
+    the front and side views, which needs the scan stood up first."""
+    return len(getattr(points, "estimated", ())) * 2 >= len(layout.key_names)
+
+
+def stand_up_from(scan, layout, points):
+    """Sets the scan object's transform from the registration of `points` (name -> xyz, scan frame), as
+    stand_scan_up does from the empties; returns the similarity's scale."""
+    to_generic = layout.registration(points)
+    stand_up = np.eye(4)
+    stand_up[:3, :3] = VIEW_TO_WORLD
+    scan.matrix_world = Matrix([list(row) for row in stand_up @ to_generic.matrix()])
+    return to_generic.scale
+
+
+class LandmarkPoints(dict):
+    """name -> xyz, with `estimated`: the names the landmark file lacked (estimated from the others)."""
+
+    estimated = frozenset()
+
+
+# Custom property of a key empty the landmark file lacked: placed by estimate, so the fit estimates it itself
+# unless the user moves it.
+ESTIMATED_PROP = "head_recon_estimated"
+
+
+# Custom property of an estimated key empty that found no scan to snap onto.
+OFF_SCAN_PROP = "head_recon_off_scan"
+
+
+def estimated_points(collection):
+    """Names of the key empties placed by estimate and not moved since."""
+    return sorted(name for name, obj in _empties(collection).items() if obj.get(ESTIMATED_PROP))
 
 
 def first_guess(scan, layout):
@@ -293,10 +381,13 @@ def place_feature_points(scene, scan, layout, landmarks=None):
     scan_surface(scan)  # fails early for an unusable scan
     keys = dict(landmarks) if landmarks is not None else first_guess(scan, layout)
     scale = layout.registration(keys).scale
-    if landmarks is None:
-        names = layout.key_names
-        snapped = _snap(scan, layout, names, np.array([keys[n] for n in names]), scale)
-        keys = dict(zip(names, snapped))
+    # Snapped onto the scan along their views: a first guess, and estimates on a scan stood up from few points.
+    to_snap = layout.key_names if landmarks is None else (
+        sorted(landmarks.estimated) if needs_standing_up(landmarks, layout) else [])
+    on_scan = set()
+    if to_snap:
+        snapped = _snap(scan, layout, to_snap, np.array([keys[n] for n in to_snap]), scale, hits=on_scan)
+        keys.update(zip(to_snap, snapped))
     P = layout.derive(keys)
     unsnapped = [n for n in layout.names if n not in keys]  # derived, not given
     rows = [layout.index[n] for n in unsnapped]
@@ -319,8 +410,17 @@ def place_feature_points(scene, scan, layout, landmarks=None):
             _new_empty(name, kind, scan, collection, LOOK[kind][1] / scale)
         for name in layout.back_names:
             _new_empty(name, BACK, scan, collection, LOOK[BACK][1] / scale)
+        empties = _empties(collection)
+        for name in getattr(landmarks, "estimated", ()):
+            if name in empties:
+                empties[name][ESTIMATED_PROP] = True
+                if to_snap and name not in on_scan:
+                    empties[name][OFF_SCAN_PROP] = True  # no scan there (the ears of a face scan)
         _write(collection, layout.names, P)
         _write(collection, layout.back_names, back)
+    view_layer = bpy.context.view_layer
+    set_points_visible(view_layer, collection, True)
+    show_derived(view_layer, collection, scene.head_recon.show_derived_points)
     return collection
 
 
@@ -359,6 +459,10 @@ def follow(scene, collection, moved):
     # Non-key points moved by hand (and their mirrored partners) are fitted where they
     # are; points re-derived from moved key points are derived again.
     _mark_placed(empties, [n for n in moved if not layout.key[layout.index[n]]], True)
+    for name in moved:  # an estimated point the user moved is placed now
+        for prop in (ESTIMATED_PROP, OFF_SCAN_PROP):
+            if prop in empties[name]:
+                del empties[name][prop]
     _mark_placed(empties, driven, False)
 
 
@@ -386,12 +490,7 @@ def stand_scan_up(collection):
     in Blender's views as the generic head does (z up, facing -y, template units). The mesh data and the
     scan-frame positions of the empties are unchanged. Returns the similarity's scale."""
     layout = layout_of(collection)
-    scan = scan_of(collection)
-    to_generic = layout.registration(dict(zip(layout.names, _read(collection, layout.names))))
-    stand_up = np.eye(4)
-    stand_up[:3, :3] = VIEW_TO_WORLD
-    scan.matrix_world = Matrix([list(row) for row in stand_up @ to_generic.matrix()])
-    return to_generic.scale
+    return stand_up_from(scan_of(collection), layout, dict(zip(layout.names, _read(collection, layout.names))))
 
 
 def save_landmark_file(path, collection, file_format='JSON'):
@@ -403,6 +502,151 @@ def save_landmark_file(path, collection, file_format='JSON'):
         return
     landmarks = native.module().Landmarks(points=dict(zip(layout.names, P)), source=collection.name)
     native.call("save_landmarks", path, landmarks)
+
+
+# --- Visibility, selection, deleted scans ---------------------------------------------------------
+
+def _layer_collection(layer, collection):
+    if layer.collection == collection:
+        return layer
+    for child in layer.children:
+        found = _layer_collection(child, collection)
+        if found is not None:
+            return found
+    return None
+
+
+def points_visible(view_layer, collection):
+    """True unless the feature-point collection is hidden in the view layer (the eye in the outliner)."""
+    layer = _layer_collection(view_layer.layer_collection, collection)
+    return layer is not None and not layer.hide_viewport and not layer.exclude
+
+
+def set_points_visible(view_layer, collection, visible):
+    """Shows or hides the feature-point collection in the view layer (the eye in the outliner)."""
+    layer = _layer_collection(view_layer.layer_collection, collection)
+    if layer is not None:
+        layer.hide_viewport = not visible
+
+
+def show_derived(view_layer, collection, visible):
+    """Shows or hides the derived and back-of-head empties (the key points stay); a hidden empty is not selectable."""
+    for obj in collection.objects:
+        if obj.get(KIND_PROP) in (DERIVED, BACK) and obj.name in view_layer.objects:
+            obj.hide_set(not visible, view_layer=view_layer)
+
+
+def on_show_derived_changed(scene, view_layer):
+    scan = scene.head_recon.scan_object
+    collection = points_collection(scan) if scan is not None else None
+    if collection is not None:
+        show_derived(view_layer, collection, scene.head_recon.show_derived_points)
+
+
+def face_size(collection):
+    """The largest extent of the key points in world space (the face's size), 0 without key points."""
+    keys = [obj.matrix_world.translation for obj in collection.objects if obj.get(KIND_PROP) == KEY]
+    if not keys:
+        return 0.0
+    return max(max(k[i] for k in keys) - min(k[i] for k in keys) for i in range(3))
+
+
+def select_point(view_layer, collection, name):
+    """Shows the collection, selects the empty of point `name` alone and makes it active; returns it.
+
+    Raises InputError when the collection has no such point.
+    """
+    obj = _empties(collection).get(name)
+    if obj is None:
+        raise InputError(f"'{collection.name}' has no point '{name}'.")
+    set_points_visible(view_layer, collection, True)
+    for other in view_layer.objects:
+        if other.select_get():
+            other.select_set(False)
+    obj.hide_set(False, view_layer=view_layer)
+    obj.select_set(True, view_layer=view_layer)
+    view_layer.objects.active = obj
+    return obj
+
+
+def point_named_in(text, layout):
+    """The longest feature-point name that appears as a word in `text` (an error message), or None."""
+    import re
+    for name in sorted(layout.names + layout.back_names, key=len, reverse=True):
+        if re.search(rf"(?<![A-Za-z0-9_]){re.escape(name)}(?![A-Za-z0-9_])", text):
+            return name
+    return None
+
+
+def _deleted(obj):
+    """True for an object that is in no collection (deleted from the scene; only a pointer keeps it)."""
+    try:
+        return obj is None or not obj.users_collection
+    except ReferenceError:
+        return True
+
+
+def deleted_scan_collections():
+    """The feature-point collections whose scan was deleted."""
+    return [c for c in bpy.data.collections if SCAN_PROP in c.keys() and _deleted(c.get(SCAN_PROP))]
+
+
+def _needs_cleanup():
+    if deleted_scan_collections():
+        return True
+    for scene in bpy.data.scenes:
+        settings = getattr(scene, "head_recon", None)
+        if settings is not None and settings.scan_object is not None and _deleted(settings.scan_object):
+            return True
+    return False
+
+
+def remove_deleted_scans():
+    """Removes the feature points of deleted scans and clears the panel's pointers to deleted objects.
+
+    Returns the number of feature-point collections removed.
+    """
+    removed = 0
+    with _not_following():
+        for collection in deleted_scan_collections():
+            _clear(collection)
+            bpy.data.collections.remove(collection)
+            removed += 1
+    for scene in bpy.data.scenes:
+        settings = getattr(scene, "head_recon", None)
+        if settings is not None and settings.scan_object is not None and _deleted(settings.scan_object):
+            settings.scan_object = None
+        options = getattr(scene, "head_recon_fit", None)
+        if options is not None:
+            for name in ("result_object", "target_object"):
+                if getattr(options, name) is not None and _deleted(getattr(options, name)):
+                    setattr(options, name, None)
+    return removed
+
+
+_cleanup_pending = False
+
+
+def _cleanup_later():
+    global _cleanup_pending
+    _cleanup_pending = False
+    try:
+        remove_deleted_scans()
+    except (HeadReconError, ValueError, RuntimeError, ReferenceError) as exc:
+        _log.warning("Head Recon: the points of a deleted scan were not removed: %s", exc)
+    return None
+
+
+def _schedule_cleanup():
+    """After a scan was deleted: its points go at the next timer tick (not inside the depsgraph handler).
+
+    Background Blender runs no timers (scripts call remove_deleted_scans() themselves).
+    """
+    global _cleanup_pending
+    if _cleanup_pending or bpy.app.background:
+        return
+    _cleanup_pending = True
+    bpy.app.timers.register(_cleanup_later, first_interval=0.0)
 
 
 # --- Handlers ---------------------------------------------------------------------------------
@@ -435,6 +679,8 @@ def _moved_empties(depsgraph):
 def _on_depsgraph_update(scene, depsgraph):
     if _busy:
         return
+    if _needs_cleanup():
+        _schedule_cleanup()
     moved = _moved_empties(depsgraph)
     if not moved:
         return
@@ -478,6 +724,10 @@ def install_handlers():
 
 
 def remove_handlers():
+    global _cleanup_pending
     for handlers, function in _HANDLERS:
         while function in handlers:
             handlers.remove(function)
+    if bpy.app.timers.is_registered(_cleanup_later):
+        bpy.app.timers.unregister(_cleanup_later)
+    _cleanup_pending = False

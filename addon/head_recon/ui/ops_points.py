@@ -1,16 +1,15 @@
 """Operators for the scan, the base mesh and the feature-point empties."""
 
-import itertools
 import os
 
 import bpy
 from bpy.props import BoolProperty, EnumProperty, StringProperty
-from mathutils import Euler, Vector
+from mathutils import Vector
 
-from ..blender import feature_empties, scan_import
+from ..blender import feature_empties, scan_import, viewport
 from ..core import feature_layout
-from ..core.errors import InputError
-from .operators import HeadReconOperator, active_mesh_object
+from ..core.errors import HeadReconError, InputError
+from .operators import HeadReconOperator, active_mesh_object, clear_error
 
 
 def _settings(context):
@@ -52,13 +51,20 @@ def _points_of(scan, what_to_do):
 
 
 def _place_points(context, read_landmarks):
-    """Places the feature points on the picked scan from read_landmarks(layout) (None: a first guess).
+    """Places the feature points on the picked scan from read_landmarks(scan, layout) (None: a first guess).
+
+    With few points (five: most key points estimated), the scan is stood up from them first.
 
     Returns (scan, layout, landmarks, collection).
     """
     scan = _picked_scan(context)
     layout = _layout(context)
-    landmarks = read_landmarks(layout)
+    landmarks = read_landmarks(scan, layout)
+    if landmarks is not None and feature_empties.needs_standing_up(landmarks, layout):
+        # Few points (five): the face's pose comes from them; the rest is estimated and snapped in the views.
+        given = {n: p for n, p in landmarks.items() if n not in landmarks.estimated}
+        feature_empties.stand_up_from(scan, layout, given)
+        context.view_layer.update()
     collection = feature_empties.place_feature_points(context.scene, scan, layout, landmarks)
     return scan, layout, landmarks, collection
 
@@ -82,22 +88,37 @@ class _FileOperator(_UndoOperator):
         return bpy.path.abspath(self.filepath)
 
 
+UNIT_NAMES = {"m": "metres", "cm": "centimetres", "mm": "millimetres"}
+
+
 class HEADRECON_OT_import_scan(_FileOperator):
-    """Import a face scan (OBJ, PLY or STL mesh or point cloud) and use it as the scan"""
+    """Import a face scan (OBJ, PLY or STL mesh or point cloud) at real size, use it as the scan and frame it"""
 
     bl_idname = "head_recon.import_scan"
-    bl_label = "Import Scan"
+    bl_label = "Import Face Scan"
 
     filter_glob: StringProperty(default="*.obj;*.ply;*.stl", options={'HIDDEN'})
     y_up: BoolProperty(name="Y Up", default=True,
                        description="The file is y up (most scanners): stand it up in Blender (z up)")
+    unit: EnumProperty(
+        name="Unit", default='AUTO',
+        items=(('AUTO', "Automatic", "Tell the unit from the scan's size (a head is about 0.2 m across)"),
+               ('MM', "Millimetres", "The file's coordinates are millimetres"),
+               ('CM', "Centimetres", "The file's coordinates are centimetres"),
+               ('M', "Metres", "The file's coordinates are metres")),
+        description="The length unit of the file's coordinates; the scan is scaled to show at real size")
 
     def run(self, context):
-        obj = scan_import.import_scan(self.path(), context.scene.collection, y_up=self.y_up)
+        unit = "auto" if self.unit == 'AUTO' else self.unit.lower()
+        obj = scan_import.import_scan(self.path(), context.scene.collection, y_up=self.y_up, unit=unit)
         _settings(context).scan_object = obj
         _select_only(context, obj)
+        context.view_layer.update()
+        frame_views(context, obj, views=[FRONT_VIEW])
         kind = "points" if len(obj.data.polygons) == 0 else f"{len(obj.data.polygons)} faces"
-        self.report({'INFO'}, f"Imported '{obj.name}': {len(obj.data.vertices)} vertices, {kind}")
+        how = " (told from its size)" if self.unit == 'AUTO' else ""
+        self.report({'INFO'}, f"Imported '{obj.name}': {len(obj.data.vertices)} vertices, {kind}, "
+                              f"in {UNIT_NAMES[obj['head_recon_unit']]}{how}")
         return {'FINISHED'}
 
 
@@ -149,31 +170,16 @@ class HEADRECON_OT_use_base_mesh(_FileOperator):
         return {'FINISHED'}
 
 
-FRONT_VIEW = Euler((1.5707963267948966, 0.0, 0.0)).to_quaternion()  # numpad 1
-SIDE_VIEW = Euler((1.5707963267948966, 0.0, 1.5707963267948966)).to_quaternion()  # numpad 3
+FRONT_VIEW = viewport.FRONT_VIEW  # numpad 1
+SIDE_VIEW = viewport.SIDE_VIEW  # numpad 3
 
 
-def frame_views(context, scan, views=(FRONT_VIEW, SIDE_VIEW)):
-    """Front view in the first 3D viewport, side view (numpad 3) in the second (or `views`, one rotation per 3D
-    viewport in order), framing the scan; nothing without a UI.
-
-    Relationship lines are hidden in those viewports: every empty is a child of the scan,
-    and the lines to the scan's origin would cross the face.
-    """
-    if bpy.app.background or context.screen is None:
+def frame_views(context, obj, views=(FRONT_VIEW, SIDE_VIEW)):
+    """Front view in the first 3D viewport, side view (numpad 3) in the second (or `views`: one rotation per 3D
+    viewport in order, the last for the rest), framing the object, in the window's screen."""
+    if context.screen is None:
         return
-    corners = [scan.matrix_world @ Vector(c) for c in scan.bound_box]
-    centre = sum(corners, Vector()) / 8.0
-    size = max((a - b).length for a in corners for b in corners) or 1.0
-    areas = [a for a in context.screen.areas if a.type == 'VIEW_3D']
-    for area, rotation in zip(areas, views):
-        r3d = area.spaces.active.region_3d
-        r3d.view_perspective = 'ORTHO'
-        r3d.view_rotation = rotation
-        r3d.view_location = centre
-        r3d.view_distance = 0.8 * size
-        area.spaces.active.overlay.show_relationship_lines = False
-        area.tag_redraw()
+    viewport.frame([obj], views=views, screen=context.screen)
 
 
 class HEADRECON_OT_place_feature_points(_UndoOperator):
@@ -185,15 +191,15 @@ class HEADRECON_OT_place_feature_points(_UndoOperator):
     def run(self, context):
         landmarks_file = _settings(context).landmarks_file
 
-        def read_landmarks(layout):
+        def read_landmarks(scan, layout):
             if not landmarks_file:
                 return None
-            return feature_empties.read_landmark_file(bpy.path.abspath(landmarks_file), layout)
+            return feature_empties.read_landmark_file(bpy.path.abspath(landmarks_file), layout, scan)
 
         scan, layout, landmarks, collection = _place_points(context, read_landmarks)
         frame_views(context, scan)
-        source = "the landmark file" if landmarks is not None else "the scan's bounds"
-        self.report({'INFO'}, f"Placed {len(layout.names)} feature points in '{collection.name}' from {source}")
+        source = "the landmark file" if landmarks is not None else "a first guess from the scan's shape"
+        self.report({'INFO'}, f"Placed {feature_empties.count_text(collection)} on '{scan.name}' from {source}")
         return {'FINISHED'}
 
 
@@ -216,7 +222,7 @@ class HEADRECON_OT_frame_feature_views(HeadReconOperator):
             frame_views(context, scan)
         else:
             rotation = FRONT_VIEW if self.view == 'FRONT' else SIDE_VIEW
-            frame_views(context, scan, views=itertools.repeat(rotation))
+            frame_views(context, scan, views=[rotation])
         return {'FINISHED'}
 
 
@@ -246,9 +252,10 @@ class HEADRECON_OT_load_landmarks(_FileOperator):
 
     def run(self, context):
         _, _, points, collection = _place_points(
-            context, lambda layout: feature_empties.read_landmark_file(self.path(), layout))
+            context, lambda scan, layout: feature_empties.read_landmark_file(self.path(), layout, scan))
         _settings(context).landmarks_file = self.filepath
-        self.report({'INFO'}, f"Loaded {len(points)} points into '{collection.name}'")
+        self.report({'INFO'}, f"Loaded {len(points)} points from {os.path.basename(self.path())}: "
+                              f"{feature_empties.count_text(collection)}")
         return {'FINISHED'}
 
 
@@ -261,7 +268,7 @@ class HEADRECON_OT_save_landmarks(_FileOperator):
     filter_glob: StringProperty(default="*.json", options={'HIDDEN'})
     file_format: EnumProperty(
         name="Format", default='JSON',
-        items=(('JSON', "Head Recon JSON", "All 128 feature points by name"),
+        items=(('JSON', "Head Recon JSON", "The 128 face feature points by name (the back of the head follows them)"),
                ('IBUG68', "iBUG-68", "The 68 iBUG points as a JSON list of [x, y, z]")))
 
     def run(self, context):
@@ -271,6 +278,191 @@ class HEADRECON_OT_save_landmarks(_FileOperator):
         collection = _points_of(_picked_scan(context), "No feature points to save: press Place Feature Points first.")
         feature_empties.save_landmark_file(path, collection, self.file_format)
         self.report({'INFO'}, f"Saved {os.path.basename(path)}")
+        return {'FINISHED'}
+
+
+FIVE_PROMPTS = ("the subject's RIGHT eye, outer corner", "the subject's LEFT eye, outer corner", "the nose tip",
+                "the RIGHT mouth corner", "the LEFT mouth corner")
+
+
+def _view_under_mouse(context, event):
+    """(region, region_3d, x, y in the region) of the 3D Viewport main region under the mouse, or None."""
+    for area in context.screen.areas:
+        if area.type != 'VIEW_3D':
+            continue
+        for region in area.regions:
+            if region.type == 'WINDOW' and region.x <= event.mouse_x < region.x + region.width \
+                    and region.y <= event.mouse_y < region.y + region.height:
+                return region, area.spaces.active.region_3d, event.mouse_x - region.x, event.mouse_y - region.y
+    return None
+
+
+def scan_point_under(scan, region, r3d, xy):
+    """The scan's surface point (local frame) under region pixel `xy`, or None."""
+    from bpy_extras import view3d_utils
+    origin = view3d_utils.region_2d_to_origin_3d(region, r3d, xy)
+    direction = view3d_utils.region_2d_to_vector_3d(region, r3d, xy)
+    to_local = scan.matrix_world.inverted()
+    local_origin = to_local @ origin
+    local_direction = (to_local.to_3x3() @ direction).normalized()
+    hit, location, _, _ = scan.ray_cast(local_origin, local_direction)
+    return tuple(location) if hit else None
+
+
+class HEADRECON_OT_click_five_points(bpy.types.Operator):
+    """Click five points on the scan: the subject's right then left eye outer corner, the nose tip, the right then left mouth corner. The scan is stood up from them and the other feature points are estimated and snapped onto it. Backspace takes a click back, Esc cancels"""
+
+    bl_idname = "head_recon.click_five_points"
+    bl_label = "Click Five Points"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    @classmethod
+    def poll(cls, context):
+        return context.screen is not None and any(a.type == 'VIEW_3D' for a in context.screen.areas)
+
+    def _prompt(self, context):
+        text = (f"Head Recon: click {FIVE_PROMPTS[len(self._points)]} ({len(self._points) + 1} of 5)"
+                "   Backspace: back   Esc: cancel   (the view can be turned and zoomed meanwhile)")
+        for area in context.screen.areas:
+            if area.type == 'VIEW_3D':
+                area.header_text_set(text)
+                area.tag_redraw()
+
+    def _end(self, context):
+        from ..blender import pins
+        pins.pending.clear()
+        for area in context.screen.areas:
+            if area.type == 'VIEW_3D':
+                area.header_text_set(None)
+                area.tag_redraw()
+
+    def invoke(self, context, _event):
+        try:
+            scan = _picked_scan(context)
+        except InputError as exc:
+            self.report({'ERROR'}, str(exc))
+            return {'CANCELLED'}
+        if len(scan.data.polygons) == 0:
+            self.report({'ERROR'}, f"'{scan.name}' is a point cloud: load a five-point landmark file instead.")
+            return {'CANCELLED'}
+        self._scan_name = scan.name
+        self._points = []
+        from ..blender import pins
+        pins.pending.clear()
+        self._prompt(context)
+        context.window_manager.modal_handler_add(self)
+        return {'RUNNING_MODAL'}
+
+    def modal(self, context, event):
+        from ..blender import pins
+        scan = bpy.data.objects.get(self._scan_name)
+        if scan is None or event.type in {'ESC', 'RIGHTMOUSE'} and event.value == 'PRESS':
+            self._end(context)
+            self.report({'INFO'}, "Five points cancelled.")
+            return {'CANCELLED'}
+        if event.type == 'BACK_SPACE' and event.value == 'PRESS' and self._points:
+            self._points.pop()
+            pins.pending.pop()
+            self._prompt(context)
+            return {'RUNNING_MODAL'}
+        if event.type != 'LEFTMOUSE' or event.value != 'PRESS':
+            return {'PASS_THROUGH'}  # navigation goes on
+        view = _view_under_mouse(context, event)
+        if view is None:
+            return {'PASS_THROUGH'}  # a click in the sidebar or elsewhere
+        region, r3d, x, y = view
+        point = scan_point_under(scan, region, r3d, (x, y))
+        if point is None:
+            self.report({'WARNING'}, "That click missed the scan: click on its surface.")
+            return {'RUNNING_MODAL'}
+        self._points.append(point)
+        pins.pending.append((scan.matrix_world @ Vector(point), str(len(self._points))))
+        if len(self._points) < 5:
+            self._prompt(context)
+            return {'RUNNING_MODAL'}
+        self._end(context)
+        try:
+            count = place_from_five(context, scan, self._points)
+        except (HeadReconError, ValueError, RuntimeError) as exc:
+            self.report({'ERROR'}, str(exc))
+            return {'CANCELLED'}
+        clear_error(context)
+        self.report({'INFO'}, f"Stood '{scan.name}' up from five points; {count}")
+        return {'FINISHED'}
+
+
+def place_from_five(context, scan, points):
+    """Stands the scan up from five clicked points (scan frame, FIVE_POINTS order; left and right swapped if
+    clicked the other way round), estimates and snaps the other feature points; returns the count text."""
+    from ..blender.mesh import mesh_to_arrays
+    V, _ = mesh_to_arrays(scan)
+    named = feature_layout.five_points_facing(points, V.mean(axis=0))
+
+    def read(_scan, layout):
+        completed, estimated = layout.estimate_key_points(named)
+        out = feature_empties.LandmarkPoints(completed)
+        out.estimated = estimated
+        return out
+
+    _, _, _, collection = _place_points(context, read)
+    frame_views(context, scan)
+    return feature_empties.count_text(collection)
+
+
+class HEADRECON_OT_select_point(HeadReconOperator):
+    """Select this feature point and centre the view on it (G moves it along the view; it snaps onto the scan)"""
+
+    bl_idname = "head_recon.select_point"
+    bl_label = "Select Feature Point"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    name: StringProperty(name="Point", description="The feature point's name, e.g. nose_tip")
+
+    def run(self, context):
+        scan = _picked_scan(context)
+        collection = _points_of(scan, "No feature points yet: press Place Feature Points first.")
+        obj = feature_empties.select_point(context.view_layer, collection, self.name)
+        size = feature_empties.face_size(collection)
+        if context.screen is not None and size > 0:
+            viewport.focus(obj.matrix_world.translation, size, screen=context.screen)
+        return {'FINISHED'}
+
+
+class HEADRECON_OT_show_points(HeadReconOperator):
+    """Show or hide the scan's feature points"""
+
+    bl_idname = "head_recon.show_points"
+    bl_label = "Show Feature Points"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    show: BoolProperty(name="Show", default=True)
+
+    def run(self, context):
+        collection = _points_of(_picked_scan(context), "No feature points yet: press Place Feature Points first.")
+        feature_empties.set_points_visible(context.view_layer, collection, self.show)
+        return {'FINISHED'}
+
+
+class HEADRECON_OT_split_front_side(HeadReconOperator):
+    """Split the 3D Viewport in two, front view (numpad 1) on the left and side view (numpad 3) on the right, both framing the scan"""
+
+    bl_idname = "head_recon.split_front_side"
+    bl_label = "Split Front and Side"
+    bl_options = {'REGISTER'}
+
+    @classmethod
+    def poll(cls, context):
+        return context.screen is not None and any(a.type == 'VIEW_3D' for a in context.screen.areas)
+
+    def run(self, context):
+        scan = _picked_scan(context)
+        areas = [a for a in context.screen.areas if a.type == 'VIEW_3D']
+        if len(areas) == 1:
+            area = areas[0]
+            region = next(r for r in area.regions if r.type == 'WINDOW')
+            with context.temp_override(window=context.window, screen=context.screen, area=area, region=region):
+                bpy.ops.screen.area_split(direction='VERTICAL', factor=0.5)
+        frame_views(context, scan)
         return {'FINISHED'}
 
 
@@ -284,4 +476,8 @@ classes = (
     HEADRECON_OT_stand_scan_up,
     HEADRECON_OT_load_landmarks,
     HEADRECON_OT_save_landmarks,
+    HEADRECON_OT_select_point,
+    HEADRECON_OT_show_points,
+    HEADRECON_OT_click_five_points,
+    HEADRECON_OT_split_front_side,
 )
