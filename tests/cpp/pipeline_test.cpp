@@ -167,7 +167,7 @@ TEST(Pipeline, GivenFacialKeyPointsEndAtTheirClosestScanPoint) {
   EXPECT_TRUE(pinned.report.topology_identical);
 }
 
-TEST(Pipeline, PointCloudIsReconstructedAtTheFaceOnly) {
+TEST(Pipeline, PointCloudIsReconstructedAtTheHeadOnly) {
   const HeadTemplate& t = generic();
   const Case c = make_case();
   // The range scan's vertices as a cloud, with a far-off cluster (a second person in the
@@ -192,7 +192,7 @@ TEST(Pipeline, PointCloudIsReconstructedAtTheFaceOnly) {
     fit_head(away, c.landmarks, t);
     ADD_FAILURE() << "no InvalidInput";
   } catch (const InvalidInput& error) {
-    EXPECT_NE(std::string(error.what()).find("lie at the face"), std::string::npos) << error.what();
+    EXPECT_NE(std::string(error.what()).find("lie at the head"), std::string::npos) << error.what();
   }
 }
 
