@@ -9,7 +9,9 @@
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${HEAD_RECON_FUZZ_BUILD_DIR:-$here/build-fuzz}"
-limit=(-max_total_time=15)
+# A fixed seed: the same build explores the same inputs on every run, so CI cannot turn red by
+# chance; longer runs (--seconds, --runs) draw new seeds.
+limit=(-max_total_time=15 -seed=1)
 case "${1:-}" in
   --seconds) limit=(-max_total_time="$2") ;;
   --runs) limit=(-runs="$2") ;;

@@ -92,8 +92,8 @@ json parse_json(std::string_view text, const std::string& name) {
     } else if (event == json::parse_event_t::key && !keys.empty()) {
       const std::string& key = parsed.get_ref<const std::string&>();
       if (!keys.back().insert(key).second) {
-        throw InvalidInput(name + ": " + position_of(text, last_read, false) + ": \"" + key +
-                           "\" appears twice in one object");
+        throw InvalidInput(name + ": " + position_of(text, last_read, false) + ": \"" +
+                           io_detail::printable(key, 200) + "\" appears twice in one object");
       }
     }
     return true;

@@ -81,6 +81,9 @@ TEST(JsonFile, DuplicateKeysAreRejectedAtAnyDepth) {
   // Keys are compared after unescaping.
   EXPECT_EQ(parse_error("{\"a\": 1, \"\\u0061\": 2}"),
             "f.json: line 1: \"a\" appears twice in one object");
+  // A repeated key with bytes no terminal should get is quoted escaped.
+  EXPECT_EQ(parse_error("{\"a\x7f\": 1, \"a\x7f\": 2}"),
+            "f.json: line 1: \"a\\x7f\" appears twice in one object");
 }
 
 TEST(JsonFile, FilesThatCannotBeRead) {
