@@ -672,59 +672,34 @@ void carry_rigid_groups(FitState& state, const HeadTemplate& t, const FitOptions
   if (state.generic.mesh.V.rows() == 0) state.generic = subdivide_generic(t, options.subdivide);
   const Mesh& fitted = state.subdivided.mesh;
   const Eigen::VectorXi in_group = subdivide(t.mesh, options.subdivide, {}, in_template).labels;
-  const Eigen::MatrixXi ends = edge_topology(fitted.F, fitted.V.rows()).ends;
-  std::vector<std::vector<int>> next(static_cast<size_t>(fitted.V.rows()));
-  for (Eigen::Index e = 0; e < ends.rows(); ++e) {
-    next[static_cast<size_t>(ends(e, 0))].push_back(ends(e, 1));
-    next[static_cast<size_t>(ends(e, 1))].push_back(ends(e, 0));
-  }
-  // Rings from the border: 0 at group vertices with a neighbour outside the group.
-  std::vector<int> ring(static_cast<size_t>(fitted.V.rows()), -1);
-  std::vector<int> front;
-  for (Eigen::Index v = 0; v < in_group.size(); ++v) {
-    if (!in_group[v]) continue;
-    for (int w : next[static_cast<size_t>(v)])
-      if (!in_group[w]) {
-        ring[static_cast<size_t>(v)] = 0;
-        front.push_back(static_cast<int>(v));
-        break;
-      }
-  }
-  for (size_t i = 0; i < front.size(); ++i)
-    for (int w : next[static_cast<size_t>(front[i])])
-      if (in_group[w] && ring[static_cast<size_t>(w)] < 0) {
-        ring[static_cast<size_t>(w)] = ring[static_cast<size_t>(front[i])] + 1;
-        front.push_back(w);
-      }
+  const VertexRings neighbours = face_side_neighbours(fitted.F, fitted.V.rows());
+  const int blend = options.rigid_blend_rings;
+  // Rings from the border (group vertices with a neighbour outside the group) into the
+  // group, as far as the blend reaches; farther vertices take the carried shape whole.
+  std::vector<Eigen::Index> border;
+  for (Eigen::Index v = 0; v < in_group.size(); ++v)
+    if (in_group[v] && std::any_of(neighbours[static_cast<size_t>(v)].begin(), neighbours[static_cast<size_t>(v)].end(),
+                                   [&](Eigen::Index w) { return !in_group[w]; }))
+      border.push_back(v);
+  Eigen::VectorXd weight = in_group.cast<double>();
+  const std::vector<std::vector<Eigen::Index>> rings = grow_rings(neighbours, border, blend - 1, in_group);
+  for (size_t r = 0; r < rings.size(); ++r)
+    for (Eigen::Index v : rings[r]) weight[v] = static_cast<double>(r) / blend;
   // Connected parts of the group, each carried by its own similarity.
-  std::vector<int> part(static_cast<size_t>(fitted.V.rows()), -1);
-  int parts = 0;
+  Eigen::VectorXi seen = Eigen::VectorXi::Zero(in_group.size());
   for (Eigen::Index seed = 0; seed < in_group.size(); ++seed) {
-    if (!in_group[seed] || part[static_cast<size_t>(seed)] >= 0) continue;
-    std::vector<int> members{static_cast<int>(seed)};
-    part[static_cast<size_t>(seed)] = parts;
-    for (size_t i = 0; i < members.size(); ++i)
-      for (int w : next[static_cast<size_t>(members[i])])
-        if (in_group[w] && part[static_cast<size_t>(w)] < 0) {
-          part[static_cast<size_t>(w)] = parts;
-          members.push_back(w);
-        }
-    ++parts;
+    if (!in_group[seed] || seen[seed]) continue;
+    std::vector<Eigen::Index> members;
+    for (const auto& ring : grow_rings(neighbours, {seed}, static_cast<int>(in_group.size()), in_group))
+      members.insert(members.end(), ring.begin(), ring.end());
+    for (Eigen::Index v : members) seen[v] = 1;
     if (members.size() < 4) continue;
-    Eigen::Matrix3Xd from(3, static_cast<Eigen::Index>(members.size())), to(3, from.cols());
+    const Eigen::Matrix3Xd from = select_rows(state.generic.mesh.V, members).transpose();
+    const Eigen::Matrix4d similarity = Eigen::umeyama(from, select_rows(state.V, members).transpose(), true);
+    const Eigen::Matrix3Xd carried = (similarity.topLeftCorner<3, 3>() * from).colwise() + similarity.topRightCorner<3, 1>();
     for (size_t i = 0; i < members.size(); ++i) {
-      from.col(static_cast<Eigen::Index>(i)) = state.generic.mesh.V.row(members[i]).transpose();
-      to.col(static_cast<Eigen::Index>(i)) = state.V.row(members[i]).transpose();
-    }
-    const Eigen::Matrix4d similarity = Eigen::umeyama(from, to, true);
-    const double blend = std::max(1, options.rigid_blend_rings);
-    for (size_t i = 0; i < members.size(); ++i) {
-      const int v = members[i];
-      const int r = ring[static_cast<size_t>(v)];
-      const double w = r < 0 ? 1.0 : std::min(1.0, r / blend);  // a part with no border is carried whole
-      const Eigen::Vector3d carried =
-          similarity.topLeftCorner<3, 3>() * from.col(static_cast<Eigen::Index>(i)) + similarity.topRightCorner<3, 1>();
-      state.V.row(v) = (1.0 - w) * state.V.row(v) + w * carried.transpose();
+      const Eigen::Index v = members[i];
+      state.V.row(v) += weight[v] * (carried.col(static_cast<Eigen::Index>(i)).transpose() - state.V.row(v));
       // The repair's first reference is the fit before the refinement: there too the part
       // is the carried one, or the repair would pull it back towards the fold.
       if (state.unrefined.rows() == state.V.rows()) state.unrefined.row(v) = state.V.row(v);
