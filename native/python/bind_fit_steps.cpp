@@ -99,6 +99,10 @@ HEAD_RECON_BINDINGS(fit_steps, 2) {
              "front view; a hit farther than max_distance from the derived point is a miss.")
       .field("nonrigid_fit", &FitOptions::nonrigid_fit,
              "NonrigidFitOptions: the non-rigid fit (used when nonrigid is True).")
+      .field("nonrigid_rest_rough", &FitOptions::nonrigid_rest_rough,
+             "The first non-rigid fit's stiffness term keeps the edges of the generic plus this "
+             "share (0 to 1) of the rough fit's displacement: 1 keeps the rough fit's folds, 0 "
+             "the generic's shape.")
       .field("refine", &FitOptions::refine,
              "A second non-rigid fit, of the subdivided fit's vertices (nonrigid_refine), before "
              "the fine fit; False skips it.")

@@ -28,6 +28,8 @@ HEAD_RECON_BINDINGS(nonrigid_fit, 1) {
         "vertex.");
 
   Struct<NonrigidFitOptions>(m, "NonrigidFitOptions", "Options of nonrigid_fit.")
+      .field("rebase_from_step", &NonrigidFitOptions::rebase_from_step, "From this outer step on (0-based) the stiffness term keeps the positions at the "
+             "start of the step instead of the rest shape's; -1 never re-bases.")
       .field("stiffness", &NonrigidFitOptions::stiffness,
              "Stiffness weights, one per outer step, applied in order (decreasing). Each is the "
              "weight of the edge term relative to a data pair's weight of 1; > 0.")
@@ -77,14 +79,16 @@ HEAD_RECON_BINDINGS(nonrigid_fit, 1) {
 
   m.def("nonrigid_fit", &nonrigid_fit, py::arg("mesh"), py::arg("region"), py::arg("scan"),
         py::arg("boundary"), py::arg("constraint_vertices"), py::arg("constraint_targets"),
-        python::options_arg<NonrigidFitOptions>(), py::arg("sliding") = std::vector<int>{}, Release(),
+        python::options_arg<NonrigidFitOptions>(), py::arg("sliding") = std::vector<int>{},
+        py::arg("rest") = Eigen::MatrixXd(), Release(),
         "Fits the mesh to the scan (a ScanSurface with its ScanBoundary): region (#V, 0/1)\n"
         "marks the vertices matched to their closest scan points (pairs on the boundary, with\n"
         "disagreeing normals or too far apart rejected); every vertex moves, the others by the\n"
         "stiffness term alone. constraint_vertices (#K ids) are held towards\n"
         "constraint_targets (#K by 3; pass empty arrays for none); `sliding` lists constraints\n"
         "(rows) forming a chain, such as the face outline, each held to the polyline through\n"
-        "the chain's targets instead of its own target. Returns a\n"
+        "the chain's targets instead of its own target. rest (#V by 3, empty for the mesh's\n"
+        "own positions) is the shape whose edges the stiffness term keeps. Returns a\n"
         "NonrigidFitResult. Raises InvalidInput for an invalid mesh or one without faces, a\n"
         "bad region, constraints or options; SolverError if a factorisation fails.");
 }

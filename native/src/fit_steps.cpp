@@ -371,7 +371,8 @@ Eigen::VectorXi repair_locks(const FitState& state, const HeadTemplate& t) {
 /// The non-rigid fit of `mesh` (the template's vertices first, as subdivision keeps them)
 /// with the feature points on the scan held at their targets, the face outline sliding.
 NonrigidFitResult held_nonrigid_fit(const FitState& state, const HeadTemplate& t, const Mesh& mesh,
-                                    const Eigen::VectorXi& region, const NonrigidFitOptions& options) {
+                                    const Eigen::VectorXi& region, const NonrigidFitOptions& options,
+                                    const Eigen::MatrixXd& rest = Eigen::MatrixXd()) {
   const Eigen::Index n = static_cast<Eigen::Index>(state.on_scan.size());
   Eigen::VectorXi vertices(n);
   Eigen::MatrixXd targets(n, 3);
@@ -381,7 +382,7 @@ NonrigidFitResult held_nonrigid_fit(const FitState& state, const HeadTemplate& t
     targets.row(i) = state.targets.row(index);
   }
   return nonrigid_fit(mesh, region, *state.surface, state.boundary, vertices, targets, options,
-                      outline_chain(t, state.on_scan));
+                      outline_chain(t, state.on_scan), rest);
 }
 
 /// Winds the scan's faces to face away from the template's origin (the centre of the head,
@@ -460,6 +461,8 @@ void check_fit_options(const FitOptions& o) {
   if (!(o.fine_fit.max_distance > 0)) throw InvalidInput("fit: the fine-fit distance threshold must be positive");
   if (o.fine_fit_passes < 1) throw InvalidInput("fit: the fine fit needs at least one pass");
   if (o.rigid_blend_rings < 1) throw InvalidInput("fit: rigid_blend_rings must be at least 1");
+  if (!(o.nonrigid_rest_rough >= 0 && o.nonrigid_rest_rough <= 1))
+    throw InvalidInput("fit: nonrigid_rest_rough must be in [0, 1]");
   const RegistrationChecks& c = o.registration_checks;
   if (!(c.max_rms_fraction > 0) || !(c.units_factor >= 1) || !(c.head_size_factor >= 1) ||
       !(c.max_landmark_distance > 0))
@@ -580,7 +583,12 @@ void fit_nonrigid(FitState& state, const HeadTemplate& t, const FitOptions& opti
   const Eigen::VectorXi& fitted = fitted_of(state, t, options);
   if (!options.nonrigid) return;
   require(state.surface != nullptr, "fit_nonrigid", "the scan surface");
-  const NonrigidFitResult nr = held_nonrigid_fit(state, t, state.rough, fitted, options.nonrigid_fit);
+  // The stiffness term keeps the edges of a shape between the generic and the rough fit:
+  // the rough fit's own shape carries its folds (a jaw opened by the feature points alone
+  // folds under the chin and along the jaw line) into the fit, the generic's loses the
+  // identity the feature points gave where the scan is far.
+  const Eigen::MatrixXd rest = t.mesh.V + options.nonrigid_rest_rough * (state.rough.V - t.mesh.V);
+  const NonrigidFitResult nr = held_nonrigid_fit(state, t, state.rough, fitted, options.nonrigid_fit, rest);
   state.rough.V = nr.V;
   state.report.nonrigid_matched = nr.n_matched;
   state.report.nonrigid_rejected_boundary = nr.n_rejected_boundary;

@@ -232,15 +232,17 @@ MatrixXd sliding_targets(const MatrixXd& V, const Eigen::VectorXi& vertices, con
 NonrigidFitResult nonrigid_fit(const Mesh& mesh, const Eigen::VectorXi& region, const ScanSurface& scan,
                                const ScanBoundary& boundary, const Eigen::VectorXi& constraint_vertices,
                                const MatrixXd& constraint_targets, const NonrigidFitOptions& options,
-                               const std::vector<int>& sliding) {
+                               const std::vector<int>& sliding, const MatrixXd& rest) {
   validate(mesh, region, constraint_vertices, constraint_targets, options);
+  if (rest.size() > 0 && (rest.rows() != mesh.V.rows() || rest.cols() != 3 || !rest.allFinite()))
+    throw InvalidInput(kWhere + ": rest must be #V by 3 and finite (" + std::to_string(mesh.V.rows()) + " vertices)");
   validate_sliding(sliding, constraint_vertices.size());
   if (boundary.vertices.size() != scan.n_vertices() || boundary.triangles.size() != scan.n_triangles())
     throw InvalidInput(kWhere + ": the boundary is not the scan's (use find_scan_boundary on this scan)");
   const Index n = mesh.V.rows();
   const MatrixXd& X0 = mesh.V;
   const Eigen::SparseMatrix<double> L = uniform_laplacian(face_side_neighbours(mesh.F, n));
-  const MatrixXd LX0 = L * X0;
+  MatrixXd LX0 = L * (rest.size() > 0 ? rest : X0);
 
   // Constant part of the diagonal and the right-hand side: anchors, constraints, and a tiny
   // pull to the start so a piece with no data or anchor is never singular.
@@ -290,6 +292,7 @@ NonrigidFitResult nonrigid_fit(const Mesh& mesh, const Eigen::VectorXi& region, 
   std::vector<unsigned char> verdict(static_cast<std::size_t>(m));
   for (std::size_t s = 0; s < steps; ++s) {
     const double stiffness = options.stiffness[s];
+    if (options.rebase_from_step >= 0 && static_cast<int>(s) >= options.rebase_from_step) LX0 = L * result.V;
     const double t = steps > 1 ? static_cast<double>(s) / static_cast<double>(steps - 1) : 1.0;
     const double threshold =
         options.max_distance_start * std::pow(options.max_distance_end / options.max_distance_start, t);

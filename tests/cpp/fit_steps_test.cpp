@@ -593,6 +593,11 @@ TEST(FitOptions, OutOfRangeOptionsAreNamed) {
   o.rigid_blend_rings = 0;
   EXPECT_THROW(check_fit_options(o), InvalidInput);
   o = {};
+  o.nonrigid_rest_rough = 1.5;
+  EXPECT_THROW(check_fit_options(o), InvalidInput);
+  o.nonrigid_rest_rough = -0.1;
+  EXPECT_THROW(check_fit_options(o), InvalidInput);
+  o = {};
   o.pin.max_distance = -1;
   try {
     check_fit_options(o);

@@ -307,11 +307,12 @@ TEST(HostileLandmarks, NearCoincidentLandmarksAreRefused) {
 }
 
 TEST(HostileLandmarks, AClosedMouthAndShutEyesPass) {
-  // iBUG-68 files of closed mouths give 61/67, 62/66, 63/65 one point; shut eyes the lids'.
+  // iBUG-68 files of closed mouths give 61/67, 62/66, 63/65 one point; shut eyes the lids';
+  // many give a mouth corner's outer and inner point (48/60, 54/64) one point.
   const HeadTemplate& t = test::generic();
   Landmarks l = template_landmarks(t, true);
   for (const auto& [a, b] : std::vector<std::pair<int, int>>{
-           {61, 67}, {62, 66}, {63, 65}, {37, 41}, {38, 40}, {43, 47}, {44, 46}}) {
+           {61, 67}, {62, 66}, {63, 65}, {48, 60}, {54, 64}, {37, 41}, {38, 40}, {43, 47}, {44, 46}}) {
     const Eigen::Vector3d mid = 0.5 * (l.points[t.ibug68.at(a)] + l.points[t.ibug68.at(b)]);
     l.points[t.ibug68.at(a)] = l.points[t.ibug68.at(b)] = mid;
   }

@@ -220,6 +220,51 @@ TEST(NonrigidFit, BadInputIsRejected) {
   const Eigen::MatrixXd targets = sphere.V.topRows(1);
   EXPECT_THROW(nonrigid_fit(sphere, region, scan, boundary, ids, targets, {}, {1}), InvalidInput);
   EXPECT_THROW(nonrigid_fit(sphere, region, scan, boundary, ids, targets, {}, {0, 0}), InvalidInput);
+  // A rest shape has the mesh's vertices, three columns and finite values.
+  EXPECT_THROW(nonrigid_fit(sphere, region, scan, boundary, {}, {}, {}, {}, sphere.V.topRows(3)), InvalidInput);
+  Eigen::MatrixXd bad_rest = sphere.V;
+  bad_rest(0, 0) = std::numeric_limits<double>::infinity();
+  EXPECT_THROW(nonrigid_fit(sphere, region, scan, boundary, {}, {}, {}, {}, bad_rest), InvalidInput);
+}
+
+TEST(NonrigidFit, TheStiffnessTermKeepsTheRestShapesEdges) {
+  // No pair is accepted (the scan is 10 cm away): every vertex follows the stiffness term
+  // alone, which keeps the rest shape's edges, a sphere 10 % larger about the same centre.
+  const Mesh sphere = test::make_ellipsoid(48, 24, kR, kR, kR);
+  Mesh far_scan = front_scan(-0.01, 0.0);
+  far_scan.V.col(2).array() += 0.3;
+  const ScanSurface scan(far_scan.V, far_scan.F);
+  const Eigen::VectorXi region = Eigen::VectorXi::Ones(sphere.V.rows());
+  const Eigen::MatrixXd rest = 1.1 * sphere.V;
+  const NonrigidFitResult own = nonrigid_fit(sphere, region, scan, find_scan_boundary(scan), {}, {});
+  const NonrigidFitResult larger = nonrigid_fit(sphere, region, scan, find_scan_boundary(scan), {}, {}, {}, {}, rest);
+  EXPECT_EQ(larger.n_matched, 0);
+  EXPECT_LT((own.V - sphere.V).rowwise().norm().maxCoeff(), 1e-6);
+  EXPECT_LT((larger.V - rest).rowwise().norm().maxCoeff(), 1e-4);
+}
+
+TEST(NonrigidFit, RebasingLetsStiffStepsAddUp) {
+  // Steps far too stiff to reach the ellipsoid from the sphere at once: each one held to
+  // the sphere's edges stops at the same place, each one held to the last step's goes on.
+  const Mesh sphere = test::make_ellipsoid(48, 24, kR, kR, kR);
+  const Mesh scan_mesh = front_scan(-0.01, 0.0);
+  const ScanSurface scan(scan_mesh.V, scan_mesh.F);
+  const Eigen::VectorXi region = front_region(sphere, 0.0);
+  NonrigidFitOptions o;
+  o.stiffness = std::vector<double>(6, 50.0);
+  o.max_distance_start = o.max_distance_end = 0.02;
+  const NonrigidFitResult held = nonrigid_fit(sphere, region, scan, find_scan_boundary(scan), {}, {}, o);
+  o.rebase_from_step = 1;
+  const NonrigidFitResult rebased = nonrigid_fit(sphere, region, scan, find_scan_boundary(scan), {}, {}, o);
+  const auto mean_distance = [&](const Eigen::MatrixXd& V) {
+    double sum = 0;
+    int count = 0;
+    for (Eigen::Index v = 0; v < V.rows(); ++v)
+      if (sphere.V(v, 2) > 0.05) sum += truth().closest_points(V.row(v)).distances(0), ++count;
+    return sum / count;
+  };
+  // Measured: 2.6 mm held, 1.1 mm rebased, from 3.7 mm.
+  EXPECT_LT(mean_distance(rebased.V), 0.5 * mean_distance(held.V));
 }
 
 TEST(NonrigidFit, WithReversePairsTheSphereStillFitsTheEllipsoid) {

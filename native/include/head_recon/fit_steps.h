@@ -81,6 +81,15 @@ struct FitOptions {
   /// (about a millimetre over the face, more on the ears, jaw and neck), so the projection
   /// only moves vertices a fraction of a millimetre and makes no folds; false skips it.
   bool refine = true;
+  /// The shape whose edges the first non-rigid fit's stiffness term keeps: the generic
+  /// plus this share of the rough fit's displacement, in [0, 1]. 1 keeps the rough fit's
+  /// own shape, and with it the folds the feature points alone make (an open jaw folds
+  /// under the chin and along the jaw line; noisy points crumple the lips and brows); 0
+  /// keeps the generic's, which loses the identity the feature points gave where the scan
+  /// is far. The fit starts from the rough fit either way. On the ICT validation's tune half
+  /// 0.25 took the worst scan -> result from 2.8 to 1.1 mm mean and the worst flips from
+  /// 471 to 35, for about the same median.
+  double nonrigid_rest_rough = 0.25;
   /// Fine fit passes (>= 1). Each pass after the first carries the facial vertices still
   /// unmoved by the seam's displacement field (seam_carry; along with their fitted
   /// neighbours, often to within fine_fit.max_distance of the scan) and projects them from
@@ -140,10 +149,15 @@ struct FitOptions {
     return o;
   }();
   /// The non-rigid fit (used when nonrigid is true). place_scan winds the scan's faces
-  /// outward, so normals are compared with their signs.
+  /// outward, so normals are compared with their signs. Its rest shape is re-based from
+  /// the second step on, so the large differences the first step leaves (an open jaw, a
+  /// wide face) are closed by the later, softer steps instead of held back by the rest
+  /// shape; a last step at stiffness 1 closes the face further.
   NonrigidFitOptions nonrigid_fit = [] {
     NonrigidFitOptions o;
     o.signed_normals = true;
+    o.stiffness = {200.0, 80.0, 30.0, 12.0, 5.0, 2.0, 1.0};
+    o.rebase_from_step = 1;
     return o;
   }();
   /// Every fine-fit pass. mode is the projection; max_distance (template units, metres)

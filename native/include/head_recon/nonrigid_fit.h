@@ -70,6 +70,11 @@ struct NonrigidFitOptions {
   double reverse_weight = 0.0;
   /// Scan vertices sampled for the reverse pairs, at most (every k-th vertex). >= 1.
   Eigen::Index reverse_samples = 20000;
+  /// From this outer step on (0-based), the stiffness term keeps the edges of the positions
+  /// at the start of the step instead of the rest shape's, so each later step penalises
+  /// only its own change: differences the stiff first steps leave are closed by the softer
+  /// later ones however far they add up. -1 (the default) never re-bases.
+  int rebase_from_step = -1;
 };
 
 struct NonrigidFitResult {
@@ -106,13 +111,15 @@ Eigen::MatrixXd sliding_targets(const Eigen::MatrixXd& V, const Eigen::VectorXi&
 ///   + stiffness * sum over edges (i, j) |(x_i - x_j) - (x0_i - x0_j)|^2
 ///   + constraint_weight * sum over constraints |x_k - t_k|^2
 ///   + anchor_weight * sum over vertices outside the region |x_i - x0_i|^2
-/// where x0 is the input, c_i the closest scan point of the current x_i and b_k the
+/// where x0 is `rest` when given (#V by 3; the input mesh's positions when empty; the fit
+/// starts from the input either way, and rebase_from_step replaces it), c_i the closest scan point of the current x_i and b_k the
 /// barycentric weights of scan sample s's closest point on the current mesh (w_r from
 /// reverse_weight; a reverse pair is rejected like a forward one, and when its triangle has
 /// a corner outside the region), for each
 /// coordinate by one sparse Cholesky factorisation (Eigen's SimplicialLDLT).
 /// Throws InvalidInput for a mesh validate_mesh rejects or without faces, a region of the
-/// wrong size or with values other than 0/1, constraint ids out of range or a targets
+/// wrong size or with values other than 0/1, a rest not #V by 3 or with NaN/Inf,
+/// constraint ids out of range or a targets
 /// matrix of the wrong shape or with NaN/Inf, a sliding entry out of range or repeated, or
 /// options out of range; SolverError if a
 /// factorisation fails.
@@ -121,6 +128,7 @@ NonrigidFitResult nonrigid_fit(const Mesh& mesh, const Eigen::VectorXi& region,
                                const Eigen::VectorXi& constraint_vertices,
                                const Eigen::MatrixXd& constraint_targets,
                                const NonrigidFitOptions& options = {},
-                               const std::vector<int>& sliding = {});
+                               const std::vector<int>& sliding = {},
+                               const Eigen::MatrixXd& rest = Eigen::MatrixXd());
 
 }  // namespace head_recon
