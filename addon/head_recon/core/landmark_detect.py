@@ -1,0 +1,942 @@
+"""Automatic landmark detection on a raw scan (no bpy).
+
+A scan (triangle mesh or point cloud, any pose, any unit) is rendered headlessly from a
+few orthographic cameras, MediaPipe's face landmark model (FaceMesh, 478 points; the
+model ships inside the PyPI wheel mediapipe==0.10.14, Apache-2.0) finds the face in each
+image, and the 2D points are taken back onto the scan:
+
+1. Pose search: the scan's principal axes give 6 view directions (each axis, both ways)
+   and 8 diagonals; each view is rendered once and shown to MediaPipe's face detector
+   turned by 0, 90, 180 and 270 degrees. The (direction, roll) with the best detector
+   score wins. Its eyes, nose and mouth, cast onto the scan, give the face's frame
+   (front, up), which is refined once more by a frontal FaceMesh.
+2. Views: the frontal view and four around it (yaw +-20 degrees, pitch +-15 degrees),
+   framed on the face. FaceMesh runs on each.
+3. Back-projection: every landmark pixel is a ray of its camera; on a mesh it is cast on
+   the scan's Embree BVH (native ScanSurface), on a point cloud it reads the splatted
+   depth buffer. A hit whose surface turns away from the camera (grazing) is dropped.
+4. Combination: per landmark, the coordinate-wise median over the views; a view whose
+   points lie far from the consensus (median distance over 10% of the interocular
+   distance) is dropped whole, then points further than 5% of it are dropped; the rest
+   are averaged. Confidence = share of views that agree x 1 / (1 + (spread / 5% IOD)^2).
+
+Rendering is ray casting (meshes) or point splatting with depth-buffer normals (clouds)
+over NumPy: Lambert shading, the scan's vertex colours or texture where it has them.
+
+The result holds iBUG-68 (MEDIAPIPE_TO_IBUG68 below maps MediaPipe's indices to it) and
+the template's 20 key points (17 of them are iBUG points; forehead_center comes from
+MediaPipe's midline; the ear tops are estimated from the others by the template's rule and
+cast onto the scan from the side, low confidence). When MediaPipe finds no face in any
+view, a purely geometric fallback places the nose tip at the most protruding point along
+the principal axes and the other points by the template, all flagged for review; a
+surface with no nose-like point raises NoFaceFound.
+"""
+
+import json
+import math
+import os
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import HeadReconError, InputError
+
+# MediaPipe face mesh index per iBUG-68 point (subject's right = image left, as iBUG).
+# Jaw 0-16 follows MediaPipe's face oval from the right temple over the chin to the left;
+# brows 17-26 their upper edge, outer to inner on the right, inner to outer on the left;
+# nose 27-30 the dorsum from between the eyes to the tip (1), 31-35 the alar bases and
+# the subnasale (2); eyes 36-47 the corners and the lids at a third and two thirds; mouth
+# 48-59 the outer lip edge from the right corner, 60-67 the inner edge.
+MEDIAPIPE_TO_IBUG68 = (
+    127, 234, 93, 132, 58, 172, 136, 150, 152, 379, 365, 397, 288, 361, 323, 454, 356,  # 0-16 jaw
+    70, 63, 105, 66, 107,                                   # 17-21 right brow
+    336, 296, 334, 293, 300,                                # 22-26 left brow
+    168, 197, 5, 1,                                         # 27-30 nose bridge, tip
+    98, 97, 2, 326, 327,                                    # 31-35 nose base
+    33, 160, 158, 133, 153, 144,                            # 36-41 right eye
+    362, 385, 387, 263, 373, 380,                           # 42-47 left eye
+    61, 39, 37, 0, 267, 269, 291,                           # 48-54 upper outer lip
+    405, 314, 17, 84, 181,                                  # 55-59 lower outer lip
+    78, 82, 13, 312, 308, 317, 14, 87,                      # 60-67 inner lip
+)
+# MediaPipe's forehead midline: glabella (9), mid forehead (151), top (10).
+MEDIAPIPE_FOREHEAD = (9, 151, 10)
+
+MEDIAPIPE_VERSION = "0.10.14"
+MEDIAPIPE_PREFIX = "/opt/head_recon/mediapipe"
+INSTALL_HINT = ("install it with `bash scripts/setup.sh` (PyPI's mediapipe==%s into %s) and run "
+                "the detector with %s/bin/python or head-recon-detect" % (MEDIAPIPE_VERSION, MEDIAPIPE_PREFIX, MEDIAPIPE_PREFIX))
+
+REVIEW_BELOW = 0.5  # points with a confidence under this are marked for review
+
+
+class NoFaceFound(HeadReconError, ValueError):
+    """Neither the detector nor the geometry found a face on the scan."""
+
+
+class DetectorMissing(HeadReconError, ImportError):
+    """mediapipe (the 2D face landmark model) is not importable."""
+
+
+@dataclass
+class DetectOptions:
+    search_size: int = 192          # pixels of the pose-search renders
+    view_size: int = 384            # pixels of the landmark renders
+    yaw_degrees: float = 20.0       # the side views' turn
+    pitch_degrees: float = 15.0     # the upper and lower views' tilt
+    min_score: float = 0.5          # face detector score for a face to count
+    good_score: float = 0.8         # the pose search stops at the first view scoring this
+    view_reject: float = 0.10       # of the IOD: a view this far from the consensus is dropped
+    point_reject: float = 0.05      # of the IOD: a point this far from the consensus is dropped
+    use_colours: bool = True        # render the scan's colours or texture where it has them
+    fallback: bool = True           # geometric fallback when no view shows a face
+
+
+@dataclass
+class Detection:
+    """Detected landmarks in the scan's frame and units."""
+    ibug68: np.ndarray                     # 68 by 3
+    ibug68_confidence: np.ndarray          # 68 in [0, 1]
+    points: dict                           # template name -> (3,) (every iBUG name and the key points)
+    confidence: dict                       # template name -> [0, 1]
+    method: str                            # "mediapipe" or "geometric"
+    front: np.ndarray                      # unit, the face's front in scan coordinates
+    up: np.ndarray                         # unit, the face's up
+    views: list = field(default_factory=list)  # per view: name, used, reason
+    seconds: dict = field(default_factory=dict)
+    score: float = 0.0                     # best face detector score
+    estimated: list = field(default_factory=list)  # names estimated from other points
+
+    def review(self, below=REVIEW_BELOW):
+        """Names whose confidence is under `below` (to be checked by hand)."""
+        return sorted(n for n, c in self.confidence.items() if c < below)
+
+
+# ---------------------------------------------------------------------------- detector
+
+_detector_cache = {}
+
+
+def _mediapipe():
+    try:
+        import mediapipe  # noqa: F401
+        from mediapipe.python.solutions import face_detection, face_mesh
+    except ImportError as e:
+        raise DetectorMissing("mediapipe is not installed (%s): %s" % (e, INSTALL_HINT)) from e
+    return face_detection, face_mesh
+
+
+def _detectors():
+    if not _detector_cache:
+        face_detection, face_mesh = _mediapipe()
+        os.environ.setdefault("GLOG_minloglevel", "2")
+        _detector_cache["detect"] = face_detection.FaceDetection(model_selection=1, min_detection_confidence=0.3)
+        _detector_cache["mesh"] = face_mesh.FaceMesh(static_image_mode=True, max_num_faces=1,
+                                                     refine_landmarks=True, min_detection_confidence=0.3)
+    return _detector_cache["detect"], _detector_cache["mesh"]
+
+
+def detector_available():
+    """(True, version) or (False, message saying how to install mediapipe)."""
+    try:
+        _mediapipe()
+        import mediapipe
+        return True, mediapipe.__version__
+    except DetectorMissing as e:
+        return False, str(e)
+
+
+# ---------------------------------------------------------------------------- scan + camera
+
+class Scan:
+    """The scan to render: a mesh (Embree BVH from the native core) or a point cloud."""
+
+    def __init__(self, V, F=None, C=None, UV=None, FUV=None, texture=None, native=None):
+        V = np.asarray(V, dtype=np.float64).reshape(-1, 3)
+        if len(V) < 3:
+            raise InputError("The scan has %d vertices: a face needs a surface." % len(V))
+        if not np.isfinite(V).all():
+            raise InputError("The scan has NaN or infinite coordinates.")
+        self.V = V
+        self.F = None if F is None or len(F) == 0 else np.asarray(F, dtype=np.int64)
+        self.C = None if C is None or len(C) != len(V) else np.clip(np.asarray(C, dtype=np.float64), 0, 1)
+        self.texture = texture
+        self.UV = None if UV is None or len(UV) == 0 else np.asarray(UV, dtype=np.float64)
+        self.FUV = None if FUV is None or len(FUV) == 0 else np.asarray(FUV, dtype=np.int64)
+        self.centre = 0.5 * (V.min(0) + V.max(0))
+        self.radius = float(np.linalg.norm(V - self.centre, axis=1).max())
+        if not self.radius > 0:
+            raise InputError("The scan's points all coincide.")
+        self.surface = None
+        self.tri = None
+        if self.F is not None:
+            if native is None:
+                from . import native as native_loader
+                native = native_loader.module()
+            F = self.F
+            if F.shape[1] == 4:  # quad-dominant: split along 0-2, -1 padded triangles
+                quads = F[:, 3] >= 0
+                F = np.vstack([F[:, :3], F[quads][:, [0, 2, 3]]])
+                self.tri_face = np.concatenate([np.arange(len(self.F)), np.nonzero(quads)[0]])
+            else:
+                self.tri_face = np.arange(len(F))
+            self.tri = F
+            self.surface = native.ScanSurface(V, F.astype(np.int32), native.SurfaceBuild.few_queries)
+            e1 = V[F[:, 1]] - V[F[:, 0]]
+            e2 = V[F[:, 2]] - V[F[:, 0]]
+            n = np.cross(e1, e2)
+            ln = np.linalg.norm(n, axis=1, keepdims=True)
+            self.tri_normal = n / np.maximum(ln, 1e-300)
+
+    @property
+    def is_cloud(self):
+        return self.F is None
+
+
+@dataclass
+class Camera:
+    """Orthographic camera: looks along `forward`, image up is `up`, `scale` world units per pixel."""
+    centre: np.ndarray
+    forward: np.ndarray
+    up: np.ndarray
+    scale: float
+    size: int
+    depth: float  # distance from centre back to the image plane
+
+    @property
+    def right(self):
+        return np.cross(self.forward, self.up)
+
+    def rays(self, px, py):
+        """World origins (#P by 3) of rays through continuous pixel coordinates (x right, y down)."""
+        h = 0.5 * self.size
+        o = (self.centre[None] + ((px - h) * self.scale)[:, None] * self.right[None]
+             - ((py - h) * self.scale)[:, None] * self.up[None] - self.depth * self.forward[None])
+        return o
+
+    def project(self, P):
+        """Continuous pixel coordinates (#P by 2) and depths (#P) of world points."""
+        d = P - self.centre[None]
+        h = 0.5 * self.size
+        x = d @ self.right / self.scale + h
+        y = h - d @ self.up / self.scale
+        return np.stack([x, y], 1), d @ self.forward + self.depth
+
+
+def _orthonormal(forward, up):
+    f = forward / np.linalg.norm(forward)
+    u = up - f * (up @ f)
+    if np.linalg.norm(u) < 1e-6:
+        u = np.array([0.0, 1.0, 0.0]) if abs(f[1]) < 0.9 else np.array([1.0, 0.0, 0.0])
+        u = u - f * (u @ f)
+    return f, u / np.linalg.norm(u)
+
+
+def _rotate(v, axis, degrees):
+    axis = axis / np.linalg.norm(axis)
+    a = math.radians(degrees)
+    return v * math.cos(a) + np.cross(axis, v) * math.sin(a) + axis * (axis @ v) * (1 - math.cos(a))
+
+
+# ---------------------------------------------------------------------------- rendering
+
+@dataclass
+class Render:
+    image: np.ndarray     # size x size x 3 uint8 (RGB)
+    depth: np.ndarray     # size x size, inf where empty
+    camera: Camera
+
+
+def _shade(normals, forward, up, albedo):
+    light = -forward + 0.35 * up + 0.2 * np.cross(forward, up)
+    light /= np.linalg.norm(light)
+    lam = np.abs(normals @ light)
+    return np.clip(albedo * (0.25 + 0.75 * lam)[..., None], 0, 1)
+
+
+def _texture_colour(scan, tri, bary):
+    """Colours of hits from the texture (UV by corner) or the vertex colours; None if neither."""
+    u, v = bary[:, 0], bary[:, 1]
+    w = np.stack([1 - u - v, u, v], 1)
+    if scan.texture is not None and scan.UV is not None and scan.FUV is not None:
+        fuv = scan.FUV
+        if fuv.shape[1] == 4:
+            quads = fuv[:, 3] >= 0
+            fuv = np.vstack([fuv[:, :3], fuv[quads][:, [0, 2, 3]]])
+        corners = fuv[tri]
+        if (corners >= 0).all():
+            uv = np.einsum("pk,pkj->pj", w, scan.UV[corners])
+            th, tw = scan.texture.shape[:2]
+            x = np.clip((uv[:, 0] % 1.0) * (tw - 1), 0, tw - 1).astype(int)
+            y = np.clip((1 - uv[:, 1] % 1.0) * (th - 1), 0, th - 1).astype(int)
+            return scan.texture[y, x, :3].astype(np.float64) / 255.0
+    if scan.C is not None:
+        return np.einsum("pk,pkj->pj", w, scan.C[scan.tri[tri]])
+    return None
+
+
+def render(scan, cam, use_colours=True):
+    """Shaded image and depth buffer of the scan through cam."""
+    n = cam.size
+    py, px = np.mgrid[0:n, 0:n]
+    px = px.ravel() + 0.5
+    py = py.ravel() + 0.5
+    image = np.zeros((n * n, 3))
+    image[:] = 0.12
+    depth = np.full(n * n, np.inf)
+    if not scan.is_cloud:
+        o = cam.rays(px, py)
+        d = np.broadcast_to(cam.forward, o.shape).copy()
+        hits = scan.surface.cast_rays(o, d)
+        ok = np.asarray(hits.hit, dtype=bool)
+        tri = np.asarray(hits.triangles)[ok]
+        normals = scan.tri_normal[tri]
+        albedo = np.full((len(tri), 3), 0.78)
+        if use_colours:
+            col = _texture_colour(scan, tri, np.asarray(hits.barycentric)[ok])
+            if col is not None:
+                albedo = 0.35 * albedo + 0.65 * col
+        image[ok] = _shade(normals, cam.forward, cam.up, albedo)
+        depth[ok] = np.asarray(hits.distances)[ok]
+    else:
+        depth, colour = _splat(scan, cam, use_colours)
+        ok = np.isfinite(depth).ravel()
+        normals = _depth_normals(depth, cam)
+        albedo = np.full((n, n, 3), 0.78)
+        if colour is not None:
+            albedo = 0.35 * albedo + 0.65 * colour
+        shaded = _shade(normals.reshape(-1, 3), cam.forward, cam.up, albedo.reshape(-1, 3))
+        image[ok] = shaded[ok]
+        depth = depth.ravel()
+    img = (np.clip(image, 0, 1) * 255).astype(np.uint8).reshape(n, n, 3)
+    return Render(img, depth.reshape(n, n), cam)
+
+
+def _splat(scan, cam, use_colours):
+    """Depth buffer (size x size, inf where empty, hole-filled) and colours of a point cloud."""
+    n = cam.size
+    xy, z = cam.project(scan.V)
+    inside = (xy[:, 0] >= 0) & (xy[:, 0] < n) & (xy[:, 1] >= 0) & (xy[:, 1] < n)
+    xy, z = xy[inside], z[inside]
+    idx = np.nonzero(inside)[0]
+    if len(z) == 0:
+        return np.full((n, n), np.inf), None
+    lo, hi = xy.min(0), xy.max(0)
+    area = max((hi - lo).prod(), 1.0)
+    spacing = math.sqrt(area / len(z))
+    r = int(np.clip(math.ceil(0.8 * spacing), 1, 6))
+    offsets = [(dx, dy) for dx in range(-r, r + 1) for dy in range(-r, r + 1) if dx * dx + dy * dy <= r * r + r]
+    ix = np.floor(xy[:, 0]).astype(np.int64)
+    iy = np.floor(xy[:, 1]).astype(np.int64)
+    pix, dep, who = [], [], []
+    for dx, dy in offsets:
+        x, y = ix + dx, iy + dy
+        ok = (x >= 0) & (x < n) & (y >= 0) & (y < n)
+        pix.append((y * n + x)[ok])
+        dep.append(z[ok])
+        who.append(idx[ok])
+    pix = np.concatenate(pix)
+    dep = np.concatenate(dep)
+    who = np.concatenate(who)
+    order = np.lexsort((dep, pix))
+    pix, dep, who = pix[order], dep[order], who[order]
+    first = np.ones(len(pix), dtype=bool)
+    first[1:] = pix[1:] != pix[:-1]
+    depth = np.full(n * n, np.inf)
+    depth[pix[first]] = dep[first]
+    colour = None
+    if use_colours and scan.C is not None:
+        c = np.zeros((n * n, 3))
+        c[:] = 0.78
+        c[pix[first]] = scan.C[who[first]]
+        colour = c.reshape(n, n, 3)
+    return depth.reshape(n, n), colour
+
+
+def _depth_normals(depth, cam):
+    """Unit normals (size x size x 3, world) from the depth buffer's gradient."""
+    d = np.where(np.isfinite(depth), depth, np.nan)
+    gy, gx = np.gradient(d)  # per pixel, in world units
+    gx = np.nan_to_num(gx) / cam.scale
+    gy = np.nan_to_num(gy) / cam.scale
+    # depth grows along forward; image y grows downwards (against up)
+    n = (-cam.forward[None, None] - gx[..., None] * cam.right[None, None]
+         + gy[..., None] * cam.up[None, None])
+    return n / np.linalg.norm(n, axis=2, keepdims=True)
+
+
+def backproject(scan, rnd, px, py):
+    """Scan points (#P by 3, NaN where missed or grazing) under continuous pixel coordinates."""
+    cam = rnd.camera
+    out = np.full((len(px), 3), np.nan)
+    if not scan.is_cloud:
+        o = cam.rays(px, py)
+        d = np.broadcast_to(cam.forward, o.shape).copy()
+        hits = scan.surface.cast_rays(o, d)
+        ok = np.asarray(hits.hit, dtype=bool)
+        pts = np.asarray(hits.points)
+        facing = np.zeros(len(px), dtype=bool)
+        tri = np.asarray(hits.triangles)
+        facing[ok] = np.abs(scan.tri_normal[tri[ok]] @ cam.forward) > 0.15
+        keep = ok & facing
+        out[keep] = pts[keep]
+        return out
+    n = cam.size
+    x = np.clip(np.floor(px).astype(int), 0, n - 1)
+    y = np.clip(np.floor(py).astype(int), 0, n - 1)
+    for k in range(len(px)):
+        win = rnd.depth[max(y[k] - 1, 0):y[k] + 2, max(x[k] - 1, 0):x[k] + 2]
+        good = win[np.isfinite(win)]
+        if len(good) == 0:
+            continue
+        z = float(np.median(good))
+        out[k] = cam.rays(np.array([px[k]]), np.array([py[k]]))[0] + z * cam.forward
+    return out
+
+
+# ---------------------------------------------------------------------------- pose search
+
+def _principal_axes(V):
+    c = V.mean(0)
+    sample = V[:: max(1, len(V) // 20000)]
+    w, vecs = np.linalg.eigh(np.cov((sample - c).T))
+    return vecs[:, ::-1].T  # rows: most to least variance
+
+
+def _candidate_views(V):
+    axes = _principal_axes(V)
+    dirs = [s * a for a in axes for s in (1.0, -1.0)]
+    for sx in (1, -1):
+        for sy in (1, -1):
+            for sz in (1, -1):
+                d = sx * axes[0] + sy * axes[1] + sz * axes[2]
+                dirs.append(d / np.linalg.norm(d))
+    out = []
+    for d in dirs:
+        # image up: the most-variance axis not along the view (heads are taller than deep)
+        up = next(a for a in axes if abs(a @ d) < 0.9)
+        out.append(_orthonormal(-d, up))  # camera looks along -d: the face's front is d
+    return out
+
+
+def _framing(scan, forward, up, size, centre=None, extent=None):
+    if centre is None:
+        centre = scan.centre
+    if extent is None:
+        extent = scan.radius
+    return Camera(centre=np.asarray(centre, dtype=np.float64), forward=forward, up=up,
+                  scale=2.0 * extent / size, size=size, depth=scan.radius * 3.0 + np.linalg.norm(centre - scan.centre))
+
+
+def _detect_faces(image):
+    det, _ = _detectors()
+    res = det.process(image)
+    if not res.detections:
+        return None
+    best = max(res.detections, key=lambda d: d.score[0])
+    kp = best.location_data.relative_keypoints
+    return float(best.score[0]), np.array([[k.x, k.y] for k in kp])  # right eye, left eye, nose, mouth, ears
+
+
+def _face_mesh(image):
+    _, mesh = _detectors()
+    res = mesh.process(image)
+    if not res.multi_face_landmarks:
+        return None
+    lm = res.multi_face_landmarks[0].landmark
+    return np.array([[p.x, p.y] for p in lm])  # 478 by 2, relative to the image
+
+
+def _frame_from_points(right_eye, left_eye, mouth, nose, fallback_forward):
+    """(forward of the camera, up) from 3D eye, mouth and nose points of the face.
+
+    The front is the side the nose stands out to. A shell seen from behind looks like a
+    mirrored face (the hollow-mask illusion), so left and right from the image are not
+    trusted: the nose decides.
+    """
+    across = left_eye - right_eye
+    mid = 0.5 * (left_eye + right_eye)
+    up = mid - mouth
+    front = np.cross(across, up)
+    if np.linalg.norm(front) < 1e-12:
+        return fallback_forward, up
+    front /= np.linalg.norm(front)
+    if nose is not None and np.isfinite(nose).all():
+        base = (mid + mouth) * 0.5
+        if (nose - base) @ front < 0:
+            front = -front
+    return _orthonormal(-front, up)
+
+
+# ---------------------------------------------------------------------------- main entry
+
+def detect(scan, template=None, options=None, native=None):
+    """Detects iBUG-68 and the key points on a Scan. Returns a Detection.
+
+    Raises DetectorMissing when mediapipe is not importable (with how to install it),
+    NoFaceFound when no view shows a face and the geometry has no nose-like point.
+    """
+    opts = options or DetectOptions()
+    t0 = time.perf_counter()
+    seconds = {}
+    views = []
+    _detectors()
+    # 1. pose search
+    best = None
+    for forward, up in _candidate_views(scan.V):
+        cam = _framing(scan, forward, up, opts.search_size)
+        rnd = render(scan, cam, opts.use_colours)
+        for q in range(4):
+            img = np.ascontiguousarray(np.rot90(rnd.image, q))
+            found = _detect_faces(img)
+            if found and (best is None or found[0] > best[0]):
+                best = (found[0], found[1], rnd, q)
+        if best is not None and best[0] >= opts.good_score:
+            break
+    seconds["pose_search"] = time.perf_counter() - t0
+    if best is None or best[0] < opts.min_score:
+        score = 0.0 if best is None else best[0]
+        if not opts.fallback:
+            raise NoFaceFound("no face found: the face detector scored %.2f at best over 56 views "
+                              "(needs %.2f)" % (score, opts.min_score))
+        det = geometric_fallback(scan, template, native)
+        det.score = score
+        det.seconds = dict(seconds, total=time.perf_counter() - t0)
+        return det
+    score, kp, rnd, q = best
+    n = rnd.camera.size
+    if kp[0, 0] > kp[1, 0]:  # the subject's right eye is on the upright image's left
+        kp[[0, 1]] = kp[[1, 0]]
+    # keypoints in the rotated image -> the unrotated image (np.rot90 by q: counter-clockwise)
+    kx, ky = kp[:, 0] * n, kp[:, 1] * n
+    for _ in range(q):
+        kx, ky = n - ky, kx  # undo one counter-clockwise quarter turn
+    P = backproject(scan, rnd, kx, ky)
+    if np.isnan(P[[0, 1, 3]]).any():
+        forward, up = rnd.camera.forward, rnd.camera.up
+        for _ in range(q):
+            up = np.cross(forward, up)
+        centre, extent = scan.centre, scan.radius
+    else:
+        forward, up = _frame_from_points(P[0], P[1], P[3], P[2], rnd.camera.forward)
+        iod0 = np.linalg.norm(P[1] - P[0])
+        centre = P[2] if np.isfinite(P[2]).all() else 0.5 * (P[0] + P[1])
+        extent = 1.9 * iod0 * 1.6
+    # 2. frontal FaceMesh: refine the frame
+    t1 = time.perf_counter()
+    pts3 = None
+    for _ in range(2):
+        cam = _framing(scan, forward, up, opts.view_size, centre, extent)
+        r = render(scan, cam, opts.use_colours)
+        lm = _face_mesh(r.image)
+        if lm is None:
+            break
+        pts3 = backproject(scan, r, lm[:, 0] * cam.size, lm[:, 1] * cam.size)
+        reye = np.nanmean(pts3[[33, 133]], 0)
+        leye = np.nanmean(pts3[[263, 362]], 0)
+        mouth = np.nanmean(pts3[[61, 291, 13, 14]], 0)
+        if not (np.isfinite(reye).all() and np.isfinite(leye).all() and np.isfinite(mouth).all()):
+            break
+        forward, up = _frame_from_points(reye, leye, mouth, pts3[1], forward)
+        iod = np.linalg.norm(leye - reye)
+        c = np.nanmean(pts3[[1, 168, 152]], 0)
+        if np.isfinite(c).all():
+            centre = c
+        extent = 1.6 * iod * 1.6
+    seconds["frontal"] = time.perf_counter() - t1
+    # 3. views around
+    t2 = time.perf_counter()
+    right = np.cross(forward, up)
+    view_defs = [("front", forward, up)]
+    for name, axis, deg in (("yaw+", up, opts.yaw_degrees), ("yaw-", up, -opts.yaw_degrees),
+                            ("pitch+", right, opts.pitch_degrees), ("pitch-", right, -opts.pitch_degrees)):
+        f = _rotate(forward, axis, deg)
+        u = _rotate(up, axis, deg)
+        view_defs.append((name, f, u))
+    slots = np.array(list(MEDIAPIPE_TO_IBUG68) + list(MEDIAPIPE_FOREHEAD))
+    per_view = []
+    for name, f, u in view_defs:
+        cam = _framing(scan, f, u, opts.view_size, centre, extent)
+        r = render(scan, cam, opts.use_colours)
+        lm = _face_mesh(r.image)
+        if lm is None:
+            views.append({"name": name, "used": False, "reason": "no face"})
+            continue
+        P = backproject(scan, r, lm[slots, 0] * cam.size, lm[slots, 1] * cam.size)
+        per_view.append((name, P))
+    seconds["views"] = time.perf_counter() - t2
+    if not per_view:
+        if not opts.fallback:
+            raise NoFaceFound("no face found: the face detector saw one (score %.2f) but the landmark "
+                              "model found none in the framed views" % score)
+        det = geometric_fallback(scan, template, native)
+        det.seconds = dict(seconds, total=time.perf_counter() - t0)
+        return det
+    # 4. robust combination
+    stack = np.stack([p for _, p in per_view])  # views x slots x 3
+    med = np.nanmedian(stack, axis=0)
+    iod = float(np.linalg.norm(med[45] - med[36]))
+    if not np.isfinite(iod) or iod <= 0:
+        iod = float(np.linalg.norm(np.nanmedian(stack[:, 45] - stack[:, 36], axis=0)))
+    tol_view = opts.view_reject * iod
+    tol_point = opts.point_reject * iod
+    view_ok = []
+    for k, (name, P) in enumerate(per_view):
+        d = np.linalg.norm(P - med, axis=1)
+        md = float(np.nanmedian(d)) if np.isfinite(d).any() else np.inf
+        ok = md <= tol_view
+        view_ok.append(ok)
+        views.append({"name": name, "used": bool(ok), "median_offset": md,
+                      "reason": "" if ok else "far from the other views"})
+    view_ok = np.array(view_ok)
+    if view_ok.sum() == 0:
+        view_ok[:] = True
+    kept = stack[view_ok]
+    med = np.nanmedian(kept, axis=0)
+    d = np.linalg.norm(kept - med[None], axis=2)
+    inlier = np.isfinite(d) & (d <= tol_point)
+    pts = np.full((len(slots), 3), np.nan)
+    conf = np.zeros(len(slots))
+    nv = len(per_view)
+    for s in range(len(slots)):
+        m = inlier[:, s]
+        if m.sum() == 0:
+            if np.isfinite(med[s]).all():
+                pts[s] = med[s]
+                conf[s] = 0.1
+            continue
+        pts[s] = kept[m, s].mean(0)
+        spread = float(np.sqrt((d[m, s] ** 2).mean()))
+        conf[s] = (m.sum() / nv) / (1.0 + (spread / tol_point) ** 2)
+    seconds["combine"] = time.perf_counter() - t2 - seconds["views"]
+    det = _assemble(scan, template, pts[:68], conf[:68], pts[68:], conf[68:], forward, up, native)
+    det.method = "mediapipe"
+    det.score = score
+    det.views = views
+    det.seconds = dict(seconds, total=time.perf_counter() - t0)
+    return det
+
+
+def _ibug_names(template):
+    return {int(k): v for k, v in template["ibug68"].items()}
+
+
+def _assemble(scan, template, ibug, ibug_conf, forehead, forehead_conf, forward, up, native):
+    """Named points: the iBUG names, forehead_center and the estimated ear tops."""
+    names = _ibug_names(template)
+    points, confidence = {}, {}
+    missing = []
+    for i in range(68):
+        if np.isfinite(ibug[i]).all():
+            points[names[i]] = ibug[i]
+            confidence[names[i]] = float(ibug_conf[i])
+        else:
+            missing.append(names[i])
+    fp = {p["name"]: p for p in template["feature_points"]}
+    # forehead_center: the template's height over the nasion, along MediaPipe's midline 9-151-10
+    mid = forehead[np.isfinite(forehead).all(1)]
+    if "nasion" in points and len(mid) >= 2:
+        nas_t = np.array(fp["nasion"]["position"])
+        fc_t = np.array(fp["forehead_center"]["position"])
+        tip_t = np.array(fp["nose_tip"]["position"])
+        want = (fc_t[1] - nas_t[1]) / max(nas_t[1] - tip_t[1], 1e-9)  # in nasion-to-tip heights
+        chain = np.vstack([points["nasion"], mid])
+        height = np.linalg.norm(points["nasion"] - points.get("nose_tip", points["nasion"]))
+        target = want * height
+        run = np.concatenate([[0], np.cumsum(np.linalg.norm(np.diff(chain, axis=0), axis=1))])
+        if run[-1] >= target > 0:
+            k = int(np.searchsorted(run, target))
+            a = (target - run[k - 1]) / max(run[k] - run[k - 1], 1e-12)
+            p = chain[k - 1] + a * (chain[k] - chain[k - 1])
+            snapped = _snap(scan, p, forward)
+            points["forehead_center"] = snapped if snapped is not None else p
+            confidence["forehead_center"] = float(np.nanmin(forehead_conf)) * 0.8
+    est = _estimate_missing(points, template, native)
+    estimated = []
+    for name, p in est.items():
+        side = None
+        if name.startswith("ear_top"):
+            # cast from the side the ear is on, towards the head's midline
+            right = np.cross(forward, up)
+            side = -right if name.endswith("left") else right  # camera right = subject's left
+            side = -side  # camera looks toward the head: from +x side looking -x for the left ear
+        snapped = _snap(scan, p, forward if side is None else side)
+        points[name] = snapped if snapped is not None else p
+        confidence[name] = 0.2 if snapped is not None else 0.05
+        estimated.append(name)
+    ibug_out = np.array([points.get(names[i], np.full(3, np.nan)) for i in range(68)])
+    ibug_c = np.array([confidence.get(names[i], 0.0) for i in range(68)])
+    return Detection(ibug68=ibug_out, ibug68_confidence=ibug_c, points=points, confidence=confidence,
+                     method="", front=-forward, up=up, estimated=estimated)
+
+
+def _snap(scan, p, direction):
+    """The scan point along the line through p in `direction` (a ray from in front), or None."""
+    if scan.is_cloud:
+        d = np.linalg.norm(scan.V - p, axis=1)
+        k = int(np.argmin(d))
+        return scan.V[k].copy() if d[k] < 0.05 * scan.radius else None
+    direction = direction / np.linalg.norm(direction)
+    o = p - direction * 0.25 * scan.radius
+    hits = scan.surface.cast_rays(o[None], direction[None])
+    if not bool(np.asarray(hits.hit)[0]):
+        return None
+    q = np.asarray(hits.points)[0]
+    return q if np.linalg.norm(q - p) < 0.1 * scan.radius else None
+
+
+def _estimate_missing(points, template, native):
+    """Key points the template estimates from others (ear tops, ...), by complete_key_points."""
+    if native is None:
+        from . import native as native_loader
+        native = native_loader.module()
+    key = [p["name"] for p in template["feature_points"] if p.get("key")]
+    if all(k in points for k in key):
+        return {}
+    t = _native_template(native)
+    lm = native.Landmarks()
+    lm.points = {k: np.asarray(v, dtype=np.float64) for k, v in points.items()}
+    try:
+        full = native.complete_key_points(lm, t)
+    except (native.InvalidInput, ValueError):
+        return {}
+    return {k: np.asarray(v) for k, v in full.points.items() if k not in points}
+
+
+_template_cache = {}
+
+
+def _native_template(native):
+    if "t" not in _template_cache:
+        _template_cache["t"] = native.load_template(template_path())
+    return _template_cache["t"]
+
+
+def template_path():
+    here = os.path.dirname(os.path.dirname(os.path.realpath(__file__)))
+    return os.path.join(here, "data", "generic_head.json")
+
+
+def load_template_json(path=None):
+    with open(path or template_path()) as f:
+        return json.load(f)
+
+
+# ---------------------------------------------------------------------------- geometric fallback
+
+def geometric_fallback(scan, template, native=None):
+    """Nose tip at the most protruding point along a principal axis; the rest by the template.
+
+    Raises NoFaceFound when no axis has a nose-like protrusion (a sphere, a box).
+    """
+    V = scan.V
+    axes = _principal_axes(V)
+    best = None
+    diag = 2.0 * scan.radius
+    r = 0.1 * diag
+    for a in axes:
+        for s in (1.0, -1.0):
+            d = s * a
+            h = V @ d
+            k = int(np.argmax(h))
+            tip = V[k]
+            lateral = np.linalg.norm((V - tip) - np.outer(h - h[k], d), axis=1)
+            ring = (lateral > 0.8 * r) & (lateral < 1.2 * r)
+            if ring.sum() < 8:
+                continue
+            drop = float(h[k] - np.median(h[ring]))
+            prominence = drop / r
+            if best is None or prominence > best[0]:
+                best = (prominence, tip, d)
+    if best is None or best[0] < 0.45:
+        raise NoFaceFound("no face found: the face detector found none in any view, and no point "
+                          "of the surface stands out like a nose tip (prominence %.2f, needs 0.45)"
+                          % (0.0 if best is None else best[0]))
+    prominence, tip, front = best
+    up = next(a for a in axes if abs(a @ front) < 0.9)
+    fp = {p["name"]: p for p in template["feature_points"]}
+    # the template's key points by a similarity: nose tip to tip, front to front, up to up,
+    # scale from the scan's extent across the face
+    tpos = {n: np.array(p["position"]) for n, p in fp.items() if p.get("key")}
+    right = np.cross(up, front)
+    across = V @ right
+    width = np.percentile(across, 98) - np.percentile(across, 2)
+    t_width = 0.15  # template face width (m) at the cheeks
+    s = width / t_width
+    R = np.stack([right, up, front], 1)  # template x, y, z -> scan
+    points = {n: tip + s * R @ (p - tpos["nose_tip"]) for n, p in tpos.items()}
+    confidence = {}
+    for n, p in points.items():
+        q = _snap(scan, p, -front)
+        if q is not None:
+            points[n] = q
+        confidence[n] = 0.05
+    confidence["nose_tip"] = 0.3
+    names = _ibug_names(template)
+    ibug = np.array([points.get(names[i], np.full(3, np.nan)) for i in range(68)])
+    ibug_c = np.array([confidence.get(names[i], 0.0) for i in range(68)])
+    return Detection(ibug68=ibug, ibug68_confidence=ibug_c, points=points, confidence=confidence,
+                     method="geometric", front=front, up=up,
+                     estimated=sorted(n for n in points if n != "nose_tip"))
+
+
+# ---------------------------------------------------------------------------- files
+
+def load_scan(path, native=None):
+    """A Scan from a mesh or point file (the native reader); the texture of an OBJ with a map_Kd."""
+    if native is None:
+        from . import native as native_loader
+        native = native_loader.module()
+    if not os.path.isfile(path):
+        raise InputError("%s: no such file" % path)
+    try:
+        mesh = native.load_mesh(path)
+    except native.InvalidInput as e:
+        raise InputError(str(e)) from e
+    V = np.asarray(mesh.V)
+    F = np.asarray(mesh.F) if len(np.asarray(mesh.F)) else None
+    C = np.asarray(mesh.C) if len(np.asarray(mesh.C)) else None
+    UV = np.asarray(mesh.UV) if len(np.asarray(mesh.UV)) else None
+    FUV = np.asarray(mesh.FUV) if len(np.asarray(mesh.FUV)) else None
+    texture = _read_texture(path) if UV is not None else None
+    return Scan(V, F, C, UV, FUV, texture, native)
+
+
+def _read_texture(path):
+    """The first map_Kd image of an OBJ's material library, or a same-named .jpg/.png; None if none."""
+    base = os.path.dirname(path)
+    candidates = []
+    if path.lower().endswith(".obj"):
+        try:
+            with open(path, errors="replace") as f:
+                for line in f:
+                    if line.startswith("mtllib"):
+                        mtl = os.path.join(base, line.split(None, 1)[1].strip())
+                        if os.path.isfile(mtl):
+                            with open(mtl, errors="replace") as m:
+                                for ml in m:
+                                    if ml.strip().startswith("map_Kd"):
+                                        candidates.append(os.path.join(base, ml.split(None, 1)[1].strip()))
+                        break
+        except OSError:
+            pass
+    stem = os.path.splitext(path)[0]
+    candidates += [stem + ".jpg", stem + ".png"]
+    for c in candidates:
+        if os.path.isfile(c):
+            try:
+                import cv2
+            except ImportError:
+                return None
+            img = cv2.imread(c, cv2.IMREAD_COLOR)
+            if img is not None:
+                return img[:, :, ::-1].copy()
+    return None
+
+
+def detection_json(det, scan_path=None, units=None):
+    """The project's landmark JSON (readable by load_landmarks) with confidences and the method."""
+    doc = {
+        "format": "head_recon.landmarks",
+        "version": 1,
+        "units": units,
+        "points": {n: [float(x) for x in p] for n, p in sorted(det.points.items())},
+        "confidence": {n: round(float(c), 4) for n, c in sorted(det.confidence.items())},
+        "estimated": sorted(det.estimated),
+        "review": det.review(),
+        "detection": {
+            "method": det.method,
+            "detector": "mediapipe %s FaceMesh" % MEDIAPIPE_VERSION if det.method == "mediapipe" else "principal axes",
+            "score": round(float(det.score), 4),
+            "front": [float(x) for x in det.front],
+            "up": [float(x) for x in det.up],
+            "views": det.views,
+            "seconds": {k: round(float(v), 4) for k, v in det.seconds.items()},
+            "scan": scan_path,
+        },
+    }
+    return doc
+
+
+def write_json_atomic(path, doc):
+    tmp = path + ".tmp%d" % os.getpid()
+    try:
+        with open(tmp, "w") as f:
+            json.dump(doc, f, indent=1)
+            f.write("\n")
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except OSError as e:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise InputError("%s: cannot write (%s)" % (path, e.strerror or e)) from e
+
+
+def save_detection(det, path, ibug_path=None, scan_path=None, units=None):
+    """Writes the project's landmark JSON to path and, if ibug_path, the 68 points as a JSON list."""
+    write_json_atomic(path, detection_json(det, scan_path, units))
+    if ibug_path:
+        if not np.isfinite(det.ibug68).all():
+            raise InputError("%s: the detection has no position for every iBUG-68 point" % ibug_path)
+        write_json_atomic(ibug_path, [[float(x) for x in p] for p in det.ibug68])
+
+
+# ---------------------------------------------------------------------------- pictures
+
+def write_png(path, image):
+    """Writes an RGB uint8 image (H x W x 3) as a PNG (zlib only)."""
+    import struct
+    import zlib
+    h, w = image.shape[:2]
+    raw = b"".join(b"\x00" + image[y].astype(np.uint8).tobytes() for y in range(h))
+
+    def chunk(kind, data):
+        c = struct.pack(">I", len(data)) + kind + data
+        return c + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
+    png = (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
+           + chunk(b"IDAT", zlib.compress(raw, 6)) + chunk(b"IEND", b""))
+    with open(path, "wb") as f:
+        f.write(png)
+
+
+def _dot(img, x, y, r, colour):
+    h, w = img.shape[:2]
+    yy, xx = np.ogrid[max(0, int(y) - r):min(h, int(y) + r + 1), max(0, int(x) - r):min(w, int(x) + r + 1)]
+    m = (xx - x) ** 2 + (yy - y) ** 2 <= r * r
+    img[yy.ravel()[0]:yy.ravel()[0] + m.shape[0], xx.ravel()[0]:xx.ravel()[0] + m.shape[1]][m] = colour
+
+
+def picture(scan, det, size=512, truth=None, use_colours=True):
+    """A frontal render of the scan with the detected points: green (confident) to red (review);
+    truth (name -> (3,)) as blue dots with a line to the detection."""
+    forward = -det.front
+    cam = _framing(scan, forward, det.up, size,
+                   np.nanmean(np.array(list(det.points.values())), 0),
+                   0.75 * float(np.nanmax(np.ptp(np.array([p for p in det.points.values()]) @ np.stack([np.cross(forward, det.up), det.up], 1), axis=0))))
+    img = render(scan, cam, use_colours).image.copy()
+    if truth:
+        for n, p in truth.items():
+            if n not in det.points:
+                continue
+            (a, _), (b, _) = cam.project(np.asarray(p, dtype=float)[None]), cam.project(det.points[n][None])
+            for t in np.linspace(0, 1, 20):
+                q = a[0] * (1 - t) + b[0] * t
+                _dot(img, q[0], q[1], 0, (255, 255, 0))
+            _dot(img, a[0, 0], a[0, 1], 3, (40, 90, 255))
+    for n, p in det.points.items():
+        (xy, _) = cam.project(np.asarray(p)[None])
+        c = det.confidence.get(n, 0)
+        colour = (int(255 * (1 - c)), int(255 * c), 0)
+        _dot(img, xy[0, 0], xy[0, 1], 3 if det.points and n in _key_names() else 2, colour)
+    return img
+
+
+def _key_names():
+    return {"eye_outer_corner_left", "eye_outer_corner_right", "eye_inner_corner_left", "eye_inner_corner_right",
+            "nasion", "nose_tip", "nose_wing_left", "nose_wing_right", "mouth_corner_left", "mouth_corner_right",
+            "upper_lip_center", "lower_lip_center", "chin", "jaw_angle_left", "jaw_angle_right",
+            "brow_middle_left", "brow_middle_right", "forehead_center", "ear_top_left", "ear_top_right"}
