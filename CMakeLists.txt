@@ -61,7 +61,8 @@ file(GLOB HEAD_RECON_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/native/cl
 add_executable(head-recon ${HEAD_RECON_CLI_SOURCES})
 target_compile_options(head-recon PRIVATE ${HEAD_RECON_WARNINGS})
 target_link_libraries(head-recon PRIVATE head_recon)
-target_compile_definitions(head-recon PRIVATE HEAD_RECON_TEMPLATE_DIR="${CMAKE_SOURCE_DIR}/blend_templates")
+target_compile_definitions(head-recon PRIVATE HEAD_RECON_TEMPLATE_DIR="${CMAKE_SOURCE_DIR}/blend_templates"
+                           HEAD_RECON_DETECT_COMMAND="${CMAKE_SOURCE_DIR}/scripts/head-recon-detect")
 
 # --- Python module (imported by Debian's Blender, system Python 3) ---------------------
 if(HEAD_RECON_BUILD_PYTHON)

@@ -2,6 +2,7 @@
 // the file and the problem), 1 internal error. Never a stack trace or an abort.
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <exception>
 #include <fstream>
 #include <iomanip>
@@ -12,6 +13,10 @@
 #include <sstream>
 #include <string>
 #include <vector>
+
+#include <fcntl.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include "head_recon/distance.h"
 #include "head_recon/exceptions.h"
@@ -41,14 +46,16 @@ const char* kUsage =
     "                                from point pairs; writes A transformed onto B\n"
     "  distance A B [--samples N] [--seed S] [--json]\n"
     "                                A->B and B->A surface distances: mean, RMS, P95, max\n"
-    "  fit --scan S --landmarks L --out OUT [--report R.json] [--subdiv N] [--template DIR]\n"
+    "  fit --scan S [--landmarks L|auto] --out OUT [--report R.json] [--subdiv N] [--template DIR]\n"
     "      [--mode normal|cylindrical] [--generic-frame] [--keep-generic G1,G2,...]\n"
     "                                the whole pipeline: a head with the template's topology\n"
     "                                fitted to all of the scan (L: head_recon landmark JSON, or\n"
     "                                iBUG-68 / 51 points as JSON list, .ljson, .npy or .csv);\n"
     "                                --keep-generic: template vertex groups left as the generic\n"
     "                                where the scan has surface (scalp under hair, neck under a\n"
-    "                                collar)\n"
+    "                                collar); without --landmarks (or with auto) they are\n"
+    "                                detected on the scan (head-recon-detect, MediaPipe) and\n"
+    "                                written to OUT's name + _landmarks.json\n"
     "  subdivide IN OUT [--levels N] Catmull-Clark (quad meshes) or Loop (triangles), N levels\n"
     "\n"
     "--json prints the result as JSON instead of text; --report R.json also writes it.\n"
@@ -353,6 +360,59 @@ int cmd_subdivide(const std::vector<std::string>& argv) {
   return 0;
 }
 
+#ifndef HEAD_RECON_DETECT_COMMAND
+#define HEAD_RECON_DETECT_COMMAND "head-recon-detect"
+#endif
+
+// Runs the landmark detector (HEAD_RECON_DETECT, else the build's scripts/head-recon-detect)
+// on the scan, writing the project's landmark JSON to landmarks_path. Its error line
+// becomes this tool's: exit 2 from the detector is bad input (no face, unreadable scan).
+void detect_landmarks(const std::string& scan_path, const std::string& landmarks_path) {
+  const char* env = std::getenv("HEAD_RECON_DETECT");
+  const std::string command = (env && *env) ? env : HEAD_RECON_DETECT_COMMAND;
+  char err_name[] = "/tmp/head-recon-detect-XXXXXX";
+  const int err_fd = mkstemp(err_name);
+  if (err_fd < 0) throw std::runtime_error("cannot create a temporary file for the detector's messages");
+  std::cout << "detecting landmarks on " << scan_path << " (" << command << ")\n" << std::flush;
+  const pid_t pid = fork();
+  if (pid < 0) throw std::runtime_error("cannot start the landmark detector");
+  if (pid == 0) {
+    dup2(err_fd, 2);
+    std::vector<std::string> a = {command, scan_path, "--out", landmarks_path};
+    std::vector<char*> cargs;
+    for (auto& x : a) cargs.push_back(x.data());
+    cargs.push_back(nullptr);
+    execvp(cargs[0], cargs.data());
+    std::fprintf(stderr, "head-recon-detect: error: cannot run %s: set HEAD_RECON_DETECT or run bash scripts/setup.sh\n",
+                 command.c_str());
+    _exit(2);
+  }
+  int status = 0;
+  waitpid(pid, &status, 0);
+  std::ifstream err_file(err_name);
+  std::string line, last;
+  while (std::getline(err_file, line))
+    if (!line.empty()) last = line;
+  close(err_fd);
+  std::remove(err_name);
+  const int code = WIFEXITED(status) ? WEXITSTATUS(status) : 1;
+  if (code == 0) return;
+  const std::string prefix = "head-recon-detect: error: ";
+  if (code == 2) {
+    throw InvalidInput("landmark detection: " + (last.rfind(prefix, 0) == 0 ? last.substr(prefix.size()) : last) +
+                       " (or give --landmarks FILE)");
+  }
+  throw std::runtime_error("landmark detection failed: " + last);
+}
+
+std::string detected_landmarks_path(const std::string& out_path) {
+  const std::size_t slash = out_path.find_last_of('/');
+  const std::size_t dot = out_path.find_last_of('.');
+  const std::string stem = (dot != std::string::npos && (slash == std::string::npos || dot > slash))
+                               ? out_path.substr(0, dot) : out_path;
+  return stem + "_landmarks.json";
+}
+
 #ifndef HEAD_RECON_TEMPLATE_DIR
 #define HEAD_RECON_TEMPLATE_DIR "blend_templates"
 #endif
@@ -362,8 +422,9 @@ int cmd_fit(const std::vector<std::string>& argv) {
                                 {"generic-frame", "json"});
   if (!args.positional.empty()) throw InvalidInput("fit takes no positional arguments: " + args.positional[0]);
   const std::string& scan_path = args.require("scan");
-  const std::string& landmarks_path = args.require("landmarks");
   const std::string& out_path = args.require("out");
+  const bool detect = !args.values.count("landmarks") || args.values.at("landmarks") == "auto";
+  const std::string landmarks_path = detect ? detected_landmarks_path(out_path) : args.values.at("landmarks");
   const std::string template_dir = args.values.count("template") ? args.values.at("template") : HEAD_RECON_TEMPLATE_DIR;
   head_recon::FitOptions options;
   if (args.values.count("subdiv")) {
@@ -383,9 +444,10 @@ int cmd_fit(const std::vector<std::string>& argv) {
       if (!group.empty()) options.inherit_groups.push_back(group);
     if (options.inherit_groups.empty()) throw InvalidInput("--keep-generic needs vertex group names, e.g. scalp,neck");
   }
-  check_outputs(args, {out_path});
+  check_outputs(args, detect ? std::vector<std::string>{out_path, landmarks_path} : std::vector<std::string>{out_path});
   const head_recon::HeadTemplate t = head_recon::load_template(template_dir);
   const head_recon::Mesh scan = head_recon::load_mesh(scan_path);
+  if (detect) detect_landmarks(scan_path, landmarks_path);
   const head_recon::Landmarks landmarks = head_recon::load_landmarks(landmarks_path, t);
   head_recon::FitResult fit;
   try {

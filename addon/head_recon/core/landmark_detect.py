@@ -366,8 +366,13 @@ def _depth_normals(depth, cam):
     return n / np.linalg.norm(n, axis=2, keepdims=True)
 
 
-def backproject(scan, rnd, px, py):
-    """Scan points (#P by 3, NaN where missed or grazing) under continuous pixel coordinates."""
+def backproject(scan, rnd, px, py, grazing=False):
+    """Scan points (#P by 3) under continuous pixel coordinates.
+
+    NaN where the ray misses or, unless `grazing`, meets the surface nearly edge-on (the
+    landmark model's point for an outline seen from the side is not where the ray lands).
+    With `grazing`, a miss takes the scan vertex nearest to the ray.
+    """
     cam = rnd.camera
     out = np.full((len(px), 3), np.nan)
     if not scan.is_cloud:
@@ -379,19 +384,31 @@ def backproject(scan, rnd, px, py):
         facing = np.zeros(len(px), dtype=bool)
         tri = np.asarray(hits.triangles)
         facing[ok] = np.abs(scan.tri_normal[tri[ok]] @ cam.forward) > 0.15
-        keep = ok & facing
+        keep = ok if grazing else ok & facing
         out[keep] = pts[keep]
-        return out
-    n = cam.size
-    x = np.clip(np.floor(px).astype(int), 0, n - 1)
-    y = np.clip(np.floor(py).astype(int), 0, n - 1)
-    for k in range(len(px)):
-        win = rnd.depth[max(y[k] - 1, 0):y[k] + 2, max(x[k] - 1, 0):x[k] + 2]
-        good = win[np.isfinite(win)]
-        if len(good) == 0:
-            continue
-        z = float(np.median(good))
-        out[k] = cam.rays(np.array([px[k]]), np.array([py[k]]))[0] + z * cam.forward
+    else:
+        n = cam.size
+        x = np.clip(np.floor(px).astype(int), 0, n - 1)
+        y = np.clip(np.floor(py).astype(int), 0, n - 1)
+        for k in range(len(px)):
+            win = rnd.depth[max(y[k] - 1, 0):y[k] + 2, max(x[k] - 1, 0):x[k] + 2]
+            good = win[np.isfinite(win)]
+            if len(good) == 0:
+                continue
+            z = float(np.median(good))
+            out[k] = cam.rays(np.array([px[k]]), np.array([py[k]]))[0] + z * cam.forward
+    if grazing:
+        miss = ~np.isfinite(out).all(1)
+        if miss.any():
+            o = cam.rays(px[miss], py[miss])
+            V = scan.V
+            idx = []
+            for q in o:
+                rel = V - q
+                along = rel @ cam.forward
+                perp = np.linalg.norm(rel - np.outer(along, cam.forward), axis=1)
+                idx.append(int(np.argmin(perp)))
+            out[miss] = V[idx]
     return out
 
 
@@ -478,15 +495,20 @@ def detect(scan, template=None, options=None, native=None):
     NoFaceFound when no view shows a face and the geometry has no nose-like point.
     """
     opts = options or DetectOptions()
+    if template is None:
+        template = load_template_json()
     t0 = time.perf_counter()
     seconds = {}
     views = []
     _detectors()
+    seconds["model_load"] = time.perf_counter() - t0
+    searched = 0
     # 1. pose search
     best = None
     for forward, up in _candidate_views(scan.V):
         cam = _framing(scan, forward, up, opts.search_size)
         rnd = render(scan, cam, opts.use_colours)
+        searched += 1
         for q in range(4):
             img = np.ascontiguousarray(np.rot90(rnd.image, q))
             found = _detect_faces(img)
@@ -494,7 +516,8 @@ def detect(scan, template=None, options=None, native=None):
                 best = (found[0], found[1], rnd, q)
         if best is not None and best[0] >= opts.good_score:
             break
-    seconds["pose_search"] = time.perf_counter() - t0
+    seconds["pose_search"] = time.perf_counter() - t0 - seconds["model_load"]
+    seconds["pose_views"] = searched
     if best is None or best[0] < opts.min_score:
         score = 0.0 if best is None else best[0]
         if not opts.fallback:
@@ -556,6 +579,7 @@ def detect(scan, template=None, options=None, native=None):
         view_defs.append((name, f, u))
     slots = np.array(list(MEDIAPIPE_TO_IBUG68) + list(MEDIAPIPE_FOREHEAD))
     per_view = []
+    front_any = None
     for name, f, u in view_defs:
         cam = _framing(scan, f, u, opts.view_size, centre, extent)
         r = render(scan, cam, opts.use_colours)
@@ -564,6 +588,8 @@ def detect(scan, template=None, options=None, native=None):
             views.append({"name": name, "used": False, "reason": "no face"})
             continue
         P = backproject(scan, r, lm[slots, 0] * cam.size, lm[slots, 1] * cam.size)
+        if name == "front":
+            front_any = backproject(scan, r, lm[slots, 0] * cam.size, lm[slots, 1] * cam.size, grazing=True)
         per_view.append((name, P))
     seconds["views"] = time.perf_counter() - t2
     if not per_view:
@@ -605,6 +631,9 @@ def detect(scan, template=None, options=None, native=None):
             if np.isfinite(med[s]).all():
                 pts[s] = med[s]
                 conf[s] = 0.1
+            elif front_any is not None and np.isfinite(front_any[s]).all():
+                pts[s] = front_any[s]  # only an edge-on hit or the nearest vertex: review
+                conf[s] = 0.05
             continue
         pts[s] = kept[m, s].mean(0)
         spread = float(np.sqrt((d[m, s] ** 2).mean()))
