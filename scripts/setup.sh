@@ -5,7 +5,11 @@
 #   HEAD_RECON_SKIP_APT=1 ...        build only (no Debian or PyPI package check)
 # PyPI packages go into folders of their own under /opt/head_recon (HEAD_RECON_OPT), never
 # into Debian's Python: trimesh for the validation's nricp_amberg peer (pydeps/), and PyPI's
-# bpy 4.5 LTS in a venv (bpy45/), which runs the add-on's tests in current Blender.
+# bpy 4.5 LTS in a venv (bpy45/), which runs the add-on's tests in current Blender, and
+# mediapipe 0.10.14 in a venv (mediapipe/) for landmark detection (scripts/head-recon-detect):
+# that release ships its face landmark model inside the wheel (newer ones fetch it at run
+# time). Its wheel declares jax, sounddevice and the GUI OpenCV, which the face solutions do
+# not use; it is installed without them, with the headless OpenCV.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build_dir="${HEAD_RECON_BUILD_DIR:-$here/build}"
@@ -42,6 +46,7 @@ fi
 opt="${HEAD_RECON_OPT:-/opt/head_recon}"
 trimesh_version=4.5.3
 bpy_version=4.5.15
+mediapipe_version=0.10.14
 if [ "${HEAD_RECON_SKIP_APT:-0}" != "1" ]; then
   if ! PYTHONPATH="$opt/pydeps" /usr/bin/python3 -c "import trimesh, sys; sys.exit(trimesh.__version__ != '$trimesh_version')" 2>/dev/null; then
     echo "setup: installing trimesh $trimesh_version from PyPI into $opt/pydeps"
@@ -51,6 +56,14 @@ if [ "${HEAD_RECON_SKIP_APT:-0}" != "1" ]; then
     echo "setup: installing bpy $bpy_version (Blender 4.5 LTS as a module) from PyPI into $opt/bpy45"
     /usr/bin/python3 -m venv "$opt/bpy45"
     "$opt/bpy45/bin/pip" install -q --root-user-action=ignore "bpy==$bpy_version" "numpy==1.26.4" "pytest==9.2.0"
+  fi
+  if ! "$opt/mediapipe/bin/python" -c "import mediapipe, sys; sys.exit(mediapipe.__version__ != '$mediapipe_version')" 2>/dev/null; then
+    echo "setup: installing mediapipe $mediapipe_version (face landmarks) from PyPI into $opt/mediapipe"
+    /usr/bin/python3 -m venv "$opt/mediapipe"
+    "$opt/mediapipe/bin/pip" install -q --root-user-action=ignore --no-deps "mediapipe==$mediapipe_version"
+    "$opt/mediapipe/bin/pip" install -q --root-user-action=ignore "numpy==1.26.4" "protobuf==4.25.3" \
+      "absl-py==2.5.1" "attrs==26.1.0" "flatbuffers==26.12.11" "opencv-contrib-python-headless==4.11.0.86" \
+      "matplotlib==3.11.2" "pytest==9.2.0"
   fi
 fi
 
@@ -68,5 +81,5 @@ if ! blender -b --factory-startup --python-exit-code 1 -P "$here/blend_templates
   echo "setup: building blend_templates/generic_head.blend failed (log above)" >&2
   exit 1
 fi
-echo "setup: done — CLI at $build_dir/head-recon, Python module and generic head copied into addon/head_recon/,"
+echo "setup: done — CLI at $build_dir/head-recon (landmark detector: scripts/head-recon-detect), Python module and generic head copied into addon/head_recon/,"
 echo "       generic head in blend_templates/ (generic_head.obj, generic_head.json, generic_head.blend)"
