@@ -129,7 +129,11 @@ def main():
     ld._detectors()
     for name, scan_in, F, truth, kind, to_mm in cases:
         if isinstance(scan_in, str):
-            scan = ld.load_scan(scan_in, nat)
+            try:
+                scan = ld.load_scan(scan_in, nat)
+            except ld.InputError as e:
+                rows.append((name, "unreadable", " ".join(str(e).split())[:100]))
+                continue
             scan_path = scan_in
         else:
             scan = ld.Scan(scan_in, F, native=nat)
@@ -225,7 +229,9 @@ def timing(nat, tmpl, bench):
     mesh = nat.Mesh()
     mesh.V = V * 10.0
     mesh.F = tri
-    sub = nat.loop_subdivide(mesh, 2) if hasattr(nat, "loop_subdivide") else None
+    o = nat.SubdivideOptions()
+    o.levels = 2
+    sub = nat.loop_subdivide(mesh, o)
     if sub is None:
         return
     sm = sub.mesh if hasattr(sub, "mesh") else sub

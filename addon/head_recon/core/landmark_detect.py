@@ -397,6 +397,7 @@ def backproject(scan, rnd, px, py, grazing=False):
                 continue
             z = float(np.median(good))
             out[k] = cam.rays(np.array([px[k]]), np.array([py[k]]))[0] + z * cam.forward
+    _fill_holes(scan, cam, px, py, out)
     if grazing:
         miss = ~np.isfinite(out).all(1)
         if miss.any():
@@ -410,6 +411,34 @@ def backproject(scan, rnd, px, py, grazing=False):
                 idx.append(int(np.argmin(perp)))
             out[miss] = V[idx]
     return out
+
+
+def _fill_holes(scan, cam, px, py, out):
+    """Points whose ray went through a hole (an eye slit, an open mouth with no inside)
+    and landed far behind the face: moved to the surface nearest the ray point at the depth
+    of their landmark neighbours. In place."""
+    ok = np.isfinite(out).all(1)
+    if ok.sum() < 8:
+        return
+    t = (out - cam.centre[None]) @ cam.forward
+    xy = np.stack([px, py], 1) * cam.scale
+    width = float(np.ptp(xy[ok], axis=0).max())
+    md = float(np.median(t[ok]))
+    deep = ok & (t > md + 0.6 * width)
+    good = ok & ~deep
+    if not deep.any() or good.sum() < 4:
+        return
+    gi = np.nonzero(good)[0]
+    for k in np.nonzero(deep)[0]:
+        d = np.linalg.norm(xy[gi] - xy[k], axis=1)
+        near = gi[np.argsort(d)[:6]]
+        tk = float(np.mean(t[near]))
+        q = cam.rays(np.array([px[k]]), np.array([py[k]]))[0] + (tk + cam.depth) * cam.forward
+        if scan.is_cloud:
+            j = int(np.argmin(np.linalg.norm(scan.V - q, axis=1)))
+            out[k] = scan.V[j]
+        else:
+            out[k] = np.asarray(scan.surface.closest_points(q[None]).points)[0]
 
 
 # ---------------------------------------------------------------------------- pose search
@@ -536,37 +565,47 @@ def detect(scan, template=None, options=None, native=None):
     for _ in range(q):
         kx, ky = n - ky, kx  # undo one counter-clockwise quarter turn
     P = backproject(scan, rnd, kx, ky)
-    if np.isnan(P[[0, 1, 3]]).any():
-        forward, up = rnd.camera.forward, rnd.camera.up
-        for _ in range(q):
-            up = np.cross(forward, up)
-        centre, extent = scan.centre, scan.radius
-    else:
-        forward, up = _frame_from_points(P[0], P[1], P[3], P[2], rnd.camera.forward)
+    search_up = rnd.camera.up
+    for _ in range(q):
+        search_up = np.cross(rnd.camera.forward, search_up)
+    starts = []
+    if not np.isnan(P[[0, 1, 3]]).any():
         iod0 = np.linalg.norm(P[1] - P[0])
-        centre = P[2] if np.isfinite(P[2]).all() else 0.5 * (P[0] + P[1])
-        extent = 1.9 * iod0 * 1.6
-    # 2. frontal FaceMesh: refine the frame
+        c0 = P[2] if np.isfinite(P[2]).all() else 0.5 * (P[0] + P[1])
+        starts.append(_frame_from_points(P[0], P[1], P[3], P[2], rnd.camera.forward) + (c0, 3.0 * iod0))
+    starts.append((rnd.camera.forward, search_up, scan.centre, scan.radius))
+    # 2. frontal FaceMesh from each start until one converges: the frame the landmarks give
+    # agrees with the camera's to 25 degrees
     t1 = time.perf_counter()
-    pts3 = None
-    for _ in range(2):
-        cam = _framing(scan, forward, up, opts.view_size, centre, extent)
-        r = render(scan, cam, opts.use_colours)
-        lm = _face_mesh(r.image)
-        if lm is None:
+    chosen = None
+    for forward, up, centre, extent in starts:
+        for _ in range(3):
+            cam = _framing(scan, forward, up, opts.view_size, centre, extent)
+            r = render(scan, cam, opts.use_colours)
+            lm = _face_mesh(r.image)
+            if lm is None:
+                break
+            pts3 = backproject(scan, r, lm[:, 0] * cam.size, lm[:, 1] * cam.size)
+            reye = np.nanmean(pts3[[33, 133]], 0)
+            leye = np.nanmean(pts3[[263, 362]], 0)
+            mouth = np.nanmean(pts3[[61, 291, 13, 14]], 0)
+            if not (np.isfinite(reye).all() and np.isfinite(leye).all() and np.isfinite(mouth).all()):
+                break
+            f2, u2 = _frame_from_points(reye, leye, mouth, pts3[1], forward)
+            agree = float(f2 @ forward) > math.cos(math.radians(25))
+            forward, up = f2, u2
+            iod = np.linalg.norm(leye - reye)
+            c = np.nanmean(pts3[[1, 168, 152]], 0)
+            if np.isfinite(c).all():
+                centre = c
+            extent = 1.6 * iod * 1.6
+            if agree:
+                chosen = (forward, up, centre, extent)
+                break
+        if chosen is not None:
             break
-        pts3 = backproject(scan, r, lm[:, 0] * cam.size, lm[:, 1] * cam.size)
-        reye = np.nanmean(pts3[[33, 133]], 0)
-        leye = np.nanmean(pts3[[263, 362]], 0)
-        mouth = np.nanmean(pts3[[61, 291, 13, 14]], 0)
-        if not (np.isfinite(reye).all() and np.isfinite(leye).all() and np.isfinite(mouth).all()):
-            break
-        forward, up = _frame_from_points(reye, leye, mouth, pts3[1], forward)
-        iod = np.linalg.norm(leye - reye)
-        c = np.nanmean(pts3[[1, 168, 152]], 0)
-        if np.isfinite(c).all():
-            centre = c
-        extent = 1.6 * iod * 1.6
+    if chosen is not None:
+        forward, up, centre, extent = chosen
     seconds["frontal"] = time.perf_counter() - t1
     # 3. views around
     t2 = time.perf_counter()
@@ -934,6 +973,8 @@ def write_png(path, image):
 
 def _dot(img, x, y, r, colour):
     h, w = img.shape[:2]
+    if not (np.isfinite(x) and np.isfinite(y)) or x < -r or y < -r or x >= w + r or y >= h + r:
+        return
     yy, xx = np.ogrid[max(0, int(y) - r):min(h, int(y) + r + 1), max(0, int(x) - r):min(w, int(x) + r + 1)]
     m = (xx - x) ** 2 + (yy - y) ** 2 <= r * r
     img[yy.ravel()[0]:yy.ravel()[0] + m.shape[0], xx.ravel()[0]:xx.ravel()[0] + m.shape[1]][m] = colour
