@@ -533,80 +533,94 @@ def detect(scan, template=None, options=None, native=None):
     seconds["model_load"] = time.perf_counter() - t0
     searched = 0
     # 1. pose search
-    best = None
-    for forward, up in _candidate_views(scan.V):
-        cam = _framing(scan, forward, up, opts.search_size)
-        rnd = render(scan, cam, opts.use_colours)
-        searched += 1
-        for q in range(4):
-            img = np.ascontiguousarray(np.rot90(rnd.image, q))
-            found = _detect_faces(img)
-            if found and (best is None or found[0] > best[0]):
-                best = (found[0], found[1], rnd, q)
-        if best is not None and best[0] >= opts.good_score:
-            break
+    found_views = []  # per view direction: (score, keypoints, render, quarter turns) of its best roll
+    candidates = _candidate_views(scan.V)
+
+    def search(views, early=True):
+        nonlocal searched
+        for forward, up in views:
+            cam = _framing(scan, forward, up, opts.search_size)
+            rnd = render(scan, cam, opts.use_colours)
+            searched += 1
+            top = None
+            for q in range(4):
+                found = _detect_faces(np.ascontiguousarray(np.rot90(rnd.image, q)))
+                if found and (top is None or found[0] > top[0]):
+                    top = (found[0], found[1], rnd, q)
+            if top is not None:
+                found_views.append(top)
+                if early and top[0] >= opts.good_score:
+                    return
+
+    search(candidates)
+    best = max(found_views, key=lambda f: f[0]) if found_views else None
     seconds["pose_search"] = time.perf_counter() - t0 - seconds["model_load"]
     seconds["pose_views"] = searched
     if best is None or best[0] < opts.min_score:
         score = 0.0 if best is None else best[0]
         if not opts.fallback:
-            raise NoFaceFound("no face found: the face detector scored %.2f at best over 56 views "
-                              "(needs %.2f)" % (score, opts.min_score))
+            raise NoFaceFound("no face found: the face detector scored %.2f at best over %d views "
+                              "(needs %.2f)" % (score, 4 * searched, opts.min_score))
         det = geometric_fallback(scan, template, native)
         det.score = score
         det.seconds = dict(seconds, total=time.perf_counter() - t0)
         return det
-    score, kp, rnd, q = best
-    n = rnd.camera.size
-    if kp[0, 0] > kp[1, 0]:  # the subject's right eye is on the upright image's left
-        kp[[0, 1]] = kp[[1, 0]]
-    # keypoints in the rotated image -> the unrotated image (np.rot90 by q: counter-clockwise)
-    kx, ky = kp[:, 0] * n, kp[:, 1] * n
-    for _ in range(q):
-        kx, ky = n - ky, kx  # undo one counter-clockwise quarter turn
-    P = backproject(scan, rnd, kx, ky)
-    search_up = rnd.camera.up
-    for _ in range(q):
-        search_up = np.cross(rnd.camera.forward, search_up)
-    starts = []
-    if not np.isnan(P[[0, 1, 3]]).any():
-        iod0 = np.linalg.norm(P[1] - P[0])
-        c0 = P[2] if np.isfinite(P[2]).all() else 0.5 * (P[0] + P[1])
-        starts.append(_frame_from_points(P[0], P[1], P[3], P[2], rnd.camera.forward) + (c0, 3.0 * iod0))
-    starts.append((rnd.camera.forward, search_up, scan.centre, scan.radius))
+    score = best[0]
+
+    def starts_of(found):
+        _, kp, rnd, q = found
+        kp = kp.copy()
+        n = rnd.camera.size
+        if kp[0, 0] > kp[1, 0]:  # the subject's right eye is on the upright image's left
+            kp[[0, 1]] = kp[[1, 0]]
+        # keypoints in the rotated image -> the unrotated image (np.rot90 by q: counter-clockwise)
+        kx, ky = kp[:, 0] * n, kp[:, 1] * n
+        for _ in range(q):
+            kx, ky = n - ky, kx  # undo one counter-clockwise quarter turn
+        P = backproject(scan, rnd, kx, ky)
+        search_up = rnd.camera.up
+        for _ in range(q):
+            search_up = np.cross(rnd.camera.forward, search_up)
+        out = []
+        if not np.isnan(P[[0, 1, 3]]).any():
+            iod0 = np.linalg.norm(P[1] - P[0])
+            c0 = P[2] if np.isfinite(P[2]).all() else 0.5 * (P[0] + P[1])
+            out.append(_frame_from_points(P[0], P[1], P[3], P[2], rnd.camera.forward) + (c0, 3.0 * iod0))
+        out.append((rnd.camera.forward, search_up, scan.centre, scan.radius))
+        return out
+
     # 2. frontal FaceMesh from each start until one converges: the frame the landmarks give
     # agrees with the camera's to 25 degrees
     t1 = time.perf_counter()
-    chosen = None
-    for forward, up, centre, extent in starts:
-        for _ in range(3):
-            cam = _framing(scan, forward, up, opts.view_size, centre, extent)
-            r = render(scan, cam, opts.use_colours)
-            lm = _face_mesh(r.image)
-            if lm is None:
+    chosen, last, tried_views = None, None, []
+
+    def ranked():
+        return [f for f in sorted(found_views, key=lambda f: -f[0])
+                if f[0] >= opts.min_score and all(f is not g for g in tried_views)]
+    while chosen is None:
+        queue = ranked()[:3]
+        if not queue:
+            if searched >= len(candidates):
                 break
-            pts3 = backproject(scan, r, lm[:, 0] * cam.size, lm[:, 1] * cam.size)
-            reye = np.nanmean(pts3[[33, 133]], 0)
-            leye = np.nanmean(pts3[[263, 362]], 0)
-            mouth = np.nanmean(pts3[[61, 291, 13, 14]], 0)
-            if not (np.isfinite(reye).all() and np.isfinite(leye).all() and np.isfinite(mouth).all()):
+            search(candidates[searched:], early=False)
+            continue
+        # every start of the best views; the converged frame whose upright face the detector
+        # scores best (a view from below can agree with itself: its score is lower)
+        for view in queue:
+            tried_views.append(view)
+            for start in starts_of(view):
+                last = start
+                got = _converge(scan, start, opts)
+                if got is not None and (chosen is None or got[4] > chosen[4]):
+                    chosen = got
+                if chosen is not None and chosen[4] >= opts.good_score:
+                    break
+            if chosen is not None and chosen[4] >= opts.good_score:
                 break
-            f2, u2 = _frame_from_points(reye, leye, mouth, pts3[1], forward)
-            agree = float(f2 @ forward) > math.cos(math.radians(25))
-            forward, up = f2, u2
-            iod = np.linalg.norm(leye - reye)
-            c = np.nanmean(pts3[[1, 168, 152]], 0)
-            if np.isfinite(c).all():
-                centre = c
-            extent = 1.6 * iod * 1.6
-            if agree:
-                chosen = (forward, up, centre, extent)
-                break
-        if chosen is not None:
-            break
-    if chosen is not None:
-        forward, up, centre, extent = chosen
+    converged = chosen is not None
+    forward, up, centre, extent = chosen[:4] if converged else last
     seconds["frontal"] = time.perf_counter() - t1
+    seconds["pose_views"] = searched
     # 3. views around
     t2 = time.perf_counter()
     right = np.cross(forward, up)
@@ -677,6 +691,9 @@ def detect(scan, template=None, options=None, native=None):
         pts[s] = kept[m, s].mean(0)
         spread = float(np.sqrt((d[m, s] ** 2).mean()))
         conf[s] = (m.sum() / nv) / (1.0 + (spread / tol_point) ** 2)
+    if not converged:  # no frontal frame agreed with its landmarks: every point needs review
+        conf *= 0.3
+        views.append({"name": "frontal frame", "used": False, "reason": "the landmarks' frame never agreed with the camera's"})
     seconds["combine"] = time.perf_counter() - t2 - seconds["views"]
     det = _assemble(scan, template, pts[:68], conf[:68], pts[68:], conf[68:], forward, up, native)
     det.method = "mediapipe"
@@ -684,6 +701,40 @@ def detect(scan, template=None, options=None, native=None):
     det.views = views
     det.seconds = dict(seconds, total=time.perf_counter() - t0)
     return det
+
+
+def _converge(scan, start, opts):
+    """Frontal FaceMesh from a start frame, up to 3 rounds; the frame (forward, up, centre,
+    extent) once the landmarks' own frame agrees with the camera's to 25 degrees, with the
+    face detector's score of the upright face in it; None if it never agrees."""
+    forward, up, centre, extent = start
+    for _ in range(3):
+        cam = _framing(scan, forward, up, opts.view_size, centre, extent)
+        r = render(scan, cam, opts.use_colours)
+        lm = _face_mesh(r.image)
+        if lm is None:
+            return None
+        pts3 = backproject(scan, r, lm[:, 0] * cam.size, lm[:, 1] * cam.size)
+        with np.errstate(all="ignore"):
+            reye = np.nanmean(pts3[[33, 133]], 0)
+            leye = np.nanmean(pts3[[263, 362]], 0)
+            mouth = np.nanmean(pts3[[61, 291, 13, 14]], 0)
+        if not (np.isfinite(reye).all() and np.isfinite(leye).all() and np.isfinite(mouth).all()):
+            return None
+        f2, u2 = _frame_from_points(reye, leye, mouth, pts3[1], forward)
+        agree = float(f2 @ forward) > math.cos(math.radians(25))
+        forward, up = f2, u2
+        iod = np.linalg.norm(leye - reye)
+        with np.errstate(all="ignore"):
+            c = np.nanmean(pts3[[1, 168, 152]], 0)
+        if np.isfinite(c).all():
+            centre = c
+        extent = 2.56 * iod
+        if agree:
+            cam = _framing(scan, forward, up, opts.search_size * 2, centre, extent * 1.3)
+            found = _detect_faces(render(scan, cam, opts.use_colours).image)
+            return forward, up, centre, extent, (found[0] if found else 0.0)
+    return None
 
 
 def _ibug_names(template):
@@ -809,8 +860,8 @@ def geometric_fallback(scan, template, native=None):
             h = V @ d
             k = int(np.argmax(h))
             tip = V[k]
-            lateral = np.linalg.norm((V - tip) - np.outer(h - h[k], d), axis=1)
-            ring = (lateral > 0.8 * r) & (lateral < 1.2 * r)
+            dist = np.linalg.norm(V - tip, axis=1)
+            ring = (dist > 0.8 * r) & (dist < 1.2 * r)  # the surface around the tip
             if ring.sum() < 8:
                 continue
             drop = float(h[k] - np.median(h[ring]))
