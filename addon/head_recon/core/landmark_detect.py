@@ -43,22 +43,33 @@ import numpy as np
 from .errors import HeadReconError, InputError
 
 # MediaPipe face mesh index per iBUG-68 point (subject's right = image left, as iBUG).
-# Jaw 0-16 follows MediaPipe's face oval from the right temple over the chin to the left;
-# brows 17-26 their upper edge, outer to inner on the right, inner to outer on the left;
-# nose 27-30 the dorsum from between the eyes to the tip (1), 31-35 the alar bases and
-# the subnasale (2); eyes 36-47 the corners and the lids at a third and two thirds; mouth
-# 48-59 the outer lip edge from the right corner, 60-67 the inner edge.
+# Chosen by what each point is, left and right as mirror pairs of MediaPipe's mesh, and
+# checked against the ICT Face Model's iBUG vertices on 6 blended subjects (mean distance
+# per point; benchmarks/bench_detect.py measures on other subjects):
+# - jaw 0-16: MediaPipe's face oval from the right temple (162) over the chin (152) to the
+#   left temple (389); iBUG's outline is where the cheek turns away in a frontal photo, so
+#   these are the nearest oval points, 5-17 mm off on the sides;
+# - brows 17-26: the upper edge of each brow, outer to inner on the right, inner to outer on
+#   the left (iBUG's brow points lie between MediaPipe's two brow rows: 5-8 mm);
+# - nose 27-30: the dorsum from between the eyes (168) down to the tip (4, the point of the
+#   tip that faces forward; MediaPipe's 1 sits lower, on the tip's underside); 31-35 the
+#   alar bases (75, 305), the nostrils (97, 326) and the subnasale (2);
+# - eyes 36-47: the corners (33, 133 / 362, 263) and the lid margins at a third and two
+#   thirds (160, 158 / 385, 387 upper; 153, 144 / 373, 380 lower);
+# - mouth 48-59: the outer lip edge from the right corner (61) over the cupid's bow (37, 0,
+#   267) to the left corner (291) and back along the lower lip (17 its centre); 60-67 the
+#   inner edge from the right corner (78) over 81, 13, 311 to 308 and back over 402, 14, 178.
 MEDIAPIPE_TO_IBUG68 = (
-    127, 234, 93, 132, 58, 172, 136, 150, 152, 379, 365, 397, 288, 361, 323, 454, 356,  # 0-16 jaw
+    162, 127, 137, 177, 172, 136, 149, 171, 152, 396, 378, 365, 397, 401, 366, 356, 389,  # 0-16 jaw
     70, 63, 105, 66, 107,                                   # 17-21 right brow
     336, 296, 334, 293, 300,                                # 22-26 left brow
-    168, 197, 5, 1,                                         # 27-30 nose bridge, tip
-    98, 97, 2, 326, 327,                                    # 31-35 nose base
+    168, 197, 195, 4,                                       # 27-30 nose bridge, tip
+    75, 97, 2, 326, 305,                                    # 31-35 nose base
     33, 160, 158, 133, 153, 144,                            # 36-41 right eye
     362, 385, 387, 263, 373, 380,                           # 42-47 left eye
-    61, 39, 37, 0, 267, 269, 291,                           # 48-54 upper outer lip
-    405, 314, 17, 84, 181,                                  # 55-59 lower outer lip
-    78, 82, 13, 312, 308, 317, 14, 87,                      # 60-67 inner lip
+    61, 40, 37, 0, 267, 270, 291,                           # 48-54 upper outer lip
+    321, 314, 17, 84, 91,                                   # 55-59 lower outer lip
+    78, 81, 13, 311, 308, 402, 14, 178,                     # 60-67 inner lip
 )
 # MediaPipe's forehead midline: glabella (9), mid forehead (151), top (10).
 MEDIAPIPE_FOREHEAD = (9, 151, 10)
@@ -107,6 +118,7 @@ class Detection:
     seconds: dict = field(default_factory=dict)
     score: float = 0.0                     # best face detector score
     estimated: list = field(default_factory=list)  # names estimated from other points
+    face_mesh: np.ndarray = None           # 468 by 3: every MediaPipe point on the scan (NaN where none)
 
     def review(self, below=REVIEW_BELOW):
         """Names whose confidence is under `below` (to be checked by hand)."""
@@ -354,9 +366,29 @@ def _splat(scan, cam, use_colours):
     return depth.reshape(n, n), colour
 
 
+def _box(a, r):
+    """Mean over (2r+1)^2 windows of a 2D array holding NaN (ignored); NaN where all are."""
+    ok = np.isfinite(a)
+    v = np.where(ok, a, 0.0)
+    w = ok.astype(np.float64)
+    for axis in (0, 1):
+        cv = np.cumsum(np.pad(v, [(r + 1, r) if i == axis else (0, 0) for i in range(2)]), axis=axis)
+        cw = np.cumsum(np.pad(w, [(r + 1, r) if i == axis else (0, 0) for i in range(2)]), axis=axis)
+        n = a.shape[axis]
+        sl_hi = [slice(None)] * 2
+        sl_lo = [slice(None)] * 2
+        sl_hi[axis] = slice(2 * r + 1, 2 * r + 1 + n)
+        sl_lo[axis] = slice(0, n)
+        v = cv[tuple(sl_hi)] - cv[tuple(sl_lo)]
+        w = cw[tuple(sl_hi)] - cw[tuple(sl_lo)]
+    with np.errstate(all="ignore"):
+        return np.where(w > 0, v / np.maximum(w, 1e-12), np.nan)
+
+
 def _depth_normals(depth, cam):
-    """Unit normals (size x size x 3, world) from the depth buffer's gradient."""
+    """Unit normals (size x size x 3, world) from the smoothed depth buffer's gradient."""
     d = np.where(np.isfinite(depth), depth, np.nan)
+    d = np.where(np.isfinite(d), _box(d, 2), np.nan)
     gy, gx = np.gradient(d)  # per pixel, in world units
     gx = np.nan_to_num(gx) / cam.scale
     gy = np.nan_to_num(gy) / cam.scale
@@ -630,7 +662,7 @@ def detect(scan, template=None, options=None, native=None):
         f = _rotate(forward, axis, deg)
         u = _rotate(up, axis, deg)
         view_defs.append((name, f, u))
-    slots = np.array(list(MEDIAPIPE_TO_IBUG68) + list(MEDIAPIPE_FOREHEAD))
+    slots = np.arange(468)  # the face mesh's points (468-477 are the irises)
     per_view = []
     front_any = None
     for name, f, u in view_defs:
@@ -655,9 +687,9 @@ def detect(scan, template=None, options=None, native=None):
     # 4. robust combination
     stack = np.stack([p for _, p in per_view])  # views x slots x 3
     med = np.nanmedian(stack, axis=0)
-    iod = float(np.linalg.norm(med[45] - med[36]))
+    iod = float(np.linalg.norm(med[263] - med[33]))  # the outer eye corners
     if not np.isfinite(iod) or iod <= 0:
-        iod = float(np.linalg.norm(np.nanmedian(stack[:, 45] - stack[:, 36], axis=0)))
+        iod = float(np.linalg.norm(np.nanmedian(stack[:, 263] - stack[:, 33], axis=0)))
     tol_view = opts.view_reject * iod
     tol_point = opts.point_reject * iod
     view_ok = []
@@ -695,7 +727,10 @@ def detect(scan, template=None, options=None, native=None):
         conf *= 0.3
         views.append({"name": "frontal frame", "used": False, "reason": "the landmarks' frame never agreed with the camera's"})
     seconds["combine"] = time.perf_counter() - t2 - seconds["views"]
-    det = _assemble(scan, template, pts[:68], conf[:68], pts[68:], conf[68:], forward, up, native)
+    ib = np.array(MEDIAPIPE_TO_IBUG68)
+    fh = np.array(MEDIAPIPE_FOREHEAD)
+    det = _assemble(scan, template, pts[ib], conf[ib], pts[fh], conf[fh], forward, up, native)
+    det.face_mesh = pts
     det.method = "mediapipe"
     det.score = score
     det.views = views
