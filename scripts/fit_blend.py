@@ -1,6 +1,6 @@
 """Fits the generic head (or another template) to a scan with no UI and saves a .blend.
 
-    blender -b -P scripts/fit_blend.py -- --scan S --landmarks L --out OUT.blend
+    blender -b -P scripts/fit_blend.py -- --scan S [--landmarks L|auto] --out OUT.blend
         [--add-shape-key-to BASE.blend [--target NAME]] [--subdiv N] [--mode normal|cylindrical]
         [--template DIR_OR_JSON] [--max-fit-distance D] [--no-pin] [--no-heat-map] [--heat-map-max-mm MM] [--z-up]
         [--unit auto|m|cm|mm]
@@ -47,7 +47,9 @@ def _fail(message, code):
 def parse(argv):
     parser = _Parser(prog="fit_blend.py", description="Fit a head to a scan and save a .blend")
     parser.add_argument("--scan", required=True, help="scan file (.obj, .ply, .stl)")
-    parser.add_argument("--landmarks", required=True, help="landmark file in the scan's frame")
+    parser.add_argument("--landmarks", default="auto",
+                        help="landmark file in the scan's frame; auto (the default) detects them on the scan "
+                             "(head-recon-detect, MediaPipe) and writes OUT's name + _landmarks.json")
     parser.add_argument("--out", required=True, help="the .blend to write")
     parser.add_argument("--add-shape-key-to", default="", metavar="BASE.blend",
                         help="add the fit as a shape key of the result in this .blend")
@@ -115,10 +117,27 @@ def _fill_panel(head_recon, obj, target, scan_path, landmarks_path, args):
     options.message_is_error = False
 
 
+def _detect(head_recon, args):
+    """Detects the landmarks on the scan file (the detector runs in its own Python, the one with
+    mediapipe) and returns the landmark JSON it wrote beside --out."""
+    from head_recon.core import detect_cli
+    out = os.path.abspath(args.out)
+    os.makedirs(os.path.dirname(out), exist_ok=True)
+    path = os.path.splitext(out)[0] + "_landmarks.json"
+    doc = detect_cli.run_detector(os.path.abspath(args.scan), path)
+    review = [n for n in doc.get("review", []) if n in doc.get("points", {})]
+    print(f"fit_blend: landmarks detected by {doc['detection']['method']} ({len(doc['points'])} points, "
+          f"{len(review)} to review); wrote {path}")
+    return path
+
+
 def run(args, head_recon, register=False):
-    for path, what in ((args.scan, "Scan"), (args.landmarks, "Landmark")):
-        if not os.path.isfile(path):
-            raise FileNotFoundError(f"{what} file not found: {path}")
+    if not os.path.isfile(args.scan):
+        raise FileNotFoundError(f"Scan file not found: {args.scan}")
+    if args.landmarks == "auto":
+        args.landmarks = _detect(head_recon, args)
+    if not os.path.isfile(args.landmarks):
+        raise FileNotFoundError(f"Landmark file not found: {args.landmarks}")
     if args.add_shape_key_to:
         if not os.path.isfile(args.add_shape_key_to):
             raise FileNotFoundError(f"Base .blend not found: {args.add_shape_key_to}")

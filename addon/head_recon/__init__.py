@@ -17,9 +17,9 @@ bl_info = {
 
 # Submodules in dependency order, for Blender's "Reload Scripts".
 _SUBMODULES = (
-    "core.errors", "core.native", "core.scan_units", "core.mesh_info", "core.feature_layout", "core.fit_job", "core.report_format", "core",
+    "core.errors", "core.native", "core.scan_units", "core.mesh_info", "core.feature_layout", "core.fit_job", "core.report_format", "core.landmark_detect", "core.detect_cli", "core",
     "blender.mesh", "blender.viewport", "blender.properties", "blender.scan_import", "blender.feature_empties",
-    "blender.fit_properties", "blender.shape_keys", "blender.fit", "blender.pins", "blender",
+    "blender.fit_properties", "blender.shape_keys", "blender.fit", "blender.pins", "blender.detect", "blender",
     "ui.operators", "ui.panel", "ui.ops_points", "ui.panel_points", "ui.ops_fit", "ui.panel_fit", "ui.menus", "ui",
 )
 

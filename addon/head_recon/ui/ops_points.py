@@ -203,6 +203,37 @@ class HEADRECON_OT_place_feature_points(_UndoOperator):
         return {'FINISHED'}
 
 
+class HEADRECON_OT_detect_landmarks(_UndoOperator):
+    """Find the face on the scan and place every key point at once (MediaPipe's face landmarks, rendered views cast back onto the scan); points it is unsure of are marked (est.) for review"""
+
+    bl_idname = "head_recon.detect_landmarks"
+    bl_label = "Detect Landmarks"
+
+    def run(self, context):
+        from ..blender import detect
+        found = {}
+
+        def read_landmarks(scan, layout):
+            points, doc = detect.detect_on_scan(scan, layout)
+            found["doc"] = doc
+            return points
+
+        scan, layout, landmarks, collection = _place_points(context, read_landmarks)
+        doc = found["doc"]
+        settings = _settings(context)
+        json_path = detect.output_paths(scan)[0]
+        settings.landmarks_file = json_path
+        frame_views(context, scan)
+        review = sorted(landmarks.estimated)
+        how = doc["detection"]["method"]
+        secs = doc["detection"]["seconds"].get("total", 0.0)
+        text = (f"Detected {feature_empties.count_text(collection)} on '{scan.name}' ({how}, {secs:.1f} s); "
+                + (f"check {len(review)} marked (est.): {', '.join(review)}" if review else "all key points confident")
+                + f"; saved {os.path.basename(json_path)}")
+        self.report({'WARNING'} if how != "mediapipe" else {'INFO'}, text)
+        return {'FINISHED'}
+
+
 class HEADRECON_OT_frame_feature_views(HeadReconOperator):
     """Frame the scan orthographically: front view (numpad 1) in the first 3D viewport and side view (numpad 3) in a second, or one of them"""
 
@@ -472,6 +503,7 @@ classes = (
     HEADRECON_OT_add_generic_head,
     HEADRECON_OT_use_base_mesh,
     HEADRECON_OT_place_feature_points,
+    HEADRECON_OT_detect_landmarks,
     HEADRECON_OT_frame_feature_views,
     HEADRECON_OT_stand_scan_up,
     HEADRECON_OT_load_landmarks,

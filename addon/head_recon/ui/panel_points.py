@@ -57,8 +57,9 @@ class HEADRECON_PT_points(SubPanel, bpy.types.Panel):
         row.scale_y = 1.4
         row.enabled = scan is not None
         row.operator("head_recon.place_feature_points", icon='EMPTY_AXIS')
-        row = layout.row()
+        row = layout.row(align=True)
         row.enabled = scan is not None
+        row.operator("head_recon.detect_landmarks", text="Detect Landmarks", icon='SHADERFX')
         row.operator("head_recon.click_five_points", text="Click Five Points", icon='RESTRICT_SELECT_OFF')
 
         if scan is None:
