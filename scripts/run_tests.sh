@@ -2,7 +2,8 @@
 # Builds everything (via setup.sh) and runs every test: the C++ tests through CTest (with the
 # bad-input corpus, tests/corpus), a short fuzzing run of the readers (scripts/fuzz.sh), then
 # the Python tests inside Debian's Blender 3.4 (pytest, run by tests/blender/run_tests.py),
-# then the same tests with PyPI's bpy 4.5 LTS (current Blender; installed by setup.sh).
+# then the same tests with PyPI's bpy 4.5 LTS (current Blender; installed by setup.sh); the
+# landmark detector's tests run in the Python that has mediapipe (tests/detect).
 # Exits non-zero if any test fails.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -15,6 +16,10 @@ ctest --test-dir "$build_dir" --output-on-failure -j "$(nproc)"
 
 echo "== Fuzzing the readers (libFuzzer, 15 s each) =="
 bash "$here/scripts/fuzz.sh"
+
+echo "== Landmark detection tests (in the Python that has mediapipe) =="
+HEAD_RECON_BUILD_DIR="$build_dir" "${HEAD_RECON_OPT:-/opt/head_recon}/mediapipe/bin/python" -m pytest -q -p no:cacheprovider \
+  -W ignore::DeprecationWarning -W ignore::UserWarning "$here/tests/detect"
 
 echo "== Python tests inside Blender =="
 HEAD_RECON_BUILD_DIR="$build_dir" blender -b --factory-startup --python-exit-code 1 \

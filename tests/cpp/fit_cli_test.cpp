@@ -7,6 +7,8 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -261,4 +263,30 @@ TEST(FitCli, FiveMillionTriangleScan) {
             static_cast<long long>(dense.F.rows()));  // plus filled holes
   for (const auto& [stage, seconds] : j["seconds"].items())
     std::printf("    %-16s %.2f s\n", stage.c_str(), seconds.get<double>());
+}
+
+// Without --landmarks the CLI runs the landmark detector (HEAD_RECON_DETECT names it).
+class ScopedDetector {
+ public:
+  explicit ScopedDetector(const std::string& command) { setenv("HEAD_RECON_DETECT", command.c_str(), 1); }
+  ~ScopedDetector() { unsetenv("HEAD_RECON_DETECT"); }
+};
+
+TEST(FitCli, NoLandmarksAndNoDetector) {
+  ScopedDetector detector("/nonexistent/head-recon-detect");
+  const std::string out = test::temp_path(".obj");
+  expect_bad_input(run_cli("fit --scan " + sample_files().first + " --out " + out), "cannot run /nonexistent");
+  EXPECT_FALSE(std::ifstream(out).good());
+}
+
+TEST(FitCli, DetectedLandmarksOnASphereFindNoFace) {
+  if (!std::ifstream("/opt/head_recon/mediapipe/bin/python").good()) GTEST_SKIP() << "mediapipe is not installed";
+  Mesh sphere = test::make_icosphere(4, 90.0);
+  const std::string scan = test::temp_path(".ply");
+  save_mesh(scan, sphere);
+  const std::string out = test::temp_path(".obj");
+  const CliResult r = run_cli("fit --scan " + scan + " --landmarks auto --out " + out);
+  expect_bad_input(r, "no face found");
+  EXPECT_NE(r.err.find("--landmarks FILE"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::ifstream(out).good());
 }
