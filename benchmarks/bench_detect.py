@@ -229,24 +229,22 @@ def timing(nat, tmpl, bench):
     mesh = nat.Mesh()
     mesh.V = V * 10.0
     mesh.F = tri
-    o = nat.SubdivideOptions()
-    o.levels = 2
-    sub = nat.loop_subdivide(mesh, o)
-    if sub is None:
-        return
-    sm = sub.mesh if hasattr(sub, "mesh") else sub
-    scan = ld.Scan(np.asarray(sm.V), np.asarray(sm.F), native=nat)
-    times = []
-    for _ in range(3):
-        t = time.perf_counter()
-        ld.detect(scan, tmpl)
-        times.append(time.perf_counter() - t)
-    t = time.perf_counter()
-    ld.Scan(np.asarray(sm.V), np.asarray(sm.F), native=nat)
-    build = time.perf_counter() - t
-    print("\nTime on a %d-triangle scan: detection median %.2f s (of 3; model loaded once per process, %s), "
-          "BVH build %.2f s (target <= 2 s)" % (len(np.asarray(sm.F)), float(np.median(times)),
-                                               "not counted", build))
+    for levels in (1, 2):
+        o = nat.SubdivideOptions()
+        o.levels = levels
+        sm = nat.loop_subdivide(mesh, o).mesh
+        Vs, Fs = np.asarray(sm.V), np.asarray(sm.F)
+        times, stages = [], None
+        for _ in range(3):
+            t = time.perf_counter()
+            scan = ld.Scan(Vs, Fs, native=nat)
+            det = ld.detect(scan, tmpl)
+            times.append(time.perf_counter() - t)
+            stages = det.seconds
+        print("\nTime on a %d-triangle scan: %.2f s median of 3 (BVH build included; the model loads once "
+              "per process, %.2f s, not counted); last run: %s" % (
+                  len(Fs), float(np.median(times)), stages.get("model_load", 0.0),
+                  ", ".join("%s %.2f" % (k, v) for k, v in stages.items() if k not in ("model_load", "total"))))
 
 
 def fit_compare(name, scan, scan_path, det, truth, out, to_mm):
