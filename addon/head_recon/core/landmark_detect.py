@@ -433,15 +433,12 @@ def backproject(scan, rnd, px, py, grazing=False):
     if grazing:
         miss = ~np.isfinite(out).all(1)
         if miss.any():
-            o = cam.rays(px[miss], py[miss])
-            V = scan.V
-            idx = []
-            for q in o:
-                rel = V - q
-                along = rel @ cam.forward
-                perp = np.linalg.norm(rel - np.outer(along, cam.forward), axis=1)
-                idx.append(int(np.argmin(perp)))
-            out[miss] = V[idx]
+            # the vertex nearest each missed ray, among the nearest-depth vertices close to it in the image
+            xy, depth = cam.project(scan.V)
+            for k in np.nonzero(miss)[0]:
+                d2 = (xy[:, 0] - px[k]) ** 2 + (xy[:, 1] - py[k]) ** 2
+                close = np.nonzero(d2 <= d2.min() + 4.0)[0]
+                out[k] = scan.V[close[np.argmin(depth[close])]]
     return out
 
 
@@ -461,16 +458,16 @@ def _fill_holes(scan, cam, px, py, out):
     if not deep.any() or good.sum() < 4:
         return
     gi = np.nonzero(good)[0]
-    for k in np.nonzero(deep)[0]:
-        d = np.linalg.norm(xy[gi] - xy[k], axis=1)
-        near = gi[np.argsort(d)[:6]]
-        tk = float(np.mean(t[near]))
-        q = cam.rays(np.array([px[k]]), np.array([py[k]]))[0] + (tk + cam.depth) * cam.forward
-        if scan.is_cloud:
-            j = int(np.argmin(np.linalg.norm(scan.V - q, axis=1)))
-            out[k] = scan.V[j]
-        else:
-            out[k] = np.asarray(scan.surface.closest_points(q[None]).points)[0]
+    ks = np.nonzero(deep)[0]
+    d = np.linalg.norm(xy[gi][None, :, :] - xy[ks][:, None, :], axis=2)  # deep x good
+    near = gi[np.argsort(d, axis=1)[:, :6]]
+    tk = t[near].mean(axis=1)
+    q = cam.rays(px[ks], py[ks]) + (tk + cam.depth)[:, None] * cam.forward[None]
+    if scan.is_cloud:
+        for i, k in enumerate(ks):
+            out[k] = scan.V[int(np.argmin(np.linalg.norm(scan.V - q[i], axis=1)))]
+    else:
+        out[ks] = np.asarray(scan.surface.closest_points(q).points)
 
 
 # ---------------------------------------------------------------------------- pose search
