@@ -55,7 +55,8 @@ const char* kUsage =
     "                                where the scan has surface (scalp under hair, neck under a\n"
     "                                collar); without --landmarks (or with auto) they are\n"
     "                                detected on the scan (head-recon-detect, MediaPipe) and\n"
-    "                                written to OUT's name + _landmarks.json\n"
+    "                                written to OUT's name + _landmarks.json (and\n"
+    "                                _ibug68.json, the 68 points as a JSON list)\n"
     "  subdivide IN OUT [--levels N] Catmull-Clark (quad meshes) or Loop (triangles), N levels\n"
     "\n"
     "--json prints the result as JSON instead of text; --report R.json also writes it.\n"
@@ -365,20 +366,22 @@ int cmd_subdivide(const std::vector<std::string>& argv) {
 #endif
 
 // Runs the landmark detector (HEAD_RECON_DETECT, else the build's scripts/head-recon-detect)
-// on the scan, writing the project's landmark JSON to landmarks_path. Its error line
-// becomes this tool's: exit 2 from the detector is bad input (no face, unreadable scan).
-void detect_landmarks(const std::string& scan_path, const std::string& landmarks_path) {
+// on the scan, writing the project's landmark JSON to landmarks_path and the iBUG-68 list to
+// ibug_path; returns its summary line. Its error line becomes this tool's: exit 2 from the
+// detector is bad input (no face, unreadable scan).
+std::string detect_landmarks(const std::string& scan_path, const std::string& landmarks_path,
+                             const std::string& ibug_path) {
   const char* env = std::getenv("HEAD_RECON_DETECT");
   const std::string command = (env && *env) ? env : HEAD_RECON_DETECT_COMMAND;
   char err_name[] = "/tmp/head-recon-detect-XXXXXX";
   const int err_fd = mkstemp(err_name);
   if (err_fd < 0) throw std::runtime_error("cannot create a temporary file for the detector's messages");
-  std::cout << "detecting landmarks on " << scan_path << " (" << command << ")\n" << std::flush;
   const pid_t pid = fork();
   if (pid < 0) throw std::runtime_error("cannot start the landmark detector");
   if (pid == 0) {
+    dup2(err_fd, 1);
     dup2(err_fd, 2);
-    std::vector<std::string> a = {command, scan_path, "--out", landmarks_path};
+    std::vector<std::string> a = {command, scan_path, "--out", landmarks_path, "--ibug68", ibug_path};
     std::vector<char*> cargs;
     for (auto& x : a) cargs.push_back(x.data());
     cargs.push_back(nullptr);
@@ -396,7 +399,7 @@ void detect_landmarks(const std::string& scan_path, const std::string& landmarks
   close(err_fd);
   std::remove(err_name);
   const int code = WIFEXITED(status) ? WEXITSTATUS(status) : 1;
-  if (code == 0) return;
+  if (code == 0) return last;
   const std::string prefix = "head-recon-detect: error: ";
   if (code == 2) {
     throw InvalidInput("landmark detection: " + (last.rfind(prefix, 0) == 0 ? last.substr(prefix.size()) : last) +
@@ -405,12 +408,13 @@ void detect_landmarks(const std::string& scan_path, const std::string& landmarks
   throw std::runtime_error("landmark detection failed: " + last);
 }
 
-std::string detected_landmarks_path(const std::string& out_path) {
+// OUT's name without its extension + suffix: where the detected landmarks are written.
+std::string beside_output(const std::string& out_path, const std::string& suffix) {
   const std::size_t slash = out_path.find_last_of('/');
   const std::size_t dot = out_path.find_last_of('.');
   const std::string stem = (dot != std::string::npos && (slash == std::string::npos || dot > slash))
                                ? out_path.substr(0, dot) : out_path;
-  return stem + "_landmarks.json";
+  return stem + suffix;
 }
 
 #ifndef HEAD_RECON_TEMPLATE_DIR
@@ -424,7 +428,8 @@ int cmd_fit(const std::vector<std::string>& argv) {
   const std::string& scan_path = args.require("scan");
   const std::string& out_path = args.require("out");
   const bool detect = !args.values.count("landmarks") || args.values.at("landmarks") == "auto";
-  const std::string landmarks_path = detect ? detected_landmarks_path(out_path) : args.values.at("landmarks");
+  const std::string landmarks_path = detect ? beside_output(out_path, "_landmarks.json") : args.values.at("landmarks");
+  const std::string ibug_path = beside_output(out_path, "_ibug68.json");
   const std::string template_dir = args.values.count("template") ? args.values.at("template") : HEAD_RECON_TEMPLATE_DIR;
   head_recon::FitOptions options;
   if (args.values.count("subdiv")) {
@@ -444,10 +449,11 @@ int cmd_fit(const std::vector<std::string>& argv) {
       if (!group.empty()) options.inherit_groups.push_back(group);
     if (options.inherit_groups.empty()) throw InvalidInput("--keep-generic needs vertex group names, e.g. scalp,neck");
   }
-  check_outputs(args, detect ? std::vector<std::string>{out_path, landmarks_path} : std::vector<std::string>{out_path});
+  check_outputs(args, detect ? std::vector<std::string>{out_path, landmarks_path, ibug_path}
+                             : std::vector<std::string>{out_path});
   const head_recon::HeadTemplate t = head_recon::load_template(template_dir);
   const head_recon::Mesh scan = head_recon::load_mesh(scan_path);
-  if (detect) detect_landmarks(scan_path, landmarks_path);
+  const std::string detected = detect ? detect_landmarks(scan_path, landmarks_path, ibug_path) : "";
   const head_recon::Landmarks landmarks = head_recon::load_landmarks(landmarks_path, t);
   head_recon::FitResult fit;
   try {
@@ -465,12 +471,14 @@ int cmd_fit(const std::vector<std::string>& argv) {
   double worst = 0;
   for (const auto& [name, d] : r.landmark_residuals) worst = std::max(worst, d);
   Json j = {{"scan", scan_path}, {"landmarks", landmarks_path}, {"template", t.json_path}, {"out", out_path}};
+  if (detect) j["landmarks_detected"] = true;
   j.update(Json::parse(head_recon::report_json(r)));
   write_report(args, j);
   if (args.flag("json")) {
     print_json(j);
     return 0;
   }
+  if (detect) std::cout << detected << '\n';
   std::cout << std::setprecision(4) << "fitted " << t.json_path << " to " << scan_path << " in " << r.total_seconds
             << " s\n";
   for (const auto& s : r.seconds) std::cout << "  " << std::left << std::setw(16) << s.stage << s.seconds << " s\n";

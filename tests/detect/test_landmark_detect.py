@@ -200,3 +200,17 @@ def test_cli_fit_without_landmarks_on_no_face(nat, tmp_path):
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and "no face found" in lines[0] and "--landmarks" in lines[0], p.stderr
     assert not (tmp_path / "h.obj").exists()
+
+
+@pytest.mark.skipif(not os.path.exists(CLI), reason="the CLI is not built")
+def test_cli_fit_without_landmarks_detects_them(sample, tmp_path):
+    out, truth = sample
+    head = tmp_path / "head.obj"
+    report = tmp_path / "report.json"
+    p = subprocess.run([CLI, "fit", "--scan", str(out / "face_scan.ply"), "--out", str(head), "--subdiv", "0",
+                        "--report", str(report)], capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    assert "by mediapipe" in p.stdout and p.stderr == "", (p.stdout, p.stderr)
+    assert head.is_file() and (tmp_path / "head_landmarks.json").is_file() and (tmp_path / "head_ibug68.json").is_file()
+    r = json.load(open(report))
+    assert r["landmarks_detected"] is True and r["landmarks"].endswith("head_landmarks.json")

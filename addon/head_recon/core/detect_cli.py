@@ -87,7 +87,7 @@ def main(argv):
         opts = ld.DetectOptions(fallback=not a.no_fallback, use_colours=not a.no_colours)
         with _quiet_stderr():
             det = ld.detect(scan, ld.load_template_json(), opts)
-        ld.save_detection(det, a.out, a.ibug68, scan_path=a.scan)
+        wrote_ibug = ld.save_detection(det, a.out, a.ibug68, scan_path=a.scan)
         if a.picture:
             ld.write_png(a.picture, ld.picture(scan, det))
     except HeadReconError as e:
@@ -102,7 +102,8 @@ def main(argv):
         print("head-recon-detect: %s: %d points by %s (score %.2f) in %.2f s; %s; wrote %s" % (
             a.scan, len(det.points), det.method, det.score, det.seconds.get("total", 0.0),
             ("review: " + ", ".join(r for r in review if r in ld._key_names())) if review else "all confident",
-            a.out))
+            a.out + ((", " + a.ibug68) if a.ibug68 and wrote_ibug else
+                     (" (no iBUG-68 file: the geometric fallback places only the key points)" if a.ibug68 else ""))))
     return 0
 
 

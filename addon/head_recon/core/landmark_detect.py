@@ -1028,12 +1028,14 @@ def write_json_atomic(path, doc):
 
 
 def save_detection(det, path, ibug_path=None, scan_path=None, units=None):
-    """Writes the project's landmark JSON to path and, if ibug_path, the 68 points as a JSON list."""
+    """Writes the project's landmark JSON to path and, if ibug_path, the 68 points as a JSON
+    list in iBUG order. Returns whether the iBUG file was written: the geometric fallback
+    places only the key points, so it has no complete iBUG-68 set."""
     write_json_atomic(path, detection_json(det, scan_path, units))
-    if ibug_path:
-        if not np.isfinite(det.ibug68).all():
-            raise InputError("%s: the detection has no position for every iBUG-68 point" % ibug_path)
+    if ibug_path and np.isfinite(det.ibug68).all():
         write_json_atomic(ibug_path, [[float(x) for x in p] for p in det.ibug68])
+        return True
+    return False
 
 
 # ---------------------------------------------------------------------------- pictures
