@@ -100,7 +100,7 @@ def test_failures_exit_non_zero_with_one_line(case, sample, base_blend, tmp_path
     args = {
         "missing scan": ["--scan", str(tmp_path / "none.ply"), "--landmarks", landmarks, "--out", out],
         "bad landmarks": ["--scan", scan, "--landmarks", str(tmp_path / "bad.json"), "--out", out],
-        "missing argument": ["--scan", scan, "--out", out],
+        "missing argument": ["--scan", scan, "--landmarks", landmarks],  # without --landmarks it detects them
         "topology": ["--scan", scan, "--landmarks", landmarks, "--out", out, "--subdiv", "0",
                      "--add-shape-key-to", base_blend],
         "mode": ["--scan", scan, "--landmarks", landmarks, "--out", out, "--mode", "sideways"],
@@ -112,7 +112,7 @@ def test_failures_exit_non_zero_with_one_line(case, sample, base_blend, tmp_path
     assert len(lines) == 1, stderr
     assert "Traceback" not in stderr
     assert not os.path.exists(out)
-    expected = {"missing scan": "none.ply", "bad landmarks": "bad.json", "missing argument": "--landmarks",
+    expected = {"missing scan": "none.ply", "bad landmarks": "bad.json", "missing argument": "--out",
                 "topology": "topology differs", "mode": "sideways"}[case]
     assert expected in lines[0]
 
