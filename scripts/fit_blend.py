@@ -19,13 +19,22 @@ attribute colour), and the Head Recon panel filled in (scan, landmark file, last
 shape-key target, message). The scan is imported at real size (--unit: its length unit,
 told from its size by default).
 
+The output is checked before anything is read or fitted: --out must not be a folder, nor
+the same file as --scan, --landmarks or --add-shape-key-to, and its folder (created if
+missing) must take a file. Blender writes OUT.blend@ and renames it over OUT.blend, so a
+failed save leaves the previous file unchanged.
+
 Exit code 0 on success; on failure one line "fit_blend: error: ..." on stderr and exit
-code 2 (bad arguments, files, landmarks, topology mismatch) or 1 (anything else).
+code 2 (bad arguments, files, landmarks, topology mismatch, a .blend Blender cannot read,
+an output that cannot be written: a full disk says ENOSPC) or 1 (anything else).
 """
 
 import argparse
+import errno
 import os
+import shutil
 import sys
+import tempfile
 
 import bpy
 
@@ -65,6 +74,102 @@ def parse(argv):
     parser.add_argument("--unit", choices=("auto", "m", "cm", "mm"), default="auto",
                         help="the scan file's length unit (default: told from its size)")
     return parser.parse_args(argv)
+
+
+class WriteFailed(OSError):
+    """The output cannot be written (a folder, an input, read-only, a full disk); the message says which."""
+
+    def __str__(self):
+        return self.args[0]
+
+
+def _errno_text(exc):
+    """'No space left on device (ENOSPC)' for an OSError with an errno, else its text."""
+    if getattr(exc, "errno", None) in errno.errorcode:
+        return f"{os.strerror(exc.errno)} ({errno.errorcode[exc.errno]})"
+    return str(exc)
+
+
+def _same_file(a, b):
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return os.path.realpath(a) == os.path.realpath(b)
+
+
+def _probe(folder, name, size):
+    """Writes `size` bytes to a hidden file in `folder`, fsyncs and removes it; raises OSError when the folder
+    cannot take them (read-only, no permission, no space)."""
+    fd, probe = tempfile.mkstemp(dir=folder, prefix=f".{name}.check-")
+    try:
+        block = b"\0" * 65536
+        left = size
+        while left > 0:
+            left -= os.write(fd, block[:min(left, len(block))])
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+        os.unlink(probe)
+
+
+def check_output(out, inputs):
+    """Refuses an output path before the fit: a folder, the same file as one of `inputs` ((option, path) pairs),
+    or a folder that cannot take a file. Creates the output's folder if it is missing."""
+    if os.path.isdir(out):
+        raise WriteFailed(f"cannot write {out}: the path is a folder; give --out a .blend file name")
+    for option, path in inputs:
+        if path and os.path.exists(out) and _same_file(out, path):
+            raise WriteFailed(f"cannot write {out}: it is the {option} input; give --out another file")
+    folder = os.path.dirname(out)
+    try:
+        os.makedirs(folder, exist_ok=True)
+        _probe(folder, os.path.basename(out), 4096)
+    except OSError as exc:
+        raise WriteFailed(f"cannot write {out}: {_errno_text(exc)}") from exc
+
+
+def _why_not_saved(out, blender_error):
+    """The reason Blender could not save `out` (its own message loses errno): the same .blend is saved to a
+    temporary folder for its size, and that many bytes are written beside `out`."""
+    reason = " ".join(str(blender_error).replace("Error:", "").split())
+    scratch = tempfile.mkdtemp(prefix="fit_blend-")
+    try:
+        copy = os.path.join(scratch, "size.blend")
+        try:
+            bpy.ops.wm.save_as_mainfile(filepath=copy, check_existing=False, copy=True, relative_remap=False)
+            size = os.path.getsize(copy)
+        except (RuntimeError, OSError):
+            size = 1 << 20
+        _probe(os.path.dirname(out), os.path.basename(out), size)
+    except OSError as exc:
+        reason = _errno_text(exc)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+    kept = "; the previous file is unchanged" if os.path.exists(out) else ""
+    return f"cannot write {out}: {reason}{kept}"
+
+
+def _save(out):
+    try:
+        bpy.ops.wm.save_as_mainfile(filepath=out, check_existing=False)
+    except RuntimeError as exc:
+        if os.path.exists(out + "@"):
+            os.unlink(out + "@")
+        raise WriteFailed(_why_not_saved(out, exc)) from exc
+
+
+def _open_base(head_recon, path):
+    """Opens --add-shape-key-to's .blend; a file Blender cannot read is bad input naming it."""
+    if os.path.isdir(path):
+        raise head_recon.core.InputError(f"--add-shape-key-to {path}: the path is a folder, not a .blend file")
+    if not os.path.isfile(path):
+        raise FileNotFoundError(f"Base .blend not found: {path}")
+    try:
+        bpy.ops.wm.open_mainfile(filepath=os.path.abspath(path))
+    except RuntimeError as exc:
+        reason = " ".join(str(exc).replace("Error:", "").split())
+        raise head_recon.core.InputError(
+            f"--add-shape-key-to {path}: not a .blend file Blender can read ({reason})") from exc
 
 
 def _import_addon():
@@ -119,10 +224,11 @@ def run(args, head_recon, register=False):
     for path, what in ((args.scan, "Scan"), (args.landmarks, "Landmark")):
         if not os.path.isfile(path):
             raise FileNotFoundError(f"{what} file not found: {path}")
+    out = os.path.abspath(args.out)
+    check_output(out, (("--scan", args.scan), ("--landmarks", args.landmarks),
+                       ("--add-shape-key-to", args.add_shape_key_to)))
     if args.add_shape_key_to:
-        if not os.path.isfile(args.add_shape_key_to):
-            raise FileNotFoundError(f"Base .blend not found: {args.add_shape_key_to}")
-        bpy.ops.wm.open_mainfile(filepath=os.path.abspath(args.add_shape_key_to))
+        _open_base(head_recon, args.add_shape_key_to)
     else:
         bpy.ops.wm.read_factory_settings(use_empty=True)
     if register:
@@ -136,9 +242,7 @@ def run(args, head_recon, register=False):
         subdivision_levels=args.subdiv, mode=args.mode, max_fit_distance=args.max_fit_distance,
         pin_key_points=False if args.no_pin else None, heat_map=not args.no_heat_map, heat_map_max_mm=args.heat_map_max_mm, add_to=target)
     _fill_panel(head_recon, obj, target, scan_path, landmarks_path, args)
-    out = os.path.abspath(args.out)
-    os.makedirs(os.path.dirname(out), exist_ok=True)
-    bpy.ops.wm.save_as_mainfile(filepath=out, check_existing=False)
+    _save(out)
     if target is not None:
         key = obj.data.shape_keys.key_blocks[-1]
         print(f"fit_blend: added shape key '{key.name}' to '{obj.name}'; wrote {out}")

@@ -169,3 +169,126 @@ def test_saved_blend_opens_framed_with_the_panel_filled(base_blend, sample, tmp_
         assert np.allclose(view["location"], facts["centre"], atol=1e-4), (view, facts["centre"])
         assert 0.05 < view["distance"] < 1.0, view
         assert view["shading"] == 'SOLID' and view["colour_type"] == 'VERTEX', view
+
+
+# --- outputs and base files the command must refuse, checked before the fit ------------------------------------
+
+def refused(code, stderr, *fragments):
+    """Exit 2, one error line holding every fragment, no traceback."""
+    lines = error_lines(stderr)
+    assert code == 2, stderr[-3000:]
+    assert len(lines) == 1 and "Traceback" not in stderr, stderr[-3000:]
+    for fragment in fragments:
+        assert fragment in lines[0], lines[0]
+    return lines[0]
+
+
+@pytest.fixture
+def bad_landmarks(tmp_path):
+    """A landmark file the fit refuses: an output error reported instead of it was found before the fit."""
+    path = tmp_path / "late.json"
+    path.write_text('{"format": "head_recon.landmarks", "points": [1, 2]}')
+    return str(path)
+
+
+@pytest.mark.parametrize("case", ["truncated", "text", "empty", "folder"])
+def test_unreadable_base_blend_is_bad_input_naming_it(case, base_blend, sample, tmp_path):
+    base = tmp_path / "broken.blend"
+    data = open(base_blend, "rb").read()
+    if case == "truncated":
+        base.write_bytes(data[:len(data) // 2])
+    elif case == "text":
+        base.write_text("not a blend file\n")
+    elif case == "empty":
+        base.write_bytes(b"")
+    else:
+        base.mkdir()
+    out = str(tmp_path / "out.blend")
+    code, _, stderr = run("--scan", sample[0], "--landmarks", sample[1], "--out", out, "--add-shape-key-to", str(base))
+    refused(code, stderr, str(base), "--add-shape-key-to")
+    assert not os.path.exists(out)
+
+
+def test_out_that_is_a_folder_is_refused_before_the_fit(sample, bad_landmarks, tmp_path):
+    folder = tmp_path / "X.blend"
+    folder.mkdir()
+    (folder / "keep.txt").write_text("kept")
+    code, _, stderr = run("--scan", sample[0], "--landmarks", bad_landmarks, "--out", str(folder))
+    refused(code, stderr, str(folder), "is a folder")
+    assert (folder / "keep.txt").read_text() == "kept"  # Blender's backup used to rename the folder to X.blend1
+    assert sorted(os.listdir(tmp_path)) == ["X.blend", "late.json"]
+
+
+@pytest.mark.parametrize("which", ["--scan", "--landmarks", "--add-shape-key-to"])
+def test_out_that_is_an_input_is_refused(which, sample, base_blend, tmp_path):
+    scan, landmarks = str(tmp_path / "scan.ply"), str(tmp_path / "landmarks.json")
+    base = str(tmp_path / "base.blend")
+    for source, copy in ((sample[0], scan), (sample[1], landmarks), (base_blend, base)):
+        with open(source, "rb") as f, open(copy, "wb") as g:
+            g.write(f.read())
+    link = str(tmp_path / "link")  # the same file by another path
+    os.symlink(str(tmp_path), link)
+    out = {"--scan": scan, "--landmarks": landmarks, "--add-shape-key-to": base}[which].replace(str(tmp_path), link)
+    before = open(out, "rb").read()
+    args = ["--scan", scan, "--landmarks", landmarks, "--out", out]
+    if which == "--add-shape-key-to":
+        args += ["--add-shape-key-to", base]
+    code, _, stderr = run(*args)
+    refused(code, stderr, out, "it is the %s input" % which)
+    assert open(out, "rb").read() == before
+
+
+def mounted(folder, options, fill=False):
+    """A shell prefix that runs a command in a private mount namespace with a tmpfs (mount -o OPTIONS) on
+    `folder`, filled to the last byte when `fill`; skips the test where mounting is not allowed."""
+    fill_command = ' && (dd if=/dev/zero of="$0/fill" bs=64k 2>/dev/null; true)' if fill else ""
+    prefix = ["unshare", "--mount", "--propagation", "private", "sh", "-c",
+              'mount -t tmpfs -o %s tmpfs "$0"%s && exec "$@"' % (options, fill_command), folder]
+    try:
+        probe = subprocess.run(prefix + ["true"], capture_output=True, text=True, timeout=30)
+    except FileNotFoundError:
+        pytest.skip("unshare(1) is missing: a tmpfs cannot be mounted for this test")
+    if probe.returncode != 0:
+        pytest.skip("mounting a tmpfs needs root in a mount namespace, not allowed here: " + probe.stderr.strip())
+    return prefix
+
+
+def run_mounted(prefix, *args):
+    environment = {k: v for k, v in os.environ.items() if not k.startswith("HEAD_RECON_")}
+    result = subprocess.run(prefix + command(*args), capture_output=True, text=True, timeout=300, env=environment)
+    return result.returncode, result.stdout, result.stderr
+
+
+def test_read_only_output_folder_is_refused_before_the_fit(sample, bad_landmarks, tmp_path):
+    folder = tmp_path / "read_only"
+    folder.mkdir()
+    out = str(folder / "out.blend")
+    if os.geteuid() == 0:
+        prefix = mounted(str(folder), "ro,size=1m")
+    else:
+        folder.chmod(0o555)
+        prefix = []
+    code, _, stderr = run_mounted(prefix, "--scan", sample[0], "--landmarks", bad_landmarks, "--out", out)
+    refused(code, stderr, out, "EROFS" if prefix else "EACCES")
+
+
+def test_full_disk_is_refused_before_the_fit(sample, bad_landmarks, tmp_path):
+    folder = tmp_path / "full"
+    folder.mkdir()
+    out = str(folder / "out.blend")
+    prefix = mounted(str(folder), "size=1m", fill=True)
+    code, _, stderr = run_mounted(prefix, "--scan", sample[0], "--landmarks", bad_landmarks, "--out", out)
+    refused(code, stderr, out, "No space left on device (ENOSPC)")
+
+
+def test_disk_full_at_the_save_says_enospc_and_leaves_nothing(sample, tmp_path):
+    folder = tmp_path / "small"
+    folder.mkdir()
+    out = str(folder / "out.blend")
+    listing = str(tmp_path / "listing.txt")
+    prefix = mounted(str(folder), "size=256k")  # room for the check, not for the .blend
+    # List the tmpfs from inside the namespace once the command is done: it is gone afterwards.
+    prefix[6] = prefix[6].replace('exec "$@"', '"$@"; code=$?; ls -A "$0" > %s; exit $code' % listing)
+    code, stdout, stderr = run_mounted(prefix, "--scan", sample[0], "--landmarks", sample[1], "--out", out)
+    refused(code, stderr, out, "No space left on device (ENOSPC)")
+    assert open(listing).read() == "", "no partial .blend or probe is left"
