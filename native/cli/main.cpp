@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "head_recon/decimate.h"
 #include "head_recon/distance.h"
 #include "head_recon/exceptions.h"
 #include "head_recon/io.h"
@@ -50,6 +51,8 @@ const char* kUsage =
     "                                where the scan has surface (scalp under hair, neck under a\n"
     "                                collar)\n"
     "  subdivide IN OUT [--levels N] Catmull-Clark (quad meshes) or Loop (triangles), N levels\n"
+    "  decimate IN OUT --triangles N vertex clustering to about N triangles (what fit does to\n"
+    "                                a scan of more than 1.5M triangles)\n"
     "\n"
     "--json prints the result as JSON instead of text; --report R.json also writes it.\n"
     "\n"
@@ -353,6 +356,35 @@ int cmd_subdivide(const std::vector<std::string>& argv) {
   return 0;
 }
 
+int cmd_decimate(const std::vector<std::string>& argv) {
+  const Args args = Args::parse(argv, {"triangles", "report"}, {"json"});
+  if (args.positional.size() != 2) throw InvalidInput("decimate takes two files (head-recon decimate IN OUT --triangles N)");
+  long long target = 0;
+  if (!head_recon::parse_integer(args.require("triangles"), target))
+    throw InvalidInput("--triangles must be a whole number, got '" + args.values.at("triangles") + "'");
+  const std::string& in_path = args.positional[0];
+  const std::string& out_path = args.positional[1];
+  check_outputs(args, {out_path});
+  const head_recon::Mesh mesh = head_recon::load_mesh(in_path);
+  head_recon::DecimateResult result;
+  try {
+    result = head_recon::decimate(mesh, target);
+  } catch (const InvalidInput& e) {
+    throw InvalidInput(in_path + ": " + e.what());
+  }
+  head_recon::save_mesh(out_path, result.mesh);
+  Json j = {{"in", in_path}, {"out", out_path}, {"triangles_in", result.triangles_before},
+            {"vertices_out", result.mesh.V.rows()}, {"triangles_out", result.mesh.F.rows()}, {"cell", result.cell}};
+  write_report(args, j);
+  if (args.flag("json")) {
+    print_json(j);
+    return 0;
+  }
+  std::cout << "decimated " << in_path << ": " << result.triangles_before << " -> " << result.mesh.F.rows()
+            << " triangles (cells of " << result.cell << ")\nwrote " << out_path << '\n';
+  return 0;
+}
+
 #ifndef HEAD_RECON_TEMPLATE_DIR
 #define HEAD_RECON_TEMPLATE_DIR "blend_templates"
 #endif
@@ -419,8 +451,11 @@ int cmd_fit(const std::vector<std::string>& argv) {
             << "  result->scan    mean " << r.result_to_scan_mean << "  p95 " << r.result_to_scan_p95 << "  max "
             << r.result_to_scan_max << '\n'
             << "  landmarks       worst residual " << worst << '\n'
-            << "  self-intersections " << r.intersections << ", flipped " << r.flipped << '\n'
-            << "wrote " << out_path << '\n';
+            << "  self-intersections " << r.intersections << ", flipped " << r.flipped << '\n';
+  if (r.scan_decimated_from > 0)
+    std::cout << "  scan decimated from " << r.scan_decimated_from << " to " << r.scan_faces
+              << " triangles for the fit (grid cells of " << r.decimation_cell << " scan units)\n";
+  std::cout << "wrote " << out_path << '\n';
   return 0;
 }
 
@@ -444,6 +479,7 @@ int run(const std::vector<std::string>& args) {
   if (command == "distance") return cmd_distance(rest);
   if (command == "subdivide") return cmd_subdivide(rest);
   if (command == "fit") return cmd_fit(rest);
+  if (command == "decimate") return cmd_decimate(rest);
   throw InvalidInput("unknown command '" + command + "' (see head-recon --help)");
 }
 

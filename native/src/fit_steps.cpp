@@ -11,6 +11,7 @@
 #include <Eigen/Geometry>
 
 #include "head_recon/distance.h"
+#include "head_recon/decimate.h"
 #include "head_recon/exceptions.h"
 #include "head_recon/rbf.h"
 #include "head_recon/topology.h"
@@ -468,6 +469,8 @@ void check_fit_options(const FitOptions& o) {
         "head_size_factor at least 1");
   if (!(o.cloud_crop.margin >= 0) || o.cloud_crop.min_points < 100)
     throw InvalidInput("fit: cloud_crop: margin must be 0 or more and min_points at least 100");
+  if (o.decimate_above > 0 && o.decimate_to < 100)
+    throw InvalidInput("fit: decimate_to must be at least 100 triangles when decimate_above is set");
   if (!(o.pin.max_distance >= 0) || !(o.pin.on_border_distance >= 0))
     throw InvalidInput("fit: pin: max_distance and on_border_distance must be 0 or more");
 }
@@ -516,6 +519,17 @@ void prepare_surface(FitState& state, const Mesh& scan, const HeadTemplate& t, c
     FillHolesResult filled = fill_holes(scan, options.fill_holes);
     state.report.holes_filled = static_cast<Eigen::Index>(filled.filled.size());
     state.scan = std::move(filled.mesh);
+    // The fit reads positions and faces only: the scan's normals, colours and UVs go.
+    state.scan.N.resize(0, 3);
+    state.scan.C.resize(0, 3);
+    state.scan.UV.resize(0, 2);
+    state.scan.FUV.resize(0, state.scan.F.cols());
+    if (options.decimate_above > 0 && triangle_count(state.scan.F) > options.decimate_above) {
+      DecimateResult reduced = decimate(state.scan, options.decimate_to);
+      state.report.scan_decimated_from = reduced.triangles_before;
+      state.report.decimation_cell = reduced.cell;
+      state.scan = std::move(reduced.mesh);  // the full-resolution copy is freed here
+    }
   }
   state.report.scan_vertices = state.scan.V.rows();
   state.report.scan_faces = state.scan.F.rows();

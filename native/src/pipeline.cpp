@@ -101,6 +101,7 @@ std::string report_json(const FitReport& r, int indent) {
       {"scan_faces", r.scan_faces},
       {"scan_was_point_cloud", r.scan_was_point_cloud},
       {"holes_filled", r.holes_filled},
+      {"scan_decimated", {{"from_triangles", r.scan_decimated_from}, {"cell", r.decimation_cell}}},
       {"cloud_points_used", r.cloud_points_used},
       {"registration", {{"scale", r.scan_to_generic.scale}, {"rms_generic_units", r.registration_rms}}},
       {"estimated_key_points", r.estimated_key_points},

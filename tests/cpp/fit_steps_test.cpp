@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "head_recon/decimate.h"
 #include "head_recon/exceptions.h"
 #include "head_recon/pipeline.h"
 #include "head_recon/repair.h"
@@ -203,6 +204,28 @@ TEST_F(FitSteps, PrepareFillsTheScansHoles) {
   EXPECT_LT(open.report.holes_filled, s.report.holes_filled);
   FitState unregistered;
   EXPECT_THROW(prepare_surface(unregistered, punched, t, {}), InvalidInput);
+}
+
+TEST_F(FitSteps, PrepareDecimatesOnlyADenseScan) {
+  const HeadTemplate& t = test::generic();
+  FitState plain = before(kPrepare);
+  prepare_surface(plain, scan().scan, t, {});
+  EXPECT_EQ(plain.report.scan_decimated_from, 0);  // far below decimate_above: fitted as given
+  EXPECT_EQ(plain.report.decimation_cell, 0.0);
+  const Eigen::Index triangles = triangle_count(plain.scan.F);
+  FitOptions dense;
+  dense.decimate_above = triangles / 2;
+  dense.decimate_to = triangles / 4;
+  FitState s = before(kPrepare);
+  prepare_surface(s, scan().scan, t, dense);
+  EXPECT_EQ(s.report.scan_decimated_from, triangles);
+  EXPECT_GT(s.report.decimation_cell, 0.0);
+  EXPECT_EQ(s.report.scan_faces, s.scan.F.rows());
+  EXPECT_NEAR(static_cast<double>(s.scan.F.rows()), static_cast<double>(triangles / 4), 0.15 * triangles / 4);
+  EXPECT_EQ(s.scan.N.rows(), 0);  // what the fit never reads is dropped
+  FitOptions bad;
+  bad.decimate_to = 10;
+  EXPECT_THROW(check_fit_options(bad), InvalidInput);
 }
 
 TEST_F(FitSteps, PrepareReconstructsACloudsHeadOnly) {

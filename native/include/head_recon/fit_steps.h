@@ -122,6 +122,12 @@ struct FitOptions {
   RegistrationChecks registration_checks;
   /// A mesh scan's holes; boundary loops of more than max_hole_edges stay open.
   FillHolesOptions fill_holes;
+  /// A mesh scan of more than decimate_above triangles (after the hole filling) is fitted on
+  /// a copy decimated to about decimate_to (decimate.h): 1M triangles are edges of some
+  /// 0.5 mm on a head, finer than the fitted head's vertices sample, and the scan's search
+  /// structures grow with its triangles (5M took 1.9 GB). 0 never decimates.
+  Eigen::Index decimate_above = 1500000;
+  Eigen::Index decimate_to = 1000000;
   CloudCropOptions cloud_crop;
   /// A point cloud's surface. target_resolution 0 (the default) gives the median facial
   /// edge of the fitted mesh in the scan's units (Poisson cells as fine as the fitted
@@ -212,6 +218,10 @@ struct FitReport {
   Eigen::Index scan_vertices = 0, scan_faces = 0;
   bool scan_was_point_cloud = false;
   Eigen::Index holes_filled = 0;
+  /// The hole-filled scan's triangles when it was decimated (FitOptions::decimate_above;
+  /// scan_vertices and scan_faces are then the decimated copy's), else 0; the grid cell.
+  Eigen::Index scan_decimated_from = 0;
+  double decimation_cell = 0;  ///< scan units
   /// Point clouds: the points reconstructed, those within cloud_crop.margin of the
   /// template's facial region once registered on the landmarks.
   Eigen::Index cloud_points_used = 0;
