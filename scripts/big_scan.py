@@ -3,7 +3,7 @@ millimetres, every quad cut into an N by N grid of quads and each of those into 
 triangles (N = 20: 5.15M triangles, 2.6M vertices), 0.02 mm of noise, as a binary PLY,
 and its key points as a landmark file (mm). Nothing it writes belongs in the repository.
 
-    /usr/bin/python3 scripts/big_scan.py OUT_DIR [--grid N]   # OUT_DIR/big_scan.ply, big_scan_landmarks.json
+    /usr/bin/python3 scripts/big_scan.py OUT_DIR [--grid N] [--cloud N]   # OUT_DIR/big_scan.ply, big_scan_landmarks.json
 
 scripts/bench_big_scan.sh fits it under /usr/bin/time -v.
 """
@@ -84,6 +84,8 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("out_dir")
     parser.add_argument("--grid", type=int, default=20, help="each quad becomes N by N quads (default 20)")
+    parser.add_argument("--cloud", type=int, default=0, metavar="N",
+                        help="also write N of the scan's vertices as a point cloud, OUT_DIR/big_scan_cloud.xyz")
     args = parser.parse_args()
     with open(TEMPLATE) as f:
         template = json.load(f)
@@ -97,6 +99,9 @@ def main():
     landmarks = os.path.join(args.out_dir, "big_scan_landmarks.json")
     with open(landmarks, "w") as f:
         json.dump({"format": "head_recon.landmarks", "version": 1, "units": "mm", "points": key}, f)
+    if args.cloud:
+        chosen = np.random.default_rng(2).choice(len(points), size=min(args.cloud, len(points)), replace=False)
+        np.savetxt(os.path.join(args.out_dir, "big_scan_cloud.xyz"), points[np.sort(chosen)], fmt="%.5f")
     print("%s: %d vertices, %d triangles; %s" % (scan, len(points), len(tris), landmarks))
 
 

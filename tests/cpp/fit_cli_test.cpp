@@ -241,7 +241,9 @@ TEST(FitCli, EmptyScan) {
 
 TEST(FitCli, FiveMillionTriangleScan) {
   // The sample scanned at a finer depth-image spacing: about 5M triangles. The slowest case
-  // here: about 20 s in all (the fit alone 16-24 s, 2.4 GiB peak) on a loaded 2-core machine.
+  // here: about 30 s on a loaded 2-core machine. It is fitted on a copy decimated to about
+  // 1M triangles (FitOptions::decimate_above), which keeps the peak under 1 GiB (2.4 GiB
+  // before the decimation).
   const Mesh dense = range_scan(person().surface, 0.000114, true);
   ASSERT_GT(dense.F.rows(), 5000000);
   const std::string scan = write_scan(dense, scanner_frame(0.001));
@@ -257,8 +259,12 @@ TEST(FitCli, FiveMillionTriangleScan) {
   ASSERT_EQ(r.code, 0) << r.err;
   const Json j = Json::parse(test::slurp(report));
   EXPECT_TRUE(j["topology_identical"].get<bool>());
-  EXPECT_GE(j["scan_faces"].get<long long>(),
+  EXPECT_GE(j["scan_decimated"]["from_triangles"].get<long long>(),
             static_cast<long long>(dense.F.rows()));  // plus filled holes
+  EXPECT_GT(j["scan_decimated"]["cell"].get<double>(), 0.0);
+  EXPECT_NEAR(j["scan_faces"].get<double>(), 1e6, 0.15e6);  // the decimated copy
+  EXPECT_NE(r.out.find("scan decimated from"), std::string::npos) << r.out;
+  EXPECT_LT(r.max_rss_mib, 1024.0);
   for (const auto& [stage, seconds] : j["seconds"].items())
     std::printf("    %-16s %.2f s\n", stage.c_str(), seconds.get<double>());
 }
