@@ -1,6 +1,9 @@
 #!/usr/bin/env bash
 # Builds everything (via setup.sh) and runs every test: the C++ tests through CTest (with the
-# bad-input corpus, tests/corpus), a short fuzzing run of the readers (scripts/fuzz.sh), then
+# bad-input corpus, tests/corpus), a short fuzzing run of the readers (scripts/fuzz.sh), the
+# core and the CLI under ASan + UBSan with the corpus and whole fits through them
+# (scripts/sanitize.sh; its longest stage, some 25-40 minutes of build on two cores;
+# HEAD_RECON_SKIP_SANITIZE=1 leaves it out), then
 # the Python tests inside Debian's Blender 3.4 (pytest, run by tests/blender/run_tests.py),
 # then the same tests with PyPI's bpy 4.5 LTS (current Blender; installed by setup.sh).
 # Exits non-zero if any test fails.
@@ -15,6 +18,11 @@ ctest --test-dir "$build_dir" --output-on-failure -j "$(nproc)"
 
 echo "== Fuzzing the readers (libFuzzer, 15 s each) =="
 bash "$here/scripts/fuzz.sh"
+
+if [ "${HEAD_RECON_SKIP_SANITIZE:-0}" != 1 ]; then
+  echo "== ASan + UBSan: the corpus and whole fits through the sanitized CLI =="
+  bash "$here/scripts/sanitize.sh"
+fi
 
 echo "== Python tests inside Blender =="
 HEAD_RECON_BUILD_DIR="$build_dir" blender -b --factory-startup --python-exit-code 1 \
