@@ -360,6 +360,12 @@ def make_cases(out_dir):
                                                   "{dir}/o.obj", "--keep-generic", ","], 2, "--keep-generic needs")
     add("options", "fit-missing-out", {}, ["fit", "--scan", good, "--landmarks", "{dir}/lm_good.json"], 2,
         "missing option --out")
+    add("options", "decimate-triangles-text", {}, ["decimate", good, "{dir}/o.obj", "--triangles", "many"], 2,
+        "--triangles must be a whole number")
+    add("options", "decimate-triangles-few", {}, ["decimate", good, "{dir}/o.obj", "--triangles", "5"], 2,
+        "at least 100 triangles", good)
+    add("options", "decimate-point-cloud", {}, ["decimate", "{dir}/cloud.xyz", "{dir}/o.obj", "--triangles", "1000"], 2,
+        "a point cloud has no triangles", "{dir}/cloud.xyz")
     add("options", "register-pairs-missing", {}, ["register", "--source", good, "--target", good, "--pairs",
                                                   "{dir}/no_pairs.json", "--out", "{dir}/o.obj"], 2, "cannot open")
     add("options", "register-pairs-collinear",
