@@ -10,8 +10,8 @@
 
 #include <Eigen/Geometry>
 
-#include "head_recon/distance.h"
 #include "head_recon/decimate.h"
+#include "head_recon/distance.h"
 #include "head_recon/exceptions.h"
 #include "head_recon/rbf.h"
 #include "head_recon/topology.h"
