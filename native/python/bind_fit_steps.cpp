@@ -89,6 +89,10 @@ HEAD_RECON_BINDINGS(fit_steps, 2) {
       .field("fill_holes", &FitOptions::fill_holes,
              "FillHolesOptions: a mesh scan's holes; boundary loops of more than max_hole_edges "
              "stay open.")
+      .field("decimate_above", &FitOptions::decimate_above,
+             "A mesh scan of more triangles than this (after the hole filling) is fitted on a copy "
+             "decimated to about decimate_to (decimate); 0 never decimates.")
+      .field("decimate_to", &FitOptions::decimate_to, "triangles of the decimated copy (>= 100)")
       .field("cloud_crop", &FitOptions::cloud_crop, "CloudCropOptions")
       .field("reconstruct", &FitOptions::reconstruct,
              "ReconstructOptions: a point cloud's surface. target_resolution 0 gives the median "
