@@ -2,7 +2,7 @@
 # Builds everything (via setup.sh) and runs every test: the C++ tests through CTest (with the
 # bad-input corpus, tests/corpus), a short fuzzing run of the readers (scripts/fuzz.sh), the
 # core and the CLI under ASan + UBSan with the corpus and whole fits through them
-# (scripts/sanitize.sh; its longest stage, some 25-40 minutes of build on two cores;
+# (scripts/sanitize.sh; its longest stage, some 20 minutes of build and 3 of runs on two cores;
 # HEAD_RECON_SKIP_SANITIZE=1 leaves it out), then
 # the Python tests inside Debian's Blender 3.4 (pytest, run by tests/blender/run_tests.py),
 # then the same tests with PyPI's bpy 4.5 LTS (current Blender; installed by setup.sh).

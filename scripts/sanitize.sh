@@ -7,7 +7,7 @@
 #                                     # through the CLI and whole fits of a generated scan
 #   bash scripts/sanitize.sh --all    # also the C++ tests (ctest), built sanitized
 #   bash scripts/sanitize.sh --all -R PATTERN   # only the ctest tests matching PATTERN
-# The C++ tests are not in CI's subset: their 35 files double a build that takes 25 to 40
+# The C++ tests are not in CI's subset: their 35 files would double a build that takes some 20
 # minutes on two cores (docs/design.md, "Hostile input"). ccache is used when installed.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
