@@ -1,6 +1,9 @@
 #!/usr/bin/env bash
 # Builds everything (via setup.sh) and runs every test: the C++ tests through CTest (with the
-# bad-input corpus, tests/corpus), a short fuzzing run of the readers (scripts/fuzz.sh), then
+# bad-input corpus, tests/corpus), a short fuzzing run of the readers (scripts/fuzz.sh), the
+# core and the CLI under ASan + UBSan with the corpus and whole fits through them
+# (scripts/sanitize.sh; its longest stage, some 20 minutes of build and 3 of runs on two cores;
+# HEAD_RECON_SKIP_SANITIZE=1 leaves it out), then
 # the Python tests inside Debian's Blender 3.4 (pytest, run by tests/blender/run_tests.py),
 # then the same tests with PyPI's bpy 4.5 LTS (current Blender; installed by setup.sh); the
 # landmark detector's tests run in the Python that has mediapipe (tests/detect).
@@ -20,6 +23,11 @@ bash "$here/scripts/fuzz.sh"
 echo "== Landmark detection tests (in the Python that has mediapipe) =="
 HEAD_RECON_BUILD_DIR="$build_dir" "${HEAD_RECON_OPT:-/opt/head_recon}/mediapipe/bin/python" -m pytest -q -p no:cacheprovider \
   -W ignore::DeprecationWarning -W ignore::UserWarning "$here/tests/detect"
+
+if [ "${HEAD_RECON_SKIP_SANITIZE:-0}" != 1 ]; then
+  echo "== ASan + UBSan: the corpus and whole fits through the sanitized CLI =="
+  bash "$here/scripts/sanitize.sh"
+fi
 
 echo "== Python tests inside Blender =="
 HEAD_RECON_BUILD_DIR="$build_dir" blender -b --factory-startup --python-exit-code 1 \
