@@ -237,21 +237,16 @@ def _detect(head_recon, args):
 
 
 def run(args, head_recon, register=False):
-<<<<<<< HEAD
     if not os.path.isfile(args.scan):
         raise FileNotFoundError(f"Scan file not found: {args.scan}")
-    if args.landmarks == "auto":
-        args.landmarks = _detect(head_recon, args)
-    if not os.path.isfile(args.landmarks):
+    detect = args.landmarks == "auto"
+    if not detect and not os.path.isfile(args.landmarks):
         raise FileNotFoundError(f"Landmark file not found: {args.landmarks}")
-=======
-    for path, what in ((args.scan, "Scan"), (args.landmarks, "Landmark")):
-        if not os.path.isfile(path):
-            raise FileNotFoundError(f"{what} file not found: {path}")
     out = os.path.abspath(args.out)
-    check_output(out, (("--scan", args.scan), ("--landmarks", args.landmarks),
+    check_output(out, (("--scan", args.scan), ("--landmarks", None if detect else args.landmarks),
                        ("--add-shape-key-to", args.add_shape_key_to)))
->>>>>>> hostile2
+    if detect:
+        args.landmarks = _detect(head_recon, args)
     if args.add_shape_key_to:
         _open_base(head_recon, args.add_shape_key_to)
     else:
