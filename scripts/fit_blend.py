@@ -198,7 +198,7 @@ def _target(head_recon, name):
     return results[0]
 
 
-def _fill_panel(head_recon, obj, target, scan_path, landmarks_path, args):
+def _fill_panel(obj, target, scan_path, landmarks_path, args):
     """The scene as the panel leaves it after a fit: inputs set, the result shown and framed."""
     from head_recon.blender import fit
     scene, view_layer = bpy.context.scene, bpy.context.view_layer
@@ -222,13 +222,11 @@ def _fill_panel(head_recon, obj, target, scan_path, landmarks_path, args):
     options.message_is_error = False
 
 
-def _detect(head_recon, args):
+def _detect(args):
     """Detects the landmarks on the scan file (the detector runs in its own Python, the one with
     mediapipe) and returns the landmark JSON it wrote beside --out."""
     from head_recon.core import detect_cli
-    out = os.path.abspath(args.out)
-    os.makedirs(os.path.dirname(out), exist_ok=True)
-    path = os.path.splitext(out)[0] + "_landmarks.json"
+    path = os.path.splitext(os.path.abspath(args.out))[0] + "_landmarks.json"
     doc = detect_cli.run_detector(os.path.abspath(args.scan), path)
     review = [n for n in doc.get("review", []) if n in doc.get("points", {})]
     print(f"fit_blend: landmarks detected by {doc['detection']['method']} ({len(doc['points'])} points, "
@@ -246,7 +244,7 @@ def run(args, head_recon, register=False):
     check_output(out, (("--scan", args.scan), ("--landmarks", None if detect else args.landmarks),
                        ("--add-shape-key-to", args.add_shape_key_to)))
     if detect:
-        args.landmarks = _detect(head_recon, args)
+        args.landmarks = _detect(args)
     if args.add_shape_key_to:
         _open_base(head_recon, args.add_shape_key_to)
     else:
@@ -261,7 +259,7 @@ def run(args, head_recon, register=False):
         template_json=os.path.abspath(args.template) if args.template else "",
         subdivision_levels=args.subdiv, mode=args.mode, max_fit_distance=args.max_fit_distance,
         pin_key_points=False if args.no_pin else None, heat_map=not args.no_heat_map, heat_map_max_mm=args.heat_map_max_mm, add_to=target)
-    _fill_panel(head_recon, obj, target, scan_path, landmarks_path, args)
+    _fill_panel(obj, target, scan_path, landmarks_path, args)
     _save(out)
     if target is not None:
         key = obj.data.shape_keys.key_blocks[-1]

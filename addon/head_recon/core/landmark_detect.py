@@ -161,6 +161,15 @@ def detector_available():
 
 # ---------------------------------------------------------------------------- scan + camera
 
+def _triangles(F):
+    """F's triangles: a quad-dominant F (-1 padded) split along its 0-2 diagonal, the second
+    halves after every face; a triangle F as it is."""
+    if F.shape[1] != 4:
+        return F
+    quads = F[:, 3] >= 0
+    return np.vstack([F[:, :3], F[quads][:, [0, 2, 3]]])
+
+
 class Scan:
     """The scan to render: a mesh (Embree BVH from the native core) or a point cloud."""
 
@@ -182,18 +191,15 @@ class Scan:
             raise InputError("The scan's points all coincide.")
         self.surface = None
         self.tri = None
+        self.tri_uv = None
         if self.F is not None:
             if native is None:
                 from . import native as native_loader
                 native = native_loader.module()
-            F = self.F
-            if F.shape[1] == 4:  # quad-dominant: split along 0-2, -1 padded triangles
-                quads = F[:, 3] >= 0
-                F = np.vstack([F[:, :3], F[quads][:, [0, 2, 3]]])
-                self.tri_face = np.concatenate([np.arange(len(self.F)), np.nonzero(quads)[0]])
-            else:
-                self.tri_face = np.arange(len(F))
+            F = _triangles(self.F)
             self.tri = F
+            # The texture's corners of every triangle, split like the faces.
+            self.tri_uv = None if self.FUV is None or len(self.FUV) != len(self.F) else _triangles(self.FUV)
             self.surface = native.ScanSurface(V, F.astype(np.int32), native.SurfaceBuild.few_queries)
             e1 = V[F[:, 1]] - V[F[:, 0]]
             e2 = V[F[:, 2]] - V[F[:, 0]]
@@ -271,12 +277,8 @@ def _texture_colour(scan, tri, bary):
     """Colours of hits from the texture (UV by corner) or the vertex colours; None if neither."""
     u, v = bary[:, 0], bary[:, 1]
     w = np.stack([1 - u - v, u, v], 1)
-    if scan.texture is not None and scan.UV is not None and scan.FUV is not None:
-        fuv = scan.FUV
-        if fuv.shape[1] == 4:
-            quads = fuv[:, 3] >= 0
-            fuv = np.vstack([fuv[:, :3], fuv[quads][:, [0, 2, 3]]])
-        corners = fuv[tri]
+    if scan.texture is not None and scan.UV is not None and scan.tri_uv is not None:
+        corners = scan.tri_uv[tri]
         if (corners >= 0).all():
             uv = np.einsum("pk,pkj->pj", w, scan.UV[corners])
             th, tw = scan.texture.shape[:2]
