@@ -28,6 +28,7 @@ sys.path.insert(0, os.path.join(root, "addon"))
 warnings.filterwarnings("ignore")
 os.environ.setdefault("GLOG_minloglevel", "2")
 
+from head_recon.core import feature_layout  # noqa: E402
 from head_recon.core import landmark_detect as ld  # noqa: E402
 from head_recon.core import native as native_loader  # noqa: E402
 
@@ -86,7 +87,7 @@ def james_case(bench, nat):
     d = os.path.join(bench, "menpo3d-james")
     if not os.path.isdir(d):
         return []
-    lm = nat.load_landmarks(os.path.join(d, "james.ljson"), nat.load_template(os.path.dirname(ld.template_path())))
+    lm = nat.load_landmarks(os.path.join(d, "james.ljson"), feature_layout.layout_for().template)
     return [("james", os.path.join(d, "james.obj"), None, lm, "named", 1.0)]
 
 
@@ -119,7 +120,8 @@ def main():
         return 2
     os.makedirs(a.out, exist_ok=True)
     nat = native_loader.module()
-    tmpl = ld.load_template_json()
+    with open(feature_layout.default_template_path()) as f:
+        tmpl = json.load(f)
     ibug_names = {int(k): v for k, v in tmpl["ibug68"].items()}
     key_ibug = [p["ibug68"] for p in tmpl["feature_points"] if p.get("key") and p.get("ibug68") is not None]
     rng = np.random.default_rng(7)
@@ -140,7 +142,7 @@ def main():
             scan_path = None
         t = time.perf_counter()
         try:
-            det = ld.detect(scan, tmpl)
+            det = ld.detect(scan)
         except ld.NoFaceFound as e:
             rows.append((name, "no face", str(e)))
             continue
@@ -238,7 +240,7 @@ def timing(nat, tmpl, bench):
         for _ in range(3):
             t = time.perf_counter()
             scan = ld.Scan(Vs, Fs, native=nat)
-            det = ld.detect(scan, tmpl)
+            det = ld.detect(scan)
             times.append(time.perf_counter() - t)
             stages = det.seconds
         print("\nTime on a %d-triangle scan: %.2f s median of 3 (BVH build included; the model loads once "
@@ -257,7 +259,7 @@ def fit_compare(name, scan, scan_path, det, truth, out, to_mm):
             m.V = scan.V
             m.F = scan.tri.astype(np.int32)
             native_loader.module().save_mesh(scan_path, m)
-        key = [n for n in ld._key_names() if n in truth]
+        key = [n for n in feature_layout.layout_for().key_names if n in truth]
         for label, pts in (("detected", det.points), ("true", truth)):
             lp = os.path.join(tmp, label + ".json")
             names = set(truth) if label == "true" else set(det.points)
@@ -274,7 +276,7 @@ def fit_compare(name, scan, scan_path, det, truth, out, to_mm):
             r = json.load(open(rep))
             fitted = native_loader.module().load_mesh(res)
             # the fitted head's key vertices against the true points
-            tj = json.load(open(ld.template_path()))
+            tj = json.load(open(feature_layout.default_template_path()))
             vid = {p_["name"]: p_["vertex"] for p_ in tj["feature_points"]}
             Vf = np.asarray(fitted.V)
             errs = [np.linalg.norm(Vf[vid[n]] - truth[n]) for n in key if vid.get(n) is not None and vid[n] < len(Vf)]

@@ -17,6 +17,7 @@ import pytest
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.realpath(__file__))))
 sys.path.insert(0, os.path.join(ROOT, "addon"))
 
+from head_recon.core import feature_layout  # noqa: E402
 from head_recon.core import landmark_detect as ld  # noqa: E402
 from head_recon.core import native as native_loader  # noqa: E402
 
@@ -68,7 +69,7 @@ def test_sample_scan(nat, sample):
     det = ld.detect(scan)
     assert det.method == "mediapipe"
     assert det.ibug68.shape == (68, 3) and np.isfinite(det.ibug68).all()
-    assert set(ld._key_names()) <= set(det.points)
+    assert set(feature_layout.layout_for().key_names) <= set(det.points)
     check_inner(errors(det, truth), "sample")
     assert all(0 <= c <= 1 for c in det.confidence.values())
     assert {"ear_top_left", "ear_top_right"} <= set(det.estimated)

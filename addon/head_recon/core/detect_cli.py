@@ -15,6 +15,7 @@ import os
 import subprocess
 import sys
 
+from . import feature_layout
 from . import landmark_detect as ld
 from .errors import HeadReconError, InputError
 
@@ -84,12 +85,13 @@ def main(argv):
         if not ok:
             raise ld.DetectorMissing(why)
         scan = ld.load_scan(a.scan)
+        layout = feature_layout.layout_for()
         opts = ld.DetectOptions(fallback=not a.no_fallback, use_colours=not a.no_colours)
         with _quiet_stderr():
-            det = ld.detect(scan, ld.load_template_json(), opts)
+            det = ld.detect(scan, layout, opts)
         wrote_ibug = ld.save_detection(det, a.out, a.ibug68, scan_path=a.scan)
         if a.picture:
-            ld.write_png(a.picture, ld.picture(scan, det))
+            ld.write_png(a.picture, ld.picture(scan, det, layout=layout))
     except HeadReconError as e:
         msg = _one_line(e)
         print("head-recon-detect: error: " + (msg if a.scan in msg else a.scan + ": " + msg), file=sys.stderr)
@@ -101,7 +103,7 @@ def main(argv):
         review = det.review()
         print("head-recon-detect: %s: %d points by %s (score %.2f) in %.2f s; %s; wrote %s" % (
             a.scan, len(det.points), det.method, det.score, det.seconds.get("total", 0.0),
-            ("review: " + ", ".join(r for r in review if r in ld._key_names())) if review else "all confident",
+            ("review: " + ", ".join(r for r in review if r in layout.key_names)) if review else "all confident",
             a.out + ((", " + a.ibug68) if a.ibug68 and wrote_ibug else
                      (" (no iBUG-68 file: the geometric fallback places only the key points)" if a.ibug68 else ""))))
     return 0

@@ -212,8 +212,7 @@ class FeatureLayout:
         if V_view.ndim != 2 or V_view.shape[1] != 3 or len(V_view) == 0:
             raise InputError("The scan has no vertices.")
         lo, hi = V_view.min(axis=0), V_view.max(axis=0)
-        face = self.positions[[i for i, n in enumerate(self.names) if "ear" not in n]]
-        face_lo, face_hi = face.min(axis=0), face.max(axis=0)
+        face_lo, face_hi = self.face_bounds()
         if not hi[0] - lo[0] > 0 or not hi[1] - lo[1] > 0:
             raise InputError("The scan is flat or a single point; it cannot hold a face.")
         scale = (hi[0] - lo[0]) / (face_hi[0] - face_lo[0])
@@ -223,6 +222,11 @@ class FeatureLayout:
                          0.5 * (lo[1] + hi[1]) - 0.5 * scale * (face_lo[1] + face_hi[1]),
                          hi[2] - scale * nose_z]
         return matrix
+
+    def face_bounds(self):
+        """(lo, hi), each (3,): the bounding box of the template's face, its feature points off the ears."""
+        face = self.positions[[i for i, n in enumerate(self.names) if "ear" not in n]]
+        return face.min(axis=0), face.max(axis=0)
 
     def surface(self):
         """The template mesh's ScanSurface (built on first use)."""

@@ -40,6 +40,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import feature_layout
+from . import native as native_loader
 from .errors import HeadReconError, InputError
 
 # MediaPipe face mesh index per iBUG-68 point (subject's right = image left, as iBUG).
@@ -194,7 +196,6 @@ class Scan:
         self.tri_uv = None
         if self.F is not None:
             if native is None:
-                from . import native as native_loader
                 native = native_loader.module()
             F = _triangles(self.F)
             self.tri = F
@@ -400,15 +401,28 @@ def _depth_normals(depth, cam):
     return n / np.linalg.norm(n, axis=2, keepdims=True)
 
 
-def backproject(scan, rnd, px, py, grazing=False):
+def backproject(scan, rnd, px, py):
     """Scan points (#P by 3) under continuous pixel coordinates.
 
-    NaN where the ray misses or, unless `grazing`, meets the surface nearly edge-on (the
-    landmark model's point for an outline seen from the side is not where the ray lands).
-    With `grazing`, a miss takes the scan vertex nearest to the ray.
+    NaN where the ray misses or meets the surface nearly edge-on (the landmark model's point
+    for an outline seen from the side is not where the ray lands).
     """
+    return _backproject(scan, rnd, px, py, grazing=False)[0]
+
+
+def backproject_with_grazing(scan, rnd, px, py):
+    """(backproject's points, the same with every ray placed): from one cast, the points as
+    backproject gives them and, second, with the edge-on hits kept and each miss taking the scan
+    vertex nearest to its ray (#P by 3 each)."""
+    return _backproject(scan, rnd, px, py, grazing=True)
+
+
+def _backproject(scan, rnd, px, py, grazing):
+    """(strict, loose): strict as backproject; loose (only with `grazing`, else None) keeps the
+    edge-on hits and gives a miss the nearest-depth vertex close to its ray in the image."""
     cam = rnd.camera
-    out = np.full((len(px), 3), np.nan)
+    strict = np.full((len(px), 3), np.nan)
+    loose = np.full((len(px), 3), np.nan) if grazing else None
     if not scan.is_cloud:
         o = cam.rays(px, py)
         d = np.broadcast_to(cam.forward, o.shape).copy()
@@ -418,8 +432,9 @@ def backproject(scan, rnd, px, py, grazing=False):
         facing = np.zeros(len(px), dtype=bool)
         tri = np.asarray(hits.triangles)
         facing[ok] = np.abs(scan.tri_normal[tri[ok]] @ cam.forward) > 0.15
-        keep = ok if grazing else ok & facing
-        out[keep] = pts[keep]
+        strict[ok & facing] = pts[ok & facing]
+        if grazing:
+            loose[ok] = pts[ok]
     else:
         n = cam.size
         x = np.clip(np.floor(px).astype(int), 0, n - 1)
@@ -430,18 +445,21 @@ def backproject(scan, rnd, px, py, grazing=False):
             if len(good) == 0:
                 continue
             z = float(np.median(good))
-            out[k] = cam.rays(np.array([px[k]]), np.array([py[k]]))[0] + z * cam.forward
-    _fill_holes(scan, cam, px, py, out)
+            strict[k] = cam.rays(np.array([px[k]]), np.array([py[k]]))[0] + z * cam.forward
+        if grazing:
+            loose[:] = strict
+    _fill_holes(scan, cam, px, py, strict)
     if grazing:
-        miss = ~np.isfinite(out).all(1)
+        _fill_holes(scan, cam, px, py, loose)
+        miss = ~np.isfinite(loose).all(1)
         if miss.any():
             # the vertex nearest each missed ray, among the nearest-depth vertices close to it in the image
             xy, depth = cam.project(scan.V)
             for k in np.nonzero(miss)[0]:
                 d2 = (xy[:, 0] - px[k]) ** 2 + (xy[:, 1] - py[k]) ** 2
                 close = np.nonzero(d2 <= d2.min() + 4.0)[0]
-                out[k] = scan.V[close[np.argmin(depth[close])]]
-    return out
+                loose[k] = scan.V[close[np.argmin(depth[close])]]
+    return strict, loose
 
 
 def _fill_holes(scan, cam, px, py, out):
@@ -548,15 +566,17 @@ def _frame_from_points(right_eye, left_eye, mouth, nose, fallback_forward):
 
 # ---------------------------------------------------------------------------- main entry
 
-def detect(scan, template=None, options=None, native=None):
+def detect(scan, layout=None, options=None):
     """Detects iBUG-68 and the key points on a Scan. Returns a Detection.
 
+    layout: the template's feature_layout.FeatureLayout (default: the generic head's).
     Raises DetectorMissing when mediapipe is not importable (with how to install it),
-    NoFaceFound when no view shows a face and the geometry has no nose-like point.
+    NoFaceFound when no view shows a face and the geometry has no nose-like point,
+    InputError when the template is missing.
     """
     opts = options or DetectOptions()
-    if template is None:
-        template = load_template_json()
+    if layout is None:
+        layout = feature_layout.layout_for()
     t0 = time.perf_counter()
     seconds = {}
     views = []
@@ -592,7 +612,7 @@ def detect(scan, template=None, options=None, native=None):
         if not opts.fallback:
             raise NoFaceFound("no face found: the face detector scored %.2f at best over %d views "
                               "(needs %.2f)" % (score, 4 * searched, opts.min_score))
-        det = geometric_fallback(scan, template, native)
+        det = geometric_fallback(scan, layout)
         det.score = score
         det.seconds = dict(seconds, total=time.perf_counter() - t0)
         return det
@@ -671,16 +691,18 @@ def detect(scan, template=None, options=None, native=None):
         if lm is None:
             views.append({"name": name, "used": False, "reason": "no face"})
             continue
-        P = backproject(scan, r, lm[slots, 0] * cam.size, lm[slots, 1] * cam.size)
+        px, py = lm[slots, 0] * cam.size, lm[slots, 1] * cam.size
         if name == "front":
-            front_any = backproject(scan, r, lm[slots, 0] * cam.size, lm[slots, 1] * cam.size, grazing=True)
+            P, front_any = backproject_with_grazing(scan, r, px, py)
+        else:
+            P = backproject(scan, r, px, py)
         per_view.append((name, P))
     seconds["views"] = time.perf_counter() - t2
     if not per_view:
         if not opts.fallback:
             raise NoFaceFound("no face found: the face detector saw one (score %.2f) but the landmark "
                               "model found none in the framed views" % score)
-        det = geometric_fallback(scan, template, native)
+        det = geometric_fallback(scan, layout)
         det.seconds = dict(seconds, total=time.perf_counter() - t0)
         return det
     # 4. robust combination
@@ -728,7 +750,7 @@ def detect(scan, template=None, options=None, native=None):
     seconds["combine"] = time.perf_counter() - t2 - seconds["views"]
     ib = np.array(MEDIAPIPE_TO_IBUG68)
     fh = np.array(MEDIAPIPE_FOREHEAD)
-    det = _assemble(scan, template, pts[ib], conf[ib], pts[fh], conf[fh], forward, up, native)
+    det = _assemble(scan, layout, pts[ib], conf[ib], pts[fh], conf[fh], forward, up)
     det.face_mesh = pts
     det.method = "mediapipe"
     det.score = score
@@ -771,13 +793,18 @@ def _converge(scan, start, opts):
     return None
 
 
-def _ibug_names(template):
-    return {int(k): v for k, v in template["ibug68"].items()}
+def _ibug_names(layout):
+    """iBUG-68 index -> the template's point name."""
+    return {int(k): v for k, v in layout.template.ibug68.items()}
 
 
-def _assemble(scan, template, ibug, ibug_conf, forehead, forehead_conf, forward, up, native):
+def _position(layout, name):
+    return layout.positions[layout.index[name]]
+
+
+def _assemble(scan, layout, ibug, ibug_conf, forehead, forehead_conf, forward, up):
     """Named points: the iBUG names, forehead_center and the estimated ear tops."""
-    names = _ibug_names(template)
+    names = _ibug_names(layout)
     points, confidence = {}, {}
     missing = []
     for i in range(68):
@@ -786,13 +813,12 @@ def _assemble(scan, template, ibug, ibug_conf, forehead, forehead_conf, forward,
             confidence[names[i]] = float(ibug_conf[i])
         else:
             missing.append(names[i])
-    fp = {p["name"]: p for p in template["feature_points"]}
     # forehead_center: the template's height over the nasion, along MediaPipe's midline 9-151-10
     mid = forehead[np.isfinite(forehead).all(1)]
     if "nasion" in points and len(mid) >= 2:
-        nas_t = np.array(fp["nasion"]["position"])
-        fc_t = np.array(fp["forehead_center"]["position"])
-        tip_t = np.array(fp["nose_tip"]["position"])
+        nas_t = _position(layout, "nasion")
+        fc_t = _position(layout, "forehead_center")
+        tip_t = _position(layout, "nose_tip")
         want = (fc_t[1] - nas_t[1]) / max(nas_t[1] - tip_t[1], 1e-9)  # in nasion-to-tip heights
         chain = np.vstack([points["nasion"], mid])
         height = np.linalg.norm(points["nasion"] - points.get("nose_tip", points["nasion"]))
@@ -805,16 +831,15 @@ def _assemble(scan, template, ibug, ibug_conf, forehead, forehead_conf, forward,
             snapped = _snap(scan, p, forward)
             points["forehead_center"] = snapped if snapped is not None else p
             confidence["forehead_center"] = float(np.nanmin(forehead_conf)) * 0.8
-    est = _estimate_missing(points, template, native)
+    est = _estimate_missing(points, layout)
     estimated = []
+    right = np.cross(forward, up)  # camera right = the subject's left
     for name, p in est.items():
-        side = None
+        # an ear top is cast from its own side towards the head's midline
+        direction = forward
         if name.startswith("ear_top"):
-            # cast from the side the ear is on, towards the head's midline
-            right = np.cross(forward, up)
-            side = -right if name.endswith("left") else right  # camera right = subject's left
-            side = -side  # camera looks toward the head: from +x side looking -x for the left ear
-        snapped = _snap(scan, p, forward if side is None else side)
+            direction = -right if name.endswith("left") else right
+        snapped = _snap(scan, p, direction)
         points[name] = snapped if snapped is not None else p
         confidence[name] = 0.2 if snapped is not None else 0.05
         estimated.append(name)
@@ -825,61 +850,35 @@ def _assemble(scan, template, ibug, ibug_conf, forehead, forehead_conf, forward,
 
 
 def _snap(scan, p, direction):
-    """The scan point along the line through p in `direction` (a ray from in front), or None."""
+    """The scan point seen at p along `direction` (feature_layout.snap: the first surface from in
+    front), if within 10% of the scan's radius of p; on a cloud its nearest point within 5%; else None."""
     if scan.is_cloud:
         d = np.linalg.norm(scan.V - p, axis=1)
         k = int(np.argmin(d))
         return scan.V[k].copy() if d[k] < 0.05 * scan.radius else None
     direction = direction / np.linalg.norm(direction)
-    o = p - direction * 0.25 * scan.radius
-    hits = scan.surface.cast_rays(o[None], direction[None])
-    if not bool(np.asarray(hits.hit)[0]):
-        return None
-    q = np.asarray(hits.points)[0]
-    return q if np.linalg.norm(q - p) < 0.1 * scan.radius else None
+    q, hit = feature_layout.snap(scan.surface, p, direction, 0.1 * scan.radius)
+    return q[0] if hit[0] else None
 
 
-def _estimate_missing(points, template, native):
+def _estimate_missing(points, layout):
     """Key points the template estimates from others (ear tops, ...), by complete_key_points."""
-    if native is None:
-        from . import native as native_loader
-        native = native_loader.module()
-    key = [p["name"] for p in template["feature_points"] if p.get("key")]
-    if all(k in points for k in key):
+    if all(k in points for k in layout.key_names):
         return {}
-    t = _native_template(native)
-    lm = native.Landmarks()
+    lm = native_loader.module().Landmarks()
     lm.points = {k: np.asarray(v, dtype=np.float64) for k, v in points.items()}
     try:
-        full = native.complete_key_points(lm, t)
-    except (native.InvalidInput, ValueError):
+        full = native_loader.call("complete_key_points", lm, layout.template)
+    except (InputError, ValueError):
         return {}
     return {k: np.asarray(v) for k, v in full.points.items() if k not in points}
 
 
-_template_cache = {}
-
-
-def _native_template(native):
-    if "t" not in _template_cache:
-        _template_cache["t"] = native.load_template(template_path())
-    return _template_cache["t"]
-
-
-def template_path():
-    here = os.path.dirname(os.path.dirname(os.path.realpath(__file__)))
-    return os.path.join(here, "data", "generic_head.json")
-
-
-def load_template_json(path=None):
-    with open(path or template_path()) as f:
-        return json.load(f)
-
-
 # ---------------------------------------------------------------------------- geometric fallback
 
-def geometric_fallback(scan, template, native=None):
-    """Nose tip at the most protruding point along a principal axis; the rest by the template.
+def geometric_fallback(scan, layout=None):
+    """Nose tip at the most protruding point along a principal axis; the rest by the template
+    (layout, default the generic head's), scaled from its face's width to the scan's.
 
     Raises NoFaceFound when no axis has a nose-like protrusion (a sphere, a box).
     """
@@ -908,15 +907,16 @@ def geometric_fallback(scan, template, native=None):
                           % (0.0 if best is None else best[0]))
     prominence, tip, front = best
     up = next(a for a in axes if abs(a @ front) < 0.9)
-    fp = {p["name"]: p for p in template["feature_points"]}
+    if layout is None:
+        layout = feature_layout.layout_for()
     # the template's key points by a similarity: nose tip to tip, front to front, up to up,
     # scale from the scan's extent across the face
-    tpos = {n: np.array(p["position"]) for n, p in fp.items() if p.get("key")}
+    tpos = dict(zip(layout.key_names, layout.positions[layout.key]))
     right = np.cross(up, front)
     across = V @ right
     width = np.percentile(across, 98) - np.percentile(across, 2)
-    t_width = 0.15  # template face width (m) at the cheeks
-    s = width / t_width
+    lo, hi = layout.face_bounds()
+    s = width / (hi[0] - lo[0])
     R = np.stack([right, up, front], 1)  # template x, y, z -> scan
     points = {n: tip + s * R @ (p - tpos["nose_tip"]) for n, p in tpos.items()}
     confidence = {}
@@ -926,7 +926,7 @@ def geometric_fallback(scan, template, native=None):
             points[n] = q
         confidence[n] = 0.05
     confidence["nose_tip"] = 0.3
-    names = _ibug_names(template)
+    names = _ibug_names(layout)
     ibug = np.array([points.get(names[i], np.full(3, np.nan)) for i in range(68)])
     ibug_c = np.array([confidence.get(names[i], 0.0) for i in range(68)])
     return Detection(ibug68=ibug, ibug68_confidence=ibug_c, points=points, confidence=confidence,
@@ -939,7 +939,6 @@ def geometric_fallback(scan, template, native=None):
 def load_scan(path, native=None):
     """A Scan from a mesh or point file (the native reader); the texture of an OBJ with a map_Kd."""
     if native is None:
-        from . import native as native_loader
         native = native_loader.module()
     if not os.path.isfile(path):
         raise InputError("%s: no such file" % path)
@@ -1067,9 +1066,11 @@ def _dot(img, x, y, r, colour):
     img[yy.ravel()[0]:yy.ravel()[0] + m.shape[0], xx.ravel()[0]:xx.ravel()[0] + m.shape[1]][m] = colour
 
 
-def picture(scan, det, size=512, truth=None, use_colours=True):
-    """A frontal render of the scan with the detected points: green (confident) to red (review);
-    truth (name -> (3,)) as blue dots with a line to the detection."""
+def picture(scan, det, size=512, truth=None, use_colours=True, layout=None):
+    """A frontal render of the scan with the detected points: green (confident) to red (review),
+    the template's key points (layout, default the generic head's) larger; truth (name -> (3,))
+    as blue dots with a line to the detection."""
+    key = set((layout or feature_layout.layout_for()).key_names)
     forward = -det.front
     cam = _framing(scan, forward, det.up, size,
                    np.nanmean(np.array(list(det.points.values())), 0),
@@ -1088,12 +1089,6 @@ def picture(scan, det, size=512, truth=None, use_colours=True):
         (xy, _) = cam.project(np.asarray(p)[None])
         c = det.confidence.get(n, 0)
         colour = (int(255 * (1 - c)), int(255 * c), 0)
-        _dot(img, xy[0, 0], xy[0, 1], 3 if det.points and n in _key_names() else 2, colour)
+        _dot(img, xy[0, 0], xy[0, 1], 3 if n in key else 2, colour)
     return img
 
-
-def _key_names():
-    return {"eye_outer_corner_left", "eye_outer_corner_right", "eye_inner_corner_left", "eye_inner_corner_right",
-            "nasion", "nose_tip", "nose_wing_left", "nose_wing_right", "mouth_corner_left", "mouth_corner_right",
-            "upper_lip_center", "lower_lip_center", "chin", "jaw_angle_left", "jaw_angle_right",
-            "brow_middle_left", "brow_middle_right", "forehead_center", "ear_top_left", "ear_top_right"}
