@@ -4,7 +4,10 @@ Every empty is a child of its scan with an identity parent inverse, so its locat
 its position in the scan's own frame (the frame landmark files and the fit use). Each
 carries "head_recon_point" (the template's point name) and "head_recon_kind" ('key',
 'derived' or 'back'); the collection carries "head_recon_scan" (the scan object) and
-"head_recon_template_json".
+"head_recon_template_json". A key empty may be marked "head_recon_estimated" (the landmarks
+lacked it: the fit estimates it unless it is moved) or "head_recon_review" (given, but Detect
+Landmarks was unsure of it: the fit uses it, the viewport asks to check it); moving it clears
+either mark.
 
 Views are Blender's: the front view (numpad 1) looks along +y, the side view (numpad 3)
 along -x (the subject's left), so a scan stood up like the generic head (z up, facing
@@ -177,7 +180,8 @@ def landmarks_from_empties(source, include_derived=False):
 
     Positions are in the scan object's local frame, what `_native.fit_head` takes as
     landmarks. By default the key points and the non-key points the user moved by hand
-    (the fit derives the others itself, and uses these as placed); a key point placed by estimate
+    (the fit derives the others itself, and uses these as placed); key points marked for review are given like
+    the others; a key point placed by estimate
     (the landmark file lacked it) and not moved since is left for the fit to estimate, unless
     most were (placed from five points, the estimates snapped onto the scan are given);
     include_derived adds every non-key point. Raises InputError when there is no scan or no feature points.
@@ -299,13 +303,7 @@ def read_landmark_file(path, layout, scan=None):
     else:
         landmarks = native.call("load_landmarks", path, layout.template)
         given = set(landmarks.points)
-        try:
-            completed = native.call("complete_key_points", landmarks, layout.template).points
-        except InputError:
-            named = {n: np.asarray(p, dtype=np.float64) for n, p in landmarks.points.items()}
-            if sum(n in named for n in layout.registration_names) < 3:
-                raise
-            completed, _ = layout.estimate_key_points(named)
+        completed = complete_key_points(landmarks, layout)
     points = LandmarkPoints((n, np.asarray(p, dtype=np.float64)) for n, p in completed.items())
     points.estimated = {n for n in points if n not in given}
     try:
@@ -313,6 +311,24 @@ def read_landmark_file(path, layout, scan=None):
     except InputError as exc:
         raise InputError(f"{path}: {exc}") from None
     return points
+
+
+def complete_key_points(landmarks, layout):
+    """name -> xyz (scan frame) with every key point: `landmarks` (native Landmarks, or a dict name -> xyz) as given,
+    the key points it lacks by the template's rule (native complete_key_points), else from the template under the
+    similarity of the registration landmarks given. Raises InputError when neither can place them (fewer than 3
+    registration landmarks)."""
+    if isinstance(landmarks, dict):
+        landmarks = native.module().Landmarks(
+            points={n: np.asarray(p, dtype=np.float64) for n, p in landmarks.items()})
+    try:
+        return dict(native.call("complete_key_points", landmarks, layout.template).points)
+    except InputError:
+        named = {n: np.asarray(p, dtype=np.float64) for n, p in landmarks.points.items()}
+        if sum(n in named for n in layout.registration_names) < 3:
+            raise
+        completed, _ = layout.estimate_key_points(named)
+        return completed
 
 
 def needs_standing_up(points, layout):
@@ -332,9 +348,11 @@ def stand_up_from(scan, layout, points):
 
 
 class LandmarkPoints(dict):
-    """name -> xyz, with `estimated`: the names the landmark file lacked (estimated from the others)."""
+    """name -> xyz, with `estimated`: the names the landmark file lacked (estimated from the others), and `review`:
+    key points given but to be checked (a detector was unsure of them)."""
 
     estimated = frozenset()
+    review = frozenset()
 
 
 # Custom property of a key empty the landmark file lacked: placed by estimate, so the fit estimates it itself
@@ -346,9 +364,19 @@ ESTIMATED_PROP = "head_recon_estimated"
 OFF_SCAN_PROP = "head_recon_off_scan"
 
 
+# Custom property of a key empty given but to be checked (Detect Landmarks was unsure of it): the fit uses it as
+# placed; moving it clears the mark.
+REVIEW_PROP = "head_recon_review"
+
+
 def estimated_points(collection):
     """Names of the key empties placed by estimate and not moved since."""
     return sorted(name for name, obj in _empties(collection).items() if obj.get(ESTIMATED_PROP))
+
+
+def review_points(collection):
+    """Names of the key empties marked for checking (given, but the detector was unsure) and not moved since."""
+    return sorted(name for name, obj in _empties(collection).items() if obj.get(REVIEW_PROP))
 
 
 def first_guess(scan, layout):
@@ -416,6 +444,9 @@ def place_feature_points(scene, scan, layout, landmarks=None):
                 empties[name][ESTIMATED_PROP] = True
                 if to_snap and name not in on_scan:
                     empties[name][OFF_SCAN_PROP] = True  # no scan there (the ears of a face scan)
+        for name in getattr(landmarks, "review", ()):
+            if name in empties and layout.key[layout.index[name]]:
+                empties[name][REVIEW_PROP] = True
         _write(collection, layout.names, P)
         _write(collection, layout.back_names, back)
     view_layer = bpy.context.view_layer
@@ -459,8 +490,8 @@ def follow(scene, collection, moved):
     # Non-key points moved by hand (and their mirrored partners) are fitted where they
     # are; points re-derived from moved key points are derived again.
     _mark_placed(empties, [n for n in moved if not layout.key[layout.index[n]]], True)
-    for name in moved:  # an estimated point the user moved is placed now
-        for prop in (ESTIMATED_PROP, OFF_SCAN_PROP):
+    for name in moved:  # an estimated point the user moved is placed now, a point to check is checked
+        for prop in (ESTIMATED_PROP, OFF_SCAN_PROP, REVIEW_PROP):
             if prop in empties[name]:
                 del empties[name][prop]
     _mark_placed(empties, driven, False)

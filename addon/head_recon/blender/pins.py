@@ -7,6 +7,10 @@ of the panel's scan as a dot coloured by face region (eyes blue, brows orange, n
 green, mouth red, jaw and chin violet, ears cyan, forehead yellow), white-ringed when
 selected, with its name beside it; derived points, when shown, are small grey dots.
 The dots are sized in pixels, so they read the same at any zoom and scan size.
+
+A key point to check (Detect Landmarks was unsure of it, feature_empties.REVIEW_PROP) has a
+thick magenta ring and "(check)" in magenta; an estimated one (the landmarks lacked it,
+ESTIMATED_PROP) is dimmer with "(est.)" in grey.
 """
 
 import bpy
@@ -34,6 +38,11 @@ REGION_COLOURS = (
 )
 OTHER_COLOUR = (0.9, 0.9, 0.9)
 DERIVED_COLOUR = (0.75, 0.75, 0.75)
+REVIEW_COLOUR = (1.0, 0.15, 0.85)  # the ring of a point to check: a colour no face region has
+REVIEW_TEXT_COLOUR = (1.0, 0.5, 0.95, 1.0)
+ESTIMATED_TEXT_COLOUR = (0.72, 0.72, 0.72, 0.95)
+LABEL_COLOUR = (1.0, 1.0, 0.9, 0.95)
+REVIEW_RING = 3.5  # pixels at UI scale 1
 KEY_RADIUS = 7.0  # pixels at UI scale 1
 DERIVED_RADIUS = 3.0
 LABEL_SIZE = 12
@@ -99,12 +108,16 @@ def _draw_discs(discs):
         batch.draw(shader)
 
 
-def _text(x, y, text, size, rgba):
-    font = 0
+def _set_size(size, font=0):
     if bpy.app.version >= (4, 0, 0):
         blf.size(font, size)
     else:
         blf.size(font, size, 72)
+
+
+def _text(x, y, text, size, rgba):
+    font = 0
+    _set_size(size, font)
     blf.color(font, *rgba)
     blf.enable(font, blf.SHADOW)
     blf.shadow(font, 3, 0.0, 0.0, 0.0, 0.9)
@@ -174,18 +187,69 @@ def _draw_points(context, region, r3d, scale):
         radius = KEY_RADIUS * scale
         selected = obj.select_get(view_layer=context.view_layer)
         estimated = bool(obj.get(feature_empties.ESTIMATED_PROP))  # dimmer: the fit estimates it unless moved
+        review = not estimated and bool(obj.get(feature_empties.REVIEW_PROP))  # given, to be checked
         alpha = 0.45 if estimated else 1.0
-        discs.append((x, y, radius + 2.0 * scale, (1.0, 1.0, 1.0, 1.0) if selected else (0.0, 0.0, 0.0, 0.8 * alpha)))
+        outer = radius + 2.0 * scale
+        if review:
+            outer = radius + REVIEW_RING * scale
+            discs.append((x, y, outer + 1.0 * scale, (0.0, 0.0, 0.0, 0.8)))
+        ring = (1.0, 1.0, 1.0, 1.0) if selected else (*REVIEW_COLOUR, 1.0) if review else (0.0, 0.0, 0.0, 0.8 * alpha)
+        discs.append((x, y, outer, ring))
+        if review and selected:
+            discs.append((x, y, radius + 1.5 * scale, (*REVIEW_COLOUR, 1.0)))
         discs.append((x, y, radius, (*colour_of(name), alpha)))
         if labels or selected:
-            text = short_label(name) + (" (est.)" if estimated else "")
-            texts.append((x + radius + 4.0 * scale, y - 4.0 * scale, text, selected))
+            segments = [(short_label(name), (1.0, 1.0, 1.0, 1.0) if selected else LABEL_COLOUR)]
+            if estimated:
+                segments.append((" (est.)", ESTIMATED_TEXT_COLOUR))
+            elif review:
+                segments.append((" (check)", REVIEW_TEXT_COLOUR))
+            texts.append((x, y, outer + 3.0 * scale, segments))
     gpu.state.blend_set('ALPHA')
     _draw_discs(discs)
     size = int(LABEL_SIZE * scale)
-    for x, y, text, selected in texts:
-        _text(x, y, text, size, (1.0, 1.0, 1.0, 1.0) if selected else (1.0, 1.0, 0.9, 0.95))
+    _set_size(size)
+    dots = [(x - r, y - r, x + r, y + r) for x, y, r, _ in discs]
+    labels = [(x, y, gap, [blf.dimensions(0, text)[0] for text, _ in segments], segments) for x, y, gap, segments in texts]
+    for (x, y), widths, segments in zip(place_labels(labels, dots, size), (l[3] for l in labels), (l[4] for l in labels)):
+        for (text, colour), width in zip(segments, widths):  # the name, then its mark in the mark's colour
+            _text(x, y, text, size, colour)
+            x += width
     gpu.state.blend_set('NONE')
+
+
+def _overlaps(a, b):
+    return a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
+
+
+def place_labels(labels, dots, height):
+    """Where each label's text starts (x, y baseline), in region pixels.
+
+    labels: [(dot x, dot y, gap from the dot's centre, widths of the text's pieces, ...)]; dots: [(x0, y0, x1, y1)]
+    of every dot drawn. A label goes beside its dot, away from the middle of the points on screen (so a left and a
+    right point's labels do not meet), else on the other side, above or below: the first place that covers no other
+    dot and no label placed before it (else the first place).
+    """
+    if not labels:
+        return []
+    middle = float(np.median([label[0] for label in labels]))
+    placed, out = [], []
+    for x, y, gap, widths, *_ in labels:
+        width = sum(widths)
+        away = (x - gap - width, y - 0.3 * height) if x < middle - gap else (x + gap, y - 0.3 * height)
+        other = (x + gap, away[1]) if away[0] < x else (x - gap - width, away[1])
+        places = (away, other, (x - 0.5 * width, y + gap), (x - 0.5 * width, y - gap - height))
+        own = (x - 1.0, y - 1.0, x + 1.0, y + 1.0)
+        best = places[0]
+        for px, py in places:
+            box = (px, py - 0.25 * height, px + width, py + height)
+            if not any(_overlaps(box, other_box) for other_box in placed) and \
+                    not any(_overlaps(box, dot) for dot in dots if not _overlaps(dot, own)):
+                best = (px, py)
+                break
+        placed.append((best[0], best[1] - 0.25 * height, best[0] + width, best[1] + height))
+        out.append(best)
+    return out
 
 
 def _linear_to_srgb(c):

@@ -37,6 +37,13 @@ class HeadReconOperator(bpy.types.Operator):
         return result
 
 
+def set_message(context, text, is_error=False):
+    """Shows `text` in the panel's message box (under Fit Head), as an error or as information."""
+    options = getattr(context.scene, "head_recon_fit", None)
+    if options is not None:
+        options.message, options.message_is_error = text, is_error
+
+
 def clear_error(context):
     """Removes the panel's error message once something succeeded after it (it would be stale)."""
     options = getattr(context.scene, "head_recon_fit", None)

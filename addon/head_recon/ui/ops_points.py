@@ -9,7 +9,7 @@ from mathutils import Vector
 from ..blender import feature_empties, scan_import, viewport
 from ..core import feature_layout
 from ..core.errors import HeadReconError, InputError
-from .operators import HeadReconOperator, active_mesh_object, clear_error
+from .operators import HeadReconOperator, active_mesh_object, clear_error, set_message
 
 
 def _settings(context):
@@ -50,17 +50,18 @@ def _points_of(scan, what_to_do):
     return collection
 
 
-def _place_points(context, read_landmarks):
+def _place_points(context, read_landmarks, stand_up=False):
     """Places the feature points on the picked scan from read_landmarks(scan, layout) (None: a first guess).
 
-    With few points (five: most key points estimated), the scan is stood up from them first.
+    With few points (five: most key points estimated), or with stand_up, the scan is stood up from the points given
+    first.
 
     Returns (scan, layout, landmarks, collection).
     """
     scan = _picked_scan(context)
     layout = _layout(context)
     landmarks = read_landmarks(scan, layout)
-    if landmarks is not None and feature_empties.needs_standing_up(landmarks, layout):
+    if landmarks is not None and (stand_up or feature_empties.needs_standing_up(landmarks, layout)):
         # Few points (five): the face's pose comes from them; the rest is estimated and snapped in the views.
         given = {n: p for n, p in landmarks.items() if n not in landmarks.estimated}
         feature_empties.stand_up_from(scan, layout, given)
@@ -203,34 +204,61 @@ class HEADRECON_OT_place_feature_points(_UndoOperator):
         return {'FINISHED'}
 
 
+def detection_message(scan, layout, landmarks, collection, result, names=False):
+    """What Detect Landmarks found: the key points detected, the feature points placed, how many are marked (check)
+    or estimated (with their short names if `names`) and the landmark JSON's full path."""
+    from ..blender import pins
+    detection = result.doc["detection"]
+    how = detection["method"]
+
+    def listed(points):
+        return f": {', '.join(pins.short_label(n) for n in sorted(points))}" if names else ""
+    keys = len(layout.key_names)
+    parts = [f"Detected {keys - len(landmarks.estimated)} of {keys} key points on '{scan.name}' ({how}, "
+             f"{detection['seconds'].get('total', 0.0):.1f} s), placed {sum(feature_empties.counts(collection).values())} "
+             f"feature points"]
+    if landmarks.review:
+        parts.append(f"{len(landmarks.review)} marked (check){listed(landmarks.review)}"
+                     + ("" if names else ": look at them and move any that is off"))
+    else:
+        parts.append("none to check")
+    if landmarks.estimated:
+        parts.append(f"{len(landmarks.estimated)} not found, estimated (est.){listed(landmarks.estimated)}")
+    if how != "mediapipe":
+        parts.append("no face was seen: every point is a guess from the scan's shape")
+    parts.append(f"saved {result.json_path}")
+    return "; ".join(parts)
+
+
 class HEADRECON_OT_detect_landmarks(_UndoOperator):
-    """Find the face on the scan and place every key point at once (MediaPipe's face landmarks, rendered views cast back onto the scan); points it is unsure of are marked (est.) for review"""
+    """Find the face on the scan and place every key point at once (MediaPipe's face landmarks, rendered views cast back onto the scan), standing the scan up from them; points it is unsure of are marked (check)"""
 
     bl_idname = "head_recon.detect_landmarks"
     bl_label = "Detect Landmarks"
 
     def run(self, context):
+        try:
+            return self._detect(context)
+        except (HeadReconError, ValueError, RuntimeError) as exc:
+            set_message(context, f"Detect Landmarks: {exc}", True)
+            raise
+
+    def _detect(self, context):
         from ..blender import detect
         found = {}
 
         def read_landmarks(scan, layout):
-            points, doc = detect.detect_on_scan(scan, layout)
-            found["doc"] = doc
-            return points
+            found["result"] = detect.detect_on_scan(scan, layout)
+            return found["result"].points
 
-        scan, layout, landmarks, collection = _place_points(context, read_landmarks)
-        doc = found["doc"]
-        settings = _settings(context)
-        json_path = detect.output_paths(scan)[0]
-        settings.landmarks_file = json_path
+        scan, layout, landmarks, collection = _place_points(context, read_landmarks, stand_up=True)
+        result = found["result"]
+        _settings(context).landmarks_file = result.json_path
         frame_views(context, scan)
-        review = sorted(landmarks.estimated)
-        how = doc["detection"]["method"]
-        secs = doc["detection"]["seconds"].get("total", 0.0)
-        text = (f"Detected {feature_empties.count_text(collection)} on '{scan.name}' ({how}, {secs:.1f} s); "
-                + (f"check {len(review)} marked (est.): {', '.join(review)}" if review else "all key points confident")
-                + f"; saved {os.path.basename(json_path)}")
-        self.report({'WARNING'} if how != "mediapipe" else {'INFO'}, text)
+        message = (scan, layout, landmarks, collection, result)
+        set_message(context, detection_message(*message))  # the panel's box: the names are in the viewport
+        self.report({'WARNING'} if result.doc["detection"]["method"] != "mediapipe" else {'INFO'},
+                    detection_message(*message, names=True))
         return {'FINISHED'}
 
 

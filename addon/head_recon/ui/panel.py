@@ -136,7 +136,9 @@ class HEADRECON_PT_main(SidebarPanel, bpy.types.Panel):
             row.operator("head_recon.click_five_points", text="or Click Five Points", icon='RESTRICT_SELECT_OFF')
         else:
             kinds = feature_empties.counts(collection)
-            column.label(text=f"2. Points: {sum(kinds.values())} ({kinds['key']} key)", icon='CHECKMARK')
+            check = len(feature_empties.review_points(collection))
+            detail = f"{check} to check" if check else f"{kinds['key']} key"
+            column.label(text=f"2. Points: {sum(kinds.values())} ({detail})", icon='CHECKMARK')
         if options.landmark_source == 'FILE':
             column.label(text="    (the fit reads the landmark file)", icon='BLANK1')
 
