@@ -59,8 +59,10 @@ def detect():
     report["message"] = bpy.context.scene.head_recon_fit.message
     report["message_is_error"] = bpy.context.scene.head_recon_fit.message_is_error
     report["landmarks_file"] = bpy.path.abspath(bpy.context.scene.head_recon.landmarks_file)
-    report["review"] = feature_empties.review_points(collection())
-    report["estimated"] = feature_empties.estimated_points(collection())
+    # read from the empties' own marks (the custom properties), as a saved .blend holds them
+    marks = {"review": "head_recon_review", "estimated": "head_recon_estimated"}
+    for what, prop in marks.items():
+        report[what] = sorted(o[feature_empties.POINT_PROP] for o in collection().objects if o.get(prop))
     _, area, _, _ = view3d()
     area.spaces.active.shading.type = 'SOLID'
     area.spaces.active.overlay.show_floor = False
