@@ -722,8 +722,10 @@ void carry_rigid_groups(FitState& state, const HeadTemplate& t, const FitOptions
     for (size_t i = 0; i < members.size(); ++i) {
       const Eigen::Index v = members[i];
       state.V.row(v) += weight[v] * (carried.col(static_cast<Eigen::Index>(i)).transpose() - state.V.row(v));
-      // The repair's first reference is the fit before the refinement: there too the part
-      // is the carried one, or the repair would pull it back towards the fold.
+      // The repair's first reference (the fit before the refinement, or before the fine fit
+      // when nothing was refined) holds the carried part too, or the repair would pull it
+      // back towards the fold.
+      state.subdivided.mesh.V.row(v) = state.V.row(v);
       if (state.unrefined.rows() == state.V.rows()) state.unrefined.row(v) = state.V.row(v);
     }
   }

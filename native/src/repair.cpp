@@ -347,6 +347,7 @@ RepairResult repair(const Eigen::MatrixXd& V, const Eigen::MatrixXd& V_reference
     const Eigen::SparseMatrix<double> laplacian = uniform_laplacian(neighbours);
     const CompressedLists faces_of = vertex_faces(F, V.rows());
     Eigen::MatrixXd D = V - V_reference;
+    const double settled = 1e-6 * (V.colwise().maxCoeff() - V.colwise().minCoeff()).norm();
     std::vector<char> region(static_cast<std::size_t>(V.rows()), 0);
     std::vector<Eigen::Index> members;
     Eigen::MatrixXd H;
@@ -379,7 +380,13 @@ RepairResult repair(const Eigen::MatrixXd& V, const Eigen::MatrixXd& V_reference
       std::vector<int> changed;
       for (std::size_t i = 0; i < members.size(); ++i) {
         const Eigen::Index v = members[i];
-        D.row(v) += options.step * (H.row(static_cast<Eigen::Index>(i)) - D.row(v));
+        // Within `settled` of its smooth displacement a vertex takes it and stops moving,
+        // so later rounds re-examine only the faces still on their way.
+        const Eigen::RowVector3d to_smooth = H.row(static_cast<Eigen::Index>(i)) - D.row(v);
+        if (to_smooth.squaredNorm() <= settled * settled)
+          D.row(v) = H.row(static_cast<Eigen::Index>(i));
+        else
+          D.row(v) += options.step * to_smooth;
         const Eigen::RowVector3d moved = V_reference.row(v) + D.row(v);
         if (moved == result.V.row(v)) continue;
         result.V.row(v) = moved;

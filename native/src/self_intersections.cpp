@@ -3,6 +3,7 @@
 #include <embree3/rtcore.h>
 
 #include <algorithm>
+#include <cmath>
 #include <exception>
 #include <limits>
 #include <memory>
@@ -149,24 +150,42 @@ ScenePtr box_scene(const EmbreeDevice& device, std::vector<float>& bounds,
   return scene;
 }
 
-// The triangles of T whose bounding boxes meet the bounding box of the triangles `subset`:
-// the only ones that can meet a triangle of the subset.
+// The triangles of T whose bounding boxes meet the bounding box of a triangle of `subset`:
+// the only ones that can meet a triangle of the subset. The subset's boxes mark the cells of
+// a uniform grid they overlap (a moved region often lies in several places, the two sides of
+// the jaw and the eyes, and one box around all of it would hold the whole head), and a
+// triangle is kept when its box overlaps a marked cell: two boxes that meet share a point,
+// and with it that point's cell.
 std::vector<int> triangles_near(const Eigen::MatrixXd& V, const Eigen::MatrixXi& T,
                                 const std::vector<int>& subset) {
-  Eigen::RowVector3d lo = V.row(T(subset.front(), 0)), hi = lo;
-  for (int t : subset)
-    for (int k = 0; k < 3; ++k) {
-      lo = lo.cwiseMin(V.row(T(t, k)));
-      hi = hi.cwiseMax(V.row(T(t, k)));
+  const Eigen::RowVector3d lo = V.colwise().minCoeff(), hi = V.colwise().maxCoeff();
+  constexpr int kCells = 64;  // along the longest side of V's bounding box
+  const double cell = std::max((hi - lo).maxCoeff() / kCells, std::numeric_limits<double>::min());
+  auto cell_range = [&](int t, Eigen::Array3i& from, Eigen::Array3i& to) {
+    for (int axis = 0; axis < 3; ++axis) {
+      const double a = V(T(t, 0), axis), b = V(T(t, 1), axis), c = V(T(t, 2), axis);
+      from[axis] = std::clamp(static_cast<int>(std::floor((std::min({a, b, c}) - lo[axis]) / cell)), 0, kCells);
+      to[axis] = std::clamp(static_cast<int>(std::floor((std::max({a, b, c}) - lo[axis]) / cell)), 0, kCells);
     }
+  };
+  constexpr int kSide = kCells + 1;
+  std::vector<char> marked(static_cast<std::size_t>(kSide) * kSide * kSide, 0);
+  Eigen::Array3i from, to;
+  for (int t : subset) {
+    cell_range(t, from, to);
+    for (int x = from[0]; x <= to[0]; ++x)
+      for (int y = from[1]; y <= to[1]; ++y)
+        for (int z = from[2]; z <= to[2]; ++z) marked[(static_cast<std::size_t>(x) * kSide + y) * kSide + z] = 1;
+  }
   std::vector<int> near;
   for (Eigen::Index t = 0; t < T.rows(); ++t) {
-    bool outside = false;
-    for (int axis = 0; axis < 3 && !outside; ++axis) {
-      const double a = V(T(t, 0), axis), b = V(T(t, 1), axis), c = V(T(t, 2), axis);
-      outside = std::max({a, b, c}) < lo[axis] || std::min({a, b, c}) > hi[axis];
-    }
-    if (!outside) near.push_back(static_cast<int>(t));
+    cell_range(static_cast<int>(t), from, to);
+    bool meets = false;
+    for (int x = from[0]; x <= to[0] && !meets; ++x)
+      for (int y = from[1]; y <= to[1] && !meets; ++y)
+        for (int z = from[2]; z <= to[2] && !meets; ++z)
+          meets = marked[(static_cast<std::size_t>(x) * kSide + y) * kSide + z] != 0;
+    if (meets) near.push_back(static_cast<int>(t));
   }
   return near;
 }

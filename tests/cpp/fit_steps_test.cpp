@@ -531,6 +531,12 @@ TEST_F(FitSteps, RigidGroupsKeepTheGenericsShapeWhereTheFitPutsThem) {
     return n;
   };
   EXPECT_LT(4 * ear_pairs(s.V), ear_pairs(crumpled));
+  // The repair's references hold the carried ears, or it would pull them back to the fold.
+  for (Eigen::Index v = 0; v < s.V.rows(); ++v)
+    if (in_ears[v]) {
+      ASSERT_EQ(s.subdivided.mesh.V.row(v), s.V.row(v)) << v;
+      if (s.unrefined.rows() == s.V.rows()) ASSERT_EQ(s.unrefined.row(v), s.V.row(v)) << v;
+    }
   // With no rigid groups the step does nothing.
   FitOptions none;
   none.rigid_groups.clear();

@@ -182,6 +182,31 @@ TEST(SelfIntersections, SearchOfASubsetFindsThePairsOfItsTriangles) {
   EXPECT_FALSE(faces_intersect(reference, mesh, all[0].first, all[0].second));
 }
 
+TEST(SelfIntersections, ASubsetInTwoFarPlacesIsSearchedNearEachOfThem) {
+  // Two dented spheres far apart, and a subset with triangles of both: the search keeps the
+  // triangles near either part, and finds the same pairs as the whole mesh's search.
+  Eigen::MatrixXd reference;
+  const Mesh one = make_dented_sphere(reference);
+  Mesh two;
+  two.V.resize(2 * one.V.rows(), 3);
+  two.V << one.V, one.V.rowwise() + Eigen::RowVector3d(40.0, 0.0, 0.0);
+  two.F.resize(2 * one.F.rows(), one.F.cols());
+  two.F << one.F, one.F.array() + static_cast<int>(one.V.rows());
+  const FaceTriangulation mesh(two.F);
+  const Pairs all = self_intersecting_pairs(two.V, mesh, nullptr);
+  ASSERT_EQ(all.size() % 2, 0u);
+  ASSERT_GT(all.size(), 40u);
+  std::vector<int> subset;
+  for (int t = 0; t < mesh.T.rows(); t += 5) subset.push_back(t);
+  Pairs expected;
+  for (const auto& [f, g] : all)
+    if (f % 5 == 0 || g % 5 == 0) expected.emplace_back(f, g);
+  bool both = false;
+  for (const auto& [f, g] : expected) both = both || f >= one.F.rows();
+  ASSERT_TRUE(both && expected.front().first < one.F.rows());
+  EXPECT_EQ(self_intersecting_pairs(two.V, mesh, &subset), expected);
+}
+
 TEST(SelfIntersections, FaceTriangulationListsEachFacesTriangles) {
   const Mesh cube = test::make_cube_quads();
   const FaceTriangulation mesh(cube.F);

@@ -299,7 +299,9 @@ struct FitState {
   // fit_rough, fit_nonrigid: the template's topology.
   Mesh rough;
 
-  // subdivide_fit: the rough (non-rigid) fit subdivided, labels 1 on the fitted vertices.
+  /// subdivide_fit: the rough (non-rigid) fit subdivided, labels 1 on the fitted vertices;
+  /// refine_nonrigid refines its positions, the fine fit leaves them (the repair's first
+  /// reference when nothing was refined; carry_rigid_groups writes the carried parts in).
   SubdivisionResult subdivided;
   /// refine_nonrigid: subdivided.mesh.V as subdivide_fit left it (the repair's first
   /// reference: smoother than the refined fit, which may fold where it pulled hardest).
@@ -396,14 +398,15 @@ void smooth_fit_seam(FitState& state, const FitOptions& options);
 
 /// 10b. The rigid groups (options.rigid_groups) carried: each connected part of them set to
 /// the subdivided generic's under the similarity that best maps the part onto state.V,
-/// blended into the fit over options.rigid_blend_rings rings from its border. Writes V and
-/// generic when empty.
+/// blended into the fit over options.rigid_blend_rings rings from its border. Writes V, the
+/// carried rows of the repair's references (subdivided.mesh.V, unrefined) and generic when
+/// empty.
 void carry_rigid_groups(FitState& state, const HeadTemplate& t, const FitOptions& options);
 
 /// 11. Repair without changing the topology; the lip contours, the lid margins of an open
-/// slit and the pinned vertices stay put. First against the subdivided fit before the fine
-/// fit (only the fine fit's folds are smoothed), then, if intersections or flips remain,
-/// against the subdivided generic (whose layout is clean) with its eyelids left alone too
+/// slit and the pinned vertices stay put. First against the subdivided fit before the
+/// refinement (before the fine fit when nothing was refined), then, if intersections or
+/// flips remain, against the subdivided generic (whose layout is clean) with its eyelids left alone too
 /// (a shut eye turns its lid over). Writes V, generic when empty, and the report's
 /// intersections and flips.
 void repair_fit(FitState& state, const HeadTemplate& t, const FitOptions& options);

@@ -74,7 +74,8 @@ struct RepairResult {
 /// displacement H (least squares of the uniform Laplacian of D at every vertex it involves,
 /// the fixed vertices around the region giving boundary values and slopes, so a
 /// displacement that locked or fitted vertices carry continues into the region instead of
-/// ending in a fold at them), moves D towards it by `step` (D += step (H - D)), sets
+/// ending in a fold at them), moves D towards it by `step` (D += step (H - D); a vertex
+/// within 1e-6 of V's bounding-box diagonal of H takes H and stops moving), sets
 /// V = V_reference + D on the region, and re-examines the faces that moved (the first
 /// detection covers the whole mesh, later ones only faces with a moved corner against the
 /// triangles near them). New offenders join the region with their rings; when a round
