@@ -1,7 +1,10 @@
 // libFuzzer harness of the readers that take a path: landmark files (the first input byte
 // picks .json, .ljson, .npy, .csv or .txt; the rest is the file) and the template loader
-// (the input is generic_head.json in a folder holding a copy of the generic head's mesh).
-// HEAD_RECON_FUZZ_TEMPLATE selects the template loader. Bad input must end in InvalidInput.
+// (the input is generic_head.json in a folder holding a copy of the generic head's mesh and
+// small_template/small_head.obj, the 15-vertex mesh of the seed small_head.json: a seed that
+// reads the generic's 6,489 vertices on every execution runs at some 75 a second, one on the
+// small mesh at thousands). HEAD_RECON_FUZZ_TEMPLATE selects the template loader. Bad input
+// must end in InvalidInput.
 #include <unistd.h>
 
 #include <cstddef>
@@ -35,6 +38,8 @@ const fs::path& work_dir() {
 #ifdef HEAD_RECON_FUZZ_TEMPLATE
     fs::copy_file(fs::path(HEAD_RECON_TEMPLATE_DIR) / "generic_head.obj", d / "generic_head.obj",
                   fs::copy_options::overwrite_existing);
+    fs::copy_file(fs::path(HEAD_RECON_FUZZ_DIR) / "small_template" / "small_head.obj",
+                  d / "small_head.obj", fs::copy_options::overwrite_existing);
 #endif
     return d;
   }();
@@ -47,6 +52,18 @@ void write(const fs::path& path, const std::uint8_t* bytes, std::size_t size) {
 }
 
 }  // namespace
+
+#ifdef HEAD_RECON_FUZZ_TEMPLATE
+// The small seed must load: a seed that no longer matches the loader would leave the fuzzer
+// mutating an input every check refuses.
+extern "C" int LLVMFuzzerInitialize(int*, char***) {
+  fs::copy_file(fs::path(HEAD_RECON_FUZZ_DIR) / "small_template" / "small_head.json",
+                work_dir() / "small_head.json", fs::copy_options::overwrite_existing);
+  head_recon::load_template((work_dir() / "small_head.json").string());
+  fs::remove(work_dir() / "small_head.json");
+  return 0;
+}
+#endif
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* bytes, std::size_t size) {
 #ifdef HEAD_RECON_FUZZ_TEMPLATE

@@ -4,7 +4,10 @@ files, sorted by harness, written under OUT_DIR/<harness>/.
     python3 tests/fuzz/make_seeds.py OUT_DIR
 
 The landmark harness reads the first byte as the extension's index (.json, .ljson, .npy,
-.csv, .txt), the template harness a template JSON whose mesh is the generic head's."""
+.csv, .txt), the template harness a template JSON: small_template/small_head.json (every
+field, on a 15-vertex mesh the harness puts beside it) and the corpus's small cases. The
+corpus's edited copies of the generic head's JSON (130 KB) are left out: the harnesses read
+at most 64 KiB (fuzz.sh's -max_len), and every copy cut there is the same malformed prefix."""
 
 import os
 import shutil
@@ -42,13 +45,13 @@ def main(out_dir):
                 harness, seed = "landmarks", bytes([LANDMARK_EXTENSIONS.index(ext)]) + data
             else:
                 continue
-            if len(seed) > 200000:
+            if len(seed) > (65536 if harness == "template" else 200000):
                 continue
             rel = os.path.relpath(path, corpus).replace(os.sep, "_")
             write(os.path.join(out_dir, harness), rel, seed)
             counts[harness] = counts.get(harness, 0) + 1
-    with open(make_corpus.TEMPLATE_JSON, "rb") as f:
-        write(os.path.join(out_dir, "template"), "generic_head.json", f.read())
+    with open(os.path.join(os.path.dirname(os.path.abspath(__file__)), "small_template", "small_head.json"), "rb") as f:
+        write(os.path.join(out_dir, "template"), "small_head.json", f.read())
     shutil.rmtree(corpus)
     for harness in sorted(counts):
         print("%-10s %d seeds" % (harness, counts[harness]))
