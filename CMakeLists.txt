@@ -114,6 +114,11 @@ if(HEAD_RECON_BUILD_TESTS)
     HEAD_RECON_CLI="$<TARGET_FILE:head-recon>"
     HEAD_RECON_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   target_link_libraries(head_recon_tests PRIVATE head_recon GTest::gtest GTest::gtest_main)
+  if(HEAD_RECON_SANITIZE)
+    # The tests' own sources leave out UBSan's pointer checks, which take some 40 % of their
+    # compile time under the sanitizers; the core and the CLI, the code under test, keep them.
+    target_compile_options(head_recon_tests PRIVATE -fno-sanitize=null,alignment,object-size,pointer-overflow,vptr)
+  endif()
   add_dependencies(head_recon_tests head-recon)
   gtest_discover_tests(head_recon_tests DISCOVERY_TIMEOUT 60)
   # The bad-input corpus (tests/corpus): generated hostile files through the CLI and, when

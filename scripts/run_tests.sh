@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Builds everything (via setup.sh) and runs every test: the C++ tests through CTest (with the
 # bad-input corpus, tests/corpus), a short fuzzing run of the readers (scripts/fuzz.sh), the
-# core and the CLI under ASan + UBSan with the corpus and whole fits through them
-# (scripts/sanitize.sh; its longest stage, some 20 minutes of build and 3 of runs on two cores;
-# HEAD_RECON_SKIP_SANITIZE=1 leaves it out), then
+# core, the CLI and the C++ tests under ASan + UBSan: the corpus and whole fits through the
+# CLI, then the C++ tests but five whole fits those cover (scripts/sanitize.sh; its longest
+# stage: from a cold ccache some 30 minutes of build and 10 of runs on two cores, 1 and 10
+# with a warm one; HEAD_RECON_SKIP_SANITIZE=1 leaves it out), then
 # the Python tests inside Debian's Blender 3.4 (pytest, run by tests/blender/run_tests.py),
 # then the same tests with PyPI's bpy 4.5 LTS (current Blender; installed by setup.sh); the
 # landmark detector's tests run in the Python that has mediapipe (tests/detect).
@@ -25,7 +26,7 @@ HEAD_RECON_BUILD_DIR="$build_dir" "${HEAD_RECON_OPT:-/opt/head_recon}/mediapipe/
   -W ignore::DeprecationWarning -W ignore::UserWarning "$here/tests/detect"
 
 if [ "${HEAD_RECON_SKIP_SANITIZE:-0}" != 1 ]; then
-  echo "== ASan + UBSan: the corpus and whole fits through the sanitized CLI =="
+  echo "== ASan + UBSan: the corpus and whole fits through the sanitized CLI, the C++ tests =="
   bash "$here/scripts/sanitize.sh"
 fi
 
