@@ -38,8 +38,9 @@ for harness in ply obj stl off xyz landmarks template; do
       -timeout=10 -rss_limit_mb=2048 -max_len=65536 -print_final_stats=1 \
       -artifact_prefix="$build/findings/$harness-" > "$log" 2>&1; then
     runs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' || echo "?")
-    cov=$(grep -o 'cov: [0-9]*' "$log" | tail -1 || true)
-    echo "fuzz: $harness: $runs executions, $cov, no findings"
+    cov=$(grep -o 'cov: [0-9]* ft: [0-9]*' "$log" | tail -1 || true)
+    seconds=$(grep -o 'Done [0-9]* runs in [0-9]* second' "$log" | grep -o '[0-9]* second' || echo "? second")
+    echo "fuzz: $harness: $runs executions in ${seconds}s, $cov, no findings"
   else
     echo "fuzz: $harness: FINDING (log: $log)" >&2
     tail -30 "$log" >&2

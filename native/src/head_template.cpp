@@ -230,7 +230,13 @@ HeadTemplate load_template(const std::string& dir_or_json) {
   if (mesh_name.empty()) r.fail("mesh", "empty file name");
   const fs::path mesh_path =
       fs::path(mesh_name).is_absolute() ? fs::path(mesh_name) : json_path.parent_path() / mesh_name;
-  t.mesh = load_mesh(mesh_path.string());
+  // The mesh's errors name its path, which comes from the JSON: they are said as the field's
+  // (made printable), after the JSON's name.
+  try {
+    t.mesh = load_mesh(mesh_path.string());
+  } catch (const InvalidInput& e) {
+    r.fail("mesh", e.what());
+  }
   if (t.mesh.is_point_cloud()) r.fail("mesh", mesh_path.string() + " has no faces");
   const Eigen::Index n_vertices = t.mesh.V.rows();
   const double diagonal = (t.mesh.V.colwise().maxCoeff() - t.mesh.V.colwise().minCoeff()).norm();

@@ -521,6 +521,9 @@ def make_cases(out_dir):
     duplicate = json.loads(json.dumps(template))
     duplicate["feature_points"][1]["name"] = duplicate["feature_points"][0]["name"]
     template_case("duplicate-point-names", "tpl_dup", json.dumps(duplicate), "")
+    control_name = dict(template)
+    control_name["mesh"] = "generic\x7f\x1b[31mhead.obj"  # once echoed raw by the mesh reader
+    template_case("mesh-name-control-bytes", "tpl_mesh_name", json.dumps(control_name), "field 'mesh'", mesh=False)
     huge_mesh = "tpl_huge_mesh"
     template_case("mesh-huge-coordinate", huge_mesh, json.dumps(template), "beyond", mesh=False)
     with open(os.path.join(out_dir, huge_mesh, template.get("mesh", "generic_head.obj")), "w") as f:

@@ -19,6 +19,7 @@
 #include <nlohmann/json.hpp>
 
 #include "head_recon/exceptions.h"
+#include "head_recon/head_template.h"
 #include "head_recon/io.h"
 #include "head_recon/landmarks.h"
 #include "helpers/cli.h"
@@ -193,6 +194,23 @@ TEST(HostileObj, UnknownStatementsAreErrorsWithTheirLine) {
 TEST(HostileInput, MessagesNeverEchoRawBytes) {
   const std::string message = load_error(".obj", "v 0 0 0\n\x01\xff\x1b[31m 1 2 3\n");
   EXPECT_CONTAINS(message, "'\\x01\\xff\\x1b[31m'");
+  for (const char c : message) {
+    const auto u = static_cast<unsigned char>(c);
+    EXPECT_TRUE(u >= 0x20 && u < 0x7f) << "raw byte " << static_cast<int>(u) << " in " << message;
+  }
+}
+
+TEST(HostileInput, ATemplatesMeshNameIsNotEchoedRaw) {
+  // The mesh's name comes from the template file: a control byte in it once reached the
+  // message raw through the mesh reader's "cannot open" (found by fuzz_template).
+  std::ifstream in(std::string(HEAD_RECON_SOURCE_DIR) + "/blend_templates/generic_head.json");
+  nlohmann::json j = nlohmann::json::parse(in);
+  j["mesh"] = "generic\x7f\x1b[31mhead.obj";
+  const std::string path = test::write_text(".json", j.dump());
+  const std::string message = error_of([&] { load_template(path); });
+  EXPECT_EQ(message.rfind(path + ": field 'mesh': ", 0), 0u) << message;
+  EXPECT_CONTAINS(message, "generic\\x7f\\x1b[31mhead.obj");
+  EXPECT_CONTAINS(message, "cannot open");
   for (const char c : message) {
     const auto u = static_cast<unsigned char>(c);
     EXPECT_TRUE(u >= 0x20 && u < 0x7f) << "raw byte " << static_cast<int>(u) << " in " << message;

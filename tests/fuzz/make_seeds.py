@@ -1,5 +1,6 @@
 """Seed corpora of the fuzz harnesses: the bad-input corpus's files (tests/corpus) and valid
-files, sorted by harness, written under OUT_DIR/<harness>/.
+files, sorted by harness, written under OUT_DIR/<harness>/, and the inputs in
+regressions/<harness>/ that once made a harness fail.
 
     python3 tests/fuzz/make_seeds.py OUT_DIR
 
@@ -50,8 +51,16 @@ def main(out_dir):
             rel = os.path.relpath(path, corpus).replace(os.sep, "_")
             write(os.path.join(out_dir, harness), rel, seed)
             counts[harness] = counts.get(harness, 0) + 1
-    with open(os.path.join(os.path.dirname(os.path.abspath(__file__)), "small_template", "small_head.json"), "rb") as f:
+    here = os.path.dirname(os.path.abspath(__file__))
+    with open(os.path.join(here, "small_template", "small_head.json"), "rb") as f:
         write(os.path.join(out_dir, "template"), "small_head.json", f.read())
+    # Inputs that once made a harness fail (regressions/<harness>/), kept as seeds.
+    regressions = os.path.join(here, "regressions")
+    for harness in sorted(os.listdir(regressions)) if os.path.isdir(regressions) else []:
+        for name in sorted(os.listdir(os.path.join(regressions, harness))):
+            with open(os.path.join(regressions, harness, name), "rb") as f:
+                write(os.path.join(out_dir, harness), "regression_" + name, f.read())
+            counts[harness] = counts.get(harness, 0) + 1
     shutil.rmtree(corpus)
     for harness in sorted(counts):
         print("%-10s %d seeds" % (harness, counts[harness]))

@@ -130,7 +130,8 @@ struct HeadTemplate {
 /// or non-key point (or the same point twice), `estimate_from` naming an unknown or
 /// non-key point, a registration landmark that is not a key point, a vertex_mirror that
 /// is not an involution of the right length, a vertex in both the upper and the lower lid
-/// margin or region; load_mesh's errors for the mesh.
+/// margin or region; load_mesh's errors for the mesh, as field 'mesh' (made printable: the
+/// name comes from the JSON).
 HeadTemplate load_template(const std::string& dir_or_json);
 
 }  // namespace head_recon
