@@ -3,9 +3,9 @@
 # bad-input corpus, tests/corpus), a short fuzzing run of the readers (scripts/fuzz.sh), the
 # core, the CLI and the C++ tests under ASan + UBSan: the corpus and whole fits through the
 # CLI, then the C++ tests but five whole fits those cover (scripts/sanitize.sh; its longest
-# stage: from a cold ccache some 30 minutes of build and 10 of runs on two cores, 1 and 10
-# with a warm one; HEAD_RECON_SKIP_SANITIZE=1 leaves it out), then
-# the Python tests inside Debian's Blender 3.4 (pytest, run by tests/blender/run_tests.py),
+# stage: 6 minutes with a warm ccache and 12 with a cold one on two quiet cores, some 13 and
+# 30-40 at load 4-7; docs/design.md, "Hostile input"; HEAD_RECON_SKIP_SANITIZE=1 leaves it
+# out), then the Python tests inside Debian's Blender 3.4 (pytest, run by tests/blender/run_tests.py),
 # then the same tests with PyPI's bpy 4.5 LTS (current Blender; installed by setup.sh); the
 # landmark detector's tests run in the Python that has mediapipe (tests/detect).
 # Exits non-zero if any test fails.

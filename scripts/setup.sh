@@ -19,7 +19,7 @@ packages=(
   libeigen3-dev libopenmesh-dev libembree-dev libopen3d-dev libtbb-dev libcgal-dev
   pybind11-dev python3-dev python3-numpy python3-pytest clang
   python3-pip python3-venv python3-scipy python3-rtree
-  nlohmann-json3-dev libgtest-dev libbenchmark-dev libtinyobjloader-dev
+  nlohmann-json3-dev libgtest-dev libbenchmark-dev libtinyobjloader-dev ccache
   blender xvfb xauth imagemagick
 )
 
