@@ -68,9 +68,5 @@ def test_headless_command_refuses_with_one_line(corpus, key):
     errors = [line for line in result.stderr.splitlines() if line.startswith("fit_blend: error:")]
     assert result.returncode == 2, result.stdout[-2000:] + result.stderr[-2000:]
     assert len(errors) == 1, result.stderr
-    if key.startswith("fit/"):
-        # The fit's checks of the scan's surface get the mesh, not the file: they say "scan".
-        assert os.path.basename(bad) in errors[0] or "error: scan: " in errors[0], errors[0]
-    else:
-        assert os.path.basename(bad) in errors[0], errors[0]
+    assert os.path.basename(bad) in errors[0], errors[0]
     assert not os.path.exists(out)

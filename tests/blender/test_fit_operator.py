@@ -164,6 +164,17 @@ def test_scan_not_a_mesh(scene):
         fit.fit_object(empty, landmarks_file="x.json")
 
 
+def test_scan_with_no_extent_names_the_scan_object(scene):
+    mesh = bpy.data.meshes.new("Flat")
+    mesh.from_pydata([(0.1, 0.2, 0.3)] * 4, [], [(0, 1, 2), (0, 2, 3)])
+    flat = bpy.data.objects.new("Flat Scan", mesh)
+    scene.collection.objects.link(flat)
+    scene.head_recon.scan_object = flat
+    message = failing_fit(scene, "one point")
+    assert "scan 'Flat Scan'" in message, message
+    assert len(flat.data.vertices) == 4
+
+
 def test_landmark_file_missing(scene, tmp_path):
     scene.head_recon_fit.landmarks_file = str(tmp_path / "nowhere.json")
     assert "nowhere.json" in failing_fit(scene, "not found")

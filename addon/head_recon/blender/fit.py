@@ -48,6 +48,7 @@ class FitRequest:
     shape_key_name: str = ""         # default: the scan object's name
     collection: object = None        # where a new result goes; default "<scan> result" in the scene
     scene: object = None
+    scan_source: str = ""            # the scan's file, named in errors about it; default the object
 
 
 def _layout(template_json):
@@ -101,8 +102,10 @@ def prepare(request):
     with native.translated_errors():
         scan_mesh = core.Mesh(V, F if len(F) else np.empty((0, 3), dtype=np.int32))
     from . import feature_empties  # loaded lazily: needs the native core
+    scan_name = request.scan_source or f"scan '{request.scan.name}'"
     return fit_job.FitJob(scan_mesh, landmarks, layout.template, request.settings,
-                          measure_surface=feature_empties.cached_surface(request.scan), options=options)
+                          measure_surface=feature_empties.cached_surface(request.scan), options=options,
+                          scan_name=scan_name)
 
 
 def _result_collection(request):
@@ -221,12 +224,14 @@ def finish(request, job):
 def fit_object(scan, landmarks=None, landmarks_file="", template_json="", template_object=None,
                subdivision_levels=None, mode=None, max_fit_distance=None, pin_key_points=None, heat_map=True,
                heat_map_max_mm=2.0,
-               add_to=None, align_to_basis=True, shape_key_name="", collection=None, scene=None):
+               add_to=None, align_to_basis=True, shape_key_name="", collection=None, scene=None,
+               scan_source=""):
     """Fits the template to a scan object, synchronously; returns the new result object, or `add_to` with a new shape key.
 
     landmarks (name -> xyz in the scan's local frame) or landmarks_file gives the
     landmarks. The fit options left None keep the native defaults (fit_job.FitSettings).
-    The shape key is named shape_key_name, else after the scan. The scan is
+    The shape key is named shape_key_name, else after the scan. scan_source (the
+    scan's file) is named in errors about the scan, else the scan object is. The scan is
     not modified. Raises InputError (bad scan, landmarks,
     template, or a shape-key target of another topology), SolverFailed, or
     NativeModuleMissing; nothing is added to the scene then.
@@ -237,7 +242,7 @@ def fit_object(scan, landmarks=None, landmarks_file="", template_json="", templa
         settings=fit_job.FitSettings(subdivision_levels=subdivision_levels, mode=mode,
                                      max_fit_distance=max_fit_distance, pin_key_points=pin_key_points),
         heat_map=heat_map, heat_map_max_mm=heat_map_max_mm, add_to=add_to, align_to_basis=align_to_basis,
-        shape_key_name=shape_key_name, collection=collection, scene=scene)
+        shape_key_name=shape_key_name, collection=collection, scene=scene, scan_source=scan_source)
     job = prepare(request)
     job.run()
     return finish(request, job)
@@ -260,7 +265,7 @@ def fit_scan_file(scan_path, landmarks_path, y_up=True, scene=None, unit="auto",
     scan = scan_import.import_scan(scan_path, scene.collection, y_up=y_up, unit=unit)
     options.setdefault("shape_key_name", os.path.splitext(os.path.basename(scan_path))[0])
     try:
-        return fit_object(scan, landmarks_file=landmarks_path, scene=scene, **options)
+        return fit_object(scan, landmarks_file=landmarks_path, scene=scene, scan_source=scan_path, **options)
     except Exception:
         mesh = scan.data
         bpy.data.objects.remove(scan, do_unlink=True)

@@ -153,8 +153,10 @@ class FitJob:
     it failed with.
     """
 
-    def __init__(self, scan, landmarks, template, settings=None, measure_surface=None, options=None):
-        """options: settings.options() when the caller has it already."""
+    def __init__(self, scan, landmarks, template, settings=None, measure_surface=None, options=None,
+                 scan_name=""):
+        """options: settings.options() when the caller has it already; scan_name (a file or an
+        object, e.g. "scan 'Face'") replaces "scan" in the core's messages about the scan."""
         self.settings = settings or FitSettings()
         self._options = options if options is not None else self.settings.options()
         self._options.output_in_scan_frame = True  # FitOutput is in the scan's frame
@@ -162,6 +164,7 @@ class FitJob:
         self._landmarks = landmarks
         self._template = template
         self._surface = measure_surface
+        self._scan_name = scan_name
         self._cancel = threading.Event()
         self._thread = None
         self._done = threading.Event()
@@ -209,6 +212,8 @@ class FitJob:
             if self._cancel.is_set():
                 raise FitCancelled("Fit cancelled before it started.")
             self.output = self._fit()
+        except InputError as exc:
+            self.error = _naming_scan(exc, self._scan_name)
         except HeadReconError as exc:
             self.error = exc
         except Exception as exc:  # a native failure that is not one of ours: kept, shown, not raised on a thread
@@ -241,6 +246,17 @@ class FitJob:
         return FitOutput(V=V, F=F, UV=np.asarray(mesh.UV), FUV=np.asarray(mesh.FUV),
                          fitted=np.asarray(fitted), groups=groups, face_parent=face_parent,
                          distances=distances, report=report)
+
+
+def _naming_scan(error, scan_name):
+    """`error` (an InputError) with "scan" or "scan surface" at the head of its message replaced by scan_name."""
+    message = str(error)
+    for prefix in ("scan surface: ", "scan: "):
+        if scan_name and message.startswith(prefix):
+            named = InputError(f"{scan_name}: {message[len(prefix):]}")
+            named.__cause__ = error.__cause__ or error
+            return named
+    return error
 
 
 def _cancel_message(native_message, by_user):
