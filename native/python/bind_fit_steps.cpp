@@ -44,7 +44,13 @@ HEAD_RECON_BINDINGS(fit_steps, 2) {
       .field("on_border_distance", &PinOptions::on_border_distance,
              "... and when that point is on the scan's border (a hole's rim, the crop), only "
              "when within this: a landmark on the rim (a nose wing by a nostril hole) is there, "
-             "one over the hole is not. >= 0.");
+             "one over the hole is not. >= 0.")
+      .field("spread", &PinOptions::spread,
+             "A pinned vertex's move carries the surface around it along, over this many times "
+             "the move's length along the surface (0: the pinned vertex alone); the neighbours "
+             "on the scan go back onto it. >= 0.")
+      .field("spread_min_radius", &PinOptions::spread_min_radius,
+             "The least reach of that spread (template units). >= 0.");
 
   Struct<FitOptions>(m, "FitOptions",
                      "Options of fit_head: what the fit does, then every stage's own options as "

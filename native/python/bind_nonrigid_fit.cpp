@@ -51,6 +51,9 @@ HEAD_RECON_BINDINGS(nonrigid_fit, 1) {
       .field("constraint_weight", &NonrigidFitOptions::constraint_weight,
              "Weight of each constraint (a vertex held at a target position, e.g. a feature "
              "point) relative to a data pair (>= 0).")
+      .field("constraint_stiffness_ratio", &NonrigidFitOptions::constraint_stiffness_ratio,
+             "At most this times the step's stiffness (>= 0; inf: constraint_weight throughout): "
+             "a point held far harder than the membrane around it is pulled out alone.")
       .field("anchor_weight", &NonrigidFitOptions::anchor_weight,
              "Weight pulling every vertex outside the region towards its starting position "
              "(>= 0). Small: far from the face the displacement fades out instead of shifting "

@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <limits>
 #include <map>
+#include <queue>
 #include <sstream>
 
 #include <Eigen/Geometry>
@@ -455,6 +456,93 @@ void store(const DistanceStats& d, double unit, double& mean, double& p95, doubl
   max = unit * d.max;
 }
 
+// Wendland's C2 function of t = distance / radius: 1 at 0, 0 from 1 on, smooth between.
+double wendland(double t) { return t >= 1.0 ? 0.0 : std::pow(1.0 - t, 4) * (4.0 * t + 1.0); }
+
+// The vertices within `radius` of `seed` along the face sides (Dijkstra over edge lengths of
+// V), through vertices with enterable == 1 only, each with its distance.
+std::vector<std::pair<Eigen::Index, double>> within_along_surface(const VertexRings& rings, const Eigen::MatrixXd& V,
+                                                                  Eigen::Index seed, double radius,
+                                                                  const Eigen::VectorXi& enterable) {
+  std::map<Eigen::Index, double> best{{seed, 0.0}};
+  using Entry = std::pair<double, Eigen::Index>;
+  std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> queue;
+  queue.push({0.0, seed});
+  std::vector<std::pair<Eigen::Index, double>> reached;
+  while (!queue.empty()) {
+    const auto [d, v] = queue.top();
+    queue.pop();
+    if (d > best[v]) continue;
+    reached.emplace_back(v, d);
+    for (const Eigen::Index u : rings[static_cast<size_t>(v)]) {
+      if (!enterable[u]) continue;
+      const double du = d + (V.row(u) - V.row(v)).norm();
+      if (!(du < radius)) continue;
+      const auto it = best.find(u);
+      if (it != best.end() && it->second <= du) continue;
+      best[u] = du;
+      queue.push({du, u});
+    }
+  }
+  return reached;
+}
+
+// The pinned vertices' moves (from `before`) spread over the fitted surface around each,
+// within options.spread times the move (at least spread_min_radius) along the surface, by
+// compactly supported RBFs (Wendland) that give each pinned vertex its move exactly; the
+// neighbours that were on the scan go back onto it (closest point within max_distance),
+// so the landmark moves its surroundings along the scan instead of pulling one vertex out
+// into a spike the repair then cannot touch (it keeps pinned vertices still).
+void spread_pins(FitState& state, const Eigen::MatrixXd& before, const PinOptions& options, double max_distance) {
+  const std::vector<int>& pinned = state.pinned_vertices;
+  if (pinned.empty() || !(options.spread > 0)) return;
+  const Eigen::Index n = static_cast<Eigen::Index>(pinned.size());
+  const Mesh& fitted = state.subdivided.mesh;
+  const VertexRings rings = face_side_neighbours(fitted.F, fitted.V.rows());
+  Eigen::VectorXi enterable = (state.subdivided.labels.array() == 1).cast<int>();
+  for (int v : pinned) enterable[v] = 1;
+  Eigen::MatrixXd D(n, 3);
+  std::vector<std::vector<std::pair<Eigen::Index, double>>> reach(static_cast<size_t>(n));
+  std::vector<double> radius(static_cast<size_t>(n));
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const int v = pinned[static_cast<size_t>(i)];
+    D.row(i) = state.V.row(v) - before.row(v);
+    radius[static_cast<size_t>(i)] = std::max(options.spread * D.row(i).norm(), options.spread_min_radius);
+    reach[static_cast<size_t>(i)] = within_along_surface(rings, before, v, radius[static_cast<size_t>(i)], enterable);
+  }
+  // A(j, i): pin i's function at pin j.
+  Eigen::MatrixXd A = Eigen::MatrixXd::Identity(n, n);
+  std::map<Eigen::Index, Eigen::Index> pin_index;
+  for (Eigen::Index j = 0; j < n; ++j) pin_index[pinned[static_cast<size_t>(j)]] = j;
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (const auto& [u, d] : reach[static_cast<size_t>(i)]) {
+      const auto it = pin_index.find(u);
+      if (it != pin_index.end()) A(it->second, i) = wendland(d / radius[static_cast<size_t>(i)]);
+    }
+  const Eigen::FullPivLU<Eigen::MatrixXd> lu(A);
+  Eigen::MatrixXd C = lu.isInvertible() ? Eigen::MatrixXd(lu.solve(D)) : D;
+  if (!C.allFinite() || (A * C - D).norm() > 1e-6 * (1.0 + D.norm())) C = D;
+  Eigen::MatrixXd moved_by = Eigen::MatrixXd::Zero(before.rows(), 3);
+  Eigen::VectorXi touched = Eigen::VectorXi::Zero(before.rows());
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (const auto& [u, d] : reach[static_cast<size_t>(i)]) {
+      moved_by.row(u) += wendland(d / radius[static_cast<size_t>(i)]) * C.row(i);
+      touched[u] = 1;
+    }
+  std::vector<Eigen::Index> onto_scan;
+  for (Eigen::Index u = 0; u < before.rows(); ++u) {
+    if (!touched[u] || pin_index.count(u)) continue;
+    state.V.row(u) = before.row(u) + moved_by.row(u);
+    if (state.moved[u]) onto_scan.push_back(u);
+  }
+  if (onto_scan.empty()) return;
+  const ClosestPoints near = state.surface->closest_points(select_rows(state.V, onto_scan), max_distance);
+  for (size_t k = 0; k < onto_scan.size(); ++k) {
+    const Eigen::Index row = static_cast<Eigen::Index>(k);
+    if (near.triangles[row] >= 0 && near.distances[row] <= max_distance) state.V.row(onto_scan[k]) = near.points.row(row);
+  }
+}
+
 }  // namespace
 
 void check_fit_options(const FitOptions& o) {
@@ -476,6 +564,8 @@ void check_fit_options(const FitOptions& o) {
     throw InvalidInput("fit: decimate_to must be at least 100 triangles when decimate_above is set");
   if (!(o.pin.max_distance >= 0) || !(o.pin.on_border_distance >= 0))
     throw InvalidInput("fit: pin: max_distance and on_border_distance must be 0 or more");
+  if (!(o.pin.spread >= 0) || !(o.pin.spread_min_radius >= 0))
+    throw InvalidInput("fit: pin: spread and spread_min_radius must be 0 or more");
 }
 
 SubdivisionResult subdivide_generic(const HeadTemplate& t, const SubdivideOptions& options) {
@@ -658,6 +748,7 @@ void pin_key_points(FitState& state, const HeadTemplate& t, const FitOptions& op
   const Eigen::MatrixXd targets =
       sliding_targets(state.V, vertices, select_rows(state.targets, pinned), outline_chain(t, pinned));
   const PinOptions& pin = options.pin;
+  const Eigen::MatrixXd before = state.V;
   const ClosestPoints near = state.surface->closest_points(targets, pin.max_distance);
   for (size_t i = 0; i < pinned.size(); ++i) {
     const Eigen::Index k = static_cast<Eigen::Index>(i);
@@ -674,6 +765,7 @@ void pin_key_points(FitState& state, const HeadTemplate& t, const FitOptions& op
     }
     ++state.report.key_points_pinned;
   }
+  spread_pins(state, before, pin, options.fine_fit.max_distance);
 }
 
 void smooth_fit_seam(FitState& state, const FitOptions& options) {

@@ -60,6 +60,8 @@ void validate(const Mesh& mesh, const Eigen::VectorXi& region, const Eigen::Vect
                        number(o.max_distance_start) + " and " + number(o.max_distance_end));
   if (!(o.max_normal_angle_deg >= 0 && o.max_normal_angle_deg <= 180))
     throw InvalidInput(kWhere + ": max_normal_angle_deg must be in [0, 180], got " + number(o.max_normal_angle_deg));
+  if (!(o.constraint_stiffness_ratio >= 0))
+    throw InvalidInput(kWhere + ": constraint_stiffness_ratio must be >= 0, got " + number(o.constraint_stiffness_ratio));
   if (!(o.constraint_weight >= 0) || !std::isfinite(o.constraint_weight))
     throw InvalidInput(kWhere + ": constraint_weight must be >= 0 and finite, got " + number(o.constraint_weight));
   if (!(o.anchor_weight >= 0) || !std::isfinite(o.anchor_weight))
@@ -254,7 +256,6 @@ NonrigidFitResult nonrigid_fit(const Mesh& mesh, const Eigen::VectorXi& region, 
       fixed_diag(v) += options.anchor_weight;
       fixed_rhs.row(v) += options.anchor_weight * X0.row(v);
     }
-  for (Index k = 0; k < constraint_vertices.size(); ++k) fixed_diag(constraint_vertices(k)) += options.constraint_weight;
 
   std::vector<Index> region_ids;
   for (Index v = 0; v < n; ++v)
@@ -309,8 +310,11 @@ NonrigidFitResult nonrigid_fit(const Mesh& mesh, const Eigen::VectorXi& region, 
       Eigen::VectorXd diag = fixed_diag;
       MatrixXd rhs = fixed_rhs + stiffness * LX0;
       targets = sliding_targets(result.V, constraint_vertices, constraint_targets, sliding);
-      for (Index k = 0; k < constraint_vertices.size(); ++k)
-        rhs.row(constraint_vertices(k)) += options.constraint_weight * targets.row(k);
+      const double constraint_weight = std::min(options.constraint_weight, options.constraint_stiffness_ratio * stiffness);
+      for (Index k = 0; k < constraint_vertices.size(); ++k) {
+        diag(constraint_vertices(k)) += constraint_weight;
+        rhs.row(constraint_vertices(k)) += constraint_weight * targets.row(k);
+      }
       result.matched.setZero();
       result.n_matched = result.n_rejected_boundary = result.n_rejected_normal = result.n_rejected_far = 0;
       for (Index i = 0; i < m; ++i) {

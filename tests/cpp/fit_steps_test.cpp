@@ -10,6 +10,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -449,6 +450,37 @@ TEST_F(FitSteps, PinPutsTheGivenPointsOnTheScan) {
   EXPECT_EQ(skipped.V, before(kPin).V);
 }
 
+TEST_F(FitSteps, APinnedVertexCarriesItsSurroundingsAlongTheScan) {
+  const HeadTemplate& t = test::generic();
+  const FitState start = before(kPin);
+  FitOptions alone;
+  alone.pin.spread = 0;
+  FitState one = start;
+  pin_key_points(one, t, alone);
+  FitState s = start;
+  pin_key_points(s, t, {});
+  ASSERT_EQ(s.pinned_vertices, one.pinned_vertices);
+  std::vector<int> carried_on_scan;
+  Eigen::Index carried = 0, carried_alone = 0;
+  for (Eigen::Index v = 0; v < s.V.rows(); ++v) {
+    const bool pinned = std::find(s.pinned_vertices.begin(), s.pinned_vertices.end(), v) != s.pinned_vertices.end();
+    if (pinned) {
+      ASSERT_EQ(s.V.row(v), one.V.row(v)) << v;  // the pinned vertices end where they did alone
+      continue;
+    }
+    carried_alone += one.V.row(v) != start.V.row(v);
+    if (s.V.row(v) == start.V.row(v)) continue;
+    ++carried;
+    ASSERT_EQ(start.subdivided.labels[v], 1) << v;  // only the fitted region is carried
+    if (start.moved[v]) carried_on_scan.push_back(static_cast<int>(v));
+  }
+  EXPECT_EQ(carried_alone, 0);
+  EXPECT_GT(carried, 2 * static_cast<Eigen::Index>(s.pinned_vertices.size()));
+  ASSERT_FALSE(carried_on_scan.empty());
+  // The carried vertices that were on the scan are on it again.
+  EXPECT_LT(distances(*s.surface, s.V, carried_on_scan).maxCoeff(), 1e-9);
+}
+
 TEST_F(FitSteps, SeamSmoothingKeepsTheFittedVerticesAndAddsMore) {
   // A tight threshold leaves unmoved vertices between fitted ones for the later passes.
   FitOptions tight;
@@ -625,6 +657,12 @@ TEST(FitOptions, OutOfRangeOptionsAreNamed) {
   o.nonrigid_rest_rough = 1.5;
   EXPECT_THROW(check_fit_options(o), InvalidInput);
   o.nonrigid_rest_rough = -0.1;
+  EXPECT_THROW(check_fit_options(o), InvalidInput);
+  o = {};
+  o.pin.spread = -1;
+  EXPECT_THROW(check_fit_options(o), InvalidInput);
+  o = {};
+  o.pin.spread_min_radius = std::numeric_limits<double>::quiet_NaN();
   EXPECT_THROW(check_fit_options(o), InvalidInput);
   o = {};
   o.pin.max_distance = -1;

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "head_recon/exceptions.h"
+#include "head_recon/topology.h"
 #include "helpers/meshes.h"
 
 using namespace head_recon;
@@ -170,6 +171,39 @@ TEST(NonrigidFit, ConstraintsHoldTheirTargets) {
       nonrigid_fit(sphere, front_region(sphere, 0.0), scan, find_scan_boundary(scan), ids, targets, options);
   EXPECT_LT((fit.V.row(front) - targets.row(0)).norm(), 0.0005);
   EXPECT_LT((fit.V.row(back) - targets.row(1)).norm(), 0.0005);
+}
+
+TEST(NonrigidFit, AConstraintAtLowStiffnessIsNoStrongerThanItsRatioAllows) {
+  const Mesh sphere = test::make_ellipsoid(48, 24, kR, kR, kR);
+  const Mesh scan_mesh = front_scan(-0.01, 0.0);
+  const ScanSurface scan(scan_mesh.V, scan_mesh.F);
+  Eigen::Index front = 0;
+  for (Eigen::Index v = 0; v < sphere.V.rows(); ++v)
+    if (sphere.V(v, 2) > sphere.V(front, 2)) front = v;
+  // The front pole held 6 mm sideways, at the last and softest stiffness.
+  Eigen::VectorXi ids(1);
+  ids << static_cast<int>(front);
+  Eigen::MatrixXd targets = sphere.V.row(front);
+  targets(0, 0) += 0.006;
+  NonrigidFitOptions options;
+  options.stiffness = {20.0, 1.0};
+  const auto spike = [&](double ratio) {
+    options.constraint_stiffness_ratio = ratio;
+    const NonrigidFitResult fit =
+        nonrigid_fit(sphere, front_region(sphere, 0.0), scan, find_scan_boundary(scan), ids, targets, options);
+    // How far the pole moved beyond its neighbours' mean.
+    const auto rings = face_side_neighbours(sphere.F, sphere.V.rows());
+    Eigen::RowVector3d mean = Eigen::RowVector3d::Zero();
+    for (const Eigen::Index u : rings[static_cast<size_t>(front)]) mean += fit.V.row(u) - sphere.V.row(u);
+    mean /= static_cast<double>(rings[static_cast<size_t>(front)].size());
+    return (fit.V.row(front) - sphere.V.row(front) - mean).norm();
+  };
+  const double held_hard = spike(std::numeric_limits<double>::infinity());
+  const double held_by_ratio = spike(0.5);
+  EXPECT_LT(held_by_ratio, 0.5 * held_hard) << held_hard << " " << held_by_ratio;
+  options.constraint_stiffness_ratio = -1;
+  EXPECT_THROW(nonrigid_fit(sphere, front_region(sphere, 0.0), scan, find_scan_boundary(scan), ids, targets, options),
+               InvalidInput);
 }
 
 TEST(NonrigidFit, BadInputIsRejected) {

@@ -65,6 +65,12 @@ struct PinOptions {
   /// within this (1 mm): a landmark on the rim (a nose wing by a nostril hole) is there,
   /// one over the hole is not. >= 0.
   double on_border_distance = 0.001;
+  /// A pinned vertex's move carries the fitted surface around it along, over this many
+  /// times the move's length (along the surface; 0 moves the pinned vertex alone), at
+  /// least spread_min_radius (template units): the neighbours on the scan go back onto
+  /// it, so a landmark drags its surroundings along the scan, not one vertex into a spike.
+  double spread = 3.0;
+  double spread_min_radius = 0.003;
 };
 
 struct FitOptions {

@@ -8,6 +8,7 @@
 // scan follow their neighbours smoothly instead of being dragged to the border.
 
 #include <Eigen/Core>
+#include <limits>
 #include <vector>
 
 #include "head_recon/mesh.h"
@@ -55,6 +56,10 @@ struct NonrigidFitOptions {
   /// Weight of each constraint (a vertex held at a target position, e.g. a feature point)
   /// relative to a data pair (>= 0).
   double constraint_weight = 5.0;
+  /// At most this times the step's stiffness (>= 0; +inf: constraint_weight throughout):
+  /// a point held far harder than the membrane around it is pulled out alone, into a
+  /// spike or through its neighbours.
+  double constraint_stiffness_ratio = std::numeric_limits<double>::infinity();
   /// Weight pulling every vertex outside the region towards its starting position (>= 0).
   /// Small: far from the face the displacement fades out instead of shifting the whole
   /// head; near the face the stiffness term dominates, so there is no seam.
