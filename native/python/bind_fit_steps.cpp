@@ -50,7 +50,11 @@ HEAD_RECON_BINDINGS(fit_steps, 2) {
              "the move's length along the surface (0: the pinned vertex alone); the neighbours "
              "on the scan go back onto it. >= 0.")
       .field("spread_min_radius", &PinOptions::spread_min_radius,
-             "The least reach of that spread (template units). >= 0.");
+             "The least reach of that spread (template units). >= 0.")
+      .field("min_separation", &PinOptions::min_separation,
+             "The pairs that meet on a shut eye or a closed mouth are pinned at least this far "
+             "apart along their direction on the generic (template units), each moved half "
+             "the shortfall. >= 0.");
 
   Struct<FitOptions>(m, "FitOptions",
                      "Options of fit_head: what the fit does, then every stage's own options as "

@@ -564,8 +564,8 @@ void check_fit_options(const FitOptions& o) {
     throw InvalidInput("fit: decimate_to must be at least 100 triangles when decimate_above is set");
   if (!(o.pin.max_distance >= 0) || !(o.pin.on_border_distance >= 0))
     throw InvalidInput("fit: pin: max_distance and on_border_distance must be 0 or more");
-  if (!(o.pin.spread >= 0) || !(o.pin.spread_min_radius >= 0))
-    throw InvalidInput("fit: pin: spread and spread_min_radius must be 0 or more");
+  if (!(o.pin.spread >= 0) || !(o.pin.spread_min_radius >= 0) || !(o.pin.min_separation >= 0))
+    throw InvalidInput("fit: pin: spread, spread_min_radius and min_separation must be 0 or more");
 }
 
 SubdivisionResult subdivide_generic(const HeadTemplate& t, const SubdivideOptions& options) {
@@ -750,14 +750,35 @@ void pin_key_points(FitState& state, const HeadTemplate& t, const FitOptions& op
   const PinOptions& pin = options.pin;
   const Eigen::MatrixXd before = state.V;
   const ClosestPoints near = state.surface->closest_points(targets, pin.max_distance);
+  std::map<std::string, Eigen::RowVector3d> to;  // the pinned points' positions, by name
   for (size_t i = 0; i < pinned.size(); ++i) {
     const Eigen::Index k = static_cast<Eigen::Index>(i);
     if (near.triangles[k] < 0 || !(near.distances[k] <= pin.max_distance)) continue;
     if (near.distances[k] > pin.on_border_distance &&
         on_scan_boundary(*state.surface, state.boundary, near.triangles[k], near.barycentric.row(k).transpose()))
       continue;  // a landmark over a hole: its closest point is the hole's rim
-    const int v = vertices[k];
-    state.V.row(v) = near.points.row(k);
+    to[t.points[static_cast<size_t>(pinned[i])].name] = near.points.row(k);
+  }
+  // The pairs that meet on a shut eye or a closed mouth are kept min_separation apart in
+  // the generic's order (upper lid above lower): placement noise can put the upper point
+  // below the lower one, and pinned so, the lids or lips would cross where the repair
+  // cannot undo it (it keeps pinned vertices still).
+  for (const auto& [a, b] : meeting_pairs(t)) {
+    if (!(a < b) || !to.count(a) || !to.count(b)) continue;
+    const Eigen::RowVector3d apart = t.mesh.V.row(t.points[static_cast<size_t>(t.index_of(a))].vertex) -
+                                     t.mesh.V.row(t.points[static_cast<size_t>(t.index_of(b))].vertex);
+    if (!(apart.norm() > 0)) continue;
+    const Eigen::RowVector3d u = apart.normalized();
+    const double gap = (to[a] - to[b]).dot(u);
+    if (gap >= pin.min_separation) continue;
+    to[a] += 0.5 * (pin.min_separation - gap) * u;
+    to[b] -= 0.5 * (pin.min_separation - gap) * u;
+  }
+  for (size_t i = 0; i < pinned.size(); ++i) {
+    const auto it = to.find(t.points[static_cast<size_t>(pinned[i])].name);
+    if (it == to.end()) continue;
+    const int v = vertices[static_cast<Eigen::Index>(i)];
+    state.V.row(v) = it->second;
     state.pinned_vertices.push_back(v);
     if (!state.moved[v]) {
       state.moved[v] = 1;

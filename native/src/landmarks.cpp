@@ -31,23 +31,6 @@ using nlohmann::json;
   throw InvalidInput(path + ": " + io_detail::printable(problem, 2000));
 }
 
-// Names of the landmark pairs that meet on a closed mouth (inner lips: iBUG-68 61/67,
-// 62/66, 63/65), at the mouth's corners (the outer and inner lip corner, 48/60 and 54/64,
-// one point on many faces and in files that mark a corner once) or on a shut eye (lids:
-// 37/41, 38/40, 43/47, 44/46), both orders.
-std::set<std::pair<std::string, std::string>> meeting_pairs(const HeadTemplate& t) {
-  static const int kPairs[][2] = {{61, 67}, {62, 66}, {63, 65}, {48, 60}, {54, 64},
-                                  {37, 41}, {38, 40}, {43, 47}, {44, 46}};
-  std::set<std::pair<std::string, std::string>> pairs;
-  for (const auto& pair : kPairs) {
-    const auto a = t.ibug68.find(pair[0]), b = t.ibug68.find(pair[1]);
-    if (a == t.ibug68.end() || b == t.ibug68.end()) continue;
-    pairs.insert({a->second, b->second});
-    pairs.insert({b->second, a->second});
-  }
-  return pairs;
-}
-
 std::string read_bytes(const std::string& path) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec))
@@ -477,6 +460,20 @@ bool spread_enough(const Eigen::Matrix3Xd& points) {
 }
 
 }  // namespace
+
+std::set<std::pair<std::string, std::string>> meeting_pairs(const HeadTemplate& t) {
+  static const int kPairs[][2] = {{61, 67}, {62, 66}, {63, 65}, {48, 60}, {54, 64},
+                                  {37, 41}, {38, 40}, {43, 47}, {44, 46}};
+  std::set<std::pair<std::string, std::string>> pairs;
+  for (const auto& pair : kPairs) {
+    const auto a = t.ibug68.find(pair[0]), b = t.ibug68.find(pair[1]);
+    if (a == t.ibug68.end() || b == t.ibug68.end()) continue;
+    pairs.insert({a->second, b->second});
+    pairs.insert({b->second, a->second});
+  }
+  return pairs;
+}
+
 
 Landmarks load_landmarks(const std::string& path, const HeadTemplate& t) {
   const std::string ext = lower_extension(path);

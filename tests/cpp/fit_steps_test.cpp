@@ -481,6 +481,46 @@ TEST_F(FitSteps, APinnedVertexCarriesItsSurroundingsAlongTheScan) {
   EXPECT_LT(distances(*s.surface, s.V, carried_on_scan).maxCoeff(), 1e-9);
 }
 
+TEST_F(FitSteps, PairsThatMeetArePinnedApartInTheGenericsOrder) {
+  const HeadTemplate& t = test::generic();
+  // Every meeting pair given, both targets where the fit put the lower one: a shut eye's
+  // or a closed mouth's two points at one place (or, with noise, crossed).
+  FitState start = before(kPin);
+  std::vector<std::pair<int, int>> pairs;  // (vertex of a, vertex of b), a above b on the generic
+  for (const auto& [a, b] : meeting_pairs(t)) {
+    if (!(a < b)) continue;
+    const int ia = t.index_of(a), ib = t.index_of(b);
+    const int va = t.points[static_cast<size_t>(ia)].vertex, vb = t.points[static_cast<size_t>(ib)].vertex;
+    for (const int index : {ia, ib}) {
+      start.given.points[t.points[static_cast<size_t>(index)].name] = Eigen::Vector3d::Zero();  // given; the targets count
+      if (std::find(start.on_scan.begin(), start.on_scan.end(), index) == start.on_scan.end())
+        start.on_scan.push_back(index);
+      start.targets.row(index) = start.V.row(vb);
+    }
+    pairs.emplace_back(va, vb);
+  }
+  ASSERT_GE(pairs.size(), 4u);
+  FitOptions together;
+  together.pin.min_separation = 0;
+  FitState met = start;
+  pin_key_points(met, t, together);
+  FitState s = start;
+  pin_key_points(s, t, {});
+  const double gap = FitOptions{}.pin.min_separation;
+  Eigen::Index checked = 0;
+  for (const auto& [va, vb] : pairs) {
+    const bool pinned = std::count(s.pinned_vertices.begin(), s.pinned_vertices.end(), va) &&
+                        std::count(s.pinned_vertices.begin(), s.pinned_vertices.end(), vb);
+    if (!pinned) continue;
+    ++checked;
+    const Eigen::RowVector3d u = (t.mesh.V.row(va) - t.mesh.V.row(vb)).normalized();
+    EXPECT_LT((met.V.row(va) - met.V.row(vb)).norm(), 1e-9);  // without the separation, at one point
+    EXPECT_NEAR((s.V.row(va) - s.V.row(vb)).dot(u), gap, 1e-9);
+    EXPECT_NEAR((s.V.row(va) + s.V.row(vb) - met.V.row(va) - met.V.row(vb)).norm(), 0.0, 1e-9);  // about their point
+  }
+  EXPECT_GE(checked, 4);
+}
+
 TEST_F(FitSteps, SeamSmoothingKeepsTheFittedVerticesAndAddsMore) {
   // A tight threshold leaves unmoved vertices between fitted ones for the later passes.
   FitOptions tight;
@@ -657,6 +697,9 @@ TEST(FitOptions, OutOfRangeOptionsAreNamed) {
   o.nonrigid_rest_rough = 1.5;
   EXPECT_THROW(check_fit_options(o), InvalidInput);
   o.nonrigid_rest_rough = -0.1;
+  EXPECT_THROW(check_fit_options(o), InvalidInput);
+  o = {};
+  o.pin.min_separation = -1;
   EXPECT_THROW(check_fit_options(o), InvalidInput);
   o = {};
   o.pin.spread = -1;

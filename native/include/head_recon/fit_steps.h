@@ -71,6 +71,11 @@ struct PinOptions {
   /// it, so a landmark drags its surroundings along the scan, not one vertex into a spike.
   double spread = 3.0;
   double spread_min_radius = 0.003;
+  /// The pairs that meet on a shut eye or a closed mouth (meeting_pairs) are pinned at
+  /// least this far apart (template units: 0.2 mm) along their direction on the generic,
+  /// each moved half the shortfall: placement noise that puts an upper lid's point below
+  /// the lower lid's would otherwise pin the lids crossed. >= 0.
+  double min_separation = 0.0002;
 };
 
 struct FitOptions {

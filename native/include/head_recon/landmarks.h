@@ -5,7 +5,9 @@
 
 #include <Eigen/Core>
 #include <map>
+#include <set>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "head_recon/head_template.h"
@@ -81,5 +83,12 @@ struct LandmarkChecks {
 /// Throws InvalidInput "<landmarks.source>: ..." saying what to fix.
 void check_landmark_layout(const Landmarks& landmarks, const HeadTemplate& t,
                            const LandmarkChecks& checks = {});
+
+/// Names of the landmark pairs that meet on a closed mouth (inner lips: iBUG-68 61/67,
+/// 62/66, 63/65), at the mouth's corners (the outer and inner lip corner, 48/60 and 54/64,
+/// one point on many faces and in files that mark a corner once) or on a shut eye (lids:
+/// 37/41, 38/40, 43/47, 44/46), in both orders; the template's names of those iBUG-68
+/// points (pairs the template lacks are left out).
+std::set<std::pair<std::string, std::string>> meeting_pairs(const HeadTemplate& t);
 
 }  // namespace head_recon
