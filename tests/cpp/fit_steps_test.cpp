@@ -724,5 +724,9 @@ TEST(FitOptions, OutOfRangeOptionsAreNamed) {
   EXPECT_EQ(d.seam_carry.rings, 0);
   EXPECT_EQ(d.pin.max_distance, 0.005);
   EXPECT_EQ(d.pin.on_border_distance, 0.001);
+  EXPECT_EQ(d.pin.spread, 3.0);
+  EXPECT_EQ(d.pin.min_separation, 0.0002);
+  EXPECT_EQ(d.nonrigid_fit.constraint_stiffness_ratio, 0.5);
+  EXPECT_EQ(d.nonrigid_refine.constraint_stiffness_ratio, 0.5);
   EXPECT_EQ(d.subdivide.levels, 1);
 }

@@ -169,12 +169,15 @@ struct FitOptions {
   /// outward, so normals are compared with their signs. Its rest shape is re-based from
   /// the second step on, so the large differences the first step leaves (an open jaw, a
   /// wide face) are closed by the later, softer steps instead of held back by the rest
-  /// shape; a last step at stiffness 1 closes the face further.
+  /// shape; a last step at stiffness 1 closes the face further. The feature points weigh
+  /// at most half the step's stiffness (constraint_stiffness_ratio): held at full weight
+  /// by the softest steps, a point went through its neighbours (an open jaw's jaw angle).
   NonrigidFitOptions nonrigid_fit = [] {
     NonrigidFitOptions o;
     o.signed_normals = true;
     o.stiffness = {200.0, 80.0, 30.0, 12.0, 5.0, 2.0, 1.0};
     o.rebase_from_step = 1;
+    o.constraint_stiffness_ratio = 0.5;
     return o;
   }();
   /// Every fine-fit pass. mode is the projection; max_distance (template units, metres)
@@ -190,10 +193,11 @@ struct FitOptions {
     return o;
   }();
   /// The refinement of the subdivided fit (used when refine is true): low stiffness, short
-  /// reach, both directions, signed normals.
+  /// reach, both directions, signed normals, feature points at most half the stiffness.
   NonrigidFitOptions nonrigid_refine = [] {
     NonrigidFitOptions o;
     o.stiffness = {8.0, 3.0, 1.0};
+    o.constraint_stiffness_ratio = 0.5;
     o.max_distance_start = 0.006;
     o.max_distance_end = 0.0015;
     o.signed_normals = true;
