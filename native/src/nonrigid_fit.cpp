@@ -297,6 +297,7 @@ NonrigidFitResult nonrigid_fit(const Mesh& mesh, const Eigen::VectorXi& region, 
     const double t = steps > 1 ? static_cast<double>(s) / static_cast<double>(steps - 1) : 1.0;
     const double threshold =
         options.max_distance_start * std::pow(options.max_distance_end / options.max_distance_start, t);
+    const double constraint_weight = std::min(options.constraint_weight, options.constraint_stiffness_ratio * stiffness);
     for (int round = 0; round < options.iterations_per_step; ++round) {
       MatrixXd queries(m, 3);
       for (Index i = 0; i < m; ++i) queries.row(i) = result.V.row(region_ids[static_cast<std::size_t>(i)]);
@@ -310,7 +311,6 @@ NonrigidFitResult nonrigid_fit(const Mesh& mesh, const Eigen::VectorXi& region, 
       Eigen::VectorXd diag = fixed_diag;
       MatrixXd rhs = fixed_rhs + stiffness * LX0;
       targets = sliding_targets(result.V, constraint_vertices, constraint_targets, sliding);
-      const double constraint_weight = std::min(options.constraint_weight, options.constraint_stiffness_ratio * stiffness);
       for (Index k = 0; k < constraint_vertices.size(); ++k) {
         diag(constraint_vertices(k)) += constraint_weight;
         rhs.row(constraint_vertices(k)) += constraint_weight * targets.row(k);

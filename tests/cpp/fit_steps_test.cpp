@@ -123,6 +123,16 @@ Eigen::VectorXd distances(const ScanSurface& surface, const Eigen::MatrixXd& V, 
   return surface.closest_points(P).distances;
 }
 
+/// `s` after pin_key_points with options `o`.
+FitState pinned_with(FitState s, const FitOptions& o) {
+  pin_key_points(s, test::generic(), o);
+  return s;
+}
+
+bool is_pinned(const FitState& s, Eigen::Index v) {
+  return std::find(s.pinned_vertices.begin(), s.pinned_vertices.end(), v) != s.pinned_vertices.end();
+}
+
 double median(Eigen::VectorXd d) {
   std::sort(d.data(), d.data() + d.size());
   return d[d.size() / 2];
@@ -451,20 +461,16 @@ TEST_F(FitSteps, PinPutsTheGivenPointsOnTheScan) {
 }
 
 TEST_F(FitSteps, APinnedVertexCarriesItsSurroundingsAlongTheScan) {
-  const HeadTemplate& t = test::generic();
   const FitState start = before(kPin);
   FitOptions alone;
   alone.pin.spread = 0;
-  FitState one = start;
-  pin_key_points(one, t, alone);
-  FitState s = start;
-  pin_key_points(s, t, {});
+  const FitState one = pinned_with(start, alone);
+  const FitState s = pinned_with(start, {});
   ASSERT_EQ(s.pinned_vertices, one.pinned_vertices);
   std::vector<int> carried_on_scan;
   Eigen::Index carried = 0, carried_alone = 0;
   for (Eigen::Index v = 0; v < s.V.rows(); ++v) {
-    const bool pinned = std::find(s.pinned_vertices.begin(), s.pinned_vertices.end(), v) != s.pinned_vertices.end();
-    if (pinned) {
+    if (is_pinned(s, v)) {
       ASSERT_EQ(s.V.row(v), one.V.row(v)) << v;  // the pinned vertices end where they did alone
       continue;
     }
@@ -502,16 +508,12 @@ TEST_F(FitSteps, PairsThatMeetArePinnedApartInTheGenericsOrder) {
   ASSERT_GE(pairs.size(), 4u);
   FitOptions together;
   together.pin.min_separation = 0;
-  FitState met = start;
-  pin_key_points(met, t, together);
-  FitState s = start;
-  pin_key_points(s, t, {});
+  const FitState met = pinned_with(start, together);
+  const FitState s = pinned_with(start, {});
   const double gap = FitOptions{}.pin.min_separation;
   Eigen::Index checked = 0;
   for (const auto& [va, vb] : pairs) {
-    const bool pinned = std::count(s.pinned_vertices.begin(), s.pinned_vertices.end(), va) &&
-                        std::count(s.pinned_vertices.begin(), s.pinned_vertices.end(), vb);
-    if (!pinned) continue;
+    if (!is_pinned(s, va) || !is_pinned(s, vb)) continue;
     ++checked;
     const Eigen::RowVector3d u = (t.mesh.V.row(va) - t.mesh.V.row(vb)).normalized();
     EXPECT_LT((met.V.row(va) - met.V.row(vb)).norm(), 1e-9);  // without the separation, at one point
