@@ -193,7 +193,7 @@ struct FitOptions {
     return o;
   }();
   /// The refinement of the subdivided fit (used when refine is true): low stiffness, short
-  /// reach, both directions, signed normals, feature points at most half the stiffness.
+  /// reach, signed normals, feature points at most half the stiffness.
   NonrigidFitOptions nonrigid_refine = [] {
     NonrigidFitOptions o;
     o.stiffness = {8.0, 3.0, 1.0};
