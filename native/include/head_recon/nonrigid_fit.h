@@ -70,8 +70,9 @@ struct NonrigidFitOptions {
   /// (lips, nose wings, ears, the corners of an open mouth) are matched too. The total
   /// weight of these pairs is reverse_weight times that of as many mesh -> scan pairs as
   /// the region has vertices, whatever the scan's density. >= 0; 0 (the default) turns
-  /// them off: on the ICT validation heads they changed scan -> result by under 0.01 mm
-  /// and the self-intersections by under 5 %, for a BVH built every round.
+  /// them off. At 1 in the fit's first non-rigid stage they lower truth -> result on the
+  /// ICT validation heads by about a tenth and leave more cases with self-intersections
+  /// or flips after the repair (docs/design.md).
   double reverse_weight = 0.0;
   /// Scan vertices sampled for the reverse pairs, at most (every k-th vertex). >= 1.
   Eigen::Index reverse_samples = 20000;
