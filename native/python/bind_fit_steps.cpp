@@ -106,8 +106,11 @@ HEAD_RECON_BINDINGS(fit_steps, 2) {
       .field("cloud_crop", &FitOptions::cloud_crop, "CloudCropOptions")
       .field("reconstruct", &FitOptions::reconstruct,
              "ReconstructOptions: a point cloud's surface. target_resolution 0 gives the median "
-             "facial edge of the fitted mesh in the scan's units (Poisson cells as fine as the "
-             "fitted face's edges, and no finer).")
+             "facial edge of the fitted mesh in the scan's units (the trimming's reach); depth 0 "
+             "takes cells up to cloud_cell_edges such edges.")
+      .field("cloud_cell_edges", &FitOptions::cloud_cell_edges,
+             "A point cloud's Poisson depth when reconstruct.depth and target_resolution are 0: "
+             "the smallest whose finest cell is at most this many median facial edges (> 0).")
       .field("backproject", &FitOptions::backproject,
              "BackprojectOptions: the facial non-key feature points onto the scan along the "
              "front view; a hit farther than max_distance from the derived point is a miss.")

@@ -241,12 +241,18 @@ std::vector<Eigen::Index> cloud_at_head(const Mesh& cloud, const HeadTemplate& t
 /// resolution unless options.reconstruct gives one.
 Mesh reconstruct_head(FitState& state, const Mesh& cloud, const HeadTemplate& t, const FitOptions& options) {
   ReconstructOptions ro = options.reconstruct;
-  if (ro.target_resolution == 0)
-    ro.target_resolution =
-        facial_edge_length(t, facial_of(state, t), options.subdivide.levels) / state.registration.transform.scale;
   const std::vector<Eigen::Index> used =
       cloud_at_head(cloud, t, fitted_of(state, t, options), state.registration.transform, options.cloud_crop);
   const Eigen::MatrixXd points = select_rows(cloud.V, used);
+  if (ro.target_resolution == 0) {
+    // The facial edge sets the trimming's reach; the octree's depth takes cells up to
+    // cloud_cell_edges of it.
+    ro.target_resolution =
+        facial_edge_length(t, facial_of(state, t), options.subdivide.levels) / state.registration.transform.scale;
+    if (ro.depth == 0)
+      ro.depth = poisson_depth_for_resolution((points.colwise().maxCoeff() - points.colwise().minCoeff()).maxCoeff(),
+                                              options.cloud_cell_edges * ro.target_resolution, ro.max_depth);
+  }
   const Eigen::MatrixXd normals = cloud.has_normals() ? select_rows(cloud.N, used) : Eigen::MatrixXd(0, 3);
   state.report.cloud_points_used = points.rows();
   return reconstruct_surface(points, normals, ro).mesh;
@@ -552,6 +558,8 @@ void check_fit_options(const FitOptions& o) {
   if (o.rigid_blend_rings < 1) throw InvalidInput("fit: rigid_blend_rings must be at least 1");
   if (!(o.nonrigid_rest_rough >= 0 && o.nonrigid_rest_rough <= 1))
     throw InvalidInput("fit: nonrigid_rest_rough must be in [0, 1]");
+  if (!(o.cloud_cell_edges > 0) || !std::isfinite(o.cloud_cell_edges))
+    throw InvalidInput("fit: cloud_cell_edges must be positive and finite");
   const RegistrationChecks& c = o.registration_checks;
   if (!(c.max_rms_fraction > 0) || !(c.units_factor >= 1) || !(c.head_size_factor >= 1) ||
       !(c.max_landmark_distance > 0))

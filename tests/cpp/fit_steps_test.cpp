@@ -701,6 +701,9 @@ TEST(FitOptions, OutOfRangeOptionsAreNamed) {
   o.nonrigid_rest_rough = -0.1;
   EXPECT_THROW(check_fit_options(o), InvalidInput);
   o = {};
+  o.cloud_cell_edges = 0;
+  EXPECT_THROW(check_fit_options(o), InvalidInput);
+  o = {};
   o.pin.min_separation = -1;
   EXPECT_THROW(check_fit_options(o), InvalidInput);
   o = {};
