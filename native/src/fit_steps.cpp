@@ -466,11 +466,14 @@ void store(const DistanceStats& d, double unit, double& mean, double& p95, doubl
 double wendland(double t) { return t >= 1.0 ? 0.0 : std::pow(1.0 - t, 4) * (4.0 * t + 1.0); }
 
 // The vertices within `radius` of `seed` along the face sides (Dijkstra over edge lengths of
-// V), through vertices with enterable == 1 only, each with its distance.
+// V), through vertices with enterable == 1 only, each with its distance, in the order
+// settled. `best` (#V, +inf on entry) is scratch space, returned as it came.
 std::vector<std::pair<Eigen::Index, double>> within_along_surface(const VertexRings& rings, const Eigen::MatrixXd& V,
                                                                   Eigen::Index seed, double radius,
-                                                                  const Eigen::VectorXi& enterable) {
-  std::map<Eigen::Index, double> best{{seed, 0.0}};
+                                                                  const Eigen::VectorXi& enterable,
+                                                                  std::vector<double>& best) {
+  std::vector<Eigen::Index> touched{seed};
+  best[static_cast<size_t>(seed)] = 0.0;
   using Entry = std::pair<double, Eigen::Index>;
   std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> queue;
   queue.push({0.0, seed});
@@ -478,18 +481,20 @@ std::vector<std::pair<Eigen::Index, double>> within_along_surface(const VertexRi
   while (!queue.empty()) {
     const auto [d, v] = queue.top();
     queue.pop();
-    if (d > best[v]) continue;
+    if (d > best[static_cast<size_t>(v)]) continue;
     reached.emplace_back(v, d);
     for (const Eigen::Index u : rings[static_cast<size_t>(v)]) {
       if (!enterable[u]) continue;
       const double du = d + (V.row(u) - V.row(v)).norm();
       if (!(du < radius)) continue;
-      const auto it = best.find(u);
-      if (it != best.end() && it->second <= du) continue;
-      best[u] = du;
+      double& bu = best[static_cast<size_t>(u)];
+      if (bu <= du) continue;
+      if (bu == std::numeric_limits<double>::infinity()) touched.push_back(u);
+      bu = du;
       queue.push({du, u});
     }
   }
+  for (const Eigen::Index v : touched) best[static_cast<size_t>(v)] = std::numeric_limits<double>::infinity();
   return reached;
 }
 
@@ -510,11 +515,13 @@ void spread_pins(FitState& state, const Eigen::MatrixXd& before, const PinOption
   Eigen::MatrixXd D(n, 3);
   std::vector<std::vector<std::pair<Eigen::Index, double>>> reach(static_cast<size_t>(n));
   std::vector<double> radius(static_cast<size_t>(n));
+  std::vector<double> scratch(static_cast<size_t>(before.rows()), std::numeric_limits<double>::infinity());
   for (Eigen::Index i = 0; i < n; ++i) {
     const int v = pinned[static_cast<size_t>(i)];
     D.row(i) = state.V.row(v) - before.row(v);
     radius[static_cast<size_t>(i)] = std::max(options.spread * D.row(i).norm(), options.spread_min_radius);
-    reach[static_cast<size_t>(i)] = within_along_surface(rings, before, v, radius[static_cast<size_t>(i)], enterable);
+    reach[static_cast<size_t>(i)] =
+        within_along_surface(rings, before, v, radius[static_cast<size_t>(i)], enterable, scratch);
   }
   // A(j, i): pin i's function at pin j.
   Eigen::MatrixXd A = Eigen::MatrixXd::Identity(n, n);
