@@ -25,9 +25,9 @@ struct ReconstructOptions {
   int depth = 0;
   /// Desired edge length in the scan's units; 0: 1/200 of the bounding-box diagonal (for a
   /// face scan, diagonal about 0.33 m, 1.65 mm: depth 8). fit_head gives the median facial
-  /// edge of the fitted mesh (about 2 mm at subdivision 1) in the scan's units: finer cells
-  /// hold detail the fit's vertices cannot sample. On the benchmark's 100k-point cloud
-  /// that is depth 8; depth 9 took twice as long for the same fit (within 0.01 mm).
+  /// edge of the fitted mesh (about 2 mm at subdivision 1) in the scan's units, and a depth
+  /// of its own (FitOptions::cloud_cell_edges): finer cells hold detail the fit's vertices
+  /// cannot sample.
   double target_resolution = 0.0;
   /// Deepest octree ever used; the thesis found 10 sufficient for head scans.
   int max_depth = 10;
@@ -40,8 +40,9 @@ struct ReconstructOptions {
   double trim_distance = 0.0;
   /// Points are merged per voxel of this fraction of the finest Poisson cell (positions and
   /// normals averaged) before the solve; 0 keeps every point. In [0, 1]. More than one
-  /// sample per finest cell adds splatting work, not detail: on the benchmark's 100k-point
-  /// cloud 1 keeps 54k points, saves 0.15 s and fits as closely.
+  /// sample per finest cell adds splatting work, not detail (at depth 8 on the benchmark's
+  /// 100k-point cloud 1 keeps 54k points and saves 0.15 s). At a coarse depth every
+  /// scanned sample still counts: fit_head merges per quarter cell.
   double merge_fraction = 1.0;
   /// Connected pieces with fewer triangles than this fraction of the largest piece are
   /// removed. In [0, 1].
