@@ -151,21 +151,21 @@ struct FitOptions {
   CloudCropOptions cloud_crop;
   /// A point cloud's surface. target_resolution 0 (the default) gives the median facial
   /// edge of the fitted mesh in the scan's units (the trimming's reach), and with depth 0
-  /// (the default) the octree's cells are up to cloud_cell_edges such edges: about as fine
-  /// as the fitted face's edges, and no finer (the fit cannot show detail its own vertices
-  /// do not sample). Points are merged per voxel of a quarter of the finest cell (a dense
-  /// cloud's splatting bounded, a scan's own samples kept); threads 1 by default.
+  /// (the default) the octree's cells are up to cloud_cell_edges such edges: as fine as the
+  /// fitted face's edges, and no finer (the fit cannot show detail its own vertices do not
+  /// sample); threads 1 by default.
   ReconstructOptions reconstruct = [] {
     ReconstructOptions o;
     o.threads = 1;
-    o.merge_fraction = 0.25;
     return o;
   }();
   /// A point cloud's Poisson depth, when reconstruct.depth and target_resolution are 0: the
   /// smallest whose finest cell is at most this many median facial edges of the fitted
-  /// mesh (> 0). On the benchmark's 100k-point cloud 1.5 gives depth 7 (2.2 mm cells for
-  /// 2.0 mm edges; 1 gave depth 8, 1.1 mm).
-  double cloud_cell_edges = 1.5;
+  /// mesh (> 0). On the benchmark's 100k-point cloud 1 gives depth 8 (1.1 mm cells for
+  /// 2.0 mm edges) and 1.5 depth 7 (2.2 mm): a quarter of the Poisson time, but on the
+  /// validation's clouds the worst landmark residual rose from 1.27 to 2.30 mm (the coarser
+  /// surface rounds the corners of the eyes and mouth) and one more case intersected itself.
+  double cloud_cell_edges = 1.0;
   /// The facial non-key feature points onto the scan along the front view; a hit farther
   /// than max_distance (2 cm) from the derived point is a miss.
   BackprojectOptions backproject = [] {

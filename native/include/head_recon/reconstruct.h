@@ -40,9 +40,9 @@ struct ReconstructOptions {
   double trim_distance = 0.0;
   /// Points are merged per voxel of this fraction of the finest Poisson cell (positions and
   /// normals averaged) before the solve; 0 keeps every point. In [0, 1]. More than one
-  /// sample per finest cell adds splatting work, not detail (at depth 8 on the benchmark's
-  /// 100k-point cloud 1 keeps 54k points and saves 0.15 s). At a coarse depth every
-  /// scanned sample still counts: fit_head merges per quarter cell.
+  /// sample per finest cell adds splatting work, not detail: on the benchmark's 100k-point
+  /// cloud 1 keeps 54k points, saves 0.15 s and fits as closely at depth 8 (at depth 7, 23k
+  /// points fit worse than 88k merged per quarter cell).
   double merge_fraction = 1.0;
   /// Connected pieces with fewer triangles than this fraction of the largest piece are
   /// removed. In [0, 1].
