@@ -88,10 +88,9 @@ EYE_SKEW = (0.87, 1.15)  # almond shape: the upper margin peaks medially, the lo
                          # lowest laterally (exponents on the corner-to-corner parameter)
 EYE_MAKE_ROOM = (4.5, 3.5)  # grid rows above and below the canthal row over which the lid
                             # rings move apart to make room for the opening
-SOCKET_RINGS = ((0.0, 0.0020, 0.15), (-0.25, 0.0050, 0.5), (1.0, 0.0080, 1.0))
+SOCKET_RINGS = ((0.0, 0.0020), (-0.25, 0.0050), (1.0, 0.0080))
 # The eye socket behind the slit: rings of (fraction of the way from the lid margin to the
-# canthal row, depth behind the closed-lid surface, the fraction its uvs take in the slit's
-# hole of the face's uv grid). The first ring goes straight back from
+# canthal row, depth behind the closed-lid surface). The first ring goes straight back from
 # the margin (the lid margin's thickness); the second reaches a quarter of the lid's height
 # beyond the margin, behind its own lid; the last is zipped on the canthal row 8 mm deep. A
 # pocket that widens behind the lids: when a fit closes them, each wall moves with its own
@@ -807,7 +806,7 @@ def build():
 
         params = [[socket_param(i, 0.0) for i in range(EL)]]
         eye_rings = [eye_loop]
-        for k, (f, depth, f_uv) in enumerate(SOCKET_RINGS, start=1):
+        for k, (f, depth) in enumerate(SOCKET_RINGS, start=1):
             par = [socket_param(i, f) for i in range(EL)]
             p = project(sample_grid([q[0] for q in par], [q[1] for q in par]), iters=3)
             g = gradient(p)
@@ -815,7 +814,7 @@ def build():
             last = k == len(SOCKET_RINGS)
             eye_rings.append([b.add(("es", side, k, min(i, EL - i) if last else i), p[i])
                               for i in range(EL)])
-            params.append([socket_param(i, f_uv) for i in range(EL)])
+            params.append(par)
         first = len(b.faces)
         for k in range(len(SOCKET_RINGS)):
             for i in range(EL):
