@@ -88,13 +88,11 @@ EYE_SKEW = (0.87, 1.15)  # almond shape: the upper margin peaks medially, the lo
                          # lowest laterally (exponents on the corner-to-corner parameter)
 EYE_MAKE_ROOM = (4.5, 3.5)  # grid rows above and below the canthal row over which the lid
                             # rings move apart to make room for the opening
-SOCKET_RINGS = ((0.0, 0.0020), (-0.25, 0.0050), (1.0, 0.0080))
+SOCKET_RINGS = ((0.15, 0.0015), (0.5, 0.0040), (1.0, 0.0060))
 # The eye socket behind the slit: rings of (fraction of the way from the lid margin to the
-# canthal row, depth behind the closed-lid surface). The first ring goes straight back from
-# the margin (the lid margin's thickness); the second reaches a quarter of the lid's height
-# beyond the margin, behind its own lid; the last is zipped on the canthal row 8 mm deep. A
-# pocket that widens behind the lids: when a fit closes them, each wall moves with its own
-# lid, so the walls stay apart instead of meeting on the line where the margins do.
+# canthal row, depth behind the closed-lid surface); the first ring is the lid margin's
+# thickness, the last one is zipped on the canthal row 6 mm deep, so that when a fit closes
+# the lids the socket has room behind them.
 MOUTH_CORNER = 8         # column of the left mouth corner: x ~ ch; each lip edge has
                          # 2 x MOUTH_CORNER - 1 vertices between the corners
 MOUTH_DENSITY = 0.55     # extra column density across the mouth (1 = the face's)
@@ -799,8 +797,7 @@ def build():
             the margin to the canthal row (0: the margin itself)."""
             c = loop_cols[i]
             if loop_part[i] == 0:  # a ring's corner moves in from the canthus
-                g = max(f, 0.0)
-                return side * (c + 0.6 * g if c == e0 else c - 0.6 * g), float(ROW_EYE)
+                return side * (c + 0.6 * f if c == e0 else c - 0.6 * f), float(ROW_EYE)
             off = lid_up[c - e0] if loop_part[i] > 0 else -lid_lo[c - e0]
             return side * float(c), ROW_EYE + (1.0 - f) * off
 

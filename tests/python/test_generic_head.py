@@ -682,32 +682,18 @@ def test_each_slit_is_closed_behind_by_the_eye_socket(built):
             assert len(faces) == 2, (side, a, b)
             kinds = sorted(bool(socket & set(f)) for f in faces)
             assert kinds == [False, True], (side, a, b)
-        # the socket lies behind the slit and the lids: seen from the front, between the
-        # corners and reaching behind each lid by at most a third of the opening (a pocket
-        # that keeps its room when the lids close), behind the lid margins in front of it
-        # (each taken from canthus to canthus, at the vertex's x): both in the opening, one
-        # behind its own lid
+        # the socket lies behind the slit: inside the opening seen from the front, behind
+        # both lid margins (each taken from canthus to canthus, at the vertex's x)
         ids = [i for i in socket if np.sign(V[i, 0]) == (1 if side == "left" else -1)]
         assert len(ids) == 41
         xs, ys = V[loop, 0], V[loop, 1]
-        reach = (ys.max() - ys.min()) / 3.0
-        assert V[ids, 0].min() >= xs.min() - 0.001 and V[ids, 0].max() <= xs.max() + 0.001
-        assert V[ids, 1].min() >= ys.min() - reach and V[ids, 1].max() <= ys.max() + reach
-        assert np.ptp(V[ids, 1]) > np.ptp(ys), "the socket does not reach behind the lids"
+        assert V[ids, 0].min() >= xs.min() - 1e-9 and V[ids, 0].max() <= xs.max() + 1e-9
+        assert V[ids, 1].min() >= ys.min() - 0.0005 and V[ids, 1].max() <= ys.max() + 0.0005
         corners = [by[n + "_" + side]["vertex"] for n in ("eye_inner_corner", "eye_outer_corner")]
-        margin_y = {}
-        for margin in ("upper_lid", "lower_lid"):
-            line = sorted(corners + m[margin], key=lambda i: V[i, 0])
-            margin_y[margin] = np.interp(V[ids, 0], V[line, 0], V[line, 1])
         for margin in ("upper_lid", "lower_lid"):
             line = sorted(corners + m[margin], key=lambda i: V[i, 0])
             margin_z = np.interp(V[ids, 0], V[line, 0], V[line, 2])
-            # seen from the front in the opening or behind this margin's own lid
-            other = "lower_lid" if margin == "upper_lid" else "upper_lid"
-            beyond_other = (V[ids, 1] > margin_y[other]) if other == "upper_lid" else (V[ids, 1] < margin_y[other])
-            shown = ~beyond_other
-            assert shown.any() and (V[ids, 2][shown] < margin_z[shown] - 0.0002).all(), \
-                "socket vertex not behind " + margin
+            assert (V[ids, 2] < margin_z - 0.0002).all(), "socket vertex not behind " + margin
     # the socket is reached only through the slits: its faces touch no other vertex
     for f in lid_faces(F, socket):
         assert set(f) <= socket | lid, f
