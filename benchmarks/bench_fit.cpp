@@ -364,6 +364,7 @@ const std::map<std::string, Setter>& fit_option_fields() {
       field("cloud_cell_edges", &O::cloud_cell_edges),
       field("reconstruct.depth", &O::reconstruct, &ReconstructOptions::depth),
       field("reconstruct.target_resolution", &O::reconstruct, &ReconstructOptions::target_resolution),
+      field("reconstruct.cell_factor", &O::reconstruct, &ReconstructOptions::cell_factor),
       field("reconstruct.max_depth", &O::reconstruct, &ReconstructOptions::max_depth),
       field("reconstruct.density_trim_quantile", &O::reconstruct, &ReconstructOptions::density_trim_quantile),
       field("reconstruct.trim_distance", &O::reconstruct, &ReconstructOptions::trim_distance),

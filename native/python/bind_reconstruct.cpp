@@ -24,6 +24,9 @@ HEAD_RECON_BINDINGS(reconstruct, 0) {
   Struct<ReconstructOptions>(m, "ReconstructOptions", "Options of reconstruct_surface.")
       .field("depth", &ReconstructOptions::depth,
              "Poisson octree depth; 0 chooses it from target_resolution.")
+      .field("cell_factor", &ReconstructOptions::cell_factor,
+             "With depth 0, the finest Poisson cell may be up to this many target resolutions "
+             "(> 0); the trimming keeps the resolution itself.")
       .field("target_resolution", &ReconstructOptions::target_resolution,
              "Desired edge length in the scan's units; 0: 1/200 of the bounding-box diagonal "
              "(for a face scan, diagonal about 0.33 m, 1.65 mm: depth 8). fit_head gives the "

@@ -249,9 +249,7 @@ Mesh reconstruct_head(FitState& state, const Mesh& cloud, const HeadTemplate& t,
     // cloud_cell_edges of it.
     ro.target_resolution =
         facial_edge_length(t, facial_of(state, t), options.subdivide.levels) / state.registration.transform.scale;
-    if (ro.depth == 0)
-      ro.depth = poisson_depth_for_resolution((points.colwise().maxCoeff() - points.colwise().minCoeff()).maxCoeff(),
-                                              options.cloud_cell_edges * ro.target_resolution, ro.max_depth);
+    ro.cell_factor = options.cloud_cell_edges;
   }
   const Eigen::MatrixXd normals = cloud.has_normals() ? select_rows(cloud.N, used) : Eigen::MatrixXd(0, 3);
   state.report.cloud_points_used = points.rows();

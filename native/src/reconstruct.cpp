@@ -90,6 +90,9 @@ void validate_reconstruct(const Eigen::MatrixXd& points, const Eigen::MatrixXd& 
   if (!(options.target_resolution >= 0.0) || !std::isfinite(options.target_resolution)) {
     throw InvalidInput("reconstruct_surface: target_resolution must be finite and >= 0");
   }
+  if (!(options.cell_factor > 0.0) || !std::isfinite(options.cell_factor)) {
+    throw InvalidInput("reconstruct_surface: cell_factor must be finite and > 0");
+  }
   if (!(options.trim_distance >= 0.0) || !std::isfinite(options.trim_distance)) {
     throw InvalidInput("reconstruct_surface: trim_distance must be finite and >= 0");
   }
@@ -210,7 +213,7 @@ ReconstructResult reconstruct_surface(const Eigen::MatrixXd& points, const Eigen
       options.target_resolution > 0.0 ? options.target_resolution : diagonal / 200.0;
   result.depth = options.depth > 0
                      ? options.depth
-                     : poisson_depth_for_resolution(extent, resolution, options.max_depth);
+                     : poisson_depth_for_resolution(extent, options.cell_factor * resolution, options.max_depth);
   Eigen::Vector3d viewpoint = options.viewpoint;
   if (viewpoint.array().isNaN().all()) {
     viewpoint = 0.5 * (lo + hi);

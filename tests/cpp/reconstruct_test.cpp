@@ -144,6 +144,23 @@ TEST(Reconstruct, DenseCloudIsMergedPerFinestCellAndFitsAsClosely) {
   EXPECT_THROW(reconstruct_surface(P, N, options), InvalidInput);
 }
 
+TEST(Reconstruct, CellFactorCoarsensTheAutomaticDepthOnly) {
+  Eigen::MatrixXd N;
+  const Eigen::MatrixXd P = sphere_points(3000, 1.0, -1.0, &N);  // extent 2: Poisson's cube 2.2
+  ReconstructOptions options;
+  options.target_resolution = 0.04;  // 2.2 / 2^6 = 0.034
+  options.threads = 1;
+  EXPECT_EQ(reconstruct_surface(P, N, options).depth, 6);
+  options.cell_factor = 2.0;  // cells up to 0.08: 2.2 / 2^5 = 0.069
+  EXPECT_EQ(reconstruct_surface(P, N, options).depth, 5);
+  options.depth = 7;  // a given depth stays
+  EXPECT_EQ(reconstruct_surface(P, N, options).depth, 7);
+  for (const double bad : {0.0, -1.0, std::numeric_limits<double>::infinity()}) {
+    options.cell_factor = bad;
+    EXPECT_THROW(reconstruct_surface(P, N, options), InvalidInput) << bad;
+  }
+}
+
 TEST(Reconstruct, FullSphereWithEstimatedConsistentNormals) {
   const Eigen::MatrixXd P = sphere_points(3000, 2.0, -1.0, nullptr);
   ReconstructOptions options;

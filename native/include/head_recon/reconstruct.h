@@ -21,14 +21,18 @@ enum class NormalOrientation {
 };
 
 struct ReconstructOptions {
-  /// Poisson octree depth; 0 chooses it from target_resolution (see reconstruct_surface).
+  /// Poisson octree depth; 0 chooses it from target_resolution and cell_factor (see
+  /// reconstruct_surface).
   int depth = 0;
   /// Desired edge length in the scan's units; 0: 1/200 of the bounding-box diagonal (for a
   /// face scan, diagonal about 0.33 m, 1.65 mm: depth 8). fit_head gives the median facial
-  /// edge of the fitted mesh (about 2 mm at subdivision 1) in the scan's units, and a depth
-  /// of its own (FitOptions::cloud_cell_edges): finer cells hold detail the fit's vertices
-  /// cannot sample.
+  /// edge of the fitted mesh (about 2 mm at subdivision 1) in the scan's units, and its
+  /// cell_factor from FitOptions::cloud_cell_edges: finer cells hold detail the fit's
+  /// vertices cannot sample.
   double target_resolution = 0.0;
+  /// With depth 0, the finest Poisson cell may be up to this many target resolutions (> 0;
+  /// 1: no coarser than the resolution). The trimming keeps the resolution itself.
+  double cell_factor = 1.0;
   /// Deepest octree ever used; the thesis found 10 sufficient for head scans.
   int max_depth = 10;
   /// Vertices whose Poisson density (samples supporting them) is in this lowest quantile
@@ -86,7 +90,8 @@ int poisson_depth_for_resolution(double extent, double target_resolution, int ma
 /// closed; the parts with low sample density and the parts far from every input point are
 /// removed, then small disconnected pieces. Throws InvalidInput for fewer than 100 points,
 /// NaN/Inf, a normals matrix of another shape or with zero rows, points that are all
-/// collinear or coplanar, or options out of range (depth > max_depth, negative values);
+/// collinear or coplanar, or options out of range (depth > max_depth, negative values,
+/// cell_factor not positive);
 /// SolverError if Open3D fails or nothing is left after trimming.
 ReconstructResult reconstruct_surface(const Eigen::MatrixXd& points,
                                       const Eigen::MatrixXd& normals = Eigen::MatrixXd(),
