@@ -141,7 +141,12 @@ HEAD_RECON_BINDINGS(fit_steps, 2) {
              "RepairOptions: both repair passes. locked and intersections are set by the fit.")
       .field("repair_fallback_rings", &FitOptions::repair_fallback_rings,
              "When the repair leaves faults it is run again with the region free to grow this "
-             "many rings, and that result kept only if it leaves none.");
+             "many rings, and that result kept only if it leaves none.")
+      .field("repair_release", &FitOptions::repair_release,
+             "ReleaseOptions: faults the locks hold in place after both repair passes are "
+             "repaired with the locks near them released, each released patch blended back "
+             "towards its locked positions as far as it stays clean (rounds = 0 keeps every "
+             "lock).");
 
   m.def("check_fit_options", &check_fit_options, py::arg("options"),
         "Raises InvalidInput naming the field when options are out of the ranges FitOptions\n"

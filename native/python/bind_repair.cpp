@@ -106,6 +106,25 @@ HEAD_RECON_BINDINGS(repair, 0) {
       .field("iterations", &RepairResult::iterations, "smoothing rounds run (0 for a clean input)")
       .field("moved_vertices", &RepairResult::moved_vertices, "vertices whose position changed");
 
+  Struct<ReleaseOptions>(m, "ReleaseOptions", "Options of repair_releasing_locks.")
+      .field("rounds", &ReleaseOptions::rounds,
+             "Rounds of releasing locks (>= 0; 0 leaves every lock in place).")
+      .field("rings", &ReleaseOptions::rings,
+             "Round k (from 0) releases the locked vertices within rings * (k + 1) rings of the "
+             "faulty faces' corners (>= 1).")
+      .field("blend_steps", &ReleaseOptions::blend_steps,
+             "Bisection steps of the blend back towards the held positions (>= 0).");
+
+  m.def("repair_releasing_locks", &repair_releasing_locks, py::arg("V"), py::arg("V_reference"),
+        py::arg("F"), python::options_arg<RepairOptions>(), py::arg_v("release", ReleaseOptions{}, "ReleaseOptions()"),
+        Release(),
+        "The repair of faults that locked vertices hold in place: the locks near V's remaining\n"
+        "self-intersections and flipped faces are released, a wider neighbourhood each round,\n"
+        "and repair run again (a round kept only when it leaves fewer faults); then every patch\n"
+        "the released repair moved is blended back towards V as far as its faces stay as clean.\n"
+        "Returns a RepairResult whose _before counts are V's. Raises InvalidInput as repair does\n"
+        "and for release options out of range.");
+
   m.def("repair", &repair, py::arg("V"), py::arg("V_reference"), py::arg("F"),
         python::options_arg<RepairOptions>(), Release(),
         "Untangles self-intersections, faces flipped relative to V_reference and degenerate\n"

@@ -427,7 +427,8 @@ struct RepairOutcome {
 /// faults remain, against the subdivided generic (the eyelids left alone too), that pass
 /// kept only when it leaves fewer faults (pulled towards the generic's layout, a fold on
 /// the fitted scan can meet the surface beside it instead).
-RepairOutcome repair_passes(const FitState& state, const HeadTemplate& t, const RepairOptions& options) {
+RepairOutcome repair_passes(const FitState& state, const HeadTemplate& t, const RepairOptions& options,
+                            const ReleaseOptions* release) {
   const Eigen::MatrixXi& F = state.subdivided.mesh.F;
   const Eigen::MatrixXd& generic = state.generic.mesh.V;
   RepairOptions rep = options;
@@ -446,10 +447,24 @@ RepairOutcome repair_passes(const FitState& state, const HeadTemplate& t, const 
   for (Eigen::Index v = 0; v < out.V.rows(); ++v)
     if (state.generic.labels[v] == 1) rep.locked[v] = 1;
   RepairResult again = repair(out.V, generic, F, rep);
-  if (again.intersections_after + again.flipped_after >= out.faults()) return out;
-  out.V = std::move(again.V);
-  out.intersections = again.intersections_after;
-  out.flipped = again.flipped_after;
+  if (again.intersections_after + again.flipped_after < out.faults()) {
+    out.V = std::move(again.V);
+    out.intersections = again.intersections_after;
+    out.flipped = again.flipped_after;
+    rep.intersections = again.intersecting_pairs;
+  } else {
+    rep.intersections = repaired.intersecting_pairs;
+  }
+  if (out.faults() == 0 || release == nullptr || release->rounds == 0) return out;
+  RepairOptions held = options;
+  held.locked = repair_locks(state, t);
+  held.intersections = rep.intersections;
+  RepairResult freed = repair_releasing_locks(out.V, before_fine, F, held, *release);
+  const Eigen::Index flipped = flipped_faces(freed.V, generic, F).size();
+  if (freed.intersections_after + flipped >= out.faults()) return out;
+  out.V = std::move(freed.V);
+  out.intersections = freed.intersections_after;
+  out.flipped = flipped;
   return out;
 }
 
@@ -579,6 +594,8 @@ void check_fit_options(const FitOptions& o) {
     throw InvalidInput("fit: pin: max_distance and on_border_distance must be 0 or more");
   if (!(o.pin.spread >= 0) || !(o.pin.spread_min_radius >= 0) || !(o.pin.min_separation >= 0))
     throw InvalidInput("fit: pin: spread, spread_min_radius and min_separation must be 0 or more");
+  if (o.repair_release.rounds < 0 || o.repair_release.rings < 1 || o.repair_release.blend_steps < 0)
+    throw InvalidInput("fit: repair_release: rounds and blend_steps must be 0 or more, rings at least 1");
 }
 
 SubdivisionResult subdivide_generic(const HeadTemplate& t, const SubdivideOptions& options) {
@@ -862,14 +879,14 @@ void repair_fit(FitState& state, const HeadTemplate& t, const FitOptions& option
   if (state.generic.mesh.V.rows() == 0) state.generic = subdivide_generic(t, options.subdivide);
   FitReport& report = state.report;
   report.flipped_before_repair = flipped_faces(state.V, state.generic.mesh.V, state.subdivided.mesh.F).size();
-  RepairOutcome best = repair_passes(state, t, options.repair);
+  RepairOutcome best = repair_passes(state, t, options.repair, &options.repair_release);
   report.intersections_before_repair = best.intersections_before;
   // A region free to grow further smooths more of the fitted surface: worth it only when
   // it leaves the head clean.
   if (best.faults() > 0 && options.repair_fallback_rings > options.repair.max_extra_rings) {
     RepairOptions wider = options.repair;
     wider.max_extra_rings = options.repair_fallback_rings;
-    RepairOutcome clean = repair_passes(state, t, wider);
+    RepairOutcome clean = repair_passes(state, t, wider, nullptr);
     if (clean.faults() == 0) best = std::move(clean);
   }
   state.V = std::move(best.V);

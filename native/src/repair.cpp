@@ -409,4 +409,131 @@ RepairResult repair(const Eigen::MatrixXd& V, const Eigen::MatrixXd& V_reference
   return result;
 }
 
+namespace {
+
+// The vertices that differ between A and B, in patches connected along face sides.
+std::vector<std::vector<Eigen::Index>> moved_patches(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
+                                                     const VertexRings& neighbours) {
+  std::vector<char> seen(static_cast<std::size_t>(A.rows()), 0);
+  std::vector<std::vector<Eigen::Index>> patches;
+  for (Eigen::Index v = 0; v < A.rows(); ++v) {
+    if (seen[v] || A.row(v) == B.row(v)) continue;
+    patches.emplace_back();
+    std::vector<Eigen::Index> stack{v};
+    seen[v] = 1;
+    while (!stack.empty()) {
+      const Eigen::Index u = stack.back();
+      stack.pop_back();
+      patches.back().push_back(u);
+      for (const Eigen::Index w : neighbours[static_cast<std::size_t>(u)])
+        if (!seen[w] && A.row(w) != B.row(w)) {
+          seen[w] = 1;
+          stack.push_back(w);
+        }
+    }
+  }
+  return patches;
+}
+
+// Each patch of `repaired` moved back towards `held` as far as bisection finds its faces
+// no more faulty than in `repaired` (see repair_releasing_locks).
+Eigen::MatrixXd blend_back(const Eigen::MatrixXd& repaired, const Eigen::MatrixXd& held,
+                           const Eigen::MatrixXd& V_reference, const Eigen::MatrixXi& F,
+                           const FaceTriangulation& mesh, const VertexRings& neighbours, int steps) {
+  const CompressedLists faces_of = vertex_faces(F, repaired.rows());
+  Eigen::MatrixXd V = repaired;
+  for (const auto& members : moved_patches(repaired, held, neighbours)) {
+    std::vector<int> faces, triangles;
+    for (const Eigen::Index v : members) faces.insert(faces.end(), faces_of[v].begin(), faces_of[v].end());
+    std::sort(faces.begin(), faces.end());
+    faces.erase(std::unique(faces.begin(), faces.end()), faces.end());
+    for (int f : faces)
+      for (int t = mesh.first[f]; t < mesh.first[f + 1]; ++t) triangles.push_back(t);
+    const auto faults = [&](const Eigen::MatrixXd& W) {
+      std::size_t n = self_intersecting_pairs(W, mesh, &triangles).size();
+      for (int f : faces) n += face_flipped(W, V_reference, F, f, 0.0);
+      return n;
+    };
+    const auto place = [&](double a) {
+      for (const Eigen::Index v : members) V.row(v) = repaired.row(v) + a * (held.row(v) - repaired.row(v));
+    };
+    const std::size_t allowed = faults(V);
+    place(1.0);
+    if (faults(V) <= allowed) continue;
+    double lo = 0, hi = 1;
+    for (int k = 0; k < steps; ++k) {
+      const double mid = 0.5 * (lo + hi);
+      place(mid);
+      (faults(V) <= allowed ? lo : hi) = mid;
+    }
+    place(lo);
+  }
+  return V;
+}
+
+}  // namespace
+
+RepairResult repair_releasing_locks(const Eigen::MatrixXd& V, const Eigen::MatrixXd& V_reference,
+                                    const Eigen::MatrixXi& F, const RepairOptions& options,
+                                    const ReleaseOptions& release) {
+  if (release.rounds < 0)
+    throw InvalidInput("repair_releasing_locks: rounds must be >= 0, got " + std::to_string(release.rounds));
+  if (release.rings < 1)
+    throw InvalidInput("repair_releasing_locks: rings must be >= 1, got " + std::to_string(release.rings));
+  if (release.blend_steps < 0)
+    throw InvalidInput("repair_releasing_locks: blend_steps must be >= 0, got " +
+                       std::to_string(release.blend_steps));
+  if (options.locked.size() == 0) return repair(V, V_reference, F, options);
+  RepairOptions counting = options;
+  counting.max_iterations = 0;
+  RepairResult out = repair(V, V_reference, F, counting);  // validates; counts V's faults
+  const auto faults = [](const RepairResult& r) { return r.intersections_after + r.flipped_after; };
+  const Eigen::Index held_faults = faults(out);
+  if (held_faults == 0 || release.rounds == 0) return out;
+
+  const VertexRings neighbours = face_side_neighbours(F, V.rows());
+  RepairOptions freed = options;
+  for (int round = 0; round < release.rounds && faults(out) > 0; ++round) {
+    std::vector<Eigen::Index> seeds;
+    const auto add_face = [&](int f) {
+      for (int k = 0; k < face_size(F, f); ++k) seeds.push_back(F(f, k));
+    };
+    for (const auto& pair : out.intersecting_pairs) {
+      add_face(pair.first);
+      add_face(pair.second);
+    }
+    const Eigen::VectorXi flipped = find_flipped(out.V, V_reference, F, 0.0);
+    for (Eigen::Index k = 0; k < flipped.size(); ++k) add_face(flipped[k]);
+    bool released = false;
+    for (const auto& ring : grow_rings(neighbours, seeds, release.rings * (round + 1)))
+      for (const Eigen::Index v : ring)
+        if (freed.locked[v] == 1) {
+          freed.locked[v] = 0;
+          released = true;
+        }
+    if (!released) continue;
+    freed.intersections = out.intersecting_pairs;
+    RepairResult again = repair(out.V, V_reference, F, freed);
+    if (faults(again) >= faults(out)) continue;
+    out.V = std::move(again.V);
+    out.intersections_after = again.intersections_after;
+    out.intersecting_pairs = std::move(again.intersecting_pairs);
+    out.flipped_after = again.flipped_after;
+    out.degenerate_after = again.degenerate_after;
+    out.iterations += again.iterations;
+  }
+  if (faults(out) < held_faults && release.blend_steps > 0) {
+    const FaceTriangulation mesh(F);
+    out.V = blend_back(out.V, V, V_reference, F, mesh, neighbours, release.blend_steps);
+    out.intersecting_pairs = self_intersecting_pairs(out.V, mesh, nullptr);
+    out.intersections_after = static_cast<Eigen::Index>(out.intersecting_pairs.size());
+    out.flipped_after = find_flipped(out.V, V_reference, F, 0.0).size();
+    out.degenerate_after = find_degenerate(out.V, F, kMinAreaRatio, kMinAngle).size();
+  }
+  out.moved_vertices = 0;
+  for (Eigen::Index v = 0; v < V.rows(); ++v)
+    if (out.V.row(v) != V.row(v)) ++out.moved_vertices;
+  return out;
+}
+
 }  // namespace head_recon

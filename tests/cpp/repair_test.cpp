@@ -315,6 +315,109 @@ TEST(Repair, ReportsItsPairsAndTakesKnownOnesForTheSameResult) {
   EXPECT_EQ(repair(dented.V, reference, dented.F, none).intersections_before, 0);
 }
 
+// ----- releasing locks ----------------------------------------------------------------------
+
+namespace {
+
+// A 30 by 30 sheet with a locked block; one locked vertex is pushed across its locked right
+// neighbour (a pinned landmark that noise put across the lid beside it): its faces turn
+// over, and repair, which never moves locked vertices, leaves them so. Far away a second
+// locked block with no fault.
+struct LockedFold {
+  int cells = 30;
+  Mesh grid;
+  Eigen::MatrixXd V;
+  RepairOptions options;
+  int pushed = 0;
+  int far = 0;
+
+  LockedFold() : grid(test::make_grid(30, 30, true)), V(grid.V) {
+    const double h = 1.0 / cells;
+    const auto id = [&](int i, int j) { return j * (cells + 1) + i; };
+    options.locked = Eigen::VectorXi::Zero(V.rows());
+    for (int j = 5; j <= 9; ++j)
+      for (int i = 5; i <= 11; ++i) options.locked[id(i, j)] = 1;
+    for (int j = 22; j <= 25; ++j)
+      for (int i = 22; i <= 25; ++i) options.locked[id(i, j)] = 1;
+    pushed = id(8, 7);
+    far = id(23, 23);
+    V(pushed, 0) += 2.5 * h;
+  }
+};
+
+}  // namespace
+
+TEST(RepairReleasingLocks, AFoldTheLocksHoldIsUntangledAndBlendedBack) {
+  const LockedFold fold;
+  const Eigen::MatrixXd& reference = fold.grid.V;
+  const RepairResult locked = repair(fold.V, reference, fold.grid.F, fold.options);
+  ASSERT_GT(locked.flipped_after, 0);  // the locks hold the fold
+
+  ReleaseOptions no_blend;
+  no_blend.blend_steps = 0;
+  const RepairResult plain = repair_releasing_locks(locked.V, reference, fold.grid.F, fold.options, no_blend);
+  const RepairResult blended = repair_releasing_locks(locked.V, reference, fold.grid.F, fold.options);
+  for (const RepairResult* r : {&plain, &blended}) {
+    EXPECT_EQ(r->flipped_before, locked.flipped_after);
+    EXPECT_EQ(r->flipped_after, 0);
+    EXPECT_EQ(r->intersections_after, 0);
+    EXPECT_EQ(flipped_faces(r->V, reference, fold.grid.F).size(), 0);
+    EXPECT_TRUE(self_intersections(r->V, fold.grid.F).empty());
+    // The locked block far from the fold is not released.
+    EXPECT_TRUE(bit_equal(r->V.row(fold.far), locked.V.row(fold.far)));
+  }
+  // The pushed vertex moved, and the blend brought it back towards where it was held.
+  const double plain_off = (plain.V.row(fold.pushed) - locked.V.row(fold.pushed)).norm();
+  const double blended_off = (blended.V.row(fold.pushed) - locked.V.row(fold.pushed)).norm();
+  EXPECT_GT(plain_off, 0);
+  EXPECT_LT(blended_off, plain_off);
+  EXPECT_GT(blended.moved_vertices, 0);
+  std::printf("released fold: pushed vertex %.4f from its locked place unblended, %.4f blended\n", plain_off,
+              blended_off);
+}
+
+TEST(RepairReleasingLocks, NoRoundsCleanInputOrNoLocksChangeNothingBeyondRepair) {
+  const LockedFold fold;
+  const Eigen::MatrixXd& reference = fold.grid.V;
+  const RepairResult locked = repair(fold.V, reference, fold.grid.F, fold.options);
+  ReleaseOptions none;
+  none.rounds = 0;
+  const RepairResult kept = repair_releasing_locks(locked.V, reference, fold.grid.F, fold.options, none);
+  EXPECT_TRUE(bit_equal(kept.V, locked.V));
+  EXPECT_EQ(kept.flipped_after, locked.flipped_after);
+  EXPECT_EQ(kept.moved_vertices, 0);
+
+  const RepairResult clean = repair_releasing_locks(reference, reference, fold.grid.F, fold.options);
+  EXPECT_TRUE(bit_equal(clean.V, reference));
+  EXPECT_EQ(clean.iterations, 0);
+
+  RepairOptions unlocked = fold.options;
+  unlocked.locked.resize(0);
+  const RepairResult as_repair = repair_releasing_locks(fold.V, reference, fold.grid.F, unlocked);
+  EXPECT_TRUE(bit_equal(as_repair.V, repair(fold.V, reference, fold.grid.F, unlocked).V));
+}
+
+TEST(RepairReleasingLocks, BadOptionsThrowInvalidInput) {
+  const LockedFold fold;
+  const auto with = [](auto change) {
+    ReleaseOptions o;
+    change(o);
+    return o;
+  };
+  const Eigen::MatrixXd& V = fold.V;
+  const Eigen::MatrixXi& F = fold.grid.F;
+  EXPECT_THROW(repair_releasing_locks(V, V, F, fold.options, with([](ReleaseOptions& o) { o.rounds = -1; })),
+               InvalidInput);
+  EXPECT_THROW(repair_releasing_locks(V, V, F, fold.options, with([](ReleaseOptions& o) { o.rings = 0; })),
+               InvalidInput);
+  EXPECT_THROW(repair_releasing_locks(V, V, F, fold.options, with([](ReleaseOptions& o) { o.blend_steps = -1; })),
+               InvalidInput);
+  EXPECT_THROW(repair_releasing_locks(V, V.topRows(5), F, fold.options), InvalidInput);
+  RepairOptions short_lock = fold.options;
+  short_lock.locked = Eigen::VectorXi::Zero(V.rows() - 1);
+  EXPECT_THROW(repair_releasing_locks(V, fold.grid.V, F, short_lock), InvalidInput);
+}
+
 // ----- bad input ----------------------------------------------------------------------------
 
 TEST(Repair, BadInputThrowsInvalidInput) {

@@ -93,4 +93,31 @@ struct RepairResult {
 RepairResult repair(const Eigen::MatrixXd& V, const Eigen::MatrixXd& V_reference,
                     const Eigen::MatrixXi& F, const RepairOptions& options = {});
 
+struct ReleaseOptions {
+  /// Rounds of releasing locks (>= 0; 0 leaves every lock in place).
+  int rounds = 4;
+  /// Round k (from 0) releases the locked vertices within rings * (k + 1) rings of the
+  /// faulty faces' corners (>= 1).
+  int rings = 2;
+  /// Bisection steps of the blend back towards the held positions (>= 0; 0 keeps the
+  /// released repair as it is).
+  int blend_steps = 6;
+};
+
+/// The repair of faults that locked vertices hold in place: where V (a shape the locked
+/// repair left with self-intersections or flipped faces) still has such faults, the locked
+/// vertices near them are released and repair(V, V_reference, F) run again, a wider
+/// neighbourhood each round (ReleaseOptions::rings); a round is kept only when it leaves
+/// fewer faults (pairs plus flipped faces), and the rounds stop when none is left. Then
+/// every patch of vertices the released repair moved (connected along face sides) is
+/// blended back, V_repaired + a (V - V_repaired), with the largest a in [0, 1] that
+/// bisection finds where the patch's faces have no more faults than with a = 0, so a
+/// released landmark or contour ends as near to its locked position as a clean surface
+/// allows. options.locked gives the locks (empty: there is nothing to release and this is
+/// repair); options.intersections may hold V's pairs. The result's _before counts are V's.
+/// Throws InvalidInput as repair does, and for release options out of range.
+RepairResult repair_releasing_locks(const Eigen::MatrixXd& V, const Eigen::MatrixXd& V_reference,
+                                    const Eigen::MatrixXi& F, const RepairOptions& options,
+                                    const ReleaseOptions& release = {});
+
 }  // namespace head_recon
