@@ -651,6 +651,43 @@ TEST_F(FitSteps, RepairUndoesAFoldAndKeepsThePins) {
   EXPECT_EQ(built.generic.mesh.F, m.F);
 }
 
+// A fold the locks hold: an upper-lip contour vertex (locked, so the mouth stays open)
+// pushed along the contour past its locked neighbour. The locked passes cannot undo it.
+// Released, the locks near it give way only if that leaves fewer faults: on this fixture,
+// whose fit before the refinement (the repair's reference) has self-intersections of its
+// own at the lips, it does not, and the fold is left as the locked passes left it.
+TEST_F(FitSteps, RepairReleasesLocksOnlyForFewerFaults) {
+  const HeadTemplate& t = test::generic();
+  const Mesh& m = before(kRepair).subdivided.mesh;
+  const std::vector<int>& contour = t.lips.contour_upper;
+  ASSERT_GE(contour.size(), 5u);
+  const size_t i = contour.size() / 2 - 1;
+  const int pushed = contour[i];
+  const Eigen::RowVector3d along = before(kRepair).V.row(contour[i + 1]) - before(kRepair).V.row(pushed);
+  const auto faults = [&](const FitState& s) {
+    return self_intersections(s.V, m.F).size() + static_cast<size_t>(flipped_faces(s.V, s.generic.mesh.V, m.F).size());
+  };
+  FitOptions kept;
+  kept.repair_release.rounds = 0;
+  FitState held = before(kRepair);
+  held.V.row(pushed) += 1.6 * along;
+  const Eigen::MatrixXd folded = held.V;
+  repair_fit(held, t, kept);
+  ASSERT_GT(faults(held), 0u) << "the locked repair undid the fold: the test needs a fold it cannot";
+  EXPECT_EQ(held.V.row(pushed), folded.row(pushed));
+
+  FitState freed = before(kRepair);
+  freed.V = folded;
+  repair_fit(freed, t, {});
+  EXPECT_LE(faults(freed), faults(held));
+  EXPECT_EQ(static_cast<size_t>(freed.report.intersections + freed.report.flipped), faults(freed));
+  for (int v : t.lips.contour_upper) EXPECT_EQ(freed.V.row(v), folded.row(v)) << v;
+
+  FitOptions bad;
+  bad.repair_release.rings = 0;
+  EXPECT_THROW(check_fit_options(bad), InvalidInput);
+}
+
 TEST_F(FitSteps, MeasureTakesTheResultIntoTheScansFrame) {
   const HeadTemplate& t = test::generic();
   FitState s = before(kMeasure);
