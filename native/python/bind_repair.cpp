@@ -113,7 +113,10 @@ HEAD_RECON_BINDINGS(repair, 0) {
              "Round k (from 0) releases the locked vertices within rings * (k + 1) rings of the "
              "faulty faces' corners (>= 1).")
       .field("blend_steps", &ReleaseOptions::blend_steps,
-             "Bisection steps of the blend back towards the held positions (>= 0).");
+             "Bisection steps of the blend back towards the held positions (>= 0).")
+      .field("last", &ReleaseOptions::last,
+             "Empty, or #V of 0/1: 1 = a lock released only in the second half of the rounds, "
+             "so that the other locks around a fault give way first.");
 
   m.def("repair_releasing_locks", &repair_releasing_locks, py::arg("V"), py::arg("V_reference"),
         py::arg("F"), python::options_arg<RepairOptions>(), py::arg_v("release", ReleaseOptions{}, "ReleaseOptions()"),

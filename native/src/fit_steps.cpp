@@ -459,7 +459,10 @@ RepairOutcome repair_passes(const FitState& state, const HeadTemplate& t, const 
   RepairOptions held = options;
   held.locked = repair_locks(state, t);
   held.intersections = rep.intersections;
-  RepairResult freed = repair_releasing_locks(out.V, before_fine, F, held, *release);
+  ReleaseOptions order = *release;  // the pinned landmarks give way last
+  order.last = Eigen::VectorXi::Zero(out.V.rows());
+  for (int v : state.pinned_vertices) order.last[v] = 1;
+  RepairResult freed = repair_releasing_locks(out.V, before_fine, F, held, order);
   const Eigen::Index flipped = flipped_faces(freed.V, generic, F).size();
   if (freed.intersections_after + flipped >= out.faults()) return out;
   out.V = std::move(freed.V);

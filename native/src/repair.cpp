@@ -483,6 +483,10 @@ RepairResult repair_releasing_locks(const Eigen::MatrixXd& V, const Eigen::Matri
   if (release.blend_steps < 0)
     throw InvalidInput("repair_releasing_locks: blend_steps must be >= 0, got " +
                        std::to_string(release.blend_steps));
+  const bool has_last = release.last.size() > 0;
+  if (has_last && release.last.size() != V.rows())
+    throw InvalidInput("repair_releasing_locks: last must be empty or have " + std::to_string(V.rows()) +
+                       " entries, got " + std::to_string(release.last.size()));
   if (options.locked.size() == 0) return repair(V, V_reference, F, options);
   RepairOptions counting = options;
   counting.max_iterations = 0;
@@ -507,7 +511,7 @@ RepairResult repair_releasing_locks(const Eigen::MatrixXd& V, const Eigen::Matri
     bool released = false;
     for (const auto& ring : grow_rings(neighbours, seeds, release.rings * (round + 1)))
       for (const Eigen::Index v : ring)
-        if (freed.locked[v] == 1) {
+        if (freed.locked[v] == 1 && (!has_last || release.last[v] == 0 || 2 * round >= release.rounds)) {
           freed.locked[v] = 0;
           released = true;
         }

@@ -376,6 +376,26 @@ TEST(RepairReleasingLocks, AFoldTheLocksHoldIsUntangledAndBlendedBack) {
               blended_off);
 }
 
+TEST(RepairReleasingLocks, LocksMarkedLastGiveWayAfterTheOthers) {
+  const LockedFold fold;
+  const Eigen::MatrixXd& reference = fold.grid.V;
+  const RepairResult locked = repair(fold.V, reference, fold.grid.F, fold.options);
+  ASSERT_GT(locked.flipped_after, 0);
+  // The pushed vertex released last: its locked neighbours give way first and make room.
+  ReleaseOptions release;
+  release.last = Eigen::VectorXi::Zero(fold.V.rows());
+  release.last[fold.pushed] = 1;
+  const RepairResult r = repair_releasing_locks(locked.V, reference, fold.grid.F, fold.options, release);
+  EXPECT_EQ(r.flipped_after, 0);
+  EXPECT_EQ(r.intersections_after, 0);
+  EXPECT_TRUE(bit_equal(r.V.row(fold.pushed), locked.V.row(fold.pushed)));
+  // Without the mark the pushed vertex is released with them and moves.
+  const RepairResult all = repair_releasing_locks(locked.V, reference, fold.grid.F, fold.options);
+  EXPECT_FALSE(bit_equal(all.V.row(fold.pushed), locked.V.row(fold.pushed)));
+  release.last = Eigen::VectorXi::Zero(fold.V.rows() - 1);
+  EXPECT_THROW(repair_releasing_locks(locked.V, reference, fold.grid.F, fold.options, release), InvalidInput);
+}
+
 TEST(RepairReleasingLocks, NoRoundsCleanInputOrNoLocksChangeNothingBeyondRepair) {
   const LockedFold fold;
   const Eigen::MatrixXd& reference = fold.grid.V;

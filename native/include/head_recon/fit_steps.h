@@ -243,10 +243,11 @@ struct FitOptions {
   /// noise puts it across the lid or lip beside it, a lid margin or lip contour fitted into
   /// a fold) are repaired with the locks near them released, and each released patch then
   /// blended back towards its locked positions as far as it stays clean
-  /// (repair_releasing_locks). rounds = 0 keeps every lock. On the ICT validation this
-  /// made 15 of 21 tune cases and 17 of 21 held cases free of self-intersections and flips
-  /// (12 and 10 with the locks kept), with scan -> result and truth -> result unchanged,
-  /// and moved released landmarks up to 4 mm from the given points.
+  /// (repair_releasing_locks; the fit releases its pinned landmarks last). rounds = 0 keeps
+  /// every lock. On the ICT validation this made all 42 cases free of self-intersections
+  /// (31 with the locks kept) and 32 free of flips too (22), with scan -> result and
+  /// truth -> result unchanged, and moved released landmarks up to 3.2 mm from the given
+  /// points (docs/design.md, "Locks that hold a fault").
   ReleaseOptions repair_release;
 };
 

@@ -102,20 +102,27 @@ struct ReleaseOptions {
   /// Bisection steps of the blend back towards the held positions (>= 0; 0 keeps the
   /// released repair as it is).
   int blend_steps = 6;
+  /// Empty, or #V of 0/1: 1 = a lock released only in the second half of the rounds
+  /// (round k with 2 k >= rounds), so that the locks around a fault without it give way
+  /// first (the fit puts its pinned landmarks here, the lip contours and lid margins go
+  /// first).
+  Eigen::VectorXi last;
 };
 
 /// The repair of faults that locked vertices hold in place: where V (a shape the locked
 /// repair left with self-intersections or flipped faces) still has such faults, the locked
 /// vertices near them are released and repair(V, V_reference, F) run again, a wider
 /// neighbourhood each round (ReleaseOptions::rings); a round is kept only when it leaves
-/// fewer faults (pairs plus flipped faces), and the rounds stop when none is left. Then
+/// fewer faults (pairs plus flipped faces), and the rounds stop when none is left; the
+/// locks ReleaseOptions::last marks are released only in the later rounds. Then
 /// every patch of vertices the released repair moved (connected along face sides) is
 /// blended back, V_repaired + a (V - V_repaired), with the largest a in [0, 1] that
 /// bisection finds where the patch's faces have no more faults than with a = 0, so a
 /// released landmark or contour ends as near to its locked position as a clean surface
 /// allows. options.locked gives the locks (empty: there is nothing to release and this is
 /// repair); options.intersections may hold V's pairs. The result's _before counts are V's.
-/// Throws InvalidInput as repair does, and for release options out of range.
+/// Throws InvalidInput as repair does, and for release options out of range or a `last`
+/// mask of the wrong size.
 RepairResult repair_releasing_locks(const Eigen::MatrixXd& V, const Eigen::MatrixXd& V_reference,
                                     const Eigen::MatrixXi& F, const RepairOptions& options,
                                     const ReleaseOptions& release = {});
