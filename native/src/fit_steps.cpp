@@ -426,7 +426,9 @@ struct RepairOutcome {
 /// The repair of state.V: first against the subdivided fit before the refinement, then, if
 /// faults remain, against the subdivided generic (the eyelids left alone too), that pass
 /// kept only when it leaves fewer faults (pulled towards the generic's layout, a fold on
-/// the fitted scan can meet the surface beside it instead).
+/// the fitted scan can meet the surface beside it instead). With `release`, faults the
+/// locks still hold are repaired with the locks near them released, against each of the
+/// two references in turn, each kept only when it leaves fewer faults.
 RepairOutcome repair_passes(const FitState& state, const HeadTemplate& t, const RepairOptions& options,
                             const ReleaseOptions* release) {
   const Eigen::MatrixXi& F = state.subdivided.mesh.F;
@@ -462,12 +464,23 @@ RepairOutcome repair_passes(const FitState& state, const HeadTemplate& t, const 
   ReleaseOptions order = *release;  // the pinned landmarks give way last
   order.last = Eigen::VectorXi::Zero(out.V.rows());
   for (int v : state.pinned_vertices) order.last[v] = 1;
+  // First against the fit before the refinement, then, for what is left (faces turned
+  // against the generic's layout but not against that fit), against the generic with the
+  // second pass's locks.
   RepairResult freed = repair_releasing_locks(out.V, before_fine, F, held, order);
   const Eigen::Index flipped = flipped_faces(freed.V, generic, F).size();
-  if (freed.intersections_after + flipped >= out.faults()) return out;
-  out.V = std::move(freed.V);
-  out.intersections = freed.intersections_after;
-  out.flipped = flipped;
+  if (freed.intersections_after + flipped < out.faults()) {
+    out.V = std::move(freed.V);
+    out.intersections = freed.intersections_after;
+    out.flipped = flipped;
+    rep.intersections = std::move(freed.intersecting_pairs);
+  }
+  if (out.faults() == 0) return out;
+  RepairResult towards_generic = repair_releasing_locks(out.V, generic, F, rep, order);
+  if (towards_generic.intersections_after + towards_generic.flipped_after >= out.faults()) return out;
+  out.V = std::move(towards_generic.V);
+  out.intersections = towards_generic.intersections_after;
+  out.flipped = towards_generic.flipped_after;
   return out;
 }
 

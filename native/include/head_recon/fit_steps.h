@@ -243,11 +243,12 @@ struct FitOptions {
   /// noise puts it across the lid or lip beside it, a lid margin or lip contour fitted into
   /// a fold) are repaired with the locks near them released, and each released patch then
   /// blended back towards its locked positions as far as it stays clean
-  /// (repair_releasing_locks; the fit releases its pinned landmarks last). rounds = 0 keeps
-  /// every lock. On the ICT validation this made all 42 cases free of self-intersections
-  /// (31 with the locks kept) and 32 free of flips too (22), with scan -> result and
-  /// truth -> result unchanged, and moved released landmarks up to 3.2 mm from the given
-  /// points (docs/design.md, "Locks that hold a fault").
+  /// (repair_releasing_locks against the fit before the refinement, then against the
+  /// generic; the pinned landmarks released last). rounds = 0 keeps every lock. On the ICT
+  /// validation this made all 42 cases free of self-intersections (31 with the locks kept)
+  /// and 39 free of flips too (22), with scan -> result and truth -> result unchanged, and
+  /// moved released landmarks up to 3.2 mm from the given points (docs/design.md, "Locks
+  /// that hold a fault").
   ReleaseOptions repair_release;
 };
 
