@@ -653,10 +653,11 @@ TEST_F(FitSteps, RepairUndoesAFoldAndKeepsThePins) {
 
 // A fold the locks hold: an upper-lip contour vertex (locked, so the mouth stays open)
 // pushed along the contour past its locked neighbour. The locked passes cannot undo it.
-// Released, the locks near it give way only if that leaves fewer faults: on this fixture,
-// whose fit before the refinement (the repair's reference) has self-intersections of its
-// own at the lips, it does not, and the fold is left as the locked passes left it.
-TEST_F(FitSteps, RepairReleasesLocksOnlyForFewerFaults) {
+// Released against the fit before the refinement the fold stays (on this fixture that fit
+// has self-intersections of its own at the lips, so the release leaves more faults and is
+// not kept); released against the generic, the locks near it give way and it comes out,
+// while the locks far from it stay.
+TEST_F(FitSteps, RepairReleasesTheLocksThatHoldAFold) {
   const HeadTemplate& t = test::generic();
   const Mesh& m = before(kRepair).subdivided.mesh;
   const std::vector<int>& contour = t.lips.contour_upper;
@@ -679,9 +680,15 @@ TEST_F(FitSteps, RepairReleasesLocksOnlyForFewerFaults) {
   FitState freed = before(kRepair);
   freed.V = folded;
   repair_fit(freed, t, {});
-  EXPECT_LE(faults(freed), faults(held));
+  std::printf("fold held by the lip contour: %zu faults with the locks kept, %zu released\n", faults(held),
+              faults(freed));
+  EXPECT_LT(faults(freed), faults(held));
   EXPECT_EQ(static_cast<size_t>(freed.report.intersections + freed.report.flipped), faults(freed));
-  for (int v : t.lips.contour_upper) EXPECT_EQ(freed.V.row(v), folded.row(v)) << v;
+  EXPECT_NE(freed.V.row(pushed), folded.row(pushed));
+  for (int v : t.lips.contour_upper)
+    if ((folded.row(v) - folded.row(pushed)).norm() > 0.03) {
+      EXPECT_EQ(freed.V.row(v), folded.row(v)) << v;
+    }
 
   FitOptions bad;
   bad.repair_release.rings = 0;
