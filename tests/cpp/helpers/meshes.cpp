@@ -1,6 +1,9 @@
 #include "helpers/meshes.h"
 
 #include <atomic>
+#include <cstdint>
+#include <mutex>
+#include <random>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -126,10 +129,24 @@ Mesh make_ellipsoid(int nu, int nv, double a, double b, double c) {
 }
 
 std::string temp_path(const std::string& suffix) {
+  // The process id and a counter are unique only among live processes: an earlier run's
+  // file with a reused id would be taken for this test's output. A random token, and a
+  // name no file has yet, make the path new.
   static std::atomic<int> counter{0};
+  static std::mt19937_64 random{std::random_device{}()};
+  static std::mutex lock;
   const auto dir = std::filesystem::temp_directory_path() / "head_recon_tests";
   std::filesystem::create_directories(dir);
-  return (dir / ("t" + std::to_string(::getpid()) + "_" + std::to_string(counter++) + suffix)).string();
+  for (;;) {
+    std::uint64_t token;
+    {
+      const std::lock_guard<std::mutex> guard(lock);
+      token = random();
+    }
+    const auto path = dir / ("t" + std::to_string(::getpid()) + "_" + std::to_string(counter++) + "_" +
+                             std::to_string(token % 1000000007ULL) + suffix);
+    if (!std::filesystem::exists(path)) return path.string();
+  }
 }
 
 std::string write_text(const std::string& suffix, const std::string& text) {
