@@ -421,6 +421,15 @@ struct RepairOutcome {
   Eigen::MatrixXd V;
   Eigen::Index intersections_before = 0, intersections = 0, flipped = 0;
   Eigen::Index faults() const { return intersections + flipped; }
+  /// Takes r's shape when it has fewer faults (flipped: r's faces flipped against the
+  /// generic); returns whether it did.
+  bool take_if_fewer(RepairResult& r, Eigen::Index r_flipped) {
+    if (r.intersections_after + r_flipped >= faults()) return false;
+    V = std::move(r.V);
+    intersections = r.intersections_after;
+    flipped = r_flipped;
+    return true;
+  }
 };
 
 /// The repair of state.V: first against the subdivided fit before the refinement, then, if
@@ -433,8 +442,9 @@ RepairOutcome repair_passes(const FitState& state, const HeadTemplate& t, const 
                             const ReleaseOptions* release) {
   const Eigen::MatrixXi& F = state.subdivided.mesh.F;
   const Eigen::MatrixXd& generic = state.generic.mesh.V;
+  const Eigen::VectorXi locks = repair_locks(state, t);
   RepairOptions rep = options;
-  rep.locked = repair_locks(state, t);
+  rep.locked = locks;
   rep.intersections.reset();
   const Eigen::MatrixXd& before_fine =
       state.unrefined.rows() == state.V.rows() ? state.unrefined : state.subdivided.mesh.V;
@@ -449,17 +459,10 @@ RepairOutcome repair_passes(const FitState& state, const HeadTemplate& t, const 
   for (Eigen::Index v = 0; v < out.V.rows(); ++v)
     if (state.generic.labels[v] == 1) rep.locked[v] = 1;
   RepairResult again = repair(out.V, generic, F, rep);
-  if (again.intersections_after + again.flipped_after < out.faults()) {
-    out.V = std::move(again.V);
-    out.intersections = again.intersections_after;
-    out.flipped = again.flipped_after;
-    rep.intersections = again.intersecting_pairs;
-  } else {
-    rep.intersections = repaired.intersecting_pairs;
-  }
+  if (out.take_if_fewer(again, again.flipped_after)) rep.intersections = std::move(again.intersecting_pairs);
   if (out.faults() == 0 || release == nullptr || release->rounds == 0) return out;
   RepairOptions held = options;
-  held.locked = repair_locks(state, t);
+  held.locked = locks;
   held.intersections = rep.intersections;
   ReleaseOptions order = *release;  // the pinned landmarks give way last
   order.last = Eigen::VectorXi::Zero(out.V.rows());
@@ -468,19 +471,11 @@ RepairOutcome repair_passes(const FitState& state, const HeadTemplate& t, const 
   // against the generic's layout but not against that fit), against the generic with the
   // second pass's locks.
   RepairResult freed = repair_releasing_locks(out.V, before_fine, F, held, order);
-  const Eigen::Index flipped = flipped_faces(freed.V, generic, F).size();
-  if (freed.intersections_after + flipped < out.faults()) {
-    out.V = std::move(freed.V);
-    out.intersections = freed.intersections_after;
-    out.flipped = flipped;
+  if (out.take_if_fewer(freed, flipped_faces(freed.V, generic, F).size()))
     rep.intersections = std::move(freed.intersecting_pairs);
-  }
   if (out.faults() == 0) return out;
   RepairResult towards_generic = repair_releasing_locks(out.V, generic, F, rep, order);
-  if (towards_generic.intersections_after + towards_generic.flipped_after >= out.faults()) return out;
-  out.V = std::move(towards_generic.V);
-  out.intersections = towards_generic.intersections_after;
-  out.flipped = towards_generic.flipped_after;
+  out.take_if_fewer(towards_generic, towards_generic.flipped_after);
   return out;
 }
 
