@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Landmark detection on ground truth from ../shared/bench (a program that prints figures).
 
-    /opt/head_recon/mediapipe/bin/python benchmarks/bench_detect.py [--bench DIR] [--out DIR] [--fit] [--cases N]
+    /opt/head_recon/mediapipe/bin/python benchmarks/bench_detect.py [--bench DIR] [--out DIR] [--fit] [--compare] [--cases N]
 
 Cases: ICT Face Model subjects (skin only, identities and expressions blended, in mm, in
 random poses; truth: the 68 landmark vertices), menpo3d's James (.ljson, 68 points),
@@ -10,6 +10,9 @@ error per key point (the 17 key points with an iBUG index) and over all 68, mean
 mm, points on the wrong feature (over 10 mm), detection seconds; a 200k-triangle scan's
 time; with --fit the fit with detected against true landmarks (head-recon fit). Writes the
 front view with detected (green..red by confidence) and true (blue) points per case to --out.
+With --compare, every iBUG point of the ICT cases by its MediaPipe index, by the template
+transfer and (0-16) by the outline search, on the even and the odd cases apart, the way each
+mirror pair would take when chosen on the even cases, and what that gives on both halves.
 """
 import argparse
 import json
@@ -110,6 +113,8 @@ def main():
     ap.add_argument("--out", default=os.path.join(root, "out", "bench_detect"))
     ap.add_argument("--cases", type=int, default=8, help="ICT subjects")
     ap.add_argument("--fit", action="store_true", help="also fit with detected and with true landmarks")
+    ap.add_argument("--compare", action="store_true",
+                    help="every iBUG point both by its MediaPipe index and by the template transfer, per half of the ICT cases")
     a = ap.parse_args()
     if not os.path.isdir(a.bench):
         print("bench_detect: %s is absent: no benchmark data, nothing measured" % a.bench)
@@ -127,6 +132,7 @@ def main():
     rng = np.random.default_rng(7)
     cases = ict_cases(a.bench, nat, rng, a.cases) + james_case(a.bench, nat) + meshmonk_case(a.bench) + lee_case(a.bench)
     per_key = {i: [] for i in key_ibug}
+    compare = []  # ICT cases: (half, direct errors 68, transfer errors 68)
     all_err, key_err, rows, fits = [], [], [], []
     ld._detectors()
     for name, scan_in, F, truth, kind, to_mm in cases:
@@ -142,7 +148,8 @@ def main():
             scan_path = None
         t = time.perf_counter()
         try:
-            det = ld.detect(scan)
+            det = ld.detect(scan, options=ld.DetectOptions(transfer=tuple(ibug_names.values()), outline=(
+                tuple(ibug_names[i] for i in range(17)))) if a.compare else None)
         except ld.NoFaceFound as e:
             rows.append((name, "no face", str(e)))
             continue
@@ -166,6 +173,11 @@ def main():
             e[54] = np.linalg.norm(det.ibug68[54] - truth[4])
             errs = {k: float(v) for k, v in e.items()}
         errs = {k: v * to_mm for k, v in errs.items()}
+        if a.compare and kind == "ibug68" and det.transfer68 is not None:
+            ol = np.full((68, 3), np.nan) if det.outline17 is None else np.vstack([det.outline17, np.full((51, 3), np.nan)])
+            compare.append((len(compare) % 2, to_mm * np.linalg.norm(det.direct68 - truth, axis=1),
+                            to_mm * np.linalg.norm(det.transfer68 - truth, axis=1),
+                            to_mm * np.linalg.norm(ol - truth, axis=1)))
         for i, v in errs.items():
             all_err.append(v)
             if i in per_key:
@@ -202,6 +214,8 @@ def main():
               "P95 %.2f; over %g mm (wrong feature): %d of %d" % (
                   np.mean(key_err), np.percentile(key_err, 95), np.max(key_err), np.mean(all_err),
                   np.percentile(all_err, 95), WRONG_FEATURE_MM, sum(v > WRONG_FEATURE_MM for v in all_err), len(all_err)))
+    if compare:
+        print_compare(compare, key_ibug, ibug_names)
     timing(nat, tmpl, a.bench)
     if fits:
         print("\nFit with detected vs true landmarks (head-recon fit; mm)")
@@ -211,6 +225,40 @@ def main():
                 print("%-30s %-9s %10.3f %10.3f %12.3f" % r)
     print("\npictures: %s" % a.out)
     return 0
+
+
+def print_compare(compare, key_ibug, ibug_names):
+    """Per iBUG point: mean error by its MediaPipe index and by the template transfer, on the
+    even and the odd ICT cases (two halves of different people)."""
+    print("\nMediaPipe index vs template transfer vs outline search (ICT cases; mean mm; halves: even / odd cases)")
+    print("  %-26s %8s %8s %8s   %8s %8s %8s" % ("point", "index A", "transf A", "outln A", "index B", "transf B", "outln B"))
+    for i in range(68):
+        row = []
+        for half in (0, 1):
+            d = [c[1][i] for c in compare if c[0] == half and np.isfinite(c[1][i])]
+            t = [c[2][i] for c in compare if c[0] == half and np.isfinite(c[2][i])]
+            o = [c[3][i] for c in compare if c[0] == half and np.isfinite(c[3][i])]
+            row += [np.mean(d) if d else np.nan, np.mean(t) if t else np.nan, np.mean(o) if o else np.nan]
+        mark = "*" if i in key_ibug else " "
+        print("%s %-26s %8.2f %8.2f %8.2f   %8.2f %8.2f %8.2f" % (mark, ibug_names[i], *row))
+    # the method each mirror pair would take, chosen on half A alone, and what it gives on both
+    layout = feature_layout.layout_for()
+    index = {n: i for i, n in ibug_names.items()}
+    choice = {}
+    for i in range(68):
+        pair = [i, index.get(layout.mirror.get(ibug_names[i]) or "", i)]
+        means = []
+        for m in (1, 2, 3):
+            v = [c[m][j] for c in compare if c[0] == 0 for j in pair]
+            means.append(np.mean(v) if np.isfinite(v).all() else np.inf)
+        choice[i] = int(np.argmin(means))
+    print("chosen on half A: transfer %s; outline %s" % (
+        tuple(ibug_names[i] for i in range(68) if choice[i] == 1), tuple(ibug_names[i] for i in range(68) if choice[i] == 2)))
+    for half in (0, 1):
+        e = np.array([[c[1 + choice[i]][i] for i in key_ibug] for c in compare if c[0] == half])
+        d = np.array([[c[1][i] for i in key_ibug] for c in compare if c[0] == half])
+        print("  half %s key points: chosen mean %.2f P95 %.2f max %.2f; MediaPipe index alone mean %.2f P95 %.2f" % (
+            "AB"[half], e.mean(), np.percentile(e, 95), e.max(), d.mean(), np.percentile(d, 95)))
 
 
 def timing(nat, tmpl, bench):

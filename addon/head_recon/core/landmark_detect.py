@@ -19,6 +19,12 @@ image, and the 2D points are taken back onto the scan:
    points lie far from the consensus (median distance over 10% of the interocular
    distance) is dropped whole, then points further than 5% of it are dropped; the rest
    are averaged. Confidence = share of views that agree x 1 / (1 + (spread / 5% IOD)^2).
+5. Refinement, where a MediaPipe index marks another spot than the template's point means:
+   the face-outline points (OUTLINED) are moved out from MediaPipe's face oval to where the
+   face turns away in the front view (_outline); the brows, upper lids and lip centres
+   (TRANSFERRED) are the template's own points carried onto the scan by a smoothed warp
+   that takes the template's MediaPipe points (found once per template, template_face_mesh)
+   onto the scan's (_transfer).
 
 Rendering is ray casting (meshes) or point splatting with depth-buffer normals (clouds)
 over NumPy: Lambert shading, the scan's vertex colours or texture where it has them.
@@ -32,6 +38,7 @@ the principal axes and the other points by the template, all flagged for review;
 surface with no nose-like point raises NoFaceFound.
 """
 
+import hashlib
 import json
 import math
 import os
@@ -83,6 +90,26 @@ INSTALL_HINT = ("install it with `bash scripts/setup.sh` (PyPI's mediapipe==%s i
 
 REVIEW_BELOW = 0.5  # points with a confidence under this are marked for review
 
+# Points whose MediaPipe index marks a different spot than the template's point means
+# (MediaPipe's brow rows lie either side of iBUG's brow points; its face oval inside the
+# outline iBUG marks). Each mirror pair takes the way (MediaPipe index, transfer, outline
+# search) that placed it best on half of the ICT subjects of `benchmarks/bench_detect.py
+# --compare`, which prints the other half beside it.
+# Placed by the transfer (_transfer): the template's own point carried onto the scan by the
+# warp that takes the template's MediaPipe points onto the scan's.
+TRANSFERRED = (
+    "jaw_contour_6_right", "jaw_contour_6_left",
+    "brow_outer_mid_right", "brow_middle_right", "brow_inner_mid_right", "brow_inner_right",
+    "brow_inner_left", "brow_inner_mid_left", "brow_middle_left", "brow_outer_mid_left",
+    "upper_lid_outer_right", "upper_lid_inner_right", "upper_lid_inner_left", "upper_lid_outer_left",
+    "upper_lip_center", "lower_lip_left", "lower_lip_right",
+)
+# Face-outline points that the outline search (_outline) moves out from MediaPipe's face oval.
+OUTLINED = (
+    "jaw_contour_2_right", "jaw_contour_3_right", "jaw_angle_right", "jaw_contour_5_right",
+    "jaw_contour_5_left", "jaw_angle_left", "jaw_contour_3_left", "jaw_contour_2_left",
+)
+
 
 class NoFaceFound(HeadReconError, ValueError):
     """Neither the detector nor the geometry found a face on the scan."""
@@ -104,6 +131,17 @@ class DetectOptions:
     point_reject: float = 0.05      # of the IOD: a point this far from the consensus is dropped
     use_colours: bool = True        # render the scan's colours or texture where it has them
     fallback: bool = True           # geometric fallback when no view shows a face
+    # template names placed by the transfer from the template's own MediaPipe points
+    # (_transfer) instead of by their MediaPipe index; empty: none
+    transfer: tuple = TRANSFERRED
+    # face-outline names (iBUG 0-16) moved out from MediaPipe's face oval to where the face
+    # turns away from the front view (_outline); empty: none
+    outline: tuple = OUTLINED
+    outline_facing: float = 0.05   # |normal . view| where the outline search stops
+    outline_reach: float = 0.4     # how far out it searches, in interocular distances
+    outline_jump: float = 0.08     # a depth step this large (interocular distances) ends the face
+    transfer_min_confidence: float = 0.3  # MediaPipe points that carry the transfer
+    transfer_smoothing: float = 0.05     # the warp's regularisation, in interocular distances
 
 
 @dataclass
@@ -121,6 +159,9 @@ class Detection:
     score: float = 0.0                     # best face detector score
     estimated: list = field(default_factory=list)  # names estimated from other points
     face_mesh: np.ndarray = None           # 468 by 3: every MediaPipe point on the scan (NaN where none)
+    direct68: np.ndarray = None            # 68 by 3: iBUG-68 by MEDIAPIPE_TO_IBUG68 alone
+    transfer68: np.ndarray = None          # 68 by 3: iBUG-68 by the template transfer (None: not run)
+    outline17: np.ndarray = None           # 17 by 3: iBUG 0-16 by the outline search (None: not run)
 
     def review(self, below=REVIEW_BELOW):
         """Names whose confidence is under `below` (to be checked by hand)."""
@@ -684,9 +725,12 @@ def detect(scan, layout=None, options=None):
     slots = np.arange(468)  # the face mesh's points (468-477 are the irises)
     per_view = []
     front_any = None
+    front_render = None
     for name, f, u in view_defs:
         cam = _framing(scan, f, u, opts.view_size, centre, extent)
         r = render(scan, cam, opts.use_colours)
+        if name == "front":
+            front_render = r
         lm = _face_mesh(r.image)
         if lm is None:
             views.append({"name": name, "used": False, "reason": "no face"})
@@ -750,13 +794,217 @@ def detect(scan, layout=None, options=None):
     seconds["combine"] = time.perf_counter() - t2 - seconds["views"]
     ib = np.array(MEDIAPIPE_TO_IBUG68)
     fh = np.array(MEDIAPIPE_FOREHEAD)
-    det = _assemble(scan, layout, pts[ib], conf[ib], pts[fh], conf[fh], forward, up)
+    direct = pts[ib].copy()
+    outline = None
+    if opts.outline and front_render is not None:
+        outline = _outline(front_render, pts[ib[:17]], pts[4], iod, opts)
+        for i, name in enumerate(_ibug_names(layout)[i] for i in range(17)):
+            if name in opts.outline and np.isfinite(outline[i]).all():
+                direct[i] = outline[i]
+    transferred = None
+    if opts.transfer:
+        t3 = time.perf_counter()
+        transferred = _transfer(scan, layout, pts, conf, _ibug_names(layout), opts)
+        seconds["transfer"] = time.perf_counter() - t3
+        if transferred is None:
+            views.append({"name": "template transfer", "used": False,
+                          "reason": "the template's own MediaPipe points are unavailable"})
+        else:
+            use = np.array([names_i in opts.transfer for names_i in
+                            (_ibug_names(layout)[i] for i in range(68))]) & np.isfinite(transferred).all(1)
+            direct = np.where(use[:, None], transferred, direct)
+    det = _assemble(scan, layout, direct, conf[ib], pts[fh], conf[fh], forward, up)
     det.face_mesh = pts
+    det.direct68 = pts[ib]
+    det.outline17 = outline
+    det.transfer68 = transferred
     det.method = "mediapipe"
     det.score = score
     det.views = views
     det.seconds = dict(seconds, total=time.perf_counter() - t0)
     return det
+
+
+# ---------------------------------------------------------------------------- face outline
+
+def _outline(rnd, oval, nose, iod, opts):
+    """iBUG 0-16 (17 by 3, NaN where not found) where the face turns away in the front view.
+
+    MediaPipe's face oval (oval: its points on the scan for iBUG 0-16) lies inside the outline
+    iBUG marks, where the cheek and the jaw turn away from the camera. From each oval point
+    the search walks outwards in the front render, across the oval (perpendicular to the
+    polyline through its neighbours, away from the nose), one pixel a step, and stops before
+    the first pixel that is empty, lies a depth step behind the last (the neck behind the
+    jaw), or whose surface faces the camera less than opts.outline_facing; the point is the
+    last pixel's surface point.
+    """
+    cam = rnd.camera
+    out = np.full((17, 3), np.nan)
+    ok = np.isfinite(oval).all(1)
+    if ok.sum() < 5 or not np.isfinite(nose).all():
+        return out
+    xy, _ = cam.project(np.where(ok[:, None], oval, 0.0))
+    c, _ = cam.project(nose[None])
+    c = c[0]
+    depth = rnd.depth
+    normals = _depth_normals(depth, cam)
+    facing = np.abs(normals @ cam.forward)
+    n = cam.size
+    iod_px = iod / cam.scale
+    reach = int(math.ceil(opts.outline_reach * iod_px))
+    jump = opts.outline_jump * iod_px * cam.scale
+    for i in range(17):
+        if not ok[i]:
+            continue
+        a, b = max(i - 1, 0), min(i + 1, 16)
+        while a > 0 and not ok[a]:
+            a -= 1
+        while b < 16 and not ok[b]:
+            b += 1
+        t = xy[b] - xy[a] if ok[a] and ok[b] and a != b else xy[i] - c
+        o = np.array([t[1], -t[0]])
+        if o @ (xy[i] - c) < 0:
+            o = -o
+        o /= max(np.linalg.norm(o), 1e-12)
+        last = None
+        prev = None
+        for k in range(reach + 1):
+            x, y = xy[i] + k * o
+            ix, iy = int(x), int(y)
+            if not (0 <= ix < n and 0 <= iy < n) or not np.isfinite(depth[iy, ix]):
+                break
+            z = depth[iy, ix]
+            if prev is not None and z - prev > jump:
+                break
+            if k > 0 and facing[iy, ix] < opts.outline_facing:
+                break
+            last = (ix + 0.5, iy + 0.5, z)
+            prev = z
+        if last is not None:
+            out[i] = cam.rays(np.array([last[0]]), np.array([last[1]]))[0] + last[2] * cam.forward
+    return out
+
+
+# ---------------------------------------------------------------------------- template transfer
+
+_template_points = {}
+
+
+def cache_dir():
+    """Where computed per-template data is kept: $HEAD_RECON_CACHE, else $XDG_CACHE_HOME/head_recon,
+    else ~/.cache/head_recon."""
+    d = os.environ.get("HEAD_RECON_CACHE")
+    if not d:
+        d = os.path.join(os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"),
+                         "head_recon")
+    return d
+
+
+def template_face_mesh(layout, options=None):
+    """MediaPipe's 468 points on the template's own head (#468 by 3 in the template's frame,
+    NaN where none), or None when the detector finds no face on it.
+
+    Found by detect() on the template mesh once per template geometry and kept in memory and
+    in cache_dir() (keyed by a hash of the mesh and the MediaPipe version).
+    """
+    mesh = layout.template.mesh
+    V = np.ascontiguousarray(mesh.V, dtype=np.float64)
+    F = np.ascontiguousarray(mesh.F, dtype=np.int64)
+    h = hashlib.sha1()
+    h.update(("%s %s" % (MEDIAPIPE_VERSION, _TRANSFER_CACHE_VERSION)).encode())
+    h.update(V.tobytes())
+    h.update(F.tobytes())
+    key = h.hexdigest()[:20]
+    if key in _template_points:
+        return _template_points[key]
+    path = os.path.join(cache_dir(), "template_face_mesh_%s.npy" % key)
+    P = None
+    try:
+        P = np.load(path)
+        if P.shape != (468, 3):
+            P = None
+    except (OSError, ValueError):
+        P = None
+    if P is None:
+        opts = DetectOptions(**dict(vars(options or DetectOptions()), transfer=(), fallback=False))
+        try:
+            P = detect(Scan(V, F), layout, opts).face_mesh
+        except NoFaceFound:
+            _template_points[key] = None
+            return None
+        try:
+            os.makedirs(cache_dir(), exist_ok=True)
+            tmp = "%s.%d.tmp.npy" % (path[:-4], os.getpid())
+            np.save(tmp, P)
+            os.replace(tmp, path)
+        except OSError:
+            pass  # kept in memory only
+    _template_points[key] = P
+    return P
+
+
+_TRANSFER_CACHE_VERSION = 1
+
+
+def _similarity(A, B):
+    """s, R, t with s R A + t ~ B (least squares, Umeyama)."""
+    ca, cb = A.mean(0), B.mean(0)
+    A0, B0 = A - ca, B - cb
+    U, S, Vt = np.linalg.svd(B0.T @ A0)
+    D = np.eye(3)
+    D[2, 2] = np.sign(np.linalg.det(U @ Vt))
+    R = U @ D @ Vt
+    s = float(np.trace(np.diag(S) @ D) / max((A0 ** 2).sum(), 1e-300))
+    return s, R, cb - s * R @ ca
+
+
+def _transfer(scan, layout, pts, conf, names, opts):
+    """iBUG-68 (68 by 3, NaN where none) as the template's own points carried onto the scan.
+
+    The template's MediaPipe points (template_face_mesh) are matched to the scan's (pts,
+    those with a confidence of at least opts.transfer_min_confidence): a similarity, then a
+    smoothed biharmonic warp (phi(r) = -r with an affine part) of what the similarity leaves,
+    then the template's point for each iBUG index through both and onto the scan's surface
+    (its closest point; a cloud's nearest point). None when the template has no MediaPipe
+    points or too few are matched.
+    """
+    T = template_face_mesh(layout, opts)
+    if T is None:
+        return None
+    ok = np.isfinite(pts).all(1) & np.isfinite(T).all(1) & (conf >= opts.transfer_min_confidence)
+    if ok.sum() < 40:
+        return None
+    A, B = T[ok], pts[ok]
+    s, R, t = _similarity(A, B)
+    for _ in range(2):  # drop the points the similarity leaves far off, then fit again
+        r = np.linalg.norm(A @ (s * R).T + t - B, axis=1)
+        keep = r <= 3.0 * np.median(r) + 1e-12
+        if keep.sum() < 40:
+            break
+        s, R, t = _similarity(A[keep], B[keep])
+    C = A @ (s * R).T + t
+    iod = float(np.linalg.norm(pts[263] - pts[33])) if np.isfinite(pts[[33, 263]]).all() else \
+        float(np.linalg.norm(C.max(0) - C.min(0))) / 3.0
+    Cn = C / iod
+    K = -np.linalg.norm(Cn[:, None] - Cn[None], axis=2)  # -r: conditionally positive definite
+    n = len(Cn)
+    P = np.hstack([np.ones((n, 1)), Cn])
+    M = np.zeros((n + 4, n + 4))
+    M[:n, :n] = K + opts.transfer_smoothing * np.eye(n)
+    M[:n, n:] = P
+    M[n:, :n] = P.T
+    rhs = np.zeros((n + 4, 3))
+    rhs[:n] = (B - C) / iod
+    W = np.linalg.solve(M, rhs)
+    pos = np.array([_position(layout, names[i]) for i in range(68)]) @ (s * R).T + t
+    Qn = pos / iod
+    Kq = -np.linalg.norm(Qn[:, None] - Cn[None], axis=2)
+    out = pos + iod * (Kq @ W[:n] + np.hstack([np.ones((68, 1)), Qn]) @ W[n:])
+    if scan.is_cloud:
+        for i in range(68):
+            out[i] = scan.V[int(np.argmin(np.linalg.norm(scan.V - out[i], axis=1)))]
+        return out
+    return np.asarray(scan.surface.closest_points(out).points)
 
 
 def _converge(scan, start, opts):
