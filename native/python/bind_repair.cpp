@@ -116,7 +116,10 @@ HEAD_RECON_BINDINGS(repair, 0) {
              "Bisection steps of the blend back towards the held positions (>= 0).")
       .field("last", &ReleaseOptions::last,
              "Empty, or #V of 0/1: 1 = a lock released only in the second half of the rounds, "
-             "so that the other locks around a fault give way first.");
+             "so that the other locks around a fault give way first.")
+      .field("pin_rings", &ReleaseOptions::pin_rings,
+             "After the blend back, each `last` vertex still away from its locked position is pulled "
+             "towards it with this many rings around it, as far as its faces stay as clean (>= 0; 0: not at all).");
 
   m.def("repair_releasing_locks", &repair_releasing_locks, py::arg("V"), py::arg("V_reference"),
         py::arg("F"), python::options_arg<RepairOptions>(), py::arg_v("release", ReleaseOptions{}, "ReleaseOptions()"),

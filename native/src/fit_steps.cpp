@@ -605,8 +605,9 @@ void check_fit_options(const FitOptions& o) {
     throw InvalidInput("fit: pin: max_distance and on_border_distance must be 0 or more");
   if (!(o.pin.spread >= 0) || !(o.pin.spread_min_radius >= 0) || !(o.pin.min_separation >= 0))
     throw InvalidInput("fit: pin: spread, spread_min_radius and min_separation must be 0 or more");
-  if (o.repair_release.rounds < 0 || o.repair_release.rings < 1 || o.repair_release.blend_steps < 0)
-    throw InvalidInput("fit: repair_release: rounds and blend_steps must be 0 or more, rings at least 1");
+  if (o.repair_release.rounds < 0 || o.repair_release.rings < 1 || o.repair_release.blend_steps < 0 ||
+      o.repair_release.pin_rings < 0)
+    throw InvalidInput("fit: repair_release: rounds, blend_steps and pin_rings must be 0 or more, rings at least 1");
 }
 
 SubdivisionResult subdivide_generic(const HeadTemplate& t, const SubdivideOptions& options) {

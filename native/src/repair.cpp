@@ -471,6 +471,58 @@ Eigen::MatrixXd blend_back(const Eigen::MatrixXd& repaired, const Eigen::MatrixX
   return V;
 }
 
+// Each vertex marked in `last` that `repaired` holds away from `held` pulled back with its
+// rings (ReleaseOptions::pin_rings; a locked vertex still at its place stays), as far as
+// bisection finds the faces around it no more faulty than before the pull.
+Eigen::MatrixXd pull_pins_back(const Eigen::MatrixXd& repaired, const Eigen::MatrixXd& held,
+                               const Eigen::VectorXi& last, const Eigen::VectorXi& locked,
+                               const Eigen::MatrixXd& V_reference,
+                               const Eigen::MatrixXi& F, const FaceTriangulation& mesh,
+                               const VertexRings& neighbours, int pin_rings, int steps) {
+  const CompressedLists faces_of = vertex_faces(F, repaired.rows());
+  Eigen::MatrixXd V = repaired;
+  for (Eigen::Index pin = 0; pin < V.rows(); ++pin) {
+    if (last[pin] != 1 || V.row(pin) == held.row(pin)) continue;
+    const Eigen::RowVector3d correction = held.row(pin) - V.row(pin);
+    std::vector<Eigen::Index> members;
+    std::vector<double> weights;
+    const auto rings = grow_rings(neighbours, {pin}, pin_rings);
+    for (std::size_t r = 0; r < rings.size(); ++r)
+      for (const Eigen::Index v : rings[r]) {
+        if (r > 0 && locked[v] == 1 && V.row(v) == held.row(v)) continue;
+        members.push_back(v);
+        weights.push_back(1.0 - static_cast<double>(r) / (pin_rings + 1));
+      }
+    std::vector<int> faces, triangles;
+    for (const Eigen::Index v : members) faces.insert(faces.end(), faces_of[v].begin(), faces_of[v].end());
+    std::sort(faces.begin(), faces.end());
+    faces.erase(std::unique(faces.begin(), faces.end()), faces.end());
+    for (int f : faces)
+      for (int t = mesh.first[f]; t < mesh.first[f + 1]; ++t) triangles.push_back(t);
+    const auto faults = [&](const Eigen::MatrixXd& W) {
+      std::size_t n = self_intersecting_pairs(W, mesh, &triangles).size();
+      for (int f : faces) n += face_flipped(W, V_reference, F, f, 0.0);
+      return n;
+    };
+    std::vector<Eigen::RowVector3d> start;
+    for (const Eigen::Index v : members) start.push_back(V.row(v));
+    const auto place = [&](double a) {
+      for (std::size_t i = 0; i < members.size(); ++i) V.row(members[i]) = start[i] + a * weights[i] * correction;
+    };
+    const std::size_t allowed = faults(V);
+    place(1.0);
+    if (faults(V) <= allowed) continue;
+    double lo = 0, hi = 1;
+    for (int k = 0; k < steps; ++k) {
+      const double mid = 0.5 * (lo + hi);
+      place(mid);
+      (faults(V) <= allowed ? lo : hi) = mid;
+    }
+    place(lo);
+  }
+  return V;
+}
+
 }  // namespace
 
 RepairResult repair_releasing_locks(const Eigen::MatrixXd& V, const Eigen::MatrixXd& V_reference,
@@ -480,6 +532,8 @@ RepairResult repair_releasing_locks(const Eigen::MatrixXd& V, const Eigen::Matri
     throw InvalidInput("repair_releasing_locks: rounds must be >= 0, got " + std::to_string(release.rounds));
   if (release.rings < 1)
     throw InvalidInput("repair_releasing_locks: rings must be >= 1, got " + std::to_string(release.rings));
+  if (release.pin_rings < 0)
+    throw InvalidInput("repair_releasing_locks: pin_rings must be >= 0, got " + std::to_string(release.pin_rings));
   if (release.blend_steps < 0)
     throw InvalidInput("repair_releasing_locks: blend_steps must be >= 0, got " +
                        std::to_string(release.blend_steps));
@@ -529,6 +583,9 @@ RepairResult repair_releasing_locks(const Eigen::MatrixXd& V, const Eigen::Matri
   if (faults(out) < held_faults && release.blend_steps > 0) {
     const FaceTriangulation mesh(F);
     out.V = blend_back(out.V, V, V_reference, F, mesh, neighbours, release.blend_steps);
+    if (has_last && release.pin_rings > 0)
+      out.V = pull_pins_back(out.V, V, release.last, options.locked, V_reference, F, mesh, neighbours,
+                             release.pin_rings, release.blend_steps);
     out.intersecting_pairs = self_intersecting_pairs(out.V, mesh, nullptr);
     out.intersections_after = static_cast<Eigen::Index>(out.intersecting_pairs.size());
     out.flipped_after = find_flipped(out.V, V_reference, F, 0.0).size();

@@ -693,6 +693,46 @@ TEST_F(FitSteps, RepairReleasesTheLocksThatHoldAFold) {
   FitOptions bad;
   bad.repair_release.rings = 0;
   EXPECT_THROW(check_fit_options(bad), InvalidInput);
+  bad = {};
+  bad.repair_release.pin_rings = -1;
+  EXPECT_THROW(check_fit_options(bad), InvalidInput);
+}
+
+TEST_F(FitSteps, RepairPullsReleasedPinsBack) {
+  // A lower-lid landmark that placement noise put across the upper lid: its pin and the lid
+  // margins hold a fold that only releasing the pin undoes. The pin then goes back as far
+  // as a clean lid lets it, further than the patch blend alone takes it.
+  const HeadTemplate& t = test::generic();
+  const Mesh& m = before(kRepair).subdivided.mesh;
+  const auto faults = [&](const FitState& s) {
+    return self_intersections(s.V, m.F).size() + static_cast<size_t>(flipped_faces(s.V, s.generic.mesh.V, m.F).size());
+  };
+  const EyeLids& eye = t.lids.left;
+  ASSERT_GE(eye.margin_lower.size(), 5u);
+  const size_t i = eye.margin_lower.size() / 2;
+  const int lower = eye.margin_lower[i], upper = eye.margin_upper[i];
+  FitState folded = before(kRepair);
+  folded.pinned_vertices.push_back(lower);
+  folded.V.row(lower) += 1.6 * (folded.V.row(upper) - folded.V.row(lower));
+  const Eigen::MatrixXd placed = folded.V;
+  const auto offset = [&](const FitState& s, int v) { return (s.V.row(v) - placed.row(v)).norm(); };
+  const auto offsets = [&](const FitState& s) {
+    double sum = 0;
+    for (int v : folded.pinned_vertices) sum += offset(s, v);
+    return sum;
+  };
+  FitOptions unpulled;
+  unpulled.repair_release.pin_rings = 0;
+  FitState patch_only = folded, pulled = folded;
+  repair_fit(patch_only, t, unpulled);
+  repair_fit(pulled, t, {});
+  std::printf("lid pin across the other lid: pins %.4g from their places after the patch blend, %.4g pulled back "
+              "(the pushed one %.4g / %.4g); faults %zu / %zu\n", offsets(patch_only), offsets(pulled),
+              offset(patch_only, lower), offset(pulled, lower), faults(patch_only), faults(pulled));
+  EXPECT_LE(faults(pulled), faults(patch_only));
+  EXPECT_LT(offsets(pulled), 0.9 * offsets(patch_only));
+  EXPECT_LT(offset(pulled, lower), offset(patch_only, lower));
+  EXPECT_GT(offset(pulled, lower), 0.0);  // all the way back is the fold again
 }
 
 TEST_F(FitSteps, MeasureTakesTheResultIntoTheScansFrame) {

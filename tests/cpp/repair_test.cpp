@@ -396,6 +396,35 @@ TEST(RepairReleasingLocks, LocksMarkedLastGiveWayAfterTheOthers) {
   EXPECT_THROW(repair_releasing_locks(locked.V, reference, fold.grid.F, fold.options, release), InvalidInput);
 }
 
+TEST(RepairReleasingLocks, PullingPinsBackLeavesLockedVerticesInPlace) {
+  // Every lock a pin (marked last): the fold is freed only by releasing pins. The pushed pin
+  // cannot go further back (its locked neighbours hold the fold there), and pulling it must
+  // not drag the locked pins around it, which are in their places (FitSteps.
+  // RepairPullsReleasedPinsBack shows a pin pulled back where it can go).
+  const LockedFold fold;
+  const Eigen::MatrixXd& reference = fold.grid.V;
+  const RepairResult locked = repair(fold.V, reference, fold.grid.F, fold.options);
+  ASSERT_GT(locked.flipped_after, 0);
+  ReleaseOptions release;
+  release.last = fold.options.locked;
+  release.pin_rings = 0;
+  const RepairResult patch_only = repair_releasing_locks(locked.V, reference, fold.grid.F, fold.options, release);
+  release.pin_rings = 3;
+  const RepairResult pulled = repair_releasing_locks(locked.V, reference, fold.grid.F, fold.options, release);
+  for (const RepairResult* r : {&patch_only, &pulled}) {
+    EXPECT_EQ(r->flipped_after, 0);
+    EXPECT_EQ(r->intersections_after, 0);
+  }
+  for (Eigen::Index v = 0; v < locked.V.rows(); ++v)
+    if (release.last[v] == 1 && patch_only.V.row(v) == locked.V.row(v)) {
+      EXPECT_TRUE(bit_equal(pulled.V.row(v), locked.V.row(v))) << v;
+    }
+  EXPECT_LE((pulled.V.row(fold.pushed) - locked.V.row(fold.pushed)).norm(),
+            (patch_only.V.row(fold.pushed) - locked.V.row(fold.pushed)).norm() + 1e-15);
+  release.pin_rings = -1;
+  EXPECT_THROW(repair_releasing_locks(locked.V, reference, fold.grid.F, fold.options, release), InvalidInput);
+}
+
 TEST(RepairReleasingLocks, NoRoundsCleanInputOrNoLocksChangeNothingBeyondRepair) {
   const LockedFold fold;
   const Eigen::MatrixXd& reference = fold.grid.V;

@@ -107,6 +107,11 @@ struct ReleaseOptions {
   /// first (the fit puts its pinned landmarks here, the lip contours and lid margins go
   /// first).
   Eigen::VectorXi last;
+  /// After the blend back, each `last` vertex still away from its locked position is
+  /// pulled towards it with the vertices within this many rings (>= 0; 0: not at all),
+  /// as far as bisection finds their faces no more faulty: the pin by the whole
+  /// correction, ring r by (1 - r / (pin_rings + 1)) of it.
+  int pin_rings = 3;
 };
 
 /// The repair of faults that locked vertices hold in place: where V (a shape the locked
