@@ -79,6 +79,9 @@ HEAD_RECON_BINDINGS(repair, 0) {
       .field("step", &RepairOptions::step,
              "Fraction (in (0, 1]) of the way each round moves the region's displacement towards "
              "its smooth (least bi-Laplacian) field.")
+      .field("min_cos", &RepairOptions::min_cos,
+             "A face counts as flipped when the cosine between its normal and V_reference's is below "
+             "this (in [-1, 1); 0: turned by more than 90 degrees).")
       .field("locked", &RepairOptions::locked,
              "Empty, or #V of 0/1: 1 = never move (e.g. the mouth-slit contour vertices, so the "
              "mouth stays open).")

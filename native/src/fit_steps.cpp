@@ -452,7 +452,7 @@ RepairOutcome repair_passes(const FitState& state, const HeadTemplate& t, const 
   RepairOutcome out;
   out.intersections_before = repaired.intersections_before;
   out.intersections = repaired.intersections_after;
-  out.flipped = flipped_faces(repaired.V, generic, F).size();
+  out.flipped = flipped_faces(repaired.V, generic, F, options.min_cos).size();
   out.V = std::move(repaired.V);
   if (out.faults() == 0) return out;
   rep.intersections = repaired.intersecting_pairs;
@@ -471,7 +471,7 @@ RepairOutcome repair_passes(const FitState& state, const HeadTemplate& t, const 
   // against the generic's layout but not against that fit), against the generic with the
   // second pass's locks.
   RepairResult freed = repair_releasing_locks(out.V, before_fine, F, held, order);
-  if (out.take_if_fewer(freed, flipped_faces(freed.V, generic, F).size()))
+  if (out.take_if_fewer(freed, flipped_faces(freed.V, generic, F, options.min_cos).size()))
     rep.intersections = std::move(freed.intersecting_pairs);
   if (out.faults() == 0) return out;
   RepairResult towards_generic = repair_releasing_locks(out.V, generic, F, rep, order);
@@ -608,6 +608,8 @@ void check_fit_options(const FitOptions& o) {
   if (o.repair_release.rounds < 0 || o.repair_release.rings < 1 || o.repair_release.blend_steps < 0 ||
       o.repair_release.pin_rings < 0)
     throw InvalidInput("fit: repair_release: rounds, blend_steps and pin_rings must be 0 or more, rings at least 1");
+  if (!(o.repair.min_cos >= -1.0 && o.repair.min_cos < 1.0))
+    throw InvalidInput("fit: repair.min_cos must be in [-1, 1), got " + std::to_string(o.repair.min_cos));
 }
 
 SubdivisionResult subdivide_generic(const HeadTemplate& t, const SubdivideOptions& options) {
@@ -894,8 +896,13 @@ void repair_fit(FitState& state, const HeadTemplate& t, const FitOptions& option
   RepairOutcome best = repair_passes(state, t, options.repair, &options.repair_release);
   report.intersections_before_repair = best.intersections_before;
   // A region free to grow further smooths more of the fitted surface: worth it only when
-  // it leaves the head clean.
-  if (best.faults() > 0 && options.repair_fallback_rings > options.repair.max_extra_rings) {
+  // it leaves the head clean, and only for faces turned over (not those within the margin
+  // of edge-on, repair.min_cos, that the passes could not turn back).
+  const Eigen::MatrixXi& F = state.subdivided.mesh.F;
+  const auto turned_over = [&](const Eigen::MatrixXd& V) {
+    return static_cast<Eigen::Index>(flipped_faces(V, state.generic.mesh.V, F).size());
+  };
+  if (best.intersections + turned_over(best.V) > 0 && options.repair_fallback_rings > options.repair.max_extra_rings) {
     RepairOptions wider = options.repair;
     wider.max_extra_rings = options.repair_fallback_rings;
     RepairOutcome clean = repair_passes(state, t, wider, nullptr);
@@ -903,7 +910,7 @@ void repair_fit(FitState& state, const HeadTemplate& t, const FitOptions& option
   }
   state.V = std::move(best.V);
   report.intersections = best.intersections;
-  report.flipped = best.flipped;
+  report.flipped = turned_over(state.V);
 }
 
 void measure_fit(FitState& state, const HeadTemplate& t, const FitOptions& options) {

@@ -120,8 +120,9 @@ constexpr double kMinAngle = 1e-4;
 class DefectTracker {
  public:
   DefectTracker(const Eigen::MatrixXd& V_reference, const Eigen::MatrixXi& F,
-                const FaceTriangulation& mesh, const Eigen::VectorXi& locked)
+                const FaceTriangulation& mesh, const Eigen::VectorXi& locked, double min_cos)
       : reference_(V_reference),
+        min_cos_(min_cos),
         F_(F),
         mesh_(mesh),
         free_(static_cast<std::size_t>(F.rows()), 1),
@@ -214,7 +215,7 @@ class DefectTracker {
     bool thin = false;
     area_[f] = face_area_and_angle(V, F_, f, kMinAngle, thin);
     thin_[f] = thin;
-    flipped_[f] = face_flipped(V, reference_, F_, f, 0.0);
+    flipped_[f] = face_flipped(V, reference_, F_, f, min_cos_);
   }
 
   std::vector<char> degenerate_flags() const {
@@ -227,6 +228,7 @@ class DefectTracker {
   }
 
   const Eigen::MatrixXd& reference_;
+  double min_cos_;
   const Eigen::MatrixXi& F_;
   const FaceTriangulation& mesh_;
   std::vector<char> free_;  // per face: a corner is not locked
@@ -316,6 +318,8 @@ RepairResult repair(const Eigen::MatrixXd& V, const Eigen::MatrixXd& V_reference
     throw InvalidInput("repair: max_extra_rings must be >= 0, got " + std::to_string(options.max_extra_rings));
   if (!(options.step > 0 && options.step <= 1))
     throw InvalidInput("repair: step must be in (0, 1], got " + std::to_string(options.step));
+  if (!(options.min_cos >= -1.0 && options.min_cos < 1.0))
+    throw InvalidInput("repair: min_cos must be in [-1, 1), got " + std::to_string(options.min_cos));
   const Eigen::VectorXi& locked = options.locked;
   if (locked.size() != 0) {
     if (locked.size() != V.rows()) {
@@ -335,7 +339,7 @@ RepairResult repair(const Eigen::MatrixXd& V, const Eigen::MatrixXd& V_reference
   RepairResult result;
   result.V = V;
   const FaceTriangulation mesh(F);
-  DefectTracker defects(V_reference, F, mesh, locked);
+  DefectTracker defects(V_reference, F, mesh, locked, options.min_cos);
   defects.detect_all(V, options.intersections ? &*options.intersections : nullptr);
   result.intersections_before = defects.intersections();
   result.flipped_before = defects.flipped();
@@ -439,7 +443,8 @@ std::vector<std::vector<Eigen::Index>> moved_patches(const Eigen::MatrixXd& A, c
 // no more faulty than in `repaired` (see repair_releasing_locks).
 Eigen::MatrixXd blend_back(const Eigen::MatrixXd& repaired, const Eigen::MatrixXd& held,
                            const Eigen::MatrixXd& V_reference, const Eigen::MatrixXi& F,
-                           const FaceTriangulation& mesh, const VertexRings& neighbours, int steps) {
+                           const FaceTriangulation& mesh, const VertexRings& neighbours, int steps,
+                           double min_cos) {
   const CompressedLists faces_of = vertex_faces(F, repaired.rows());
   Eigen::MatrixXd V = repaired;
   for (const auto& members : moved_patches(repaired, held, neighbours)) {
@@ -451,7 +456,7 @@ Eigen::MatrixXd blend_back(const Eigen::MatrixXd& repaired, const Eigen::MatrixX
       for (int t = mesh.first[f]; t < mesh.first[f + 1]; ++t) triangles.push_back(t);
     const auto faults = [&](const Eigen::MatrixXd& W) {
       std::size_t n = self_intersecting_pairs(W, mesh, &triangles).size();
-      for (int f : faces) n += face_flipped(W, V_reference, F, f, 0.0);
+      for (int f : faces) n += face_flipped(W, V_reference, F, f, min_cos);
       return n;
     };
     const auto place = [&](double a) {
@@ -478,7 +483,7 @@ Eigen::MatrixXd pull_pins_back(const Eigen::MatrixXd& repaired, const Eigen::Mat
                                const Eigen::VectorXi& last, const Eigen::VectorXi& locked,
                                const Eigen::MatrixXd& V_reference,
                                const Eigen::MatrixXi& F, const FaceTriangulation& mesh,
-                               const VertexRings& neighbours, int pin_rings, int steps) {
+                               const VertexRings& neighbours, int pin_rings, int steps, double min_cos) {
   const CompressedLists faces_of = vertex_faces(F, repaired.rows());
   Eigen::MatrixXd V = repaired;
   for (Eigen::Index pin = 0; pin < V.rows(); ++pin) {
@@ -501,7 +506,7 @@ Eigen::MatrixXd pull_pins_back(const Eigen::MatrixXd& repaired, const Eigen::Mat
       for (int t = mesh.first[f]; t < mesh.first[f + 1]; ++t) triangles.push_back(t);
     const auto faults = [&](const Eigen::MatrixXd& W) {
       std::size_t n = self_intersecting_pairs(W, mesh, &triangles).size();
-      for (int f : faces) n += face_flipped(W, V_reference, F, f, 0.0);
+      for (int f : faces) n += face_flipped(W, V_reference, F, f, min_cos);
       return n;
     };
     std::vector<Eigen::RowVector3d> start;
@@ -560,7 +565,7 @@ RepairResult repair_releasing_locks(const Eigen::MatrixXd& V, const Eigen::Matri
       add_face(pair.first);
       add_face(pair.second);
     }
-    const Eigen::VectorXi flipped = find_flipped(out.V, V_reference, F, 0.0);
+    const Eigen::VectorXi flipped = find_flipped(out.V, V_reference, F, options.min_cos);
     for (Eigen::Index k = 0; k < flipped.size(); ++k) add_face(flipped[k]);
     bool released = false;
     for (const auto& ring : grow_rings(neighbours, seeds, release.rings * (round + 1)))
@@ -582,13 +587,13 @@ RepairResult repair_releasing_locks(const Eigen::MatrixXd& V, const Eigen::Matri
   }
   if (faults(out) < held_faults && release.blend_steps > 0) {
     const FaceTriangulation mesh(F);
-    out.V = blend_back(out.V, V, V_reference, F, mesh, neighbours, release.blend_steps);
+    out.V = blend_back(out.V, V, V_reference, F, mesh, neighbours, release.blend_steps, options.min_cos);
     if (has_last && release.pin_rings > 0)
       out.V = pull_pins_back(out.V, V, release.last, options.locked, V_reference, F, mesh, neighbours,
-                             release.pin_rings, release.blend_steps);
+                             release.pin_rings, release.blend_steps, options.min_cos);
     out.intersecting_pairs = self_intersecting_pairs(out.V, mesh, nullptr);
     out.intersections_after = static_cast<Eigen::Index>(out.intersecting_pairs.size());
-    out.flipped_after = find_flipped(out.V, V_reference, F, 0.0).size();
+    out.flipped_after = find_flipped(out.V, V_reference, F, options.min_cos).size();
     out.degenerate_after = find_degenerate(out.V, F, kMinAreaRatio, kMinAngle).size();
   }
   out.moved_vertices = 0;

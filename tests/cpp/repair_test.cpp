@@ -149,6 +149,31 @@ TEST(Repair, SwappedVerticesFoldIsUnflipped) {
   EXPECT_EQ(result.V.rows(), sphere.V.rows());
 }
 
+TEST(Repair, MinCosTurnsNearlyEdgeOnFacesBack) {
+  // One vertex of a flat grid raised so high that its faces stand nearly on edge to the
+  // reference (cosines 0.02-0.04): not flipped, but within rounding of it.
+  const Mesh grid = test::make_grid(6, 6, false);
+  Eigen::MatrixXd raised = grid.V;
+  const int apex = 3 * 7 + 3;
+  raised(apex, 2) += 6.0;
+  ASSERT_EQ(flipped_faces(raised, grid.V, grid.F, 0.0).size(), 0);
+  ASSERT_GT(flipped_faces(raised, grid.V, grid.F, 0.05).size(), 0);
+  const RepairResult strict = repair(raised, grid.V, grid.F);
+  EXPECT_EQ(strict.flipped_before, 0);
+  EXPECT_TRUE(bit_equal(strict.V, raised));
+  RepairOptions margin;
+  margin.min_cos = 0.05;
+  const RepairResult turned = repair(raised, grid.V, grid.F, margin);
+  EXPECT_GT(turned.flipped_before, 0);
+  EXPECT_EQ(turned.flipped_after, 0);
+  EXPECT_EQ(flipped_faces(turned.V, grid.V, grid.F, 0.05).size(), 0);
+  EXPECT_LT(turned.V(apex, 2), raised(apex, 2));
+  margin.min_cos = 1.0;
+  EXPECT_THROW(repair(raised, grid.V, grid.F, margin), InvalidInput);
+  margin.min_cos = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(repair(raised, grid.V, grid.F, margin), InvalidInput);
+}
+
 TEST(Repair, CleanMeshIsReturnedUnchanged) {
   const Mesh sphere = test::make_icosphere(3);
   // Clean, but not the reference: a stretched and bumped copy.

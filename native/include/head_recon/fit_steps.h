@@ -229,10 +229,13 @@ struct FitOptions {
   /// region grows by at most 6 rings (max_extra_rings): each further ring smooths more of
   /// the fitted surface towards the fit before the projection (on the ICT validation heads,
   /// 50 rings made the face's scan -> result 2 to 4 times larger and removed a third of the
-  /// self-intersections).
+  /// self-intersections). A face counts as flipped from 88 degrees on (min_cos 0.035), so
+  /// none is left standing on edge to the generic's layout (with 0, three validation cases
+  /// ended with one face at 89-91 degrees, on either side of 90 from one run to the next).
   RepairOptions repair = [] {
     RepairOptions o;
     o.max_extra_rings = 6;
+    o.min_cos = 0.035;
     return o;
   }();
   /// When the repair leaves faults it is run again with the region free to grow this many

@@ -41,6 +41,10 @@ struct RepairOptions {
   /// Fraction (in (0, 1]) of the way each round moves the region's displacement towards
   /// its smooth (least bi-Laplacian) field.
   double step = 0.5;
+  /// A face counts as flipped when the cosine between its normal and V_reference's is
+  /// below this (in [-1, 1); 0: turned by more than 90 degrees). A small positive margin
+  /// leaves no face within rounding of edge-on to its reference.
+  double min_cos = 0.0;
   /// Empty, or #V of 0/1: 1 = never move (e.g. the mouth-slit contour vertices, so the
   /// mouth stays open).
   Eigen::VectorXi locked;
