@@ -249,9 +249,10 @@ struct FitOptions {
   /// (repair_releasing_locks against the fit before the refinement, then against the
   /// generic; the pinned landmarks released last). rounds = 0 keeps every lock. On the ICT
   /// validation this made all 42 cases free of self-intersections (31 with the locks kept)
-  /// and 39 free of flips too (22), with scan -> result and truth -> result unchanged, and
-  /// moved released landmarks up to 3.2 mm from the given points (docs/design.md, "Locks
-  /// that hold a fault").
+  /// and 39 free of flips too (22; all 42 with repair.min_cos), with scan -> result and
+  /// truth -> result unchanged; each released pin is then pulled back on its own
+  /// (pin_rings), which left the given landmarks at most 2.05 mm from the given points
+  /// (3.2 mm without; docs/design.md, "Locks that hold a fault").
   ReleaseOptions repair_release;
 };
 
