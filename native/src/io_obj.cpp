@@ -78,6 +78,12 @@ bool free_form_obj_statement(std::string_view key) {
 }  // namespace
 
 Soup read_obj(const std::string& file, std::string_view text, const LoadOptions& /*options*/) {
+  // Zero bytes after the last statement are padding some writers leave (Lee Perry-Smith's
+  // scanned head ends in one): the text ends there. A zero byte anywhere before stays an
+  // unknown statement.
+  while (!text.empty() && (text.back() == '\0' || text.back() == '\n' || text.back() == '\r' ||
+                           text.back() == ' ' || text.back() == '\t'))
+    text.remove_suffix(1);
   Soup soup;
   std::vector<double> normals;    // every vn, 3 each
   std::vector<int> face_normals;  // 4 per face (normal indices), while every corner has one

@@ -282,6 +282,21 @@ TEST(Io, ObjIndexFormsNegativeIndicesAndPolygons) {
   EXPECT_TRUE(bare.has_uvs());
 }
 
+TEST(Io, ObjZeroBytesEndTheFileOnlyAfterTheLastStatement) {
+  using namespace std::string_literals;
+  const std::string body = "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\n"s;
+  const Mesh padded = load_mesh(test::write_text(".obj", body + "\n\0\0\n\0"s));
+  EXPECT_EQ(padded.V.rows(), 3);
+  EXPECT_EQ(padded.F.rows(), 1);
+  // A zero byte before a statement is not padding.
+  try {
+    load_mesh(test::write_text(".obj", "v 0 0 0\n\0\nv 1 0 0\nv 1 1 0\nf 1 2 3\n"s));
+    ADD_FAILURE() << "a zero byte between statements was read";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("line 2"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Io, ObjMixedTrianglesAndQuadsUseMinusOnePadding) {
   const Mesh m = load_mesh(test::write_text(".OBJ",
                                             "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 0 0\n"
