@@ -439,46 +439,54 @@ std::vector<std::vector<Eigen::Index>> moved_patches(const Eigen::MatrixXd& A, c
   return patches;
 }
 
-// Each patch of `repaired` moved back towards `held` as far as bisection finds its faces
-// no more faulty than in `repaired` (see repair_releasing_locks).
+// Moves `members` of V by place(a), a in [0, 1] (place(0) leaves them where they are),
+// with the largest a that bisection (steps halvings) finds leaving their faces no more
+// faulty (self-intersecting pairs plus faces flipped against V_reference) than at a = 0.
+template <class Place>
+void move_while_clean(Eigen::MatrixXd& V, const std::vector<Eigen::Index>& members, const CompressedLists& faces_of,
+                      const Eigen::MatrixXd& V_reference, const Eigen::MatrixXi& F, const FaceTriangulation& mesh,
+                      int steps, double min_cos, const Place& place) {
+  std::vector<int> faces, triangles;
+  for (const Eigen::Index v : members) faces.insert(faces.end(), faces_of[v].begin(), faces_of[v].end());
+  std::sort(faces.begin(), faces.end());
+  faces.erase(std::unique(faces.begin(), faces.end()), faces.end());
+  for (int f : faces)
+    for (int t = mesh.first[f]; t < mesh.first[f + 1]; ++t) triangles.push_back(t);
+  const auto faults = [&] {
+    std::size_t n = self_intersecting_pairs(V, mesh, &triangles).size();
+    for (int f : faces) n += face_flipped(V, V_reference, F, f, min_cos);
+    return n;
+  };
+  const std::size_t allowed = faults();
+  place(1.0);
+  if (faults() <= allowed) return;
+  double lo = 0, hi = 1;
+  for (int k = 0; k < steps; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    place(mid);
+    (faults() <= allowed ? lo : hi) = mid;
+  }
+  place(lo);
+}
+
+// Each patch of `repaired` moved back towards `held` as far as its faces stay as clean
+// (see repair_releasing_locks).
 Eigen::MatrixXd blend_back(const Eigen::MatrixXd& repaired, const Eigen::MatrixXd& held,
                            const Eigen::MatrixXd& V_reference, const Eigen::MatrixXi& F,
                            const FaceTriangulation& mesh, const VertexRings& neighbours, int steps,
                            double min_cos) {
   const CompressedLists faces_of = vertex_faces(F, repaired.rows());
   Eigen::MatrixXd V = repaired;
-  for (const auto& members : moved_patches(repaired, held, neighbours)) {
-    std::vector<int> faces, triangles;
-    for (const Eigen::Index v : members) faces.insert(faces.end(), faces_of[v].begin(), faces_of[v].end());
-    std::sort(faces.begin(), faces.end());
-    faces.erase(std::unique(faces.begin(), faces.end()), faces.end());
-    for (int f : faces)
-      for (int t = mesh.first[f]; t < mesh.first[f + 1]; ++t) triangles.push_back(t);
-    const auto faults = [&](const Eigen::MatrixXd& W) {
-      std::size_t n = self_intersecting_pairs(W, mesh, &triangles).size();
-      for (int f : faces) n += face_flipped(W, V_reference, F, f, min_cos);
-      return n;
-    };
-    const auto place = [&](double a) {
+  for (const auto& members : moved_patches(repaired, held, neighbours))
+    move_while_clean(V, members, faces_of, V_reference, F, mesh, steps, min_cos, [&](double a) {
       for (const Eigen::Index v : members) V.row(v) = repaired.row(v) + a * (held.row(v) - repaired.row(v));
-    };
-    const std::size_t allowed = faults(V);
-    place(1.0);
-    if (faults(V) <= allowed) continue;
-    double lo = 0, hi = 1;
-    for (int k = 0; k < steps; ++k) {
-      const double mid = 0.5 * (lo + hi);
-      place(mid);
-      (faults(V) <= allowed ? lo : hi) = mid;
-    }
-    place(lo);
-  }
+    });
   return V;
 }
 
 // Each vertex marked in `last` that `repaired` holds away from `held` pulled back with its
 // rings (ReleaseOptions::pin_rings; a locked vertex still at its place stays), as far as
-// bisection finds the faces around it no more faulty than before the pull.
+// the faces around it stay as clean as before the pull.
 Eigen::MatrixXd pull_pins_back(const Eigen::MatrixXd& repaired, const Eigen::MatrixXd& held,
                                const Eigen::VectorXi& last, const Eigen::VectorXi& locked,
                                const Eigen::MatrixXd& V_reference,
@@ -491,39 +499,18 @@ Eigen::MatrixXd pull_pins_back(const Eigen::MatrixXd& repaired, const Eigen::Mat
     const Eigen::RowVector3d correction = held.row(pin) - V.row(pin);
     std::vector<Eigen::Index> members;
     std::vector<double> weights;
+    std::vector<Eigen::RowVector3d> start;
     const auto rings = grow_rings(neighbours, {pin}, pin_rings);
     for (std::size_t r = 0; r < rings.size(); ++r)
       for (const Eigen::Index v : rings[r]) {
         if (r > 0 && locked[v] == 1 && V.row(v) == held.row(v)) continue;
         members.push_back(v);
         weights.push_back(1.0 - static_cast<double>(r) / (pin_rings + 1));
+        start.push_back(V.row(v));
       }
-    std::vector<int> faces, triangles;
-    for (const Eigen::Index v : members) faces.insert(faces.end(), faces_of[v].begin(), faces_of[v].end());
-    std::sort(faces.begin(), faces.end());
-    faces.erase(std::unique(faces.begin(), faces.end()), faces.end());
-    for (int f : faces)
-      for (int t = mesh.first[f]; t < mesh.first[f + 1]; ++t) triangles.push_back(t);
-    const auto faults = [&](const Eigen::MatrixXd& W) {
-      std::size_t n = self_intersecting_pairs(W, mesh, &triangles).size();
-      for (int f : faces) n += face_flipped(W, V_reference, F, f, min_cos);
-      return n;
-    };
-    std::vector<Eigen::RowVector3d> start;
-    for (const Eigen::Index v : members) start.push_back(V.row(v));
-    const auto place = [&](double a) {
+    move_while_clean(V, members, faces_of, V_reference, F, mesh, steps, min_cos, [&](double a) {
       for (std::size_t i = 0; i < members.size(); ++i) V.row(members[i]) = start[i] + a * weights[i] * correction;
-    };
-    const std::size_t allowed = faults(V);
-    place(1.0);
-    if (faults(V) <= allowed) continue;
-    double lo = 0, hi = 1;
-    for (int k = 0; k < steps; ++k) {
-      const double mid = 0.5 * (lo + hi);
-      place(mid);
-      (faults(V) <= allowed ? lo : hi) = mid;
-    }
-    place(lo);
+    });
   }
   return V;
 }

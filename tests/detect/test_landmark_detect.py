@@ -19,7 +19,6 @@ sys.path.insert(0, os.path.join(ROOT, "addon"))
 
 from head_recon.core import feature_layout  # noqa: E402
 from head_recon.core import landmark_detect as ld  # noqa: E402
-from head_recon.core import native as native_loader  # noqa: E402
 
 pytest.importorskip("mediapipe", reason="mediapipe is not installed: bash scripts/setup.sh")
 
@@ -32,20 +31,6 @@ CLI = os.path.join(os.environ.get("HEAD_RECON_BUILD_DIR", os.path.join(ROOT, "bu
 INNER = ["eye_outer_corner_left", "eye_outer_corner_right", "eye_inner_corner_left", "eye_inner_corner_right",
          "nose_wing_left", "nose_wing_right", "mouth_corner_left", "mouth_corner_right", "upper_lip_center",
          "lower_lip_center", "nasion", "chin"]
-
-
-@pytest.fixture(scope="module")
-def nat():
-    return native_loader.module()
-
-
-@pytest.fixture(scope="module")
-def sample(tmp_path_factory):
-    out = tmp_path_factory.mktemp("sample")
-    subprocess.run([sys.executable, os.path.join(ROOT, "samples", "make_sample.py"), str(out)], check=True,
-                   capture_output=True)
-    truth = json.load(open(out / "face_landmarks.json"))["points"]
-    return out, {n: np.array(p) for n, p in truth.items()}
 
 
 def errors(det, truth, R=None, t=None):

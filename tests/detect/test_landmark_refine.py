@@ -8,9 +8,7 @@ Runs under the Python that has mediapipe 0.10.14 (scripts/setup.sh installs it):
 Scans: an ellipsoid, the generic head moved, scaled and bent (the transfer's truth is known
 there), the embedded sample; no benchmark data.
 """
-import json
 import os
-import subprocess
 import sys
 
 import numpy as np
@@ -21,14 +19,8 @@ sys.path.insert(0, os.path.join(ROOT, "addon"))
 
 from head_recon.core import feature_layout  # noqa: E402
 from head_recon.core import landmark_detect as ld  # noqa: E402
-from head_recon.core import native as native_loader  # noqa: E402
 
 pytest.importorskip("mediapipe", reason="mediapipe is not installed: bash scripts/setup.sh")
-
-
-@pytest.fixture(scope="module")
-def nat():
-    return native_loader.module()
 
 
 @pytest.fixture(scope="module")
@@ -148,15 +140,6 @@ def test_unwritable_cache_keeps_the_points_in_memory(layout, tmp_path, monkeypat
     monkeypatch.setenv("HEAD_RECON_CACHE", str(blocked))
     monkeypatch.setattr(ld, "_template_points", {})
     assert ld.template_face_mesh(layout).shape == (468, 3)
-
-
-@pytest.fixture(scope="module")
-def sample(tmp_path_factory):
-    out = tmp_path_factory.mktemp("sample")
-    subprocess.run([sys.executable, os.path.join(ROOT, "samples", "make_sample.py"), str(out)], check=True,
-                   capture_output=True)
-    truth = json.load(open(out / "face_landmarks.json"))["points"]
-    return out, {n: np.array(p) for n, p in truth.items()}
 
 
 def test_sample_brows_and_lips_follow_the_template(nat, sample):

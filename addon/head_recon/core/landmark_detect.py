@@ -794,24 +794,24 @@ def detect(scan, layout=None, options=None):
     seconds["combine"] = time.perf_counter() - t2 - seconds["views"]
     ib = np.array(MEDIAPIPE_TO_IBUG68)
     fh = np.array(MEDIAPIPE_FOREHEAD)
+    names = _ibug_names(layout)
     direct = pts[ib].copy()
     outline = None
     if opts.outline and front_render is not None:
         outline = _outline(front_render, pts[ib[:17]], pts[4], iod, opts)
-        for i, name in enumerate(_ibug_names(layout)[i] for i in range(17)):
-            if name in opts.outline and np.isfinite(outline[i]).all():
+        for i in range(17):
+            if names[i] in opts.outline and np.isfinite(outline[i]).all():
                 direct[i] = outline[i]
     transferred = None
     if opts.transfer:
         t3 = time.perf_counter()
-        transferred = _transfer(scan, layout, pts, conf, _ibug_names(layout), opts)
+        transferred = _transfer(scan, layout, pts, conf, names, opts)
         seconds["transfer"] = time.perf_counter() - t3
         if transferred is None:
             views.append({"name": "template transfer", "used": False,
                           "reason": "the template's own MediaPipe points are unavailable"})
         else:
-            use = np.array([names_i in opts.transfer for names_i in
-                            (_ibug_names(layout)[i] for i in range(68))]) & np.isfinite(transferred).all(1)
+            use = np.array([names[i] in opts.transfer for i in range(68)]) & np.isfinite(transferred).all(1)
             direct = np.where(use[:, None], transferred, direct)
     det = _assemble(scan, layout, direct, conf[ib], pts[fh], conf[fh], forward, up)
     det.face_mesh = pts
