@@ -4,6 +4,7 @@
 #   bash scripts/validate.sh [--bench ../shared/bench] [--out out/validation] [--fast]
 #                            [--half tune|held|both] [--cases NAME ...] [--seed N]
 #                            [--no-peers] [--nricp] [--no-render] [--landmark-noise MM]
+#                            [--set PATH=VALUE ...]
 #
 # --fast runs the synthetic cases only and needs no benchmark folder; otherwise the ICT
 # set (42 cases split by identity into a tune and a held half) runs when the folder has it.

@@ -12,6 +12,9 @@ jaw line. All figures are in the unit of the points given (the validation works 
 import numpy as np
 
 FACIAL_GROUPS = ("face", "upper_lip", "lower_lip", "eyelids")
+# The regions scan -> result is broken down by: template vertex groups, later ones taking a
+# vertex from earlier ones (the lips and eyelids lie inside "face"); "other" for the rest.
+REGION_GROUPS = ("face", "scalp", "neck", "ears", "upper_lip", "lower_lip", "eyelids", "mouth_bag", "eye_socket")
 
 
 def stats(d):
@@ -34,6 +37,34 @@ def facial_mask(template):
 def reference(core, template, levels):
     """The subdivided template (SubdivisionResult) with the facial mask as its labels."""
     return core.subdivide(template.mesh, core.SubdivideOptions(levels=levels), labels=facial_mask(template))
+
+
+def face_regions(template, F):
+    """#F region names of the faces F of the template subdivided (each face of a level lies in
+    one face of the level before, in order: Catmull-Clark or Loop, 4 children each): the
+    region (REGION_GROUPS) of its template face's first corner. None when F is not the
+    template's subdivision (the face count is not #F_template times a power of 4)."""
+    base_F = np.asarray(template.mesh.F)
+    n, count = len(np.asarray(F)), len(base_F)
+    per = n // count if count else 0
+    if per < 1 or n != per * count or per & (per - 1):
+        return None
+    vertex_region = np.full(len(np.asarray(template.mesh.V)), "other", dtype=object)
+    for group in REGION_GROUPS:
+        vertex_region[list(template.vertex_groups.get(group, []))] = group
+    return vertex_region[base_F[np.arange(n) // per, 0]]
+
+
+def region_breakdown(distances, regions):
+    """{region: stats plus "share", that region's part of the sum of the distances} for each
+    region present, given each distance's region name."""
+    d = np.asarray(distances, dtype=float)
+    total = float(d.sum()) or 1.0
+    out = {}
+    for name in sorted(set(regions)):
+        mask = regions == name
+        out[name] = dict(stats(d[mask]), share=float(d[mask].sum()) / total)
+    return out
 
 
 def facial_faces(F, labels):
@@ -240,7 +271,8 @@ class CaseContext:
 
 def measure(core, case, result, ref, template, context=None):
     """Everything per case for one result (a core.Mesh in the scan frame), mm:
-    scan_to_result over every scan point and scan_to_result_face over the face;
+    scan_to_result over every scan point, scan_to_result_face over the face and
+    scan_to_result_regions per region of the closest point (region_breakdown);
     truth_to_result over the truth vertices the scanner saw (case.region) and
     truth_to_result_face over the face; result_to_truth at the facial vertices; landmarks
     and outline (landmark_figures); self-intersections, flips against the subdivided
@@ -256,6 +288,7 @@ def measure(core, case, result, ref, template, context=None):
     face_of = np.asarray(surface.face_of_triangle)
     scan_d, truth_d = np.asarray(scan_cp.distances), np.asarray(truth_cp.distances)
     scan_face = facial_F[face_of[np.asarray(scan_cp.triangles)]]
+    regions = face_regions(template, F)
     truth_face = facial_F[face_of[np.asarray(truth_cp.triangles)]]
     to_truth = _distances(core, V, context.truth_surface)
     landmarks, outline = landmark_figures(V, template, context.given, context.given_on_scan, context.jaw)
@@ -264,6 +297,8 @@ def measure(core, case, result, ref, template, context=None):
     return {
         "scan_to_result": stats(scan_d),
         "scan_to_result_face": stats(scan_d[scan_face]),
+        "scan_to_result_regions": ({} if regions is None else
+                                   region_breakdown(scan_d, regions[face_of[np.asarray(scan_cp.triangles)]])),
         "truth_to_result": stats(truth_d),
         "truth_to_result_face": stats(truth_d[truth_face]),
         "result_to_truth": stats(to_truth[labels == 1]),

@@ -239,12 +239,25 @@ def halves_markdown(entries):
                         ["%d of %d" % (sum(not ok for _, _, ok in v), len(v))])
         out.append(table(["rank", "case", "badness", "scan", "scan→truth mean / P95"] + HEADER[1:] +
                          ["targets missed"], rows))
+        out.append("\nWhere their scan→result lies (each region's share of the sum of the distances, "
+                   "its mean and P95 in mm; the region of the closest point on the result):\n")
+        for name in worst(entries, h, 5):
+            out.append("- %s: %s" % (name, regions_text(by_name[name]["methods"]["ours"])))
         for name in worst(entries, h, 5):
             if by_name[name].get("images"):
                 out.append("\n**%s** — %s\n\n" % (name, by_name[name]["description"]) +
                            " ".join("![%s](%s)" % (img, img) for img in by_name[name]["images"]))
         out.append("")
     return "\n".join(out)
+
+
+def regions_text(m, shown=4):
+    """The largest shares of scan_to_result_regions, "neck 71% (3.50 / 26.57), ..."."""
+    regions = m.get("scan_to_result_regions") or {}
+    if not regions:
+        return "-"
+    top = sorted(regions.items(), key=lambda kv: -kv[1]["share"])[:shown]
+    return ", ".join("%s %.0f%% (%s / %s)" % (k, 100 * r["share"], _f(r["mean"], 2), _f(r["p95"], 2)) for k, r in top)
 
 
 def markdown(results):
@@ -332,4 +345,7 @@ def printed(results):
         lines.append("  five worst: " + ", ".join("%s (%.2f)" % (n, badness(
             next(e for e in entries if e["name"] == n)["methods"]["ours"], next(e for e in entries if e["name"] == n)))
             for n in worst(entries, h, 5)))
+        for n in worst(entries, h, 5):
+            lines.append("    %s scan->result by region: %s" % (n, regions_text(
+                next(e for e in entries if e["name"] == n)["methods"]["ours"])))
     return "\n".join(lines)

@@ -3,7 +3,7 @@
     blender -b --factory-startup --python-exit-code 1 -P validation/validate.py -- \\
         [--bench ../shared/bench] [--out out/validation] [--fast] [--half tune|held|both] \\
         [--cases NAME ...] [--seed N] [--no-peers] [--nricp] [--no-render] [--subdiv N] \\
-        [--landmark-noise MM]
+        [--landmark-noise MM] [--set PATH=VALUE ...]
 
 Makes the cases (validation/ground_truth.py: with the benchmark folder the ICT set drawn
 from --seed, split by identity into a tune and a held half; --fast or without it the
@@ -18,6 +18,7 @@ a time. trimesh is looked for on sys.path and in $HEAD_RECON_PYDEPS (default
 /opt/head_recon/pydeps).
 """
 import argparse
+import ast
 import json
 import os
 import resource
@@ -85,9 +86,30 @@ def _in_head_frame(case, mesh):
     return case.to_scan.inverse_apply(np.asarray(mesh.V))
 
 
-def run_case(core, template, ref, case, case_dir, levels, with_peers=True, with_nricp=False, trimesh=None):
+def apply_settings(options, settings):
+    """Sets FitOptions fields by their dotted paths: settings is a list of "path=value" (as
+    bench_fit's --set; a value is a Python literal, e.g. nonrigid_fit.tangential=0.1 or
+    pin.outline=False). Raises ValueError naming a path that is not a field."""
+    for setting in settings or ():
+        path, _, text = setting.partition("=")
+        parts = path.strip().split(".")
+        owner = options
+        try:
+            for part in parts[:-1]:
+                owner = getattr(owner, part)
+            current = getattr(owner, parts[-1])
+        except AttributeError:
+            raise ValueError("--set %s: FitOptions has no field %s" % (setting, path)) from None
+        value = ast.literal_eval(text.strip())
+        setattr(owner, parts[-1], type(current)(value) if isinstance(current, (bool, int, float)) else value)
+    return options
+
+
+def run_case(core, template, ref, case, case_dir, levels, with_peers=True, with_nricp=False, trimesh=None,
+             settings=None):
     """Fits and measures one case; returns (figures per method, head-frame vertices per
-    method, extra data for drift and renders)."""
+    method, extra data for drift and renders). settings: FitOptions fields to set
+    (apply_settings)."""
     os.makedirs(case_dir, exist_ok=True)
     scan = _scan_mesh(core, case)
     core.save_mesh(os.path.join(case_dir, "scan.ply"), scan)
@@ -97,7 +119,7 @@ def run_case(core, template, ref, case, case_dir, levels, with_peers=True, with_
 
     start = time.perf_counter()
     cpu = time.process_time()
-    options = core.FitOptions(subdivide=core.SubdivideOptions(levels=levels))
+    options = apply_settings(core.FitOptions(subdivide=core.SubdivideOptions(levels=levels)), settings)
     mesh, fitted, fit_report = core.fit_head(scan, landmarks, template, options)
     seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
     core.save_mesh(os.path.join(case_dir, "result.obj"), mesh)
@@ -192,13 +214,15 @@ def _render(core, out_dir, entry, kept, ref, labels, fit_options, resolution):
 
 
 def run(bench, out_dir, names=None, fast=False, with_peers=True, with_nricp=False, with_render=True, levels=None,
-        landmark_noise=None, log=print, half="both", seed=ground_truth.SET_SEED):
+        landmark_noise=None, log=print, half="both", seed=ground_truth.SET_SEED, settings=None):
     """The whole validation; returns the results dict (also written to out_dir). levels: subdivision levels,
     default the fit's (FitOptions); landmark_noise: mm RMS for every case instead of each case's own; half:
-    "tune", "held" or "both"; seed: the ICT set's."""
+    "tune", "held" or "both"; seed: the ICT set's; settings: FitOptions fields set for every ICT and
+    synthetic case's fit (apply_settings)."""
     from head_recon.core import native
     core = native.module()
     fit_options = core.FitOptions()
+    apply_settings(core.FitOptions(), settings)  # a bad path fails before any case is made
     if levels is None:
         levels = fit_options.subdivide.levels
     template = core.load_template(os.path.join(REPO, "blend_templates"))
@@ -214,7 +238,7 @@ def run(bench, out_dir, names=None, fast=False, with_peers=True, with_nricp=Fals
         log("validate: %s (%s)" % (case.name, case.description))
         case_dir = os.path.join(out_dir, "cases", case.name)
         methods, vertices, extra = run_case(core, template, ref, case, case_dir, levels, with_peers, with_nricp,
-                                            trimesh)
+                                            trimesh, settings)
         kept[case.name] = {"case": _light(case), "methods": methods, "vertices": vertices, "extra": extra}
         entries.append({"name": case.name, "description": case.description, "half": case.half,
                         "person": case.drift_group, "methods": methods, "spec": dict(vars(case.spec)),
@@ -266,9 +290,12 @@ def main(argv):
     parser.add_argument("--subdiv", type=int, default=None, help="subdivision levels (default: the fit's)")
     parser.add_argument("--landmark-noise", type=float, default=None,
                         help="landmark placement noise, mm RMS, for every case (default: each case's own, 1-2 mm)")
+    parser.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
+                        help="set a FitOptions field for the fits, e.g. --set nonrigid_fit.tangential=0.1 (repeatable)")
     args = parser.parse_args(argv)
     run(args.bench, args.out, args.cases, args.fast, not args.no_peers, args.nricp and not args.no_nricp,
-        not args.no_render, args.subdiv, args.landmark_noise, half=args.half, seed=args.seed)
+        not args.no_render, args.subdiv, args.landmark_noise, half=args.half, seed=args.seed,
+        settings=args.set)
     return 0
 
 

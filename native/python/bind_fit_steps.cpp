@@ -54,7 +54,11 @@ HEAD_RECON_BINDINGS(fit_steps, 2) {
       .field("min_separation", &PinOptions::min_separation,
              "The pairs that meet on a shut eye or a closed mouth are pinned at least this far "
              "apart along their direction on the generic (template units), each moved half "
-             "the shortfall. >= 0.");
+             "the shortfall. >= 0.")
+      .field("outline", &PinOptions::outline,
+             "The face outline's points (iBUG 0-16) are pinned too, at the scan's closest "
+             "point of their place on the outline; false leaves them to the non-rigid fits, "
+             "where they slide along the jaw line.");
 
   Struct<FitOptions>(m, "FitOptions",
                      "Options of fit_head: what the fit does, then every stage's own options as "

@@ -784,8 +784,15 @@ void pin_key_points(FitState& state, const HeadTemplate& t, const FitOptions& op
   // outline's points to the closest scan point of their place on the outline's polyline.
   const std::vector<int>& given = state.on_scan;  // the given points first, in order
   std::vector<int> pinned;
+  std::vector<int> outline;
+  if (!options.pin.outline) {
+    const std::vector<int> chain = outline_chain(t, given);
+    for (int k : chain) outline.push_back(given[static_cast<size_t>(k)]);
+  }
   for (int index : given)
-    if (state.given.points.count(t.points[static_cast<size_t>(index)].name)) pinned.push_back(index);
+    if (state.given.points.count(t.points[static_cast<size_t>(index)].name) &&
+        std::find(outline.begin(), outline.end(), index) == outline.end())
+      pinned.push_back(index);
   Eigen::VectorXi vertices(static_cast<Eigen::Index>(pinned.size()));
   for (size_t i = 0; i < pinned.size(); ++i)
     vertices[static_cast<Eigen::Index>(i)] = t.points[static_cast<size_t>(pinned[i])].vertex;

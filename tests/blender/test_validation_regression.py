@@ -96,3 +96,22 @@ def test_renders_show_the_scan_result_and_heat_map(results):
     bpy.data.images.remove(image)
     # The heat map is coloured: some pixels are far from grey.
     assert (rgb.max(axis=1) - rgb.min(axis=1) > 0.3).mean() > 0.01
+
+
+def test_the_scan_to_result_breakdown_covers_every_scan_point(ours):
+    regions = ours["scan_to_result_regions"]
+    assert "face" in regions
+    assert sum(r["count"] for r in regions.values()) == ours["scan_to_result"]["count"]
+    assert sum(r["share"] for r in regions.values()) == pytest.approx(1.0)
+
+
+def test_settings_set_fit_options_by_their_paths():
+    from head_recon.core import native
+    core = native.module()
+    o = validate.apply_settings(core.FitOptions(), ["pin.outline=False", "nonrigid_fit.constraint_weight=20",
+                                                    "fine_fit_passes=2"])
+    assert o.pin.outline is False
+    assert o.nonrigid_fit.constraint_weight == 20.0 and isinstance(o.nonrigid_fit.constraint_weight, float)
+    assert o.fine_fit_passes == 2
+    with pytest.raises(ValueError, match="no field pin.outlines"):
+        validate.apply_settings(core.FitOptions(), ["pin.outlines=False"])

@@ -460,6 +460,31 @@ TEST_F(FitSteps, PinPutsTheGivenPointsOnTheScan) {
   EXPECT_EQ(skipped.V, before(kPin).V);
 }
 
+TEST_F(FitSteps, WithoutOutlinePinsTheOutlineIsLeftToTheNonrigidFits) {
+  const HeadTemplate& t = test::generic();
+  const FitState start = before(kPin);
+  const FitState all = pinned_with(start, {});
+  FitOptions inner_only;
+  inner_only.pin.outline = false;
+  const FitState s = pinned_with(start, inner_only);
+  int outline_given = 0, inner_pinned = 0;
+  for (const FeaturePoint& p : t.points) {
+    const bool outline = p.ibug68 >= 0 && p.ibug68 <= 16;
+    if (outline && is_pinned(all, p.vertex)) {
+      ++outline_given;
+      EXPECT_FALSE(is_pinned(s, p.vertex)) << p.name;
+    }
+    if (!outline && is_pinned(all, p.vertex)) {
+      ++inner_pinned;
+      EXPECT_TRUE(is_pinned(s, p.vertex)) << p.name;
+      EXPECT_EQ(s.V.row(p.vertex), all.V.row(p.vertex)) << p.name;
+    }
+  }
+  EXPECT_GE(outline_given, 1);  // the sample scan gives the chin (iBUG 8) at least
+  EXPECT_GT(inner_pinned, 8);
+  EXPECT_EQ(s.report.key_points_pinned, all.report.key_points_pinned - outline_given);
+}
+
 TEST_F(FitSteps, APinnedVertexCarriesItsSurroundingsAlongTheScan) {
   const FitState start = before(kPin);
   FitOptions alone;

@@ -181,3 +181,25 @@ def test_topology_identical_only_for_the_same_faces(core):
     other.UV, other.FUV = ref.mesh.UV, ref.mesh.FUV
     assert not metrics.topology_identical(other, ref.mesh)
     assert int(np.asarray(ref.labels).sum()) > 0
+
+
+def test_regions_follow_each_subdivided_face_to_its_template_face(core, template):
+    base_F = np.asarray(template.mesh.F)
+    one = core.subdivide(template.mesh, core.SubdivideOptions(levels=1))
+    regions = metrics.face_regions(template, one.mesh.F)
+    assert len(regions) == 4 * len(base_F)
+    ears = set(template.vertex_groups["ears"])
+    lips = set(template.vertex_groups["upper_lip"])
+    f_ear = next(f for f in range(len(base_F)) if base_F[f, 0] in ears and base_F[f, 0] not in lips)
+    assert set(regions[4 * f_ear:4 * f_ear + 4]) == {"ears"}
+    later = set().union(*(template.vertex_groups[g] for g in ("lower_lip", "eyelids", "mouth_bag", "eye_socket")))
+    f_lip = next(f for f in range(len(base_F)) if base_F[f, 0] in lips and base_F[f, 0] not in later)
+    assert set(regions[4 * f_lip:4 * f_lip + 4]) == {"upper_lip"}  # a later group wins over "face"
+    assert metrics.face_regions(template, base_F[:-1]) is None  # not the template's subdivision
+
+
+def test_region_shares_add_up_to_the_whole_sum():
+    d = np.array([1.0, 1.0, 2.0, 6.0])
+    out = metrics.region_breakdown(d, np.array(["face", "face", "neck", "neck"], dtype=object))
+    assert out["face"]["share"] == pytest.approx(0.2) and out["neck"]["share"] == pytest.approx(0.8)
+    assert out["neck"]["mean"] == pytest.approx(4.0) and out["face"]["count"] == 2

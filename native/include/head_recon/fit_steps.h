@@ -76,6 +76,10 @@ struct PinOptions {
   /// each moved half the shortfall: placement noise that puts an upper lid's point below
   /// the lower lid's would otherwise pin the lids crossed. >= 0.
   double min_separation = 0.0002;
+  /// The face outline's points (iBUG 0-16) are pinned too, each to the scan's closest point
+  /// of its place on the outline's polyline; false leaves them to the non-rigid fits, where
+  /// they slide along the jaw line.
+  bool outline = true;
 };
 
 struct FitOptions {
