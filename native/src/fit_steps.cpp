@@ -528,7 +528,8 @@ std::vector<std::pair<Eigen::Index, double>> within_along_surface(const VertexRi
 // neighbours that were on the scan go back onto it (closest point within max_distance),
 // so the landmark moves its surroundings along the scan instead of pulling one vertex out
 // into a spike the repair then cannot touch (it keeps pinned vertices still).
-void spread_pins(FitState& state, const Eigen::MatrixXd& before, const PinOptions& options, double max_distance) {
+void spread_pins(FitState& state, const Eigen::MatrixXd& before, const PinOptions& options, double max_distance,
+                 const Eigen::MatrixXd& generic, double min_cos) {
   const std::vector<int>& pinned = state.pinned_vertices;
   if (pinned.empty() || !(options.spread > 0)) return;
   const Eigen::Index n = static_cast<Eigen::Index>(pinned.size());
@@ -572,11 +573,34 @@ void spread_pins(FitState& state, const Eigen::MatrixXd& before, const PinOption
     state.V.row(u) = before.row(u) + moved_by.row(u);
     if (state.moved[u]) onto_scan.push_back(u);
   }
-  if (onto_scan.empty()) return;
-  const ClosestPoints near = state.surface->closest_points(select_rows(state.V, onto_scan), max_distance);
-  for (size_t k = 0; k < onto_scan.size(); ++k) {
-    const Eigen::Index row = static_cast<Eigen::Index>(k);
-    if (near.triangles[row] >= 0 && near.distances[row] <= max_distance) state.V.row(onto_scan[k]) = near.points.row(row);
+  if (!onto_scan.empty()) {
+    const ClosestPoints near = state.surface->closest_points(select_rows(state.V, onto_scan), max_distance);
+    for (size_t k = 0; k < onto_scan.size(); ++k) {
+      const Eigen::Index row = static_cast<Eigen::Index>(k);
+      if (near.triangles[row] >= 0 && near.distances[row] <= max_distance) state.V.row(onto_scan[k]) = near.points.row(row);
+    }
+  }
+  // The spread turns no face over that was not turned before it (against the generic, past
+  // the repair's margin min_cos; the repair leaves a shut eye's lids alone, so a lid turned
+  // here would stay turned): such a face's spread corners go back where they were, until
+  // the spread turns none (a wide spread reaches into a shut lid by a pinned lid point).
+  const Eigen::VectorXi was = flipped_faces(before, generic, fitted.F, min_cos);
+  std::vector<unsigned char> turned_before(static_cast<size_t>(fitted.F.rows()), 0);
+  for (Eigen::Index k = 0; k < was.size(); ++k) turned_before[static_cast<size_t>(was[k])] = 1;
+  // Each round puts back at least one vertex and none moves again, so the rounds end.
+  for (bool reverted = true; reverted;) {
+    reverted = false;
+    const Eigen::VectorXi turned = flipped_faces(state.V, generic, fitted.F, min_cos);
+    for (Eigen::Index k = 0; k < turned.size(); ++k) {
+      const int f = turned[k];
+      if (turned_before[static_cast<size_t>(f)]) continue;
+      for (int c = 0; c < face_size(fitted.F, f); ++c) {
+        const int v = fitted.F(f, c);
+        if (!touched[v] || pin_index.count(v) || state.V.row(v) == before.row(v)) continue;
+        state.V.row(v) = before.row(v);
+        reverted = true;
+      }
+    }
   }
 }
 
@@ -837,7 +861,8 @@ void pin_key_points(FitState& state, const HeadTemplate& t, const FitOptions& op
     }
     ++state.report.key_points_pinned;
   }
-  spread_pins(state, before, pin, options.fine_fit.max_distance);
+  if (state.generic.mesh.V.rows() == 0) state.generic = subdivide_generic(t, options.subdivide);
+  spread_pins(state, before, pin, options.fine_fit.max_distance, state.generic.mesh.V, options.repair.min_cos);
 }
 
 void smooth_fit_seam(FitState& state, const FitOptions& options) {

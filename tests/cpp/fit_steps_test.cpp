@@ -460,6 +460,36 @@ TEST_F(FitSteps, PinPutsTheGivenPointsOnTheScan) {
   EXPECT_EQ(skipped.V, before(kPin).V);
 }
 
+TEST_F(FitSteps, ThePinsSpreadTurnsNoFaceOver) {
+  // A landmark placed 2 cm off along the face (the mouth corner towards the cheek) and let
+  // pin that far: a long move whose spread would fold the skin it carries.
+  FitState start = before(kPin);
+  const HeadTemplate& t = test::generic();
+  const int corner = t.index_of("mouth_corner_left");
+  ASSERT_GE(corner, 0);
+  start.targets.row(corner) += Eigen::RowVector3d(0.02, 0.0, 0.0);
+  for (double spread : {3.0, 6.0, 20.0}) {
+    FitOptions wide;
+    wide.pin.spread = spread;
+    wide.pin.max_distance = 0.05;
+    const FitState s = pinned_with(start, wide);
+    ASSERT_EQ(s.generic.mesh.V.rows(), s.V.rows());
+    const Eigen::MatrixXi& F = s.subdivided.mesh.F;
+    const Eigen::VectorXi was = flipped_faces(start.V, s.generic.mesh.V, F, wide.repair.min_cos);
+    const Eigen::VectorXi now = flipped_faces(s.V, s.generic.mesh.V, F, wide.repair.min_cos);
+    const std::set<int> before_set(was.data(), was.data() + was.size());
+    // A face around a pinned vertex may turn with the pin itself; none other may.
+    std::set<int> pinned(s.pinned_vertices.begin(), s.pinned_vertices.end());
+    for (Eigen::Index k = 0; k < now.size(); ++k) {
+      if (before_set.count(now[k])) continue;
+      bool by_pin = false;
+      for (int c = 0; c < face_size(F, now[k]); ++c) by_pin = by_pin || pinned.count(F(now[k], c)) > 0;
+      EXPECT_TRUE(by_pin) << "spread " << spread << ": face " << now[k] << " turned over";
+    }
+    EXPECT_GT((s.V - start.V).rowwise().norm().maxCoeff(), 0.0);
+  }
+}
+
 TEST_F(FitSteps, WithoutOutlinePinsTheOutlineIsLeftToTheNonrigidFits) {
   const HeadTemplate& t = test::generic();
   const FitState start = before(kPin);
@@ -838,7 +868,8 @@ TEST(FitOptions, OutOfRangeOptionsAreNamed) {
   EXPECT_EQ(d.seam_carry.rings, 0);
   EXPECT_EQ(d.pin.max_distance, 0.005);
   EXPECT_EQ(d.pin.on_border_distance, 0.001);
-  EXPECT_EQ(d.pin.spread, 3.0);
+  EXPECT_EQ(d.pin.spread, 6.0);
+  EXPECT_TRUE(d.pin.outline);
   EXPECT_EQ(d.pin.min_separation, 0.0002);
   EXPECT_EQ(d.nonrigid_fit.constraint_stiffness_ratio, 0.5);
   EXPECT_EQ(d.nonrigid_refine.constraint_stiffness_ratio, 0.5);

@@ -68,8 +68,12 @@ struct PinOptions {
   /// A pinned vertex's move carries the fitted surface around it along, over this many
   /// times the move's length (along the surface; 0 moves the pinned vertex alone), at
   /// least spread_min_radius (template units): the neighbours on the scan go back onto
-  /// it, so a landmark drags its surroundings along the scan, not one vertex into a spike.
-  double spread = 3.0;
+  /// it, so a landmark drags its surroundings along the scan, not one vertex into a spike;
+  /// a face the spread would turn over (against the generic, past repair.min_cos) keeps
+  /// its corners where they were. 6 (3 before) on the ICT validation's tune half: the
+  /// outline's pins fold the jaw less (tune02_e3: 650 -> 260 pairs before the repair),
+  /// truth -> result 0.460 -> 0.420 mm median, P95 2.02 -> 1.97 (docs/design.md).
+  double spread = 6.0;
   double spread_min_radius = 0.003;
   /// The pairs that meet on a shut eye or a closed mouth (meeting_pairs) are pinned at
   /// least this far apart (template units: 0.2 mm) along their direction on the generic,
