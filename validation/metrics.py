@@ -287,7 +287,8 @@ def measure(core, case, result, ref, template, context=None):
     truth_cp = surface.closest_points(case.truth_V[case.region])
     face_of = np.asarray(surface.face_of_triangle)
     scan_d, truth_d = np.asarray(scan_cp.distances), np.asarray(truth_cp.distances)
-    scan_face = facial_F[face_of[np.asarray(scan_cp.triangles)]]
+    scan_faces = face_of[np.asarray(scan_cp.triangles)]
+    scan_face = facial_F[scan_faces]
     regions = face_regions(template, F)
     truth_face = facial_F[face_of[np.asarray(truth_cp.triangles)]]
     to_truth = _distances(core, V, context.truth_surface)
@@ -297,8 +298,7 @@ def measure(core, case, result, ref, template, context=None):
     return {
         "scan_to_result": stats(scan_d),
         "scan_to_result_face": stats(scan_d[scan_face]),
-        "scan_to_result_regions": ({} if regions is None else
-                                   region_breakdown(scan_d, regions[face_of[np.asarray(scan_cp.triangles)]])),
+        "scan_to_result_regions": {} if regions is None else region_breakdown(scan_d, regions[scan_faces]),
         "truth_to_result": stats(truth_d),
         "truth_to_result_face": stats(truth_d[truth_face]),
         "result_to_truth": stats(to_truth[labels == 1]),

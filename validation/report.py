@@ -332,6 +332,7 @@ def printed(results):
     lines = [CONSOLE % ("case", "half", "scan", "s-mean", "s-P95", "s-max", "t-mean", "t-P95", "lm-max", "ol-max",
                         "drift", "SI", "flips", "topo", "fit s", "sim s")]
     lines += [case_line(e) for e in entries if "ours" in e["methods"]]
+    by_name = {e["name"]: e for e in entries}
     for h in _halves_present(entries):
         s = half_summary(entries, h)
         lines.append("\n%s half (%d cases): target, met, median, worst (case)" % (h, sum(e["half"] == h
@@ -342,10 +343,9 @@ def printed(results):
                 lines.append("  %-40s %3d / %-3d %8s %8s (%s)%s" % (label, t["met"], t["applies"], _f(t["median"]),
                                                                   _f(t["worst"]), t["worst_case"],
                                                                   "" if t["met"] == t["applies"] else "  MISSED"))
-        lines.append("  five worst: " + ", ".join("%s (%.2f)" % (n, badness(
-            next(e for e in entries if e["name"] == n)["methods"]["ours"], next(e for e in entries if e["name"] == n)))
-            for n in worst(entries, h, 5)))
-        for n in worst(entries, h, 5):
-            lines.append("    %s scan->result by region: %s" % (n, regions_text(
-                next(e for e in entries if e["name"] == n)["methods"]["ours"])))
+        five = [by_name[n] for n in worst(entries, h, 5)]
+        lines.append("  five worst: " + ", ".join("%s (%.2f)" % (e["name"], badness(e["methods"]["ours"], e))
+                                                 for e in five))
+        for e in five:
+            lines.append("    %s scan->result by region: %s" % (e["name"], regions_text(e["methods"]["ours"])))
     return "\n".join(lines)

@@ -88,7 +88,7 @@ def _in_head_frame(case, mesh):
 
 def apply_settings(options, settings):
     """Sets FitOptions fields by their dotted paths: settings is a list of "path=value" (as
-    bench_fit's --set; a value is a Python literal, e.g. nonrigid_fit.tangential=0.1 or
+    bench_fit's --set; a value is a Python literal, e.g. pin.spread=3.0 or
     pin.outline=False). Raises ValueError naming a path that is not a field."""
     for setting in settings or ():
         path, _, text = setting.partition("=")
@@ -291,7 +291,7 @@ def main(argv):
     parser.add_argument("--landmark-noise", type=float, default=None,
                         help="landmark placement noise, mm RMS, for every case (default: each case's own, 1-2 mm)")
     parser.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
-                        help="set a FitOptions field for the fits, e.g. --set nonrigid_fit.tangential=0.1 (repeatable)")
+                        help="set a FitOptions field for the fits, e.g. --set pin.spread=3.0 (repeatable)")
     args = parser.parse_args(argv)
     run(args.bench, args.out, args.cases, args.fast, not args.no_peers, args.nricp and not args.no_nricp,
         not args.no_render, args.subdiv, args.landmark_noise, half=args.half, seed=args.seed,

@@ -807,16 +807,13 @@ void pin_key_points(FitState& state, const HeadTemplate& t, const FitOptions& op
   // closest point on the scan (so placement noise off the surface is not kept); the face
   // outline's points to the closest scan point of their place on the outline's polyline.
   const std::vector<int>& given = state.on_scan;  // the given points first, in order
+  std::vector<unsigned char> left_out(given.size(), 0);  // the outline, when not pinned
+  if (!options.pin.outline)
+    for (int k : outline_chain(t, given)) left_out[static_cast<size_t>(k)] = 1;
   std::vector<int> pinned;
-  std::vector<int> outline;
-  if (!options.pin.outline) {
-    const std::vector<int> chain = outline_chain(t, given);
-    for (int k : chain) outline.push_back(given[static_cast<size_t>(k)]);
-  }
-  for (int index : given)
-    if (state.given.points.count(t.points[static_cast<size_t>(index)].name) &&
-        std::find(outline.begin(), outline.end(), index) == outline.end())
-      pinned.push_back(index);
+  for (size_t i = 0; i < given.size(); ++i)
+    if (!left_out[i] && state.given.points.count(t.points[static_cast<size_t>(given[i])].name))
+      pinned.push_back(given[i]);
   Eigen::VectorXi vertices(static_cast<Eigen::Index>(pinned.size()));
   for (size_t i = 0; i < pinned.size(); ++i)
     vertices[static_cast<Eigen::Index>(i)] = t.points[static_cast<size_t>(pinned[i])].vertex;
