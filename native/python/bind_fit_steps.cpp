@@ -143,6 +143,10 @@ HEAD_RECON_BINDINGS(fit_steps, 2) {
              "before the fine fit.")
       .field("repair", &FitOptions::repair,
              "RepairOptions: both repair passes. locked and intersections are set by the fit.")
+      .field("repair_retry_rings", &FitOptions::repair_retry_rings,
+             "When the repair leaves faults it is run again from this many rings around each "
+             "fault (instead of repair.rings), kept only if it leaves none; <= repair.rings: no "
+             "retry.")
       .field("repair_fallback_rings", &FitOptions::repair_fallback_rings,
              "When the repair leaves faults it is run again with the region free to grow this "
              "many rings, and that result kept only if it leaves none.")

@@ -931,6 +931,12 @@ void repair_fit(FitState& state, const HeadTemplate& t, const FitOptions& option
   const auto turned_over = [&](const Eigen::MatrixXd& V) {
     return static_cast<Eigen::Index>(flipped_faces(V, state.generic.mesh.V, F).size());
   };
+  if (best.intersections + turned_over(best.V) > 0 && options.repair_retry_rings > options.repair.rings) {
+    RepairOptions wider = options.repair;
+    wider.rings = options.repair_retry_rings;
+    RepairOutcome clean = repair_passes(state, t, wider, &options.repair_release);
+    if (clean.faults() == 0) best = std::move(clean);
+  }
   if (best.intersections + turned_over(best.V) > 0 && options.repair_fallback_rings > options.repair.max_extra_rings) {
     RepairOptions wider = options.repair;
     wider.max_extra_rings = options.repair_fallback_rings;

@@ -871,6 +871,9 @@ TEST(FitOptions, OutOfRangeOptionsAreNamed) {
   EXPECT_EQ(d.pin.spread, 6.0);
   EXPECT_TRUE(d.pin.outline);
   EXPECT_EQ(d.pin.min_separation, 0.0002);
+  EXPECT_EQ(d.repair.rings, 2);
+  EXPECT_EQ(d.repair_retry_rings, 4);
+  EXPECT_EQ(d.repair_fallback_rings, 50);
   EXPECT_EQ(d.nonrigid_fit.constraint_stiffness_ratio, 0.5);
   EXPECT_EQ(d.nonrigid_refine.constraint_stiffness_ratio, 0.5);
   EXPECT_EQ(d.subdivide.levels, 1);

@@ -246,9 +246,15 @@ struct FitOptions {
     o.min_cos = 0.035;
     return o;
   }();
-  /// When the repair leaves faults it is run again with the region free to grow this many
-  /// rings, and that result is kept only if it leaves none. <= repair.max_extra_rings runs
-  /// no second attempt.
+  /// When the repair leaves faults it is run again (with the release) from a neighbourhood
+  /// this many rings around each fault instead of repair.rings, and that result is kept
+  /// only if it leaves none. A fold inside a thin part (an ear's shell) can take more than
+  /// the default 2 rings to undo, and the region's growth (max_extra_rings) adds rings
+  /// only around faults that are still there. <= repair.rings runs no retry.
+  int repair_retry_rings = 4;
+  /// When faults remain after that, the repair is run again with the region free to grow
+  /// this many rings, and that result is kept only if it leaves none.
+  /// <= repair.max_extra_rings runs no such attempt.
   int repair_fallback_rings = 50;
   /// Faults the locks hold in place after both repair passes (a landmark pinned where
   /// noise puts it across the lid or lip beside it, a lid margin or lip contour fitted into
