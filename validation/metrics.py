@@ -257,8 +257,8 @@ def landmark_figures(result_V, template, targets, on_scan, jaw):
 class CaseContext:
     """What measure needs of a case alone, computed once per case for all its methods: the
     scan in the head frame, the truth's ScanSurface, the landmark targets and the jaw line;
-    and scan_to_truth, the stats of every scan point's distance to the truth (its noise:
-    a result on the truth is that far from the scan)."""
+    scan_to_truth, the stats of every scan point's distance to the truth (its noise: a
+    result on the truth is that far from the scan); and given_outline (given_outline)."""
 
     def __init__(self, core, case, template):
         self.scan_V = case.to_scan.inverse_apply(case.scan_V)
@@ -267,14 +267,24 @@ class CaseContext:
         self.given, self.given_on_scan = given_targets(core, case, self.scan_V)
         self.jaw = jaw_line(self.truth_surface, case.truth_landmarks)
         self.scan_to_truth = stats(_distances(core, self.scan_V, self.truth_surface))
+        self.given_outline = given_outline(self.given, self.jaw)
+
+
+def given_outline(given, jaw):
+    """The given outline points themselves (iBUG 0-16, each at its place on the scan)
+    against the truth's jaw line: mean and max. Placement noise puts them off the line, and
+    a result whose outline is pinned to them is as far off: the floor of the outline
+    figure for a fit that honours the given points."""
+    d = polyline_distances(np.asarray(given, dtype=float)[list(OUTLINE)], jaw)
+    return {"mean": float(d.mean()), "max": float(d.max())}
 
 
 def measure(core, case, result, ref, template, context=None):
     """Everything per case for one result (a core.Mesh in the scan frame), mm:
     scan_to_result over every scan point, scan_to_result_face over the face and
     scan_to_result_regions per region of the closest point (region_breakdown);
-    truth_to_result over the truth vertices the scanner saw (case.region) and
-    truth_to_result_face over the face; result_to_truth at the facial vertices; landmarks
+    truth_to_result over the truth vertices the scanner saw (case.region),
+    truth_to_result_face over the face and truth_to_result_regions likewise; result_to_truth at the facial vertices; landmarks
     and outline (landmark_figures); self-intersections, flips against the subdivided
     template and topology. context: the case's CaseContext (built here when not given)."""
     if context is None:
@@ -301,6 +311,8 @@ def measure(core, case, result, ref, template, context=None):
         "scan_to_result_regions": {} if regions is None else region_breakdown(scan_d, regions[scan_faces]),
         "truth_to_result": stats(truth_d),
         "truth_to_result_face": stats(truth_d[truth_face]),
+        "truth_to_result_regions": {} if regions is None else region_breakdown(
+            truth_d, regions[face_of[np.asarray(truth_cp.triangles)]]),
         "result_to_truth": stats(to_truth[labels == 1]),
         "landmarks": landmarks,
         "landmarks_truth": landmarks_truth,

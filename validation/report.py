@@ -112,6 +112,27 @@ def half_summary(entries, half):
     return out
 
 
+def floors_text(entries, half):
+    """What the input itself puts out of reach, over one half: the scans' noise (scan ->
+    truth mean, the scan -> result mean of a result on the truth) and the placement noise of
+    the given outline (each case's worst given outline point against the truth's jaw line,
+    the outline figure of a result pinned to the given points). Median and worst; "" when
+    the half's entries carry neither."""
+    mine = [e for e in entries if e["half"] == half]
+    parts = []
+    noise = [(e["name"], e["scan_to_truth"]["mean"]) for e in mine if e.get("scan_to_truth")]
+    if noise:
+        name, top = max(noise, key=lambda nv: nv[1])
+        parts.append("scan→truth mean %s median, %s worst (%s)" % (_f(float(np.median([v for _, v in noise]))),
+                                                                   _f(top), name))
+    given = [(e["name"], e["given_outline"]["max"]) for e in mine if e.get("given_outline")]
+    if given:
+        name, top = max(given, key=lambda nv: nv[1])
+        parts.append("the given outline's worst point to the truth's jaw line %s median, %s worst (%s)"
+                     % (_f(float(np.median([v for _, v in given]))), _f(top), name))
+    return "; ".join(parts)
+
+
 def table(header, rows):
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
@@ -216,6 +237,10 @@ def halves_markdown(entries):
               MESH_SECONDS_FACES[1] // 1000, CLOUD_SECONDS_POINTS[0] // 1000, CLOUD_SECONDS_POINTS[1] // 1000),
            table(header, rows), ""]
     for h in present:
+        floors = floors_text(entries, h)
+        if floors:
+            out.append("Floors of the %s half (the input itself, mm): %s.\n" % (h, floors))
+    for h in present:
         out.append("### Misses, %s half\n" % h)
         any_miss = False
         for key, label, _, _, _ in TARGETS:
@@ -243,6 +268,10 @@ def halves_markdown(entries):
                    "its mean and P95 in mm; the region of the closest point on the result):\n")
         for name in worst(entries, h, 5):
             out.append("- %s: %s" % (name, regions_text(by_name[name]["methods"]["ours"])))
+        out.append("\nAnd their truth→result (likewise, over the truth vertices the scanner saw):\n")
+        for name in worst(entries, h, 5):
+            out.append("- %s: %s" % (name, regions_text(by_name[name]["methods"]["ours"],
+                                                         key="truth_to_result_regions")))
         for name in worst(entries, h, 5):
             if by_name[name].get("images"):
                 out.append("\n**%s** — %s\n\n" % (name, by_name[name]["description"]) +
@@ -251,9 +280,10 @@ def halves_markdown(entries):
     return "\n".join(out)
 
 
-def regions_text(m, shown=4):
-    """The largest shares of scan_to_result_regions, "neck 71% (3.50 / 26.57), ..."."""
-    regions = m.get("scan_to_result_regions") or {}
+def regions_text(m, shown=4, key="scan_to_result_regions"):
+    """The largest shares of m[key] (scan_to_result_regions or truth_to_result_regions),
+    "neck 71% (3.50 / 26.57), ..."."""
+    regions = m.get(key) or {}
     if not regions:
         return "-"
     top = sorted(regions.items(), key=lambda kv: -kv[1]["share"])[:shown]
@@ -343,9 +373,14 @@ def printed(results):
                 lines.append("  %-40s %3d / %-3d %8s %8s (%s)%s" % (label, t["met"], t["applies"], _f(t["median"]),
                                                                   _f(t["worst"]), t["worst_case"],
                                                                   "" if t["met"] == t["applies"] else "  MISSED"))
+        floors = floors_text(entries, h)
+        if floors:
+            lines.append("  floors (the input itself): " + floors)
         five = [by_name[n] for n in worst(entries, h, 5)]
         lines.append("  five worst: " + ", ".join("%s (%.2f)" % (e["name"], badness(e["methods"]["ours"], e))
                                                  for e in five))
         for e in five:
             lines.append("    %s scan->result by region: %s" % (e["name"], regions_text(e["methods"]["ours"])))
+            lines.append("    %s truth->result by region: %s" % (e["name"], regions_text(
+                e["methods"]["ours"], key="truth_to_result_regions")))
     return "\n".join(lines)

@@ -133,7 +133,8 @@ def run_case(core, template, ref, case, case_dir, levels, with_peers=True, with_
              report_result_to_scan_mm={k: v / case.to_scan.scale for k, v in fit_report["result_to_scan"].items()})
     results["ours"] = m
     vertices = {"ours": _in_head_frame(case, mesh)}
-    extra = {"fitted": np.asarray(fitted).ravel(), "heat": heat, "scan_to_truth": context.scan_to_truth}
+    extra = {"fitted": np.asarray(fitted).ravel(), "heat": heat, "scan_to_truth": context.scan_to_truth,
+             "given_outline": context.given_outline}
 
     if with_peers:
         rough = peers.rough_fit(core, template, scan, landmarks, levels)
@@ -244,7 +245,7 @@ def run(bench, out_dir, names=None, fast=False, with_peers=True, with_nricp=Fals
                         "person": case.drift_group, "methods": methods, "spec": dict(vars(case.spec)),
                         "scan_vertices": int(len(case.scan_V)), "scan_faces": int(len(case.scan_F)),
                         "holes": case.holes, "scale": case.to_scan.scale, "scan_to_truth": extra["scan_to_truth"],
-                        "simulation_seconds": case.simulation_seconds, "remesh_seconds": case.remesh_seconds})
+                        "given_outline": extra["given_outline"], "simulation_seconds": case.simulation_seconds, "remesh_seconds": case.remesh_seconds})
         log(report.case_line(entries[-1]))
         del case
     add_drift(core, kept, labels)

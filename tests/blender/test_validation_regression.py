@@ -105,6 +105,21 @@ def test_the_scan_to_result_breakdown_covers_every_scan_point(ours):
     assert sum(r["share"] for r in regions.values()) == pytest.approx(1.0)
 
 
+def test_the_truth_to_result_breakdown_covers_every_truth_vertex_seen(ours):
+    regions = ours["truth_to_result_regions"]
+    assert "face" in regions
+    assert sum(r["count"] for r in regions.values()) == ours["truth_to_result"]["count"]
+    mean = sum(r["mean"] * r["count"] for r in regions.values()) / ours["truth_to_result"]["count"]
+    assert mean == pytest.approx(ours["truth_to_result"]["mean"], rel=1e-6)
+
+
+def test_the_case_carries_its_given_outlines_floor(results):
+    floor = results[1]["given_outline"]
+    # The synthetic subject's landmarks carry placement noise: its given outline is off the
+    # truth's jaw line, by less than a few times that noise.
+    assert 0.0 < floor["mean"] <= floor["max"] < 10.0
+
+
 def test_settings_set_fit_options_by_their_paths():
     from head_recon.core import native
     core = native.module()

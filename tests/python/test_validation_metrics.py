@@ -203,3 +203,27 @@ def test_region_shares_add_up_to_the_whole_sum():
     out = metrics.region_breakdown(d, np.array(["face", "face", "neck", "neck"], dtype=object))
     assert out["face"]["share"] == pytest.approx(0.2) and out["neck"]["share"] == pytest.approx(0.8)
     assert out["neck"]["mean"] == pytest.approx(4.0) and out["face"]["count"] == 2
+
+
+def test_the_given_outline_on_the_jaw_line_is_0_and_off_it_its_distance():
+    jaw = np.column_stack([np.linspace(0.0, 80.0, 161), np.zeros(161), np.zeros(161)])
+    given = np.zeros((68, 3))
+    given[:17, 0] = np.linspace(0.0, 80.0, 17)  # on the line
+    given[17:] = [40.0, 30.0, 0.0]  # inner points: not part of the outline
+    assert metrics.given_outline(given, jaw) == {"mean": pytest.approx(0.0), "max": pytest.approx(0.0)}
+    given[5, 1] = 2.0  # one outline point 2 mm off the line, across it
+    off = metrics.given_outline(given, jaw)
+    assert off["max"] == pytest.approx(2.0) and off["mean"] == pytest.approx(2.0 / 17)
+
+
+def test_the_floors_name_each_halfs_median_and_worst():
+    from validation import report
+    entries = [{"name": "a", "half": "tune", "scan_to_truth": {"mean": 0.1}, "given_outline": {"max": 1.0}},
+               {"name": "b", "half": "tune", "scan_to_truth": {"mean": 0.3}, "given_outline": {"max": 3.0}},
+               {"name": "c", "half": "held", "scan_to_truth": {"mean": 0.2}}]
+    tune = report.floors_text(entries, "tune")
+    assert "scan→truth mean 0.200 median, 0.300 worst (b)" in tune
+    assert "jaw line 2.000 median, 3.000 worst (b)" in tune
+    held = report.floors_text(entries, "held")
+    assert "0.200 worst (c)" in held and "jaw line" not in held
+    assert report.floors_text(entries, "other") == ""
