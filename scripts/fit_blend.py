@@ -70,6 +70,8 @@ def parse(argv):
     parser.add_argument("--no-pin", action="store_true",
                         help="leave the key points' vertices where the fine fit puts them (default: at the "
                              "landmark's closest scan point)")
+    parser.add_argument("--keep-generic", default="", metavar="G1,G2",
+                        help="template vertex groups kept as the generic (e.g. scalp,neck under hair or a collar)")
     parser.add_argument("--no-heat-map", action="store_true", help="no fit_error colour attribute")
     parser.add_argument("--heat-map-max-mm", type=float, default=2.0, help="distance shown red (default 2 mm)")
     parser.add_argument("--z-up", action="store_true", help="the scan file is z up (default: y up)")
@@ -258,7 +260,8 @@ def run(args, head_recon, register=False):
         scan_path, landmarks_path, y_up=not args.z_up, unit=args.unit,
         template_json=os.path.abspath(args.template) if args.template else "",
         subdivision_levels=args.subdiv, mode=args.mode, max_fit_distance=args.max_fit_distance,
-        pin_key_points=False if args.no_pin else None, heat_map=not args.no_heat_map, heat_map_max_mm=args.heat_map_max_mm, add_to=target)
+        pin_key_points=False if args.no_pin else None, heat_map=not args.no_heat_map, heat_map_max_mm=args.heat_map_max_mm, add_to=target,
+        keep_generic=[g for g in args.keep_generic.split(",") if g] or None)
     _fill_panel(obj, target, scan_path, landmarks_path, args)
     _save(out)
     if target is not None:

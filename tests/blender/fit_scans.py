@@ -36,6 +36,8 @@ def scene_with_sample(scene, sample):
     options.landmarks_file = landmarks_path
     options.add_to_existing = False
     options.target_object = None
+    options.leave_out_group = ""
+    options.keep_generic = set()
     options.message = ""
     yield scene
     # Result collections, and any other a test added (feature points).

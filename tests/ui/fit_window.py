@@ -47,6 +47,7 @@ def place_points():
     nose = next(o for o in collection.objects if o.get(feature_empties.POINT_PROP) == "nose_tip")
     nose.location.x += 0.5  # a key empty moved by the artist (mm, the scan's units); it snaps back onto the scan
     scene.head_recon_fit.landmark_source = 'EMPTIES'
+    scene.head_recon_fit.show_left_out = True  # the options' screenshot shows what can be left out
 
 
 def start_fit():

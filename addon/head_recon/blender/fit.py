@@ -18,7 +18,7 @@ import os
 import bpy
 import numpy as np
 
-from ..core import fit_job, native, report_format
+from ..core import fit_job, native, report_format, scan_parts
 from ..core.errors import InputError
 from . import scan_import, shape_keys, viewport
 from .fit_properties import REPORT_PROP
@@ -49,6 +49,7 @@ class FitRequest:
     collection: object = None        # where a new result goes; default "<scan> result" in the scene
     scene: object = None
     scan_source: str = ""            # the scan's file, named in errors about it; default the object
+    leave_out_group: str = ""        # a vertex group of the scan left out of the fit (hair, cap, collar, props)
 
 
 def _layout(template_json):
@@ -98,14 +99,41 @@ def prepare(request):
     landmarks = _native_landmarks(request, layout)
     bpy.context.view_layer.update()  # world matrices of objects moved since the last redraw
     V, F = mesh_to_arrays(request.scan)
+    scan_name = request.scan_source or f"scan '{request.scan.name}'"
+    left_out = 0
+    if request.leave_out_group:
+        V, F, kept = scan_parts.without(V, F, left_out_mask(request.scan, request.leave_out_group), scan_name)
+        left_out = int((~kept).sum())
     core = native.module()
     with native.translated_errors():
         scan_mesh = core.Mesh(V, F if len(F) else np.empty((0, 3), dtype=np.int32))
     from . import feature_empties  # loaded lazily: needs the native core
-    scan_name = request.scan_source or f"scan '{request.scan.name}'"
-    return fit_job.FitJob(scan_mesh, landmarks, layout.template, request.settings,
-                          measure_surface=feature_empties.cached_surface(request.scan), options=options,
-                          scan_name=scan_name)
+    # The surface the feature points cached is the whole scan's: with a part left out the
+    # result is measured on what was fitted.
+    surface = None if left_out else feature_empties.cached_surface(request.scan)
+    job = fit_job.FitJob(scan_mesh, landmarks, layout.template, request.settings, measure_surface=surface,
+                         options=options, scan_name=scan_name)
+    job.left_out = left_out
+    return job
+
+
+def left_out_mask(scan, group_name):
+    """#V booleans: the scan's vertices in its vertex group `group_name` (weight 0.5 or more).
+
+    Raises InputError naming the scan's groups when it has none of that name.
+    """
+    group = scan.vertex_groups.get(group_name)
+    if group is None:
+        names = ", ".join(f"'{g.name}'" for g in scan.vertex_groups) or "none"
+        raise InputError(f"The scan '{scan.name}' has no vertex group '{group_name}' to leave out "
+                         f"(its groups: {names}).")
+    mask = np.zeros(len(scan.data.vertices), dtype=bool)
+    index = group.index
+    for v in scan.data.vertices:
+        for g in v.groups:
+            if g.group == index and g.weight >= 0.5:
+                mask[v.index] = True
+    return mask
 
 
 def _result_collection(request):
@@ -167,8 +195,19 @@ def _unit_mm(output, layout):
     return report_format.scan_unit_mm(output.report, getattr(layout.template, "units", "m"))
 
 
-def build_result(request, output):
-    """A new object from a finished fit: the template's subdivided topology, UVs, vertex groups, materials, report."""
+def _report_extra(request, left_out):
+    """The report's additions: the scan's name, and the part of it left out of the fit."""
+    extra = {"scan": request.scan.name}
+    if left_out:
+        extra["scan_left_out"] = {"group": request.leave_out_group, "vertices": left_out}
+    return extra
+
+
+def build_result(request, output, left_out=0):
+    """A new object from a finished fit: the template's subdivided topology, UVs, vertex groups, materials, report.
+
+    left_out: the scan vertices left out of the fit (request.leave_out_group), for the report.
+    """
     layout = _layout(request.template_json)
     scan = request.scan
     name = f"{scan.name} head"
@@ -180,7 +219,7 @@ def build_result(request, output):
     obj = new_object(name, mesh, _result_collection(request))
     obj.matrix_world = scan.matrix_world.copy()
     _add_vertex_groups(obj, output.groups, output.fitted)
-    extra = {"scan": scan.name}
+    extra = _report_extra(request, left_out)
     if request.heat_map:
         extra["heat_map_max_mm"] = request.heat_map_max_mm
     obj[REPORT_PROP] = report_format.to_json(output.report, unit_mm, extra)
@@ -188,7 +227,7 @@ def build_result(request, output):
     return obj
 
 
-def add_to_result(request, output):
+def add_to_result(request, output, left_out=0):
     """Adds a finished fit to request.add_to as a shape key named after the scan; returns the key.
 
     The fit is placed in the target's frame through both objects' world matrices, then,
@@ -204,7 +243,7 @@ def add_to_result(request, output):
     key = shape_keys.add_shape_key(target, request.shape_key_name or scan.name, V)
     reports = json.loads(target.get(SHAPE_KEY_REPORTS_PROP, "{}"))
     reports[key.name] = report_format.to_dict(output.report, _unit_mm(output, _layout(request.template_json)),
-                                              {"scan": scan.name})
+                                              _report_extra(request, left_out))
     target[SHAPE_KEY_REPORTS_PROP] = json.dumps(reports, sort_keys=True)
     return key
 
@@ -215,21 +254,25 @@ def finish(request, job):
         raise RuntimeError("finish: the fit has not finished")
     if job.error is not None:
         raise job.error
+    left_out = getattr(job, "left_out", 0)
     if request.add_to is not None:
-        add_to_result(request, job.output)
+        add_to_result(request, job.output, left_out)
         return request.add_to
-    return build_result(request, job.output)
+    return build_result(request, job.output, left_out)
 
 
 def fit_object(scan, landmarks=None, landmarks_file="", template_json="", template_object=None,
                subdivision_levels=None, mode=None, max_fit_distance=None, pin_key_points=None, heat_map=True,
                heat_map_max_mm=2.0,
                add_to=None, align_to_basis=True, shape_key_name="", collection=None, scene=None,
-               scan_source=""):
+               scan_source="", leave_out_group="", keep_generic=None):
     """Fits the template to a scan object, synchronously; returns the new result object, or `add_to` with a new shape key.
 
     landmarks (name -> xyz in the scan's local frame) or landmarks_file gives the
     landmarks. The fit options left None keep the native defaults (fit_job.FitSettings).
+    leave_out_group names a vertex group of the scan left out of the fit (hair, a cap, a
+    collar, props: the scan object itself is not changed); keep_generic (template vertex
+    group names) keeps those parts of the head as the generic wherever the scan has surface.
     The shape key is named shape_key_name, else after the scan. scan_source (the
     scan's file) is named in errors about the scan, else the scan object is. The scan is
     not modified. Raises InputError (bad scan, landmarks,
@@ -240,9 +283,11 @@ def fit_object(scan, landmarks=None, landmarks_file="", template_json="", templa
         scan=scan, landmarks=landmarks, landmarks_file=landmarks_file, template_json=template_json,
         template_object=template_object,
         settings=fit_job.FitSettings(subdivision_levels=subdivision_levels, mode=mode,
-                                     max_fit_distance=max_fit_distance, pin_key_points=pin_key_points),
+                                     max_fit_distance=max_fit_distance, pin_key_points=pin_key_points,
+                                     keep_generic=tuple(keep_generic) if keep_generic else None),
         heat_map=heat_map, heat_map_max_mm=heat_map_max_mm, add_to=add_to, align_to_basis=align_to_basis,
-        shape_key_name=shape_key_name, collection=collection, scene=scene, scan_source=scan_source)
+        shape_key_name=shape_key_name, collection=collection, scene=scene, scan_source=scan_source,
+        leave_out_group=leave_out_group)
     job = prepare(request)
     job.run()
     return finish(request, job)
@@ -325,7 +370,7 @@ def request_from_scene(scene):
         settings=fit_properties.fit_settings(scene),
         heat_map=options.heat_map, heat_map_max_mm=options.heat_map_max_mm,
         add_to=options.target_object if options.add_to_existing else None,
-        align_to_basis=options.align_to_basis, scene=scene)
+        align_to_basis=options.align_to_basis, scene=scene, leave_out_group=options.leave_out_group)
     if options.add_to_existing and options.target_object is None:
         raise InputError("Add as Shape Key is on but there is no result to add it to: fit a head first, "
                          "or pick an earlier result.")

@@ -51,6 +51,27 @@ def _set_max_fit_distance_mm(options, value):
     options.max_fit_distance = value / _template_mm(bpy.context)
 
 
+_KEEP_GENERIC_ITEMS = []  # Blender needs the items of a dynamic enum kept alive
+# The template's groups inside the head, which the fit never matches to a scan (no scanner
+# sees them): not offered to keep as the generic.
+INTERIOR_GROUPS = ("mouth_bag", "eye_socket")
+
+
+def keep_generic_items(_options, context):
+    """The template's vertex groups but the interior ones, as flags (none when the template cannot be read)."""
+    names = []
+    try:
+        from ..core import feature_layout
+        template_json = bpy.path.abspath(context.scene.head_recon.template_json) if context else ""
+        names = sorted(set(feature_layout.layout_for(template_json).template.vertex_groups) - set(INTERIOR_GROUPS))
+    except Exception:  # no native core or no template: nothing to offer; the panel says why elsewhere
+        pass
+    _KEEP_GENERIC_ITEMS[:] = [(name, name.replace("_", " ").title(), f"Keep the template's '{name}' as the generic "
+                               "wherever the scan has surface (hair, a cap or a collar over it)", 1 << i)
+                              for i, name in enumerate(names[:32])]
+    return _KEEP_GENERIC_ITEMS
+
+
 class HeadReconFitSettings(bpy.types.PropertyGroup):
     # --- Inputs ---
     landmark_source: EnumProperty(
@@ -72,6 +93,14 @@ class HeadReconFitSettings(bpy.types.PropertyGroup):
         name="Pin Key Points", **fit_default("pin_key_points"),
         description="Put the vertex of every facial key point you placed at that point's closest spot on the scan, "
                     "instead of where the fine fit's projection takes it")
+
+    leave_out_group: StringProperty(
+        name="Leave Out", default="",
+        description="A vertex group of the scan left out of the fit: hair, a cap, a collar, props "
+                    "(the scan itself is not changed)")
+    keep_generic: EnumProperty(
+        name="Keep as Generic", items=keep_generic_items, options={'ENUM_FLAG'},
+        description="Parts of the head kept as the generic wherever the scan has surface")
 
     # --- Output ---
     add_to_existing: BoolProperty(
@@ -100,6 +129,8 @@ class HeadReconFitSettings(bpy.types.PropertyGroup):
     show_heat_map: BoolProperty(
         name="Show Heat Map", default=False, update=_show_heat_map_changed,
         description="Shade the 3D Viewport by the result's fit_error colours (Solid, Attribute colour); off: by material")
+    show_left_out: BoolProperty(name="Leave Out of the Fit", default=False,
+                                description="Show the parts of the scan and of the head left out of the fit")
     show_timings: BoolProperty(name="Stage Timings", default=False,
                                description="Show how long each stage of the fit took")
 
@@ -148,4 +179,5 @@ def fit_settings(scene):
     return fit_job.FitSettings(subdivision_levels=levels, mode=mode,
                                max_fit_distance=scene.head_recon_fit.max_fit_distance,
                                back_of_head_proportion=scene.head_recon.back_of_head_proportion,
-                               pin_key_points=scene.head_recon_fit.pin_key_points)
+                               pin_key_points=scene.head_recon_fit.pin_key_points,
+                               keep_generic=tuple(sorted(scene.head_recon_fit.keep_generic)) or None)

@@ -36,6 +36,7 @@ class FitSettings:
     max_fit_distance: float = None  # template units (metres for the generic head)
     back_of_head_proportion: float = None  # side-view proportion of the 10 back-of-head points
     pin_key_points: bool = None  # the given facial key points end at their closest scan point
+    keep_generic: tuple = None  # template vertex groups kept as the generic (hair, cap, collar over them)
 
     def options(self):
         """The native FitOptions: FitOptions() with the fields given here set.
@@ -50,6 +51,8 @@ class FitSettings:
                 continue
             if field.name == "mode":
                 value = projection_mode(core, value)
+            elif field.name == "keep_generic":
+                value = list(value)
             owner, name = _option_owner(options, FIT_OPTION_PATHS[field.name])
             setattr(owner, name, value)
         return options
@@ -62,6 +65,7 @@ FIT_OPTION_PATHS = {
     "max_fit_distance": "fine_fit.max_distance",
     "back_of_head_proportion": "back_of_head_proportion",
     "pin_key_points": "pin_key_points",
+    "keep_generic": "inherit_groups",
 }
 
 

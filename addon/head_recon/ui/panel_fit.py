@@ -72,6 +72,7 @@ class HEADRECON_PT_fit(SubPanel, bpy.types.Panel):
             column.prop(options, "landmarks_file", text="")
         column.prop(options, "max_fit_distance_mm", text="Max Fit Distance (mm)")
         column.prop(options, "pin_key_points")
+        self._draw_left_out(context, column, options, scan)
 
         box = column.box()
         box.prop(options, "add_to_existing")
@@ -91,6 +92,24 @@ class HEADRECON_PT_fit(SubPanel, bpy.types.Panel):
         obj, report, title = shown_report(context)
         if report is not None:
             self._draw_report(context, layout, obj, report, title, width)
+
+    @staticmethod
+    def _draw_left_out(context, layout, options, scan):
+        """The parts left out of the fit, folded: a vertex group of the scan, template groups kept as the generic."""
+        count = len(options.keep_generic) + (1 if options.leave_out_group else 0)
+        if not fold(layout, options, "show_left_out", "Leave Out of the Fit" + (f" ({count})" if count else "")):
+            return
+        box = layout.box()
+        box.label(text="Scan part (its vertex group):")
+        if scan is not None and scan.type == 'MESH':
+            box.prop_search(options, "leave_out_group", scan, "vertex_groups", text="", icon='GROUP_VERTEX')
+        else:
+            box.label(text="Pick a scan first", icon='INFO')
+        box.label(text="Keep as generic:")
+        from ..blender.fit_properties import keep_generic_items
+        grid = box.grid_flow(columns=2, even_columns=True, align=True)
+        for identifier, *_ in keep_generic_items(options, context):
+            grid.prop_enum(options, "keep_generic", identifier)
 
     @staticmethod
     def _draw_report(context, layout, obj, report, title, width):
