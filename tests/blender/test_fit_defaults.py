@@ -17,13 +17,15 @@ PROPERTY_GROUPS = {
     "back_of_head_proportion": "HeadReconSettings",
     "max_fit_distance": "HeadReconFitSettings",
     "pin_key_points": "HeadReconFitSettings",
+    "keep_generic": "HeadReconFitSettings",
 }
 
 
 def property_default(group, name):
     from head_recon.blender import fit_properties, properties
     cls = getattr(properties, group, None) or getattr(fit_properties, group)
-    return cls.bl_rna.properties[name].default
+    prop = cls.bl_rna.properties[name]
+    return sorted(prop.default_flag) if getattr(prop, "is_enum_flag", False) else prop.default
 
 
 def test_every_fit_setting_has_a_property():
@@ -39,6 +41,8 @@ def test_panel_defaults_are_the_native_defaults(addon, native):
         shown = property_default(PROPERTY_GROUPS[field], field)
         if field == "mode":
             assert shown == native_value.name
+        elif field == "keep_generic":
+            assert shown == list(native_value) == [], field
         elif isinstance(native_value, float):
             assert np.float32(shown) == np.float32(native_value), field  # Blender stores floats as float32
         else:
