@@ -150,6 +150,9 @@ HEAD_RECON_BINDINGS(fit_steps, 2) {
       .field("repair_fallback_rings", &FitOptions::repair_fallback_rings,
              "When the repair leaves faults it is run again with the region free to grow this "
              "many rings, and that result kept only if it leaves none.")
+      .field("unfollowed_distance", &FitOptions::unfollowed_distance,
+             "The report counts the scan's points farther than this from the result (template units, > 0; "
+             "5 mm on the generic head): surface the head does not follow (shoulders, hair, props).")
       .field("repair_release", &FitOptions::repair_release,
              "ReleaseOptions: faults the locks hold in place after both repair passes are "
              "repaired with the locks near them released, each released patch blended back "

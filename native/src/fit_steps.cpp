@@ -632,6 +632,8 @@ void check_fit_options(const FitOptions& o) {
   if (o.repair_release.rounds < 0 || o.repair_release.rings < 1 || o.repair_release.blend_steps < 0 ||
       o.repair_release.pin_rings < 0)
     throw InvalidInput("fit: repair_release: rounds, blend_steps and pin_rings must be 0 or more, rings at least 1");
+  if (!(o.unfollowed_distance > 0))
+    throw InvalidInput("fit: unfollowed_distance must be positive, got " + std::to_string(o.unfollowed_distance));
   if (!(o.repair.min_cos >= -1.0 && o.repair.min_cos < 1.0))
     throw InvalidInput("fit: repair.min_cos must be in [-1, 1), got " + std::to_string(o.repair.min_cos));
 }
@@ -955,8 +957,12 @@ void measure_fit(FitState& state, const HeadTemplate& t, const FitOptions& optio
   const Similarity to_output = options.output_in_scan_frame ? state.registration.transform.inverse() : Similarity{};
   const double unit = to_output.scale;
   const ScanSurface result_surface(state.V, state.subdivided.mesh.F);
-  store(distance_stats(point_distances(state.scan.V, result_surface)), unit, report.scan_to_result_mean,
-        report.scan_to_result_p95, report.scan_to_result_max);
+  const Eigen::VectorXd scan_distances = point_distances(state.scan.V, result_surface);
+  store(distance_stats(scan_distances), unit, report.scan_to_result_mean, report.scan_to_result_p95,
+        report.scan_to_result_max);
+  report.scan_points_measured = scan_distances.size();
+  report.scan_unfollowed = (scan_distances.array() > options.unfollowed_distance).count();
+  report.unfollowed_distance = options.unfollowed_distance * unit;
   std::vector<Eigen::Index> fitted_ids;
   for (Eigen::Index v = 0; v < state.moved.size(); ++v)
     if (state.moved[v]) fitted_ids.push_back(v);

@@ -117,6 +117,8 @@ std::string report_json(const FitReport& r, int indent) {
       {"faces", r.result_faces},
       {"scan_to_result", {{"mean", r.scan_to_result_mean}, {"p95", r.scan_to_result_p95}, {"max", r.scan_to_result_max}}},
       {"result_to_scan", {{"mean", r.result_to_scan_mean}, {"p95", r.result_to_scan_p95}, {"max", r.result_to_scan_max}}},
+      {"scan_unfollowed",
+       {{"count", r.scan_unfollowed}, {"of", r.scan_points_measured}, {"distance", r.unfollowed_distance}}},
       {"self_intersections", {{"before_repair", r.intersections_before_repair}, {"after", r.intersections}}},
       {"flipped_triangles", {{"before_repair", r.flipped_before_repair}, {"after", r.flipped}}},
       {"landmark_residuals", residuals},

@@ -45,6 +45,22 @@ def test_report_leads_with_quality_warns_over_target_and_keeps_the_stage_order()
     assert data["scan_unit_mm"] == 10.0 and data["scan"] == "s"
 
 
+def test_scan_the_head_does_not_follow_is_shown_and_warned_over_a_percent():
+    report = {"scan_unfollowed": {"count": 5, "of": 1000, "distance": 5.0}}
+    rows = {label: (value, over) for label, value, over in report_format.quality(report, unit_mm=1.0)}
+    assert rows["Not followed"] == ("0.5% of the scan > 5 mm", False)
+    assert report_format.warnings(report) == []
+    report["scan_unfollowed"]["count"] = 120
+    rows = {label: (value, over) for label, value, over in report_format.quality(report, unit_mm=1.0)}
+    assert rows["Not followed"] == ("12.0% of the scan > 5 mm", True)
+    assert report_format.warnings(report) == [
+        "12.0% of the scan is over 5 mm from the head (shoulders, hair, props?): leave it out of the fit or crop it"]
+    # In scan units of 10 mm (cm), a distance of 0.5 is 5 mm.
+    report["scan_unfollowed"]["distance"] = 0.5
+    assert "> 5 mm" in dict((l, v) for l, v, _ in report_format.quality(report, unit_mm=10.0))["Not followed"]
+    assert report_format.unfollowed({}) is None and report_format.unfollowed({"scan_unfollowed": {"of": 0}}) is None
+
+
 def test_fit_settings_default_to_the_native_options_and_set_what_is_given():
     from head_recon.core import fit_job, native
     from head_recon.core.errors import InputError

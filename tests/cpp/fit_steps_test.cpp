@@ -18,6 +18,7 @@
 #include "head_recon/exceptions.h"
 #include "head_recon/pipeline.h"
 #include "head_recon/repair.h"
+#include "head_recon/distance.h"
 #include "head_recon/scan_surface.h"
 #include "head_recon/self_intersections.h"
 #include "helpers/synthetic_scan.h"
@@ -807,6 +808,23 @@ TEST_F(FitSteps, MeasureTakesTheResultIntoTheScansFrame) {
   EXPECT_EQ(g.output.V, g.V);
   EXPECT_NEAR(g.report.scan_to_result_mean / g.registration.transform.scale, s.report.scan_to_result_mean,
               1e-9 * s.report.scan_to_result_mean);
+  // The scan's points the result does not follow: counted beyond unfollowed_distance,
+  // which the report gives in the output's units.
+  EXPECT_EQ(s.report.scan_points_measured, s.scan.V.rows());
+  EXPECT_NEAR(s.report.unfollowed_distance, 0.005 * s.registration.transform.inverse().scale, 1e-9);
+  EXPECT_LT(s.report.scan_unfollowed, s.report.scan_points_measured / 20);
+  const ScanSurface result(s.V, s.subdivided.mesh.F);
+  const Eigen::VectorXd d = point_distances(s.scan.V, result);
+  for (double limit : {0.0002, 0.001, 0.003}) {
+    FitOptions o;
+    o.unfollowed_distance = limit;
+    FitState m = before(kMeasure);
+    measure_fit(m, t, o);
+    EXPECT_EQ(m.report.scan_unfollowed, (d.array() > limit).count()) << limit;
+  }
+  FitOptions bad;
+  bad.unfollowed_distance = 0;
+  EXPECT_THROW(check_fit_options(bad), InvalidInput);
 }
 
 TEST_F(FitSteps, TheStepsInOrderAreFitHead) {

@@ -60,6 +60,17 @@ def _mm(value, unit_mm):
 # What a good fit reaches on a clean scan (mm, counts); a figure over its target is a warning in the panel.
 # The scan's own noise (0.1-0.3 mm) sets the floor of the distances.
 TARGETS_MM = {"scan_to_result_mean": 0.3, "scan_to_result_p95": 1.0, "landmark": 1.0}
+# A fit warns when more than this share of the scan is not followed (scan_unfollowed):
+# shoulders, hair, a collar or a prop the head has no surface for, to leave out or crop.
+UNFOLLOWED_SHARE = 0.01
+
+
+def unfollowed(report):
+    """(share of the scan, distance in scan units) the result does not follow, or None without the figure."""
+    d = report.get("scan_unfollowed") or {}
+    if not d.get("of"):
+        return None
+    return int(d["count"]) / int(d["of"]), float(d["distance"])
 
 
 def quality(report, unit_mm=1.0, max_residuals=3):
@@ -75,6 +86,10 @@ def quality(report, unit_mm=1.0, max_residuals=3):
     d = report.get("result_to_scan")
     if d:
         rows.append(("Result→scan", f"{_mm(d['mean'], unit_mm)} mean", False))
+    share = unfollowed(report)
+    if share is not None:
+        rows.append(("Not followed", f"{100 * share[0]:.1f}% of the scan > {share[1] * unit_mm:.0f} mm",
+                     share[0] > UNFOLLOWED_SHARE))
     residuals = report.get("landmark_residuals", {})
     if residuals:
         values = np.array(list(residuals.values()), dtype=np.float64) * unit_mm
@@ -108,6 +123,10 @@ def warnings(report, unit_mm=1.0):
         out.append(f"Scan→result mean {_mm(d['mean'], unit_mm)} is over {TARGETS_MM['scan_to_result_mean']} mm")
     if d and float(d["p95"]) * unit_mm > TARGETS_MM["scan_to_result_p95"]:
         out.append(f"Scan→result p95 {_mm(d['p95'], unit_mm)} is over {TARGETS_MM['scan_to_result_p95']} mm")
+    share = unfollowed(report)
+    if share is not None and share[0] > UNFOLLOWED_SHARE:
+        out.append(f"{100 * share[0]:.1f}% of the scan is over {share[1] * unit_mm:.0f} mm from the head "
+                   "(shoulders, hair, props?): leave it out of the fit or crop it")
     residuals = report.get("landmark_residuals", {})
     far = [(n, v) for n, v in residuals.items() if float(v) * unit_mm > TARGETS_MM["landmark"]]
     if far:

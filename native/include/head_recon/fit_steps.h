@@ -268,6 +268,10 @@ struct FitOptions {
   /// (pin_rings), which left the given landmarks at most 2.05 mm from the given points
   /// (3.2 mm without; docs/design.md, "Locks that hold a fault").
   ReleaseOptions repair_release;
+  /// The report counts the scan's points farther than this from the result (template
+  /// units, > 0; 5 mm on the generic head): surface the head does not follow, such as
+  /// shoulders, hair, a collar or a prop, for the user to leave out or crop.
+  double unfollowed_distance = 0.005;
 };
 
 /// Throws InvalidInput naming the field when options are out of the ranges FitOptions
@@ -312,6 +316,10 @@ struct FitReport {
   /// result -> scan over the result's fitted (facial) vertices.
   double scan_to_result_mean = 0, scan_to_result_p95 = 0, scan_to_result_max = 0;
   double result_to_scan_mean = 0, result_to_scan_p95 = 0, result_to_scan_max = 0;
+  /// The fitted scan's points farther than unfollowed_distance (output units, as
+  /// FitOptions::unfollowed_distance converted) from the result, of scan_points_measured.
+  Eigen::Index scan_unfollowed = 0, scan_points_measured = 0;
+  double unfollowed_distance = 0;
   /// Per key landmark: distance between the given landmark and the result's vertex of
   /// that feature point (output units).
   std::vector<std::pair<std::string, double>> landmark_residuals;
