@@ -214,6 +214,9 @@ def _fill_panel(obj, target, scan_path, landmarks_path, args):
     options.landmarks_file = landmarks_path
     options.heat_map = not args.no_heat_map
     options.heat_map_max_mm = args.heat_map_max_mm
+    from head_recon.blender.fit_properties import keep_generic_items
+    offered = {item[0] for item in keep_generic_items(options, bpy.context)}
+    options.keep_generic = {g for g in _groups(args.keep_generic) or () if g in offered}
     request = fit.FitRequest(scan=scan, add_to=target)
     fit.present(scene, view_layer, obj, request)
     if target is not None:
@@ -222,6 +225,11 @@ def _fill_panel(obj, target, scan_path, landmarks_path, args):
     else:
         options.message = f"Fitted '{scan.name}': '{obj.name}' with {len(obj.data.vertices)} vertices (scripts/fit_blend.py)"
     options.message_is_error = False
+
+
+def _groups(text):
+    """The group names of a comma-separated list ("scalp, neck"), or None for none."""
+    return [g.strip() for g in text.split(",") if g.strip()] or None
 
 
 def _detect(args):
@@ -261,7 +269,7 @@ def run(args, head_recon, register=False):
         template_json=os.path.abspath(args.template) if args.template else "",
         subdivision_levels=args.subdiv, mode=args.mode, max_fit_distance=args.max_fit_distance,
         pin_key_points=False if args.no_pin else None, heat_map=not args.no_heat_map, heat_map_max_mm=args.heat_map_max_mm, add_to=target,
-        keep_generic=[g for g in args.keep_generic.split(",") if g] or None)
+        keep_generic=_groups(args.keep_generic))
     _fill_panel(obj, target, scan_path, landmarks_path, args)
     _save(out)
     if target is not None:

@@ -300,7 +300,8 @@ def measure(core, case, result, ref, template, context=None):
     scan_faces = face_of[np.asarray(scan_cp.triangles)]
     scan_face = facial_F[scan_faces]
     regions = face_regions(template, F)
-    truth_face = facial_F[face_of[np.asarray(truth_cp.triangles)]]
+    truth_faces = face_of[np.asarray(truth_cp.triangles)]
+    truth_face = facial_F[truth_faces]
     to_truth = _distances(core, V, context.truth_surface)
     landmarks, outline = landmark_figures(V, template, context.given, context.given_on_scan, context.jaw)
     landmarks_truth, _ = landmark_figures(V, template, context.targets, context.on_scan, context.jaw)
@@ -311,8 +312,7 @@ def measure(core, case, result, ref, template, context=None):
         "scan_to_result_regions": {} if regions is None else region_breakdown(scan_d, regions[scan_faces]),
         "truth_to_result": stats(truth_d),
         "truth_to_result_face": stats(truth_d[truth_face]),
-        "truth_to_result_regions": {} if regions is None else region_breakdown(
-            truth_d, regions[face_of[np.asarray(truth_cp.triangles)]]),
+        "truth_to_result_regions": {} if regions is None else region_breakdown(truth_d, regions[truth_faces]),
         "result_to_truth": stats(to_truth[labels == 1]),
         "landmarks": landmarks,
         "landmarks_truth": landmarks_truth,

@@ -123,12 +123,12 @@ def floors_text(entries, half):
     noise = [(e["name"], e["scan_to_truth"]["mean"]) for e in mine if e.get("scan_to_truth")]
     if noise:
         name, top = max(noise, key=lambda nv: nv[1])
-        parts.append("scan→truth mean %s median, %s worst (%s)" % (_f(float(np.median([v for _, v in noise]))),
-                                                                   _f(top), name))
+        parts.append("scan→truth mean: median %s, worst %s (%s)" % (_f(float(np.median([v for _, v in noise]))),
+                                                                    _f(top), name))
     given = [(e["name"], e["given_outline"]["max"]) for e in mine if e.get("given_outline")]
     if given:
         name, top = max(given, key=lambda nv: nv[1])
-        parts.append("the given outline's worst point to the truth's jaw line %s median, %s worst (%s)"
+        parts.append("the given outline's worst point to the truth's jaw line: median %s, worst %s (%s)"
                      % (_f(float(np.median([v for _, v in given]))), _f(top), name))
     return "; ".join(parts)
 

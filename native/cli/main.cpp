@@ -521,7 +521,13 @@ int cmd_fit(const std::vector<std::string>& argv) {
             << "  result->scan    mean " << r.result_to_scan_mean << "  p95 " << r.result_to_scan_p95 << "  max "
             << r.result_to_scan_max << '\n'
             << "  landmarks       worst residual " << worst << '\n'
-            << "  self-intersections " << r.intersections << ", flipped " << r.flipped << '\n';
+            << "  self-intersections " << r.intersections << ", flipped " << r.flipped << '\n'
+            << "  not followed    " << r.scan_unfollowed << " of " << r.scan_points_measured
+            << " scan points more than " << r.unfollowed_distance << " scan units from the result"
+            << (r.scan_unfollowed * 100 > r.scan_points_measured
+                    ? " (over 1%: shoulders, hair or props? crop them, or keep those groups generic)"
+                    : "")
+            << '\n';
   if (r.scan_decimated_from > 0)
     std::cout << "  scan decimated from " << r.scan_decimated_from << " to " << r.scan_faces
               << " triangles for the fit (grid cells of " << r.decimation_cell << " scan units)\n";

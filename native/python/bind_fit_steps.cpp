@@ -148,8 +148,9 @@ HEAD_RECON_BINDINGS(fit_steps, 2) {
              "fault (instead of repair.rings), kept only if it leaves none; <= repair.rings: no "
              "retry.")
       .field("repair_fallback_rings", &FitOptions::repair_fallback_rings,
-             "When the repair leaves faults it is run again with the region free to grow this "
-             "many rings, and that result kept only if it leaves none.")
+             "When faults remain after the retry, the repair is run again with the region free to "
+             "grow this many rings, and that result kept only if it leaves none; "
+             "<= repair.max_extra_rings: no such attempt.")
       .field("unfollowed_distance", &FitOptions::unfollowed_distance,
              "The report counts the scan's points farther than this from the result (template units, > 0; "
              "5 mm on the generic head): surface the head does not follow (shoulders, hair, props).")

@@ -76,7 +76,7 @@ def test_a_scan_group_left_out_is_not_followed_and_the_scan_stays_as_it_was(scen
 
     report = json.loads(left[fit.REPORT_PROP])
     assert report["scan_left_out"]["group"] == "cap"
-    assert report["scan_left_out"]["vertices"] >= len(cap)
+    assert report["scan_left_out"]["vertices"] == len(cap)
     assert "scan_left_out" not in json.loads(followed[fit.REPORT_PROP])
     # The result's vertices under the cap: on it when it is fitted, about its thickness
     # below it when it is left out.
@@ -123,22 +123,44 @@ def test_the_mask_takes_weights_of_a_half_and_more():
     bpy.data.meshes.remove(mesh)
 
 
+def in_fitted_group(obj, names):
+    """How many of the result's vertices in the template groups `names` are also in its fitted_to_scan group."""
+    fitted, wanted = obj.vertex_groups[fit.FITTED_GROUP].index, {obj.vertex_groups[n].index for n in names}
+    return sum(1 for v in obj.data.vertices
+               if any(g.group == fitted for g in v.groups) and any(g.group in wanted for g in v.groups))
+
+
 def test_keep_as_generic_reaches_the_native_fit(scene):
     options = scene.head_recon_fit
     names = {item[0] for item in fit_properties.keep_generic_items(options, bpy.context)}
-    assert {"scalp", "neck", "ears"} <= names and not names & set(fit_properties.INTERIOR_GROUPS)
+    assert names == {"ears", "neck", "scalp"}  # the generic's groups that are neither inside nor facial
+    assert fit_properties.keep_generic_items(options, bpy.context) is fit_properties.keep_generic_items(
+        options, bpy.context)  # the same strings every time, as Blender needs
+    fitted = fit_ok(scene)
     options.keep_generic = {"scalp", "neck"}
     settings = fit_properties.fit_settings(scene)
     assert settings.keep_generic == ("neck", "scalp")
     assert list(settings.options().inherit_groups) == ["neck", "scalp"]
-    obj = fit_ok(scene)
-    assert json.loads(obj[fit.REPORT_PROP])["topology_identical"]
-    # A group the template does not have is named by the native fit; nothing is added.
+    kept = fit_ok(scene)
+    report = json.loads(kept[fit.REPORT_PROP])
+    assert report["topology_identical"] and report["kept_generic"] == ["neck", "scalp"]
+    # Fitted where the scan has surface by default; kept as the generic when asked.
+    assert in_fitted_group(fitted, ["scalp", "neck"]) > 100
+    assert in_fitted_group(kept, ["scalp", "neck"]) == 0
+    # A group the template does not have is named before any work, with the ones it has.
     objects = set(bpy.data.objects)
-    with pytest.raises(InputError, match="'beard'"):
-        fit.fit_object(scene.head_recon.scan_object, landmarks_file=options.landmarks_file, keep_generic=["beard"])
+    with pytest.raises(InputError, match="'beard'.*it has: ears, neck, scalp"):
+        fit.fit_object(scene.head_recon.scan_object, landmarks_file=options.landmarks_file, keep_generic="beard")
     assert set(bpy.data.objects) == objects
     assert fit_job.FitSettings().options().inherit_groups == []
+
+
+def test_a_group_with_nothing_in_it_is_named(scene):
+    scan = scene.head_recon.scan_object
+    group = scan.vertex_groups.new(name="faint")
+    group.add([0, 1, 2], 0.2, 'REPLACE')
+    with pytest.raises(InputError, match="'faint'.*no vertex of weight 0.5"):
+        fit.fit_object(scan, landmarks_file=scene.head_recon_fit.landmarks_file, leave_out_group="faint")
 
 
 def fit_ok(scene):

@@ -61,6 +61,14 @@ def test_scan_the_head_does_not_follow_is_shown_and_warned_over_a_percent():
     assert report_format.unfollowed({}) is None and report_format.unfollowed({"scan_unfollowed": {"of": 0}}) is None
 
 
+def test_the_parts_left_out_are_rows_of_the_report():
+    report = {"scan_left_out": {"group": "cap", "vertices": 812}, "kept_generic": ["neck", "scalp"]}
+    rows = {label: (value, over) for label, value, over in report_format.quality(report)}
+    assert rows["Left out"] == ("812 scan vertices ('cap')", False)
+    assert rows["Kept generic"] == ("neck, scalp", False)
+    assert "Left out" not in {label for label, _, _ in report_format.quality({})}
+
+
 def test_fit_settings_default_to_the_native_options_and_set_what_is_given():
     from head_recon.core import fit_job, native
     from head_recon.core.errors import InputError

@@ -115,9 +115,9 @@ def test_the_truth_to_result_breakdown_covers_every_truth_vertex_seen(ours):
 
 def test_the_case_carries_its_given_outlines_floor(results):
     floor = results[1]["given_outline"]
-    # The synthetic subject's landmarks carry placement noise: its given outline is off the
-    # truth's jaw line, by less than a few times that noise.
-    assert 0.0 < floor["mean"] <= floor["max"] < 10.0
+    # The synthetic subject's landmarks carry 1-2 mm of placement noise: its given outline
+    # is off the truth's jaw line, by a few times that at most.
+    assert 0.0 < floor["mean"] <= floor["max"] < 6.0
 
 
 def test_settings_set_fit_options_by_their_paths():

@@ -28,8 +28,10 @@ def test_faces_touching_the_part_go_and_the_vertices_nothing_uses():
     assert np.array_equal(V2, V[kept])
     # The faces left name the same points as before, through the new numbering.
     old = F[np.arange(len(F)) != 4]
-    assert np.array_equal(np.where(F2 >= 0, V2[np.where(F2 >= 0, F2, 0)][..., 0], -9),
-                          np.where(old >= 0, V[np.where(old >= 0, old, 0)][..., 0], -9))
+    corners = (F2 >= 0)[..., None]
+    assert np.array_equal(F2 >= 0, old >= 0)
+    assert np.array_equal(np.where(corners, V2[np.where(F2 >= 0, F2, 0)], -9),
+                          np.where(corners, V[np.where(old >= 0, old, 0)], -9))
     assert (F2[-1] == [0, 1, 2, -1]).all()
     # One vertex in the middle: the two quads around it go, and it with them, and its
     # partner across the strip, which only those quads used.

@@ -222,8 +222,8 @@ def test_the_floors_name_each_halfs_median_and_worst():
                {"name": "b", "half": "tune", "scan_to_truth": {"mean": 0.3}, "given_outline": {"max": 3.0}},
                {"name": "c", "half": "held", "scan_to_truth": {"mean": 0.2}}]
     tune = report.floors_text(entries, "tune")
-    assert "scan→truth mean 0.200 median, 0.300 worst (b)" in tune
-    assert "jaw line 2.000 median, 3.000 worst (b)" in tune
+    assert "scan→truth mean: median 0.200, worst 0.300 (b)" in tune
+    assert "jaw line: median 2.000, worst 3.000 (b)" in tune
     held = report.floors_text(entries, "held")
-    assert "0.200 worst (c)" in held and "jaw line" not in held
+    assert "worst 0.200 (c)" in held and "jaw line" not in held
     assert report.floors_text(entries, "other") == ""

@@ -82,10 +82,11 @@ def _native_landmarks(request, layout):
 def prepare(request):
     """A FitJob for `request`, not started; raises InputError (or NativeModuleMissing) before any work.
 
-    Reads the scan's mesh in its local frame, the landmarks and the template; checks a
-    shape-key target up front by its vertex count (its faces are checked in finish()).
-    The job measures the result's distances on the scan surface the feature points
-    cached for the scan, if any, instead of building that surface again.
+    Reads the scan's mesh in its local frame (without request.leave_out_group's part), the
+    landmarks and the template; checks the Keep as Generic names and a shape-key target up
+    front by its vertex count (its faces are checked in finish()). The job measures the
+    result's distances on the scan surface the feature points cached for the scan, if any,
+    instead of building that surface again; with a part left out, on what was fitted.
     """
     native.module()
     check_scan(request.scan)
@@ -98,12 +99,14 @@ def prepare(request):
             raise InputError("The shape-key target is the scan itself: pick an earlier result.")
     landmarks = _native_landmarks(request, layout)
     bpy.context.view_layer.update()  # world matrices of objects moved since the last redraw
+    check_keep_generic(request.settings.keep_generic, layout.template)
     V, F = mesh_to_arrays(request.scan)
     scan_name = request.scan_source or f"scan '{request.scan.name}'"
     left_out = 0
     if request.leave_out_group:
-        V, F, kept = scan_parts.without(V, F, left_out_mask(request.scan, request.leave_out_group), scan_name)
-        left_out = int((~kept).sum())
+        mask = left_out_mask(request.scan, request.leave_out_group)
+        V, F, _ = scan_parts.without(V, F, mask, scan_name)
+        left_out = int(mask.sum())
     core = native.module()
     with native.translated_errors():
         scan_mesh = core.Mesh(V, F if len(F) else np.empty((0, 3), dtype=np.int32))
@@ -111,16 +114,25 @@ def prepare(request):
     # The surface the feature points cached is the whole scan's: with a part left out the
     # result is measured on what was fitted.
     surface = None if left_out else feature_empties.cached_surface(request.scan)
-    job = fit_job.FitJob(scan_mesh, landmarks, layout.template, request.settings, measure_surface=surface,
-                         options=options, scan_name=scan_name)
-    job.left_out = left_out
-    return job
+    return fit_job.FitJob(scan_mesh, landmarks, layout.template, request.settings, measure_surface=surface,
+                          options=options, scan_name=scan_name, left_out=left_out)
+
+
+def check_keep_generic(names, template):
+    """Raises InputError naming the groups `template` has when a Keep as Generic name is not one of them."""
+    unknown = [n for n in names or () if n not in template.vertex_groups]
+    if unknown:
+        from .fit_properties import keep_generic_groups
+        raise InputError(f"Keep as Generic names {', '.join(repr(n) for n in unknown)}, which the template has "
+                         f"no vertex group of; it has: {', '.join(keep_generic_groups(template))}.")
 
 
 def left_out_mask(scan, group_name):
     """#V booleans: the scan's vertices in its vertex group `group_name` (weight 0.5 or more).
 
-    Raises InputError naming the scan's groups when it has none of that name.
+    Raises InputError naming the scan's groups when it has none of that name, and when no
+    vertex of the group has weight 0.5 or more (nothing would be left out). A Python loop over
+    the vertices' groups: a second or so on a million-vertex scan, before the fit starts.
     """
     group = scan.vertex_groups.get(group_name)
     if group is None:
@@ -133,6 +145,9 @@ def left_out_mask(scan, group_name):
         for g in v.groups:
             if g.group == index and g.weight >= 0.5:
                 mask[v.index] = True
+    if not mask.any():
+        raise InputError(f"The vertex group '{group_name}' of the scan '{scan.name}' has no vertex of weight 0.5 "
+                         "or more: assign the part to leave out to it (Edit Mode, or Weight Paint).")
     return mask
 
 
@@ -196,10 +211,13 @@ def _unit_mm(output, layout):
 
 
 def _report_extra(request, left_out):
-    """The report's additions: the scan's name, and the part of it left out of the fit."""
+    """The report's additions: the scan's name, the part of it left out of the fit (the group's
+    vertices) and the template groups kept as the generic."""
     extra = {"scan": request.scan.name}
     if left_out:
         extra["scan_left_out"] = {"group": request.leave_out_group, "vertices": left_out}
+    if request.settings.keep_generic:
+        extra["kept_generic"] = list(request.settings.keep_generic)
     return extra
 
 
@@ -254,7 +272,7 @@ def finish(request, job):
         raise RuntimeError("finish: the fit has not finished")
     if job.error is not None:
         raise job.error
-    left_out = getattr(job, "left_out", 0)
+    left_out = job.left_out
     if request.add_to is not None:
         add_to_result(request, job.output, left_out)
         return request.add_to
@@ -284,13 +302,20 @@ def fit_object(scan, landmarks=None, landmarks_file="", template_json="", templa
         template_object=template_object,
         settings=fit_job.FitSettings(subdivision_levels=subdivision_levels, mode=mode,
                                      max_fit_distance=max_fit_distance, pin_key_points=pin_key_points,
-                                     keep_generic=tuple(keep_generic) if keep_generic else None),
+                                     keep_generic=_names(keep_generic)),
         heat_map=heat_map, heat_map_max_mm=heat_map_max_mm, add_to=add_to, align_to_basis=align_to_basis,
         shape_key_name=shape_key_name, collection=collection, scene=scene, scan_source=scan_source,
         leave_out_group=leave_out_group)
     job = prepare(request)
     job.run()
     return finish(request, job)
+
+
+def _names(names):
+    """A tuple of group names from one name or a sequence of them; None for none."""
+    if not names:
+        return None
+    return (names,) if isinstance(names, str) else tuple(names)
 
 
 def fit_scan_file(scan_path, landmarks_path, y_up=True, scene=None, unit="auto", **options):

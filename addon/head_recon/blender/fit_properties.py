@@ -51,25 +51,39 @@ def _set_max_fit_distance_mm(options, value):
     options.max_fit_distance = value / _template_mm(bpy.context)
 
 
-_KEEP_GENERIC_ITEMS = []  # Blender needs the items of a dynamic enum kept alive
-# The template's groups inside the head, which the fit never matches to a scan (no scanner
-# sees them): not offered to keep as the generic.
-INTERIOR_GROUPS = ("mouth_bag", "eye_socket")
+# The template's groups inside the head (no scanner sees them) and the facial ones (the
+# surface the fit is for): not offered to keep as the generic.
+INTERIOR_GROUPS = ("mouth_bag", "eye_socket")  # FitOptions' interior groups (fit_steps.cpp kInteriorGroups)
+FACIAL_GROUPS = ("face", "upper_lip", "lower_lip", "eyelids")
+_KEEP_GENERIC_ITEMS = {}  # template JSON -> its items; Blender needs a dynamic enum's strings kept alive
 
 
-def keep_generic_items(_options, context):
-    """The template's vertex groups but the interior ones, as flags (none when the template cannot be read)."""
-    names = []
-    try:
-        from ..core import feature_layout
-        template_json = bpy.path.abspath(context.scene.head_recon.template_json) if context else ""
-        names = sorted(set(feature_layout.layout_for(template_json).template.vertex_groups) - set(INTERIOR_GROUPS))
-    except Exception:  # no native core or no template: nothing to offer; the panel says why elsewhere
-        pass
-    _KEEP_GENERIC_ITEMS[:] = [(name, name.replace("_", " ").title(), f"Keep the template's '{name}' as the generic "
-                               "wherever the scan has surface (hair, a cap or a collar over it)", 1 << i)
-                              for i, name in enumerate(names[:32])]
-    return _KEEP_GENERIC_ITEMS
+def keep_generic_groups(template):
+    """The vertex groups of `template` (a native HeadTemplate) one may keep as the generic, sorted:
+    every group but the interior and facial ones and their parts (upper_eyelid_left, ...)."""
+    excluded = INTERIOR_GROUPS + FACIAL_GROUPS
+    return sorted(name for name in template.vertex_groups
+                  if name not in excluded and not any(part in name for part in ("eyelid", "_lip")))
+
+
+def keep_generic_items(options, context):
+    """Flags of keep_generic_groups() of the scene's template (none when it cannot be read), the same list
+    object for the same template so Blender's references to its strings stay valid."""
+    scene = getattr(options, "id_data", None) if options is not None else None
+    scene = scene if hasattr(scene, "head_recon") else getattr(context, "scene", None)
+    template_json = bpy.path.abspath(scene.head_recon.template_json) if scene is not None else ""
+    items = _KEEP_GENERIC_ITEMS.get(template_json)
+    if items is None:
+        try:
+            from ..core import feature_layout
+            names = keep_generic_groups(feature_layout.layout_for(template_json).template)
+        except Exception:  # no native core or no template: nothing to offer; the panel says why elsewhere
+            return []
+        items = [(name, name.replace("_", " ").title(),
+                  f"Keep the template's '{name}' as the generic wherever the scan has surface "
+                  "(hair, a cap or a collar over it)", 1 << i) for i, name in enumerate(names[:31])]
+        _KEEP_GENERIC_ITEMS[template_json] = items
+    return items
 
 
 class HeadReconFitSettings(bpy.types.PropertyGroup):
@@ -96,8 +110,8 @@ class HeadReconFitSettings(bpy.types.PropertyGroup):
 
     leave_out_group: StringProperty(
         name="Leave Out", default="",
-        description="A vertex group of the scan left out of the fit: hair, a cap, a collar, props "
-                    "(the scan itself is not changed)")
+        description="A vertex group of the scan left out of the fit (its vertices of weight 0.5 and more): "
+                    "hair, a cap, a collar, props. The scan itself is not changed")
     keep_generic: EnumProperty(
         name="Keep as Generic", items=keep_generic_items, options={'ENUM_FLAG'},
         description="Parts of the head kept as the generic wherever the scan has surface")

@@ -158,9 +158,12 @@ class FitJob:
     """
 
     def __init__(self, scan, landmarks, template, settings=None, measure_surface=None, options=None,
-                 scan_name=""):
+                 scan_name="", left_out=0):
         """options: settings.options() when the caller has it already; scan_name (a file or an
-        object, e.g. "scan 'Face'") replaces "scan" in the core's messages about the scan."""
+        object, e.g. "scan 'Face'") replaces "scan" in the core's messages about the scan;
+        left_out: the scan vertices the caller left out of `scan` (a part the user marked),
+        for the report."""
+        self.left_out = left_out
         self.settings = settings or FitSettings()
         self._options = options if options is not None else self.settings.options()
         self._options.output_in_scan_frame = True  # FitOutput is in the scan's frame

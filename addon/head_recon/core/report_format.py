@@ -104,6 +104,9 @@ def quality(report, unit_mm=1.0, max_residuals=3):
     left_out = report.get("scan_left_out")
     if left_out:
         rows.append(("Left out", f"{int(left_out['vertices'])} scan vertices ('{left_out['group']}')", False))
+    kept = report.get("kept_generic")
+    if kept:
+        rows.append(("Kept generic", ", ".join(kept), False))
     for key, label in (("self_intersections", "Intersections"), ("flipped_triangles", "Flipped")):
         d = report.get(key)
         if d is not None:

@@ -9,7 +9,7 @@ import bpy
 
 from .. import core
 from ..blender import fit
-from ..blender.fit_properties import scene_inputs
+from ..blender.fit_properties import keep_generic_items, scene_inputs
 from ..core import report_format
 from .panel import SubPanel, fold, label_wrapped, shown_report, wrap_width
 
@@ -100,15 +100,14 @@ class HEADRECON_PT_fit(SubPanel, bpy.types.Panel):
         if not fold(layout, options, "show_left_out", "Leave Out of the Fit" + (f" ({count})" if count else "")):
             return
         box = layout.box()
-        box.label(text="Scan part (its vertex group):")
+        box.label(text="Scan vertex group to leave out:")
         if scan is not None and scan.type == 'MESH':
             box.prop_search(options, "leave_out_group", scan, "vertex_groups", text="", icon='GROUP_VERTEX')
         else:
             box.label(text="Pick a scan first", icon='INFO')
         box.label(text="Keep as generic:")
-        from ..blender.fit_properties import keep_generic_items
         grid = box.grid_flow(columns=2, even_columns=True, align=True)
-        for identifier, *_ in keep_generic_items(options, context):
+        for identifier, *_ in list(keep_generic_items(options, context)):
             grid.prop_enum(options, "keep_generic", identifier)
 
     @staticmethod
