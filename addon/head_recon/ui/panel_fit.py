@@ -100,7 +100,7 @@ class HEADRECON_PT_fit(SubPanel, bpy.types.Panel):
         if not fold(layout, options, "show_left_out", "Leave Out of the Fit" + (f" ({count})" if count else "")):
             return
         box = layout.box()
-        box.label(text="Scan vertex group to leave out:")
+        box.label(text="Scan group to leave out:")
         if scan is not None and scan.type == 'MESH':
             box.prop_search(options, "leave_out_group", scan, "vertex_groups", text="", icon='GROUP_VERTEX')
         else:
