@@ -93,7 +93,8 @@ def test_adds_a_shape_key_to_a_saved_result(base_blend, sample, tmp_path):
     assert np.array_equal(V, base_V), "the basis stays the first fit"
 
 
-@pytest.mark.parametrize("case", ["missing scan", "bad landmarks", "missing argument", "topology", "mode"])
+@pytest.mark.parametrize("case", ["missing scan", "bad landmarks", "missing argument", "topology", "mode",
+                                  "keep generic"])
 def test_failures_exit_non_zero_with_one_line(case, sample, base_blend, tmp_path):
     out = str(tmp_path / "out.blend")
     scan, landmarks = sample
@@ -104,6 +105,7 @@ def test_failures_exit_non_zero_with_one_line(case, sample, base_blend, tmp_path
         "topology": ["--scan", scan, "--landmarks", landmarks, "--out", out, "--subdiv", "0",
                      "--add-shape-key-to", base_blend],
         "mode": ["--scan", scan, "--landmarks", landmarks, "--out", out, "--mode", "sideways"],
+        "keep generic": ["--scan", scan, "--landmarks", landmarks, "--out", out, "--keep-generic", "scalp, beard"],
     }[case]
     (tmp_path / "bad.json").write_text('{"format": "head_recon.landmarks", "points": [1, 2]}')
     code, stdout, stderr = run(*args)
@@ -113,7 +115,8 @@ def test_failures_exit_non_zero_with_one_line(case, sample, base_blend, tmp_path
     assert "Traceback" not in stderr
     assert not os.path.exists(out)
     expected = {"missing scan": "none.ply", "bad landmarks": "bad.json", "missing argument": "--out",
-                "topology": "topology differs", "mode": "sideways"}[case]
+                "topology": "topology differs", "mode": "sideways",
+                "keep generic": "'beard', which the template has no vertex group of; it has: ears, neck, scalp"}[case]
     assert expected in lines[0]
 
 
