@@ -380,6 +380,10 @@ def printed(results):
         lines.append("  five worst: " + ", ".join("%s (%.2f)" % (e["name"], badness(e["methods"]["ours"], e))
                                                  for e in five))
         for e in five:
+            share = e["methods"]["ours"].get("scan_unfollowed_share")
+            if share is not None:
+                lines.append("    %s not followed (more than 5 mm from the head, the fit's own count): %.1f%% of the "
+                             "scan" % (e["name"], 100 * share))
             lines.append("    %s scan->result by region: %s" % (e["name"], regions_text(e["methods"]["ours"])))
             lines.append("    %s truth->result by region: %s" % (e["name"], regions_text(
                 e["methods"]["ours"], key="truth_to_result_regions")))

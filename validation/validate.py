@@ -130,7 +130,8 @@ def run_case(core, template, ref, case, case_dir, levels, with_peers=True, with_
     m.update(seconds=seconds, processor_seconds=cpu, stages=dict(fit_report["seconds"]),
              thesis_comparable_seconds=peers.comparable_seconds(fit_report),
              report_total_seconds=fit_report["total_seconds"],
-             report_result_to_scan_mm={k: v / case.to_scan.scale for k, v in fit_report["result_to_scan"].items()})
+             report_result_to_scan_mm={k: v / case.to_scan.scale for k, v in fit_report["result_to_scan"].items()},
+             scan_unfollowed_share=fit_report["scan_unfollowed"]["count"] / max(1, fit_report["scan_unfollowed"]["of"]))
     results["ours"] = m
     vertices = {"ours": _in_head_frame(case, mesh)}
     extra = {"fitted": np.asarray(fitted).ravel(), "heat": heat, "scan_to_truth": context.scan_to_truth,

@@ -113,6 +113,11 @@ def test_the_truth_to_result_breakdown_covers_every_truth_vertex_seen(ours):
     assert mean == pytest.approx(ours["truth_to_result"]["mean"], rel=1e-6)
 
 
+def test_the_fits_count_of_scan_it_does_not_follow_is_kept(ours):
+    # The synthetic subject is a front scan of a head the template can follow everywhere.
+    assert 0.0 <= ours["scan_unfollowed_share"] < 0.01
+
+
 def test_the_case_carries_its_given_outlines_floor(results):
     floor = results[1]["given_outline"]
     # The synthetic subject's landmarks carry 1-2 mm of placement noise: its given outline
