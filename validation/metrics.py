@@ -284,9 +284,9 @@ def measure(core, case, result, ref, template, context=None):
     scan_to_result over every scan point, scan_to_result_face over the face and
     scan_to_result_regions per region of the closest point (region_breakdown);
     truth_to_result over the truth vertices the scanner saw (case.region),
-    truth_to_result_face over the face and truth_to_result_regions likewise; result_to_truth at the facial vertices; landmarks
-    and outline (landmark_figures); self-intersections, flips against the subdivided
-    template and topology. context: the case's CaseContext (built here when not given)."""
+    truth_to_result_face over the face and truth_to_result_regions likewise;
+    result_to_truth at the facial vertices; landmarks and outline (landmark_figures);
+    self-intersections, flips against the subdivided template and topology. context: the case's CaseContext (built here when not given)."""
     if context is None:
         context = CaseContext(core, case, template)
     V = case.to_scan.inverse_apply(np.asarray(result.V))

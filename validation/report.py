@@ -120,16 +120,14 @@ def floors_text(entries, half):
     the half's entries carry neither."""
     mine = [e for e in entries if e["half"] == half]
     parts = []
-    noise = [(e["name"], e["scan_to_truth"]["mean"]) for e in mine if e.get("scan_to_truth")]
-    if noise:
-        name, top = max(noise, key=lambda nv: nv[1])
-        parts.append("scan→truth mean: median %s, worst %s (%s)" % (_f(float(np.median([v for _, v in noise]))),
-                                                                    _f(top), name))
-    given = [(e["name"], e["given_outline"]["max"]) for e in mine if e.get("given_outline")]
-    if given:
-        name, top = max(given, key=lambda nv: nv[1])
-        parts.append("the given outline's worst point to the truth's jaw line: median %s, worst %s (%s)"
-                     % (_f(float(np.median([v for _, v in given]))), _f(top), name))
+    for label, figure in (("scan→truth mean", lambda e: e["scan_to_truth"]["mean"] if e.get("scan_to_truth") else None),
+                          ("the given outline's worst point to the truth's jaw line",
+                           lambda e: e["given_outline"]["max"] if e.get("given_outline") else None)):
+        values = [(e["name"], figure(e)) for e in mine if figure(e) is not None]
+        if values:
+            name, top = max(values, key=lambda nv: nv[1])
+            parts.append("%s: median %s, worst %s (%s)" % (label, _f(float(np.median([v for _, v in values]))),
+                                                         _f(top), name))
     return "; ".join(parts)
 
 

@@ -933,17 +933,22 @@ void repair_fit(FitState& state, const HeadTemplate& t, const FitOptions& option
   const auto turned_over = [&](const Eigen::MatrixXd& V) {
     return static_cast<Eigen::Index>(flipped_faces(V, state.generic.mesh.V, F).size());
   };
-  if (best.intersections + turned_over(best.V) > 0 && options.repair_retry_rings > options.repair.rings) {
+  // Each further attempt runs only while faults remain, and is kept only if it leaves none:
+  // first from a wider neighbourhood of each fault (with the release), then free to grow.
+  const auto clean_or_keep = [&](const RepairOptions& wider, const ReleaseOptions* release) {
+    if (best.intersections + turned_over(best.V) == 0) return;
+    RepairOutcome clean = repair_passes(state, t, wider, release);
+    if (clean.faults() == 0) best = std::move(clean);
+  };
+  if (options.repair_retry_rings > options.repair.rings) {
     RepairOptions wider = options.repair;
     wider.rings = options.repair_retry_rings;
-    RepairOutcome clean = repair_passes(state, t, wider, &options.repair_release);
-    if (clean.faults() == 0) best = std::move(clean);
+    clean_or_keep(wider, &options.repair_release);
   }
-  if (best.intersections + turned_over(best.V) > 0 && options.repair_fallback_rings > options.repair.max_extra_rings) {
+  if (options.repair_fallback_rings > options.repair.max_extra_rings) {
     RepairOptions wider = options.repair;
     wider.max_extra_rings = options.repair_fallback_rings;
-    RepairOutcome clean = repair_passes(state, t, wider, nullptr);
-    if (clean.faults() == 0) best = std::move(clean);
+    clean_or_keep(wider, nullptr);
   }
   state.V = std::move(best.V);
   report.intersections = best.intersections;

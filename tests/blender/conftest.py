@@ -52,3 +52,10 @@ def clean_scene():
     for mesh in set(bpy.data.meshes) - meshes:
         bpy.data.meshes.remove(mesh)
     bpy.context.view_layer.objects.active = active
+
+
+@pytest.fixture(scope="session")
+def fit_sample(tmp_path_factory):
+    """(scan .ply, landmarks .json) of the embedded sample (fit_scans.make_sample), made once per run."""
+    from fit_scans import make_sample
+    return make_sample(tmp_path_factory.mktemp("fit_sample"))

@@ -7,20 +7,15 @@ import bpy
 import numpy as np
 import pytest
 
-from fit_scans import make_sample, scene_with_sample
+from fit_scans import scene_with_sample
 from head_recon.blender import fit, fit_properties
 from head_recon.core import fit_job, native
 from head_recon.core.errors import InputError
 
 
-@pytest.fixture(scope="module")
-def sample(tmp_path_factory):
-    return make_sample(tmp_path_factory.mktemp("left_out_sample"))
-
-
 @pytest.fixture
-def scene(addon, clean_scene, sample):
-    yield from scene_with_sample(clean_scene, sample)
+def scene(addon, clean_scene, fit_sample):
+    yield from scene_with_sample(clean_scene, fit_sample)
 
 
 def vertices(obj):

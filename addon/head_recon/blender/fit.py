@@ -21,7 +21,7 @@ import numpy as np
 from ..core import fit_job, native, report_format, scan_parts
 from ..core.errors import InputError
 from . import scan_import, shape_keys, viewport
-from .fit_properties import REPORT_PROP
+from .fit_properties import REPORT_PROP, keep_generic_groups
 from .mesh import mesh_to_arrays, new_object, smooth_mesh
 
 SHAPE_KEY_REPORTS_PROP = "head_recon_shape_key_reports"
@@ -122,7 +122,6 @@ def check_keep_generic(names, template):
     """Raises InputError naming the groups `template` has when a Keep as Generic name is not one of them."""
     unknown = [n for n in names or () if n not in template.vertex_groups]
     if unknown:
-        from .fit_properties import keep_generic_groups
         raise InputError(f"Keep as Generic names {', '.join(repr(n) for n in unknown)}, which the template has "
                          f"no vertex group of; it has: {', '.join(keep_generic_groups(template))}.")
 

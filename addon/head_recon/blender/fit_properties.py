@@ -69,7 +69,7 @@ def keep_generic_groups(template):
 def keep_generic_items(options, context):
     """Flags of keep_generic_groups() of the scene's template (none when it cannot be read), the same list
     object for the same template so Blender's references to its strings stay valid."""
-    scene = getattr(options, "id_data", None) if options is not None else None
+    scene = getattr(options, "id_data", None)
     scene = scene if hasattr(scene, "head_recon") else getattr(context, "scene", None)
     template_json = bpy.path.abspath(scene.head_recon.template_json) if scene is not None else ""
     items = _KEEP_GENERIC_ITEMS.get(template_json)
